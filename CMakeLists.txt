@@ -1,0 +1,39 @@
+cmake_minimum_required(VERSION 3.25)
+project(sketch2mocap VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+option(S2M_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(S2M_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+# GLM: radians everywhere, no implicit degree APIs.
+add_compile_definitions(GLM_FORCE_RADIANS GLM_ENABLE_EXPERIMENTAL)
+
+find_package(Threads REQUIRED)
+find_package(glm REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(ZLIB REQUIRED)
+
+# Where the shared CMU corpus lives for tests and benchmarks (skipped when absent).
+set(S2M_SHARED_MOCAP "${CMAKE_SOURCE_DIR}/../shared/mocap" CACHE PATH "CMU motion-capture corpus")
+
+add_subdirectory(core)
+add_subdirectory(indexer)
+add_subdirectory(data)
+add_subdirectory(app)
+
+if(S2M_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(S2M_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,359 @@
+#include "core/database.h"
+
+#include <zlib.h>
+#include <unistd.h>
+
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+
+namespace s2m::core {
+
+static_assert(std::endian::native == std::endian::little, "the database format is little endian");
+
+namespace {
+
+constexpr char kMagic[8] = {'S', '2', 'M', 'O', 'C', 'A', 'P', '\0'};
+constexpr size_t kHeaderBytes = 16;
+constexpr size_t kEntryBytes = 24;
+
+struct Section {
+  std::string tag;
+  std::vector<char> bytes;
+};
+
+template <typename T>
+void append(std::vector<char>& out, const T& value) {
+  const char* p = reinterpret_cast<const char*>(&value);
+  out.insert(out.end(), p, p + sizeof(T));
+}
+
+void append_floats(std::vector<char>& out, const float* data, size_t count) {
+  const char* p = reinterpret_cast<const char*>(data);
+  out.insert(out.end(), p, p + count * sizeof(float));
+}
+
+std::vector<char> vec3_bytes(const std::vector<glm::vec3>& v) {
+  std::vector<char> out;
+  out.reserve(v.size() * 12);
+  for (const glm::vec3& x : v) {
+    const float f[3] = {x.x, x.y, x.z};
+    append_floats(out, f, 3);
+  }
+  return out;
+}
+
+// Quaternions are stored (w, x, y, z), whatever GLM's memory order.
+std::vector<char> quat_bytes(const std::vector<glm::quat>& v) {
+  std::vector<char> out;
+  out.reserve(v.size() * 16);
+  for (const glm::quat& q : v) {
+    const float f[4] = {q.w, q.x, q.y, q.z};
+    append_floats(out, f, 4);
+  }
+  return out;
+}
+
+uint32_t crc_of(const char* data, size_t size) {
+  uLong crc = crc32(0L, Z_NULL, 0);
+  // zlib takes uInt lengths; feed large sections in chunks.
+  while (size > 0) {
+    const uInt chunk = static_cast<uInt>(std::min<size_t>(size, 1u << 30));
+    crc = crc32(crc, reinterpret_cast<const Bytef*>(data), chunk);
+    data += chunk;
+    size -= chunk;
+  }
+  return static_cast<uint32_t>(crc);
+}
+
+nlohmann::json meta_json(const Database& db) {
+  nlohmann::json clips = nlohmann::json::array();
+  for (const ClipInfo& c : db.motion.clips) {
+    clips.push_back({{"name", c.name},
+                     {"source", c.source},
+                     {"description", c.description},
+                     {"fps", c.fps},
+                     {"frame_count", c.frame_count},
+                     {"first_frame", c.first_frame},
+                     {"first_snapshot", c.first_snapshot},
+                     {"snapshot_count", c.snapshot_count}});
+  }
+  return {{"generator", db.generator},
+          {"resample",
+           {{"method", to_string(db.params.method)},
+            {"snapshot_rate", db.params.snapshot_rate},
+            {"angle_threshold", db.params.angle_threshold},
+            {"time_threshold", db.params.time_threshold}}},
+          {"clip_count", db.motion.clips.size()},
+          {"frame_count", db.motion.total_frames()},
+          {"snapshot_count", db.snapshots.size()},
+          {"clips", clips}};
+}
+
+std::vector<Section> build_sections(const Database& db) {
+  std::vector<Section> s;
+  const std::string meta = meta_json(db).dump();
+  s.push_back({"META", std::vector<char>(meta.begin(), meta.end())});
+  s.push_back({"REST", vec3_bytes(db.motion.rest_offsets)});
+  s.push_back({"ROTS", quat_bytes(db.motion.rotations)});
+  s.push_back({"ROOT", vec3_bytes(db.motion.root_positions)});
+  s.push_back({"MEAN", quat_bytes(db.motion.mean_pose)});
+  Section pos{"SPOS", {}};
+  append_floats(pos.bytes, db.snapshots.positions.data(), db.snapshots.positions.size());
+  s.push_back(std::move(pos));
+  // SIDX: clip[n] (i32), frame[n] (i32), time[n] (f32), one array after the other.
+  Section idx{"SIDX", {}};
+  const size_t n = db.snapshots.size();
+  idx.bytes.reserve(n * 12);
+  for (int32_t c : db.snapshots.clip) append(idx.bytes, c);
+  for (int32_t f : db.snapshots.frame) append(idx.bytes, f);
+  append_floats(idx.bytes, db.snapshots.time.data(), db.snapshots.time.size());
+  s.push_back(std::move(idx));
+  return s;
+}
+
+bool finite(const glm::vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+bool unit(const glm::quat& q) {
+  const float n = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
+  return std::isfinite(n) && std::abs(n - 1.0f) < 1e-3f;
+}
+
+}  // namespace
+
+const char* to_string(ResampleMethod m) { return m == ResampleMethod::kTime ? "time" : "angle"; }
+
+void validate(const Database& db, const std::string& file) {
+  const MotionDb& m = db.motion;
+  const size_t clips = m.clips.size();
+  const int64_t frames = m.total_frames();
+  auto fail = [&](const std::string& what) { throw InputError(file, what); };
+  if (m.rest_offsets.size() != clips * kJoints)
+    fail("rest offsets hold " + std::to_string(m.rest_offsets.size()) + " entries, " + std::to_string(clips) +
+         " clips need " + std::to_string(clips * kJoints));
+  if (m.mean_pose.size() != clips * kJoints)
+    fail("mean poses hold " + std::to_string(m.mean_pose.size()) + " entries, " + std::to_string(clips) +
+         " clips need " + std::to_string(clips * kJoints));
+  if (m.rotations.size() != static_cast<size_t>(frames) * kJoints)
+    fail("rotations hold " + std::to_string(m.rotations.size()) + " entries, " + std::to_string(frames) +
+         " frames need " + std::to_string(frames * kJoints));
+  const SnapshotDb& s = db.snapshots;
+  const size_t n = s.size();
+  if (s.frame.size() != n || s.time.size() != n || s.positions.size() != n * kJoints * 3)
+    fail("snapshot arrays disagree in length (clip " + std::to_string(n) + ", frame " +
+         std::to_string(s.frame.size()) + ", time " + std::to_string(s.time.size()) + ", positions " +
+         std::to_string(s.positions.size()) + " floats)");
+  int64_t next_frame = 0;
+  int64_t next_snapshot = 0;
+  for (size_t c = 0; c < clips; ++c) {
+    const ClipInfo& ci = m.clips[c];
+    const std::string where = "clip " + std::to_string(c) + " (" + ci.name + ")";
+    if (ci.name.empty()) fail("clip " + std::to_string(c) + " has no name");
+    if (!(ci.fps > 0 && std::isfinite(ci.fps))) fail(where + ": frame rate " + std::to_string(ci.fps) + " is not positive");
+    if (ci.frame_count <= 0) fail(where + ": frame count " + std::to_string(ci.frame_count) + " is not positive");
+    if (ci.first_frame != next_frame)
+      fail(where + ": frames start at " + std::to_string(ci.first_frame) + ", expected " + std::to_string(next_frame));
+    next_frame += ci.frame_count;
+    if (ci.first_snapshot != next_snapshot || ci.snapshot_count < 0)
+      fail(where + ": snapshots start at " + std::to_string(ci.first_snapshot) + ", expected " +
+           std::to_string(next_snapshot));
+    next_snapshot += ci.snapshot_count;
+  }
+  if (next_frame != frames)
+    fail("clips cover " + std::to_string(next_frame) + " frames, the file holds " + std::to_string(frames));
+  if (next_snapshot != static_cast<int64_t>(n))
+    fail("clips cover " + std::to_string(next_snapshot) + " snapshots, the file holds " + std::to_string(n));
+  for (size_t i = 0; i < n; ++i) {
+    const int32_t c = s.clip[i];
+    if (c < 0 || static_cast<size_t>(c) >= clips) fail("snapshot " + std::to_string(i) + " names clip " + std::to_string(c));
+    const ClipInfo& ci = m.clips[c];
+    if (static_cast<int64_t>(i) < ci.first_snapshot || static_cast<int64_t>(i) >= ci.first_snapshot + ci.snapshot_count)
+      fail("snapshot " + std::to_string(i) + " lies outside the snapshot range of clip " + ci.name);
+    if (s.frame[i] < 0 || s.frame[i] >= ci.frame_count)
+      fail("snapshot " + std::to_string(i) + " names frame " + std::to_string(s.frame[i]) + " of clip " + ci.name +
+           ", which has " + std::to_string(ci.frame_count));
+    if (!std::isfinite(s.time[i])) fail("snapshot " + std::to_string(i) + " has a time that is not finite");
+  }
+  for (size_t i = 0; i < s.positions.size(); ++i)
+    if (!std::isfinite(s.positions[i])) fail("snapshot " + std::to_string(i / (kJoints * 3)) + " has a joint position that is not finite");
+  for (size_t i = 0; i < m.rest_offsets.size(); ++i)
+    if (!finite(m.rest_offsets[i])) fail("rest offset " + std::to_string(i) + " is not finite");
+  for (size_t i = 0; i < m.root_positions.size(); ++i)
+    if (!finite(m.root_positions[i])) fail("root position of frame " + std::to_string(i) + " is not finite");
+  for (size_t i = 0; i < m.rotations.size(); ++i)
+    if (!unit(m.rotations[i])) fail("rotation " + std::to_string(i) + " is not a unit quaternion");
+  for (size_t i = 0; i < m.mean_pose.size(); ++i)
+    if (!unit(m.mean_pose[i])) fail("mean pose rotation " + std::to_string(i) + " is not a unit quaternion");
+}
+
+std::vector<SectionSize> section_sizes(const Database& db) {
+  std::vector<SectionSize> out;
+  for (const Section& s : build_sections(db)) out.push_back({s.tag, s.bytes.size()});
+  return out;
+}
+
+void write_database(const Database& db, const std::filesystem::path& path) {
+  validate(db, path.string());
+  const std::vector<Section> sections = build_sections(db);
+  std::vector<char> header;
+  header.insert(header.end(), kMagic, kMagic + 8);
+  append(header, kDatabaseVersion);
+  append(header, static_cast<uint32_t>(sections.size()));
+  uint64_t offset = kHeaderBytes + kEntryBytes * sections.size();
+  for (const Section& s : sections) {
+    header.insert(header.end(), s.tag.begin(), s.tag.end());
+    append(header, crc_of(s.bytes.data(), s.bytes.size()));
+    append(header, offset);
+    append(header, static_cast<uint64_t>(s.bytes.size()));
+    offset += s.bytes.size();
+  }
+  const std::filesystem::path tmp = path.string() + ".tmp-" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw InputError(path.string(), "cannot open " + tmp.string() + " for writing");
+    out.write(header.data(), static_cast<std::streamsize>(header.size()));
+    for (const Section& s : sections) out.write(s.bytes.data(), static_cast<std::streamsize>(s.bytes.size()));
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      throw InputError(path.string(), "writing " + tmp.string() + " failed (disk full?)");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw InputError(path.string(), "cannot rename " + tmp.string() + " into place: " + ec.message());
+  }
+}
+
+namespace {
+
+struct SectionView {
+  const char* data = nullptr;
+  uint64_t size = 0;
+  bool found = false;
+};
+
+template <typename T>
+T read_at(const std::vector<char>& buf, size_t offset) {
+  T v;
+  std::memcpy(&v, buf.data() + offset, sizeof(T));
+  return v;
+}
+
+std::vector<glm::vec3> read_vec3(const SectionView& s) {
+  std::vector<glm::vec3> out(s.size / 12);
+  for (size_t i = 0; i < out.size(); ++i) {
+    float f[3];
+    std::memcpy(f, s.data + i * 12, 12);
+    out[i] = glm::vec3(f[0], f[1], f[2]);
+  }
+  return out;
+}
+
+std::vector<glm::quat> read_quat(const SectionView& s) {
+  std::vector<glm::quat> out(s.size / 16);
+  for (size_t i = 0; i < out.size(); ++i) {
+    float f[4];
+    std::memcpy(f, s.data + i * 16, 16);
+    out[i] = glm::quat(f[0], f[1], f[2], f[3]);
+  }
+  return out;
+}
+
+}  // namespace
+
+Database read_database(const std::filesystem::path& path) {
+  const std::string file = path.string();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(file, "cannot open the database (does the file exist?)");
+  std::vector<char> buf((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (buf.size() < kHeaderBytes)
+    throw InputError(file, "truncated: " + std::to_string(buf.size()) + " bytes, shorter than the header");
+  if (std::memcmp(buf.data(), kMagic, 8) != 0) throw InputError(file, "not a sketch2mocap database (wrong magic tag)");
+  const uint32_t version = read_at<uint32_t>(buf, 8);
+  if (version != kDatabaseVersion)
+    throw InputError(file, "unsupported database version " + std::to_string(version) + " (this program reads version " +
+                               std::to_string(kDatabaseVersion) + "); rebuild it with `sketch2mocap index`");
+  const uint32_t count = read_at<uint32_t>(buf, 12);
+  if (count > 64) throw InputError(file, "corrupted header: " + std::to_string(count) + " sections");
+  if (buf.size() < kHeaderBytes + kEntryBytes * count)
+    throw InputError(file, "truncated: the section table needs " + std::to_string(kHeaderBytes + kEntryBytes * count) +
+                               " bytes, the file has " + std::to_string(buf.size()));
+  std::map<std::string, SectionView> sections;
+  for (uint32_t i = 0; i < count; ++i) {
+    const size_t e = kHeaderBytes + kEntryBytes * i;
+    const std::string tag(buf.data() + e, 4);
+    const uint32_t crc = read_at<uint32_t>(buf, e + 4);
+    const uint64_t offset = read_at<uint64_t>(buf, e + 8);
+    const uint64_t size = read_at<uint64_t>(buf, e + 16);
+    if (offset > buf.size() || size > buf.size() - offset)
+      throw InputError(file, "truncated: section " + tag + " needs bytes " + std::to_string(offset) + ".." +
+                                 std::to_string(offset + size) + ", the file has " + std::to_string(buf.size()));
+    if (crc_of(buf.data() + offset, size) != crc)
+      throw InputError(file, "corrupted: checksum of section " + tag + " does not match");
+    sections[tag] = {buf.data() + offset, size, true};
+  }
+  auto need = [&](const char* tag, uint64_t record) -> const SectionView& {
+    auto it = sections.find(tag);
+    if (it == sections.end()) throw InputError(file, std::string("section ") + tag + " is missing");
+    if (it->second.size % record != 0)
+      throw InputError(file, std::string("section ") + tag + " holds " + std::to_string(it->second.size) +
+                                 " bytes, not a multiple of " + std::to_string(record));
+    return it->second;
+  };
+
+  Database db;
+  const SectionView& meta_s = need("META", 1);
+  nlohmann::json meta;
+  try {
+    meta = nlohmann::json::parse(meta_s.data, meta_s.data + meta_s.size);
+    db.generator = meta.at("generator").get<std::string>();
+    const auto& r = meta.at("resample");
+    const std::string method = r.at("method").get<std::string>();
+    if (method != "time" && method != "angle") throw InputError(file, "META: unknown resampling method \"" + method + "\"");
+    db.params.method = method == "time" ? ResampleMethod::kTime : ResampleMethod::kAngle;
+    db.params.snapshot_rate = r.at("snapshot_rate").get<double>();
+    db.params.angle_threshold = r.at("angle_threshold").get<double>();
+    db.params.time_threshold = r.at("time_threshold").get<double>();
+    for (const auto& c : meta.at("clips")) {
+      ClipInfo ci;
+      ci.name = c.at("name").get<std::string>();
+      ci.source = c.at("source").get<std::string>();
+      ci.description = c.at("description").get<std::string>();
+      ci.fps = c.at("fps").get<double>();
+      ci.frame_count = c.at("frame_count").get<int32_t>();
+      ci.first_frame = c.at("first_frame").get<int64_t>();
+      ci.first_snapshot = c.at("first_snapshot").get<int32_t>();
+      ci.snapshot_count = c.at("snapshot_count").get<int32_t>();
+      db.motion.clips.push_back(std::move(ci));
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(file, std::string("META section: ") + e.what());
+  }
+  db.motion.rest_offsets = read_vec3(need("REST", 12));
+  db.motion.rotations = read_quat(need("ROTS", 16));
+  db.motion.root_positions = read_vec3(need("ROOT", 12));
+  db.motion.mean_pose = read_quat(need("MEAN", 16));
+  const SectionView& pos = need("SPOS", kJoints * 3 * 4);
+  db.snapshots.positions.resize(pos.size / 4);
+  std::memcpy(db.snapshots.positions.data(), pos.data, pos.size);
+  const SectionView& idx = need("SIDX", 12);
+  const size_t n = idx.size / 12;
+  db.snapshots.clip.resize(n);
+  db.snapshots.frame.resize(n);
+  db.snapshots.time.resize(n);
+  std::memcpy(db.snapshots.clip.data(), idx.data, n * 4);
+  std::memcpy(db.snapshots.frame.data(), idx.data + n * 4, n * 4);
+  std::memcpy(db.snapshots.time.data(), idx.data + n * 8, n * 4);
+  validate(db, file);
+  return db;
+}
+
+}  // namespace s2m::core

@@ -1,0 +1,25 @@
+#pragma once
+// The one error type for bad input: a file, a line (0 when the problem is not
+// tied to a line) and what is wrong. what() reads "file:line: message".
+
+#include <stdexcept>
+#include <string>
+
+namespace s2m::core {
+
+class InputError : public std::runtime_error {
+ public:
+  InputError(std::string file, int line, std::string message);
+  InputError(std::string file, std::string message) : InputError(std::move(file), 0, std::move(message)) {}
+
+  const std::string& file() const { return file_; }
+  int line() const { return line_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  std::string file_;
+  int line_;
+  std::string message_;
+};
+
+}  // namespace s2m::core

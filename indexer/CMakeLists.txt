@@ -1,0 +1,11 @@
+add_library(s2m_indexer
+  text.cc
+  raw_clip.cc
+  asf_amc.cc
+  bvh.cc
+  name_map.cc
+  builder.cc
+  resample.cc
+  collection.cc
+)
+target_link_libraries(s2m_indexer PUBLIC s2m_core Threads::Threads)

@@ -1,0 +1,44 @@
+#pragma once
+// Turns a raw clip into a clip of the standard skeleton: rest offsets, per-frame
+// local rotations and root positions, in metres with y up.
+
+#include <array>
+#include <glm/gtc/quaternion.hpp>
+#include <string>
+#include <vector>
+
+#include "core/database.h"
+#include "indexer/name_map.h"
+#include "indexer/raw_clip.h"
+
+namespace s2m::indexer {
+
+enum class BvhUnits { kAuto, kMetres, kCentimetres, kMillimetres, kInches, kCmu };
+
+struct BuildOptions {
+  const NameMap* user_map = nullptr;  // overrides the builtin maps when set
+  BvhUnits bvh_units = BvhUnits::kAuto;
+};
+
+struct StandardClip {
+  core::ClipInfo info;  // name, source, fps, frame_count (ranges are set when added to a database)
+  std::string map_name;
+  std::array<glm::vec3, core::kJoints> rest_offsets{};  // metres, bone vectors in the rest pose
+  std::vector<glm::quat> rotations;       // [frame * kJoints + joint], as in core::MotionDb
+  std::vector<glm::vec3> root_positions;  // [frame], metres
+  std::array<glm::quat, core::kJoints> mean_pose{};
+  // [frame * kJoints + joint], metres, world: forward kinematics of the standard
+  // skeleton, i.e. exactly what the motion database replays.
+  std::vector<glm::vec3> positions;
+};
+
+// Metres per BVH unit: CMU's unit for CMU conversions, else guessed from the rest
+// pose's height (under 3 -> metres, under 300 -> centimetres, else millimetres)
+// unless `units` says otherwise.
+double bvh_metres_per_unit(const RawClip& raw, const NameMap& map, BvhUnits units, double rest_height);
+
+// Throws InputError naming raw.source when no name map fits, a weighted standard bone
+// has zero length, or the motion has non-finite values.
+StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options);
+
+}  // namespace s2m::indexer

@@ -1,0 +1,214 @@
+#include "indexer/collection.h"
+
+#include <algorithm>
+#include <chrono>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "core/error.h"
+#include "indexer/readers.h"
+#include "indexer/resample.h"
+#include "indexer/text.h"
+
+namespace s2m::indexer {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string extension(const fs::path& p) { return lower(p.extension().string()); }
+
+// The ASF to pair with an AMC file, or an empty path.
+fs::path pair_skeleton(const fs::path& amc, const IndexOptions& options) {
+  std::vector<fs::path> asfs;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(amc.parent_path().empty() ? fs::path(".") : amc.parent_path(), ec))
+    if (e.is_regular_file(ec) && extension(e.path()) == ".asf") asfs.push_back(e.path());
+  if (asfs.size() == 1) return asfs.front();
+  const std::string stem = amc.stem().string();
+  const std::string subject = stem.substr(0, stem.find('_'));
+  for (const fs::path& a : asfs)
+    if (lower(a.stem().string()) == lower(subject)) return a;
+  return options.skeleton;
+}
+
+}  // namespace
+
+std::vector<MotionFile> find_motion_files(const std::vector<fs::path>& paths, const IndexOptions& options,
+                                          std::vector<Rejected>& rejected) {
+  std::vector<fs::path> found;
+  for (const fs::path& p : paths) {
+    std::error_code ec;
+    if (fs::is_directory(p, ec)) {
+      for (auto it = fs::recursive_directory_iterator(p, fs::directory_options::skip_permission_denied, ec);
+           it != fs::recursive_directory_iterator(); it.increment(ec)) {
+        if (ec) break;
+        if (!it->is_regular_file(ec)) continue;
+        const std::string ext = extension(it->path());
+        if (ext == ".amc" || ext == ".bvh") found.push_back(it->path());
+      }
+    } else if (fs::is_regular_file(p, ec)) {
+      const std::string ext = extension(p);
+      if (ext == ".amc" || ext == ".bvh") {
+        found.push_back(p);
+      } else if (ext != ".asf") {
+        rejected.push_back({p.string(), p.string() + ": not a motion file (expected .amc or .bvh)"});
+      }
+    } else {
+      rejected.push_back({p.string(), p.string() + ": no such file or folder"});
+    }
+  }
+  std::sort(found.begin(), found.end());
+  found.erase(std::unique(found.begin(), found.end()), found.end());
+  std::vector<MotionFile> out;
+  for (const fs::path& f : found) {
+    if (extension(f) == ".bvh") {
+      out.push_back({f, {}});
+      continue;
+    }
+    fs::path asf = pair_skeleton(f, options);
+    if (asf.empty()) {
+      rejected.push_back({f.string(), f.string() + ": no ASF skeleton to pair with (put one in its folder, named " +
+                                          f.stem().string().substr(0, f.stem().string().find('_')) +
+                                          ".asf, or pass --skeleton)"});
+      continue;
+    }
+    out.push_back({f, asf});
+  }
+  return out;
+}
+
+std::map<std::string, std::string> read_descriptions(const fs::path& path) {
+  std::map<std::string, std::string> out;
+  const std::string text = read_file(path);
+  LineCursor cur(text, path.string());
+  std::string_view line;
+  while (cur.next(line)) {
+    std::string_view rest = line;
+    const std::string_view name = next_token(rest);
+    while (!rest.empty() && is_blank(rest.front())) rest.remove_prefix(1);
+    // Clip names look like "07_05": a digit first and an underscore inside.
+    if (name.empty() || rest.empty() || !(name[0] >= '0' && name[0] <= '9') || name.find('_') == std::string_view::npos)
+      continue;
+    out[std::string(name)] = std::string(rest);
+  }
+  return out;
+}
+
+IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions& options,
+                        const std::function<void(const Progress&)>& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  struct Slot {
+    bool ok = false;
+    StandardClip clip;
+    std::vector<int> kept;
+    std::string error;
+  };
+  std::vector<Slot> slots(files.size());
+
+  // Skeletons are shared by many motions: parse each once.
+  std::mutex skeleton_mutex;
+  std::map<fs::path, std::shared_ptr<const RawSkeleton>> skeletons;
+  std::map<fs::path, std::string> skeleton_errors;
+  auto skeleton_for = [&](const fs::path& asf) -> std::shared_ptr<const RawSkeleton> {
+    std::lock_guard<std::mutex> lock(skeleton_mutex);
+    if (auto it = skeletons.find(asf); it != skeletons.end()) return it->second;
+    if (auto it = skeleton_errors.find(asf); it != skeleton_errors.end()) throw core::InputError("", it->second);
+    try {
+      auto sk = std::make_shared<const RawSkeleton>(read_asf(asf));
+      skeletons[asf] = sk;
+      return sk;
+    } catch (const core::InputError& e) {
+      skeleton_errors[asf] = e.what();
+      throw core::InputError("", e.what());
+    }
+  };
+
+  std::atomic<size_t> next{0};
+  std::mutex progress_mutex;
+  Progress prog;
+  prog.files_total = static_cast<int>(files.size());
+  auto worker = [&]() {
+    for (size_t i = next++; i < files.size(); i = next++) {
+      Slot& slot = slots[i];
+      const MotionFile& mf = files[i];
+      int64_t frames = 0;
+      try {
+        RawClip raw;
+        if (mf.skeleton.empty()) {
+          raw = read_bvh(mf.motion);
+        } else {
+          auto sk = skeleton_for(mf.skeleton);
+          raw = read_amc(mf.motion, *sk, mf.skeleton.string(), options.amc_fps);
+        }
+        frames = raw.frame_count;
+        slot.clip = build_standard_clip(raw, options.build);
+        slot.kept = resample(slot.clip, options.resample);
+        slot.ok = true;
+      } catch (const core::InputError& e) {
+        slot.error = e.what();
+      } catch (const std::exception& e) {
+        slot.error = mf.motion.string() + ": " + e.what();
+      }
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      ++prog.files_done;
+      prog.frames_done += frames;
+      if (progress) progress(prog);
+    }
+  };
+  int jobs = options.jobs > 0 ? options.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  jobs = std::min<int>(jobs, std::max<size_t>(1, files.size()));
+  std::vector<std::thread> threads;
+  for (int t = 1; t < jobs; ++t) threads.emplace_back(worker);
+  worker();
+  for (std::thread& t : threads) t.join();
+
+  IndexResult result;
+  core::Database& db = result.database;
+  db.params = options.resample;
+  db.generator = "sketch2mocap 0.1.0";
+  std::set<std::string> used_names;
+  for (size_t i = 0; i < files.size(); ++i) {
+    Slot& slot = slots[i];
+    if (!slot.ok) {
+      result.rejected.push_back({files[i].motion.string(), slot.error});
+      continue;
+    }
+    StandardClip& c = slot.clip;
+    const int32_t clip_index = static_cast<int32_t>(db.motion.clips.size());
+    core::ClipInfo info = c.info;
+    // Clip names are how users pick clips, so they must be unique: the same trial as
+    // AMC and as BVH becomes "131_01" and "131_01.bvh".
+    if (!used_names.insert(info.name).second) {
+      std::string name = info.name + files[i].motion.extension().string();
+      for (int n = 2; !used_names.insert(name).second; ++n) name = info.name + "#" + std::to_string(n);
+      info.name = name;
+    }
+    if (auto it = options.descriptions.find(info.name); it != options.descriptions.end()) info.description = it->second;
+    info.first_frame = db.motion.total_frames();
+    info.first_snapshot = static_cast<int32_t>(db.snapshots.size());
+    info.snapshot_count = static_cast<int32_t>(slot.kept.size());
+    db.motion.clips.push_back(info);
+    db.motion.rest_offsets.insert(db.motion.rest_offsets.end(), c.rest_offsets.begin(), c.rest_offsets.end());
+    db.motion.mean_pose.insert(db.motion.mean_pose.end(), c.mean_pose.begin(), c.mean_pose.end());
+    db.motion.rotations.insert(db.motion.rotations.end(), c.rotations.begin(), c.rotations.end());
+    db.motion.root_positions.insert(db.motion.root_positions.end(), c.root_positions.begin(), c.root_positions.end());
+    for (int f : slot.kept) {
+      const glm::vec3* p = c.positions.data() + static_cast<size_t>(f) * core::kJoints;
+      for (int j = 0; j < core::kJoints; ++j) {
+        const glm::vec3 r = p[j] - p[core::kPelvis];
+        db.snapshots.positions.insert(db.snapshots.positions.end(), {r.x, r.y, r.z});
+      }
+      db.snapshots.clip.push_back(clip_index);
+      db.snapshots.frame.push_back(f);
+      db.snapshots.time.push_back(static_cast<float>(f / c.info.fps));
+    }
+    result.frames_read += c.info.frame_count;
+    c = StandardClip{};  // free the clip's arrays as we go
+  }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+}  // namespace s2m::indexer

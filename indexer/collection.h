@@ -1,0 +1,65 @@
+#pragma once
+// Indexing a collection: finds the motion files under the given paths, reads and
+// converts them on all cores, and assembles one database. A file that cannot be read
+// is reported with its reason and the rest are indexed.
+
+#include <atomic>
+#include <filesystem>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/database.h"
+#include "indexer/builder.h"
+
+namespace s2m::indexer {
+
+// One motion file and the skeleton it needs (empty for BVH).
+struct MotionFile {
+  std::filesystem::path motion;
+  std::filesystem::path skeleton;
+};
+
+struct IndexOptions {
+  BuildOptions build;
+  core::ResampleParams resample;
+  double amc_fps = 120.0;          // AMC files carry no rate
+  int jobs = 0;                    // worker threads; 0 = all cores
+  std::filesystem::path skeleton;  // ASF for AMC files whose folder has none to pair with
+  std::map<std::string, std::string> descriptions;  // clip name -> description
+};
+
+struct Rejected {
+  std::string file;
+  std::string reason;  // the reader's message, which names file and line
+};
+
+struct Progress {
+  int files_done = 0;
+  int files_total = 0;
+  int64_t frames_done = 0;
+};
+
+struct IndexResult {
+  core::Database database;
+  std::vector<Rejected> rejected;
+  int64_t frames_read = 0;
+  double seconds = 0;  // wall time of reading, converting and resampling
+};
+
+// Expands files and folders (recursively) into motion files, pairing each AMC with the
+// ASF of its folder: the only ASF there, else "<subject>.asf" for "<subject>_<trial>.amc",
+// else options.skeleton. Files that cannot be paired go to `rejected`. Sorted by path.
+std::vector<MotionFile> find_motion_files(const std::vector<std::filesystem::path>& paths, const IndexOptions& options,
+                                          std::vector<Rejected>& rejected);
+
+// Reads "<name><whitespace><description>" lines (CMU's cmu-mocap-index.txt is one);
+// other lines are ignored.
+std::map<std::string, std::string> read_descriptions(const std::filesystem::path& path);
+
+// Indexes `files`; `progress` (may be empty) is called from worker threads, serialised.
+IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions& options,
+                        const std::function<void(const Progress&)>& progress);
+
+}  // namespace s2m::indexer

@@ -1,0 +1,171 @@
+#include "indexer/name_map.h"
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "indexer/text.h"
+
+namespace s2m::indexer {
+
+namespace {
+
+// One map from a compact table; "a>b@f" means `f` of the way from a to b.
+NameMap make_map(std::string name, bool cmu_units, const std::array<const char*, core::kJoints>& spec) {
+  NameMap m;
+  m.name = std::move(name);
+  m.cmu_units = cmu_units;
+  for (int j = 0; j < core::kJoints; ++j) {
+    std::string s = spec[j];
+    const size_t gt = s.find('>');
+    if (gt == std::string::npos) {
+      m.joints[j].from = s;
+    } else {
+      const size_t at = s.find('@');
+      m.joints[j].from = s.substr(0, gt);
+      m.joints[j].toward = s.substr(gt + 1, at - gt - 1);
+      m.joints[j].at = std::stof(s.substr(at + 1));
+    }
+  }
+  return m;
+}
+
+std::string strip_namespace(const std::string& name) {
+  const size_t colon = name.rfind(':');
+  return lower(colon == std::string::npos ? name : name.substr(colon + 1));
+}
+
+int find_point(const RawSkeleton& sk, const std::string& name) {
+  const std::string want = strip_namespace(name);
+  for (size_t i = 0; i < sk.joints.size(); ++i)
+    if (strip_namespace(sk.joints[i].name) == want) return static_cast<int>(i);
+  return -1;
+}
+
+bool is_ancestor(const RawSkeleton& sk, int ancestor, int joint) {
+  for (int j = sk.joints[joint].parent; j >= 0; j = sk.joints[j].parent)
+    if (j == ancestor) return true;
+  return false;
+}
+
+}  // namespace
+
+// Order of the entries follows core::Joint: pelvis, hips, lower/upper spine, collar,
+// knees, feet, lower/upper neck, head, shoulders, elbows, hand dummies, hands.
+const std::vector<NameMap>& builtin_name_maps() {
+  static const std::vector<NameMap> maps = {
+      // CMU ASF: a joint is the end of the bone that leads to it.
+      make_map("cmu-asf", true,
+               {"root", "lhipjoint", "rhipjoint", "lowerback", "upperback", "thorax", "lfemur", "rfemur", "ltibia",
+                "rtibia", "lowerneck", "upperneck", "head", "lclavicle", "rclavicle", "lhumerus", "rhumerus", "lradius",
+                "rradius", "lwrist", "rwrist"}),
+      // CMU BVH conversions (cgspeed naming): a joint is a BVH joint's origin.
+      make_map("cmu-bvh-cgspeed", true,
+               {"Hips", "LeftUpLeg", "RightUpLeg", "Spine", "Spine1", "Neck", "LeftLeg", "RightLeg", "LeftFoot",
+                "RightFoot", "Neck1", "Head", "Head_End", "LeftArm", "RightArm", "LeftForeArm", "RightForeArm",
+                "LeftHand", "RightHand", "LeftFingerBase", "RightFingerBase"}),
+      // CMU BVH conversions, "3dsMax-friendly" release.
+      make_map("cmu-bvh-3dsmax", true,
+               {"Hips", "LeftHip", "RightHip", "Chest", "Chest2", "lowerneck", "LeftKnee", "RightKnee", "LeftAnkle",
+                "RightAnkle", "Neck", "Head", "Head_End", "LeftShoulder", "RightShoulder", "LeftElbow", "RightElbow",
+                "LeftWrist", "RightWrist", "lhand", "rhand"}),
+      // Mixamo: one neck bone, so the two neck joints sit a third and two thirds up it.
+      make_map("mixamo", false,
+               {"Hips", "LeftUpLeg", "RightUpLeg", "Spine", "Spine2", "Neck", "LeftLeg", "RightLeg", "LeftFoot",
+                "RightFoot", "Neck>Head@0.333", "Neck>Head@0.667", "HeadTop_End", "LeftArm", "RightArm", "LeftForeArm",
+                "RightForeArm", "LeftHand", "RightHand", "LeftHandMiddle1", "RightHandMiddle1"}),
+  };
+  return maps;
+}
+
+NameMap read_name_map(const std::filesystem::path& path) {
+  const std::string file = path.string();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(read_file(path));
+  } catch (const nlohmann::json::parse_error& e) {
+    throw core::InputError(file, std::string("not valid JSON: ") + e.what());
+  }
+  NameMap m;
+  m.name = j.value("name", path.stem().string());
+  m.cmu_units = j.value("cmu_units", false);
+  if (!j.contains("joints") || !j["joints"].is_object()) throw core::InputError(file, "needs an object \"joints\"");
+  const auto& joints = j["joints"];
+  for (auto it = joints.begin(); it != joints.end(); ++it)
+    if (core::joint_from_name(it.key()) < 0)
+      throw core::InputError(file, "\"" + it.key() + "\" is not a standard joint (see `sketch2mocap index --help`)");
+  for (int k = 0; k < core::kJoints; ++k) {
+    const std::string key(core::kJointName[k]);
+    if (!joints.contains(key)) throw core::InputError(file, "joint \"" + key + "\" is missing from \"joints\"");
+    const auto& v = joints[key];
+    if (v.is_string()) {
+      m.joints[k].from = v.get<std::string>();
+    } else if (v.is_object() && v.contains("between") && v["between"].is_array() && v["between"].size() == 2 &&
+               v["between"][0].is_string() && v["between"][1].is_string() && v.contains("at") &&
+               v["at"].is_number()) {
+      m.joints[k].from = v["between"][0].get<std::string>();
+      m.joints[k].toward = v["between"][1].get<std::string>();
+      m.joints[k].at = v["at"].get<float>();
+      if (!(m.joints[k].at >= 0.0f && m.joints[k].at <= 1.0f))
+        throw core::InputError(file, "joint \"" + key + "\": \"at\" must lie in [0, 1]");
+    } else {
+      throw core::InputError(file, "joint \"" + key +
+                                       "\" must be a name or {\"between\": [\"A\", \"B\"], \"at\": 0.5}");
+    }
+  }
+  return m;
+}
+
+std::optional<ResolvedMap> resolve(const NameMap& map, const RawSkeleton& skeleton, std::vector<std::string>* missing) {
+  ResolvedMap r;
+  bool ok = true;
+  for (int k = 0; k < core::kJoints; ++k) {
+    const MapPoint& p = map.joints[k];
+    r[k].from = find_point(skeleton, p.from);
+    if (r[k].from < 0) {
+      ok = false;
+      if (missing) missing->push_back(p.from);
+    }
+    if (!p.toward.empty()) {
+      r[k].toward = find_point(skeleton, p.toward);
+      r[k].at = p.at;
+      if (r[k].toward < 0) {
+        ok = false;
+        if (missing) missing->push_back(p.toward);
+      } else if (r[k].from >= 0 && !is_ancestor(skeleton, r[k].from, r[k].toward)) {
+        ok = false;
+        if (missing) missing->push_back(p.toward + " (not below " + p.from + ")");
+      }
+    }
+  }
+  if (!ok) return std::nullopt;
+  return r;
+}
+
+std::pair<const NameMap*, ResolvedMap> choose_name_map(const RawSkeleton& skeleton, const NameMap* user,
+                                                       const std::string& file) {
+  std::vector<std::string> best_missing;
+  const NameMap* best = nullptr;
+  auto consider = [&](const NameMap& m) -> std::optional<ResolvedMap> {
+    std::vector<std::string> missing;
+    auto r = resolve(m, skeleton, &missing);
+    if (!r && (best == nullptr || missing.size() < best_missing.size())) {
+      best = &m;
+      best_missing = missing;
+    }
+    return r;
+  };
+  if (user) {
+    if (auto r = consider(*user)) return {user, *r};
+  } else {
+    for (const NameMap& m : builtin_name_maps())
+      if (auto r = consider(m)) return {&m, *r};
+  }
+  std::string list;
+  for (size_t i = 0; i < best_missing.size() && i < 6; ++i) list += (i ? ", " : "") + best_missing[i];
+  if (best_missing.size() > 6) list += ", ...";
+  throw core::InputError(file, "no name map fits this skeleton: the closest, " + best->name + ", needs " + list +
+                                   (user ? "" : "; pass --map FILE with your own naming"));
+}
+
+}  // namespace s2m::indexer

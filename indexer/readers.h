@@ -1,0 +1,29 @@
+#pragma once
+// Readers of motion-capture files into raw clips. Each throws core::InputError naming
+// the file, the line and what was expected when the input is malformed.
+
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+#include "indexer/raw_clip.h"
+
+namespace s2m::indexer {
+
+// ASF (Acclaim skeleton). `file` names the source in error messages.
+RawSkeleton parse_asf(std::string_view text, const std::string& file);
+RawSkeleton read_asf(const std::filesystem::path& path);
+
+// AMC (Acclaim motion) against a skeleton. AMC files carry no frame rate: `fps` gives it
+// (CMU captured at 120).
+RawClip parse_amc(std::string_view text, const std::string& file, const RawSkeleton& skeleton,
+                  const std::string& skeleton_source, double fps);
+RawClip read_amc(const std::filesystem::path& path, const RawSkeleton& skeleton, const std::string& skeleton_source,
+                 double fps);
+
+// BVH (Biovision hierarchy): skeleton and motion in one file. Units stay the file's;
+// metres_per_unit is left at 1 and set by the builder.
+RawClip parse_bvh(std::string_view text, const std::string& file);
+RawClip read_bvh(const std::filesystem::path& path);
+
+}  // namespace s2m::indexer

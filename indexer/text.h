@@ -1,0 +1,76 @@
+#pragma once
+// Shared tokenising for the text readers: whole-file loading, a line cursor that
+// tolerates CRLF/LF mixes, trailing blanks and a missing final newline, and number
+// parsing that reports file and line.
+
+#include <charconv>
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+#include "core/error.h"
+
+namespace s2m::indexer {
+
+// The whole file as bytes. Throws InputError when it cannot be read.
+std::string read_file(const std::filesystem::path& path);
+
+// Walks a text buffer line by line. Lines come back without their "\n" or "\r\n",
+// trailing blanks trimmed; line numbers count from 1.
+class LineCursor {
+ public:
+  LineCursor(std::string_view text, std::string file) : text_(text), file_(std::move(file)) {}
+
+  // Next line into `line`; false at the end of the text.
+  bool next(std::string_view& line);
+  int line_number() const { return line_; }
+  const std::string& file() const { return file_; }
+  bool at_end() const { return pos_ >= text_.size(); }
+
+  [[noreturn]] void fail(const std::string& message) const { throw core::InputError(file_, line_, message); }
+
+ private:
+  std::string_view text_;
+  std::string file_;
+  size_t pos_ = 0;
+  int line_ = 0;
+};
+
+inline bool is_blank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
+
+// Splits off the next whitespace-separated token of `rest`; empty when none is left.
+inline std::string_view next_token(std::string_view& rest) {
+  size_t i = 0;
+  while (i < rest.size() && is_blank(rest[i])) ++i;
+  size_t j = i;
+  while (j < rest.size() && !is_blank(rest[j])) ++j;
+  std::string_view tok = rest.substr(i, j - i);
+  rest.remove_prefix(j);
+  return tok;
+}
+
+// Parses a whole token as a number ("-2.4699e-014", "1", ".0083333").
+// Returns false when the token is not exactly one number.
+inline bool parse_number(std::string_view tok, double& out) {
+  if (!tok.empty() && tok.front() == '+') tok.remove_prefix(1);
+  const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), out);
+  return ec == std::errc() && ptr == tok.data() + tok.size() && !tok.empty();
+}
+inline bool parse_number(std::string_view tok, float& out) {
+  if (!tok.empty() && tok.front() == '+') tok.remove_prefix(1);
+  const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), out);
+  return ec == std::errc() && ptr == tok.data() + tok.size() && !tok.empty();
+}
+inline bool parse_int(std::string_view tok, long& out) {
+  if (!tok.empty() && tok.front() == '+') tok.remove_prefix(1);
+  const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), out);
+  return ec == std::errc() && ptr == tok.data() + tok.size() && !tok.empty();
+}
+
+// Parses `tok` as a number or fails at the cursor's line naming what was expected.
+double expect_number(const LineCursor& cur, std::string_view tok, std::string_view what);
+
+// Lower-cases ASCII.
+std::string lower(std::string_view s);
+
+}  // namespace s2m::indexer

@@ -1,0 +1,55 @@
+#include "tests/test_util.h"
+
+#include <unistd.h>
+
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <random>
+#include <stdexcept>
+
+namespace s2m::testing {
+
+std::filesystem::path shared_mocap() {
+  std::filesystem::path p = S2M_SHARED_MOCAP;
+  if (const char* env = std::getenv("S2M_SHARED_MOCAP")) p = env;
+  std::error_code ec;
+  if (std::filesystem::is_directory(p / "cmu", ec)) return std::filesystem::weakly_canonical(p);
+  return {};
+}
+
+std::filesystem::path source_dir() { return S2M_SOURCE_DIR; }
+
+TempDir::TempDir() {
+  std::random_device rd;
+  path_ = std::filesystem::temp_directory_path() /
+          ("s2m-test-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
+  std::filesystem::create_directories(path_);
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  std::filesystem::remove_all(path_, ec);
+}
+
+void write_text(const std::filesystem::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  if (!out) throw std::runtime_error("cannot write " + path.string());
+}
+
+CommandResult run_app(const std::string& args) {
+  CommandResult r;
+  const std::string cmd = std::string("'") + S2M_APP + "' " + args + " 2>&1";
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) r.output.append(buf.data(), n);
+  const int status = ::pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+}  // namespace s2m::testing

@@ -1,0 +1,46 @@
+#pragma once
+// Helpers shared by the tests: where the shared CMU corpus is, temporary folders,
+// and running the command-line program.
+
+#include <filesystem>
+#include <string>
+
+namespace s2m::testing {
+
+// ../shared/mocap, or an empty path when it is absent (tests then GTEST_SKIP()).
+std::filesystem::path shared_mocap();
+
+// The repository root (for data/sample and data/sketches).
+std::filesystem::path source_dir();
+
+// A fresh, empty folder under the system temp dir, removed by the destructor.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// Writes `text` to `path` byte for byte.
+void write_text(const std::filesystem::path& path, const std::string& text);
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr together
+};
+// Runs the sketch2mocap binary with the given arguments (a shell-quoted string).
+CommandResult run_app(const std::string& args);
+
+}  // namespace s2m::testing
+
+#define S2M_REQUIRE_SHARED_MOCAP()                                                                      \
+  do {                                                                                                  \
+    if (::s2m::testing::shared_mocap().empty())                                                         \
+      GTEST_SKIP() << "skipped: the CMU corpus ../shared/mocap is not there (set S2M_SHARED_MOCAP)";    \
+  } while (0)
