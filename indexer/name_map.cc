@@ -59,16 +59,20 @@ const std::vector<NameMap>& builtin_name_maps() {
                {"root", "lhipjoint", "rhipjoint", "lowerback", "upperback", "thorax", "lfemur", "rfemur", "ltibia",
                 "rtibia", "lowerneck", "upperneck", "head", "lclavicle", "rclavicle", "lhumerus", "rhumerus", "lradius",
                 "rradius", "lwrist", "rwrist"}),
-      // CMU BVH conversions (cgspeed naming): a joint is a BVH joint's origin.
+      // CMU BVH conversions (cgspeed naming): a joint is a BVH joint's origin. The
+      // layout follows cgspeed's release, which keeps every ASF segment.
       make_map("cmu-bvh-cgspeed", true,
                {"Hips", "LeftUpLeg", "RightUpLeg", "Spine", "Spine1", "Neck", "LeftLeg", "RightLeg", "LeftFoot",
                 "RightFoot", "Neck1", "Head", "Head_End", "LeftArm", "RightArm", "LeftForeArm", "RightForeArm",
                 "LeftHand", "RightHand", "LeftFingerBase", "RightFingerBase"}),
-      // CMU BVH conversions, "3dsMax-friendly" release.
+      // CMU BVH conversions, "3dsMax-friendly" release. It folds the ASF's thorax and
+      // wrist segments into zero offsets (lowerneck sits on Chest2, lhand on LeftWrist),
+      // so the upper spine joint is put half way up Chest -> Chest2 and the hand at the
+      // wrist, with its dummy on the forearm.
       make_map("cmu-bvh-3dsmax", true,
-               {"Hips", "LeftHip", "RightHip", "Chest", "Chest2", "lowerneck", "LeftKnee", "RightKnee", "LeftAnkle",
-                "RightAnkle", "Neck", "Head", "Head_End", "LeftShoulder", "RightShoulder", "LeftElbow", "RightElbow",
-                "LeftWrist", "RightWrist", "lhand", "rhand"}),
+               {"Hips", "LeftHip", "RightHip", "Chest", "Chest>Chest2@0.5", "Chest2", "LeftKnee", "RightKnee",
+                "LeftAnkle", "RightAnkle", "Neck", "Head", "Head_End", "LeftShoulder", "RightShoulder", "LeftElbow",
+                "RightElbow", "LeftElbow>LeftWrist@0.67", "RightElbow>RightWrist@0.67", "LeftWrist", "RightWrist"}),
       // Mixamo: one neck bone, so the two neck joints sit a third and two thirds up it.
       make_map("mixamo", false,
                {"Hips", "LeftUpLeg", "RightUpLeg", "Spine", "Spine2", "Neck", "LeftLeg", "RightLeg", "LeftFoot",

@@ -1,0 +1,72 @@
+#include "engine/matcher.h"
+
+#include <algorithm>
+#include <numeric>
+
+#include "engine/pose_math.h"
+#include "engine/scored.h"
+
+namespace s2m::engine {
+
+const char* to_string(Cost c) { return c == Cost::kAngle ? "angle" : "vector"; }
+
+bool parse_cost(const std::string& name, Cost& out) {
+  if (name == "angle") out = Cost::kAngle;
+  else if (name == "vector") out = Cost::kVector;
+  else return false;
+  return true;
+}
+
+bool parse_backend(const std::string& name, Backend& out) {
+  if (name == "reference") out = Backend::kReference;
+  else if (name == "cpu") out = Backend::kCpu;
+  else if (name == "vulkan") out = Backend::kVulkan;
+  else if (name == "auto") out = Backend::kAuto;
+  else return false;
+  return true;
+}
+
+void MatchResults::resize(size_t k) {
+  snapshot.resize(k, -1);
+  score.resize(k, 0.0f);
+  yaw.resize(k, 0.0f);
+  pitch.resize(k, 0.0f);
+  swapped.resize(k, 0);
+}
+
+MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k,
+                          bool per_clip) {
+  std::vector<int32_t> candidates;
+  if (per_clip) {
+    std::vector<int32_t> best(clip_count, -1);
+    for (size_t i = 0; i < db.size(); ++i) {
+      int32_t& b = best[static_cast<size_t>(db.clip[i])];
+      if (b < 0 || s.score[i] > s.score[static_cast<size_t>(b)]) b = static_cast<int32_t>(i);
+    }
+    for (int32_t b : best)
+      if (b >= 0) candidates.push_back(b);
+  } else {
+    candidates.resize(db.size());
+    std::iota(candidates.begin(), candidates.end(), 0);
+  }
+  const auto better = [&](int32_t a, int32_t b) {
+    if (s.score[static_cast<size_t>(a)] != s.score[static_cast<size_t>(b)])
+      return s.score[static_cast<size_t>(a)] > s.score[static_cast<size_t>(b)];
+    return a < b;
+  };
+  const size_t n = std::min<size_t>(static_cast<size_t>(std::max(k, 0)), candidates.size());
+  std::partial_sort(candidates.begin(), candidates.begin() + static_cast<std::ptrdiff_t>(n), candidates.end(), better);
+  MatchResults r;
+  r.resize(static_cast<size_t>(std::max(k, 0)));
+  for (size_t i = 0; i < n; ++i) {
+    const size_t c = static_cast<size_t>(candidates[i]);
+    r.snapshot[i] = candidates[i];
+    r.score[i] = s.score[c];
+    r.yaw[i] = yaw_degrees(s.yaw[c]);
+    r.pitch[i] = s.pitch[c] * static_cast<float>(180.0 / M_PI);
+    r.swapped[i] = s.combo[c];
+  }
+  return r;
+}
+
+}  // namespace s2m::engine

@@ -1,0 +1,83 @@
+#pragma once
+// Pose matching (section 3.4.1 of the method): every snapshot is projected with an
+// orthographic camera found by an adaptive search, compared with the sketch, and the
+// best k come back. One interface, three backends: the literal reference (Algorithm 3
+// as written, single-threaded), the CPU backend (all cores, vectorised) and the Vulkan
+// compute backend. The reference defines the answer; the others must agree with it.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/database.h"
+#include "engine/query.h"
+
+namespace s2m::engine {
+
+// How a projected snapshot is compared with the sketch.
+enum class Cost {
+  // Equation 3.2 with the Table 4.1 weights: the weighted mean angle between drawn and
+  // projected parent-relative bone vectors. Score = 1 - mean angle / pi.
+  kAngle,
+  // Default. The drawn and projected bone vectors, each figure scaled to unit weighted
+  // size, compared as one long vector: score = cosine of the angle between them
+  // (= sqrt(1 - least-squares residual after the best scale)). Long bones dominate and
+  // short ones (hips, neck, clavicles), whose directions jitter turns into noise, count
+  // by their length; no bone length is assumed, only the drawing's own.
+  kVector,
+};
+
+const char* to_string(Cost c);
+bool parse_cost(const std::string& name, Cost& out);
+
+// The adaptive camera search of Algorithm 3, extended to pitch. Iteration 0 tries five
+// yaws 72 degrees apart (0, 72, ..., 288) and five pitches evenly over
+// [pitch_min, pitch_max]: a 5 x 5 grid. Each later iteration tries a 5 x 5 grid centred
+// on the best camera so far with both spacings divided by 4 (yaw: 72, 18, 4.5, 1.125
+// degrees...), pitches clamped to the range. Four iterations end at a yaw spacing of
+// 1.125 degrees. Each of the four left/right labellings is searched on its own.
+struct CameraSearch {
+  int iterations = 4;
+  float pitch_min = -10.0f;  // degrees above the horizon
+  float pitch_max = 55.0f;
+};
+
+struct MatchOptions {
+  Cost cost = Cost::kVector;
+  CameraSearch search;
+  bool per_clip = true;  // the best snapshot of each clip, else every snapshot
+};
+
+// The top k, best first, padded with snapshot = -1 when there are fewer than k.
+struct MatchResults {
+  std::vector<int32_t> snapshot;  // index into the snapshot database
+  std::vector<float> score;       // similarity in [0, 1], 1 = identical
+  std::vector<float> yaw;         // camera yaw, degrees in [0, 360)
+  std::vector<float> pitch;       // camera pitch, degrees above the horizon
+  std::vector<uint8_t> swapped;   // bit 0: arms swapped, bit 1: legs swapped
+
+  size_t size() const { return snapshot.size(); }
+  void resize(size_t k);
+};
+
+class Matcher {
+ public:
+  virtual ~Matcher() = default;
+  // Scores every snapshot against the sketch and returns the best k, best first;
+  // ties go to the lower snapshot index.
+  virtual MatchResults match(const Sketch2D& sketch, int k, const MatchOptions& options) const = 0;
+  // "reference", "cpu" or "vulkan (<device name>)".
+  virtual std::string name() const = 0;
+};
+
+enum class Backend { kReference, kCpu, kVulkan, kAuto };
+bool parse_backend(const std::string& name, Backend& out);
+
+// Creates a matcher over `db` (which must outlive it). kAuto tries Vulkan and falls
+// back to the CPU, writing why to `note` when given. kVulkan throws
+// std::runtime_error with the reason when no Vulkan device can be used.
+std::unique_ptr<Matcher> make_matcher(const core::SnapshotDb& db, const core::MotionDb& motion, Backend backend,
+                                      std::string* note = nullptr);
+
+}  // namespace s2m::engine

@@ -1,0 +1,93 @@
+#include "engine/pose_math.h"
+
+#include <algorithm>
+#include <glm/common.hpp>
+#include <glm/geometric.hpp>
+
+#include "core/error.h"
+
+namespace s2m::engine {
+
+int relabel(int joint, int combo) {
+  using namespace core;
+  const bool arms = combo & 1, legs = combo & 2;
+  switch (joint) {
+    case kLeftShoulder: case kRightShoulder: case kLeftElbow: case kRightElbow:
+    case kLeftHandDummy: case kRightHandDummy: case kLeftHand: case kRightHand:
+      return arms ? kMirror[joint] : joint;
+    case kLeftHip: case kRightHip: case kLeftKnee: case kRightKnee: case kLeftFoot: case kRightFoot:
+      return legs ? kMirror[joint] : joint;
+    default:
+      return joint;
+  }
+}
+
+PreparedSketch prepare_sketch(const Sketch2D& sketch, Cost cost) {
+  PreparedSketch p;
+  p.cost = cost;
+  // The drawing's size, for telling a bone drawn with no length from a short one.
+  glm::vec2 lo(INFINITY), hi(-INFINITY);
+  for (int j = 0; j < core::kJoints; ++j)
+    if (sketch.present[j]) lo = glm::min(lo, sketch.joints[j]), hi = glm::max(hi, sketch.joints[j]);
+  const float extent = std::max(hi.x - lo.x, hi.y - lo.y);
+  for (int c = 0; c < 4; ++c) {
+    float size2 = 0, wsum = 0;
+    int drawn = 0;
+    for (int b = 0; b < kBones; ++b) {
+      const int j = relabel(kBoneJoint[b], c), q = relabel(kBoneParent[b], c);
+      glm::vec2 v(0.0f);
+      float w = 0;
+      if (sketch.present[j] && sketch.present[q]) {
+        v = sketch.joints[j] - sketch.joints[q];
+        // A bone drawn with no length (an arm started on the collar itself) says nothing.
+        if (glm::length(v) > 1e-6f * std::max(extent, 1e-12f)) w = core::kMatchWeight[kBoneJoint[b]];
+      }
+      p.weight[c][b] = w;
+      p.dir[c][b] = w > 0 ? v : glm::vec2(0.0f);
+      size2 += w * glm::dot(v, v);
+      wsum += w;
+      drawn += w > 0;
+    }
+    if (drawn < 2) throw core::InputError("", "the sketch needs at least two bones with a matching weight");
+    p.weight_sum[c] = wsum;
+    for (int b = 0; b < kBones; ++b) {
+      if (p.weight[c][b] <= 0) continue;
+      p.dir[c][b] = cost == Cost::kVector ? p.dir[c][b] / std::sqrt(size2) : glm::normalize(p.dir[c][b]);
+    }
+  }
+  return p;
+}
+
+float score_projected(const PreparedSketch& p, int combo, const std::array<glm::vec2, kBones>& r) {
+  if (p.cost == Cost::kVector) {
+    float n = 0, d = 0;
+    for (int b = 0; b < kBones; ++b) {
+      const float w = p.weight[combo][b];
+      n += w * glm::dot(p.dir[combo][b], r[b]);
+      d += w * glm::dot(r[b], r[b]);
+    }
+    return n > 0 && d > 0 ? n / std::sqrt(d) : 0.0f;
+  }
+  // Equation 3.2: weighted mean angle; a bone seen end-on (no projected length) is
+  // perpendicular to anything drawn.
+  float cost = 0;
+  for (int b = 0; b < kBones; ++b) {
+    const float w = p.weight[combo][b];
+    if (w <= 0) continue;
+    const glm::vec2 v = p.dir[combo][b];
+    const float cross = v.x * r[b].y - v.y * r[b].x, dot = glm::dot(v, r[b]);
+    const float angle = (cross == 0 && dot == 0) ? static_cast<float>(M_PI / 2) : std::atan2(std::abs(cross), dot);
+    cost += w * angle;
+  }
+  return 1.0f - cost / (p.weight_sum[combo] * static_cast<float>(M_PI));
+}
+
+float yaw_degrees(float yaw_radians) {
+  float d = yaw_radians * static_cast<float>(180.0 / M_PI);
+  d = std::fmod(d, 360.0f);
+  if (d < 0) d += 360.0f;
+  if (d >= 360.0f) d -= 360.0f;
+  return d;
+}
+
+}  // namespace s2m::engine

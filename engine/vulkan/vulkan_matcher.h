@@ -1,0 +1,25 @@
+#pragma once
+// The Vulkan compute backend. No Vulkan type appears here: callers see a Matcher.
+
+#include <memory>
+#include <string>
+
+#include "engine/matcher.h"
+
+namespace s2m::engine {
+
+struct VulkanOptions {
+  bool validation = false;  // enable VK_LAYER_KHRONOS_validation; its messages become errors
+};
+
+// Uploads the snapshot arrays once. Throws std::runtime_error naming the reason when
+// no Vulkan device can be used (no loader, no device, no compute queue, a failed call
+// with its name and result).
+std::unique_ptr<Matcher> make_vulkan_matcher(const core::SnapshotDb& db, size_t clip_count,
+                                             const VulkanOptions& options = {});
+
+// Validation messages reported so far by matchers created with validation on (tests
+// require none).
+size_t vulkan_validation_message_count();
+
+}  // namespace s2m::engine

@@ -1,0 +1,274 @@
+// Forward kinematics, conversion to the standard skeleton, resampling and the
+// collection indexer, on hand-made files and on the CMU corpus.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <set>
+#include <glm/gtc/quaternion.hpp>
+
+#include "core/error.h"
+#include "engine/pose_math.h"
+#include "indexer/builder.h"
+#include "indexer/collection.h"
+#include "indexer/name_map.h"
+#include "indexer/readers.h"
+#include "indexer/resample.h"
+#include "tests/test_util.h"
+
+namespace s2m::indexer {
+namespace {
+
+namespace fs = std::filesystem;
+using core::kJoints;
+
+// Two bones: "a" along +x, turned about z; "b" after it, with its axis turned 90
+// degrees about z, so its rx channel turns about the world's y axis.
+constexpr char kTwoBoneAsf[] =
+    ":version 1.10\n:name test\n:units\n  mass 1.0\n  length 1\n  angle deg\n"
+    ":root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n  position 0 0 0\n  orientation 0 0 0\n"
+    ":bonedata\n  begin\n    id 1\n    name a\n    direction 1 0 0\n    length 10\n    axis 0 0 0 XYZ\n"
+    "    dof rz\n  end\n  begin\n    id 2\n    name b\n    direction 1 0 0\n    length 5\n    axis 0 0 90 XYZ\n"
+    "    dof rx\n  end\n:hierarchy\n  begin\n    root a\n    a b\n  end\n";
+
+TEST(ForwardKinematicsTest, AsfChainAgainstHandComputedPositions) {
+  const RawSkeleton sk = parse_asf(kTwoBoneAsf, "two.asf");
+  const RawClip clip = parse_amc(":FULLY-SPECIFIED\n:DEGREES\n1\nroot 1 2 3 0 0 0\na 90\nb 90\n", "two.amc", sk,
+                                 "two.asf", 120);
+  std::vector<glm::vec3> pos;
+  std::vector<glm::mat3> car;
+  raw_forward_kinematics(clip, 0, pos, car);
+  const float m = 0.0254f;  // length 1: file units are inches
+  const glm::vec3 root = glm::vec3(1, 2, 3) * m;
+  ASSERT_EQ(pos.size(), 3u);
+  EXPECT_NEAR(glm::distance(pos[0], root), 0, 1e-6);
+  // a: Rz(90) * (10, 0, 0) = (0, 10, 0).
+  EXPECT_NEAR(glm::distance(pos[1], root + glm::vec3(0, 10, 0) * m), 0, 1e-5);
+  // b: local C Rx(90) C^-1 with C = Rz(90) turns 90 degrees about +y: (5,0,0) -> (0,0,-5);
+  // then a's Rz(90) leaves (0,0,-5) alone.
+  EXPECT_NEAR(glm::distance(pos[2], root + glm::vec3(0, 10, -5) * m), 0, 1e-5);
+}
+
+TEST(ForwardKinematicsTest, BvhChainAgainstHandComputedPositions) {
+  const RawClip clip = parse_bvh(
+      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n"
+      " JOINT Knee\n {\n  OFFSET 0 -10 0\n  CHANNELS 3 Zrotation Yrotation Xrotation\n"
+      "  End Site\n  {\n   OFFSET 0 -5 0\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.5\n"
+      "1 2 3 0 90 0 0 0 90\n",
+      "knee.bvh");
+  EXPECT_DOUBLE_EQ(clip.fps, 2.0);
+  std::vector<glm::vec3> pos;
+  std::vector<glm::mat3> car;
+  raw_forward_kinematics(clip, 0, pos, car);
+  ASSERT_EQ(pos.size(), 3u);
+  EXPECT_NEAR(glm::distance(pos[0], glm::vec3(1, 2, 3)), 0, 1e-6);
+  // The knee's offset is turned by the root (Ry(90) leaves (0,-10,0) alone).
+  EXPECT_NEAR(glm::distance(pos[1], glm::vec3(1, -8, 3)), 0, 1e-5);
+  // The end site is turned by Ry(90) * Rx(90): Rx(90) (0,-5,0) = (0,0,-5); Ry(90) (0,0,-5) = (-5,0,0).
+  EXPECT_NEAR(glm::distance(pos[2], glm::vec3(-4, -8, 3)), 0, 1e-5);
+}
+
+// ---- CMU corpus --------------------------------------------------------------
+
+RawClip read_cmu(const std::string& subject, const std::string& trial) {
+  const fs::path dir = testing::shared_mocap() / "cmu" / subject;
+  const RawSkeleton sk = read_asf(dir / (subject + ".asf"));
+  return read_amc(dir / (subject + "_" + trial + ".amc"), sk, (dir / (subject + ".asf")).string(), 120);
+}
+
+TEST(CmuTest, StandardSkeletonReplaysTheSourceAndKeepsBoneLengths) {
+  S2M_REQUIRE_SHARED_MOCAP();
+  const RawClip raw = read_cmu("07", "05");
+  const StandardClip clip = build_standard_clip(raw, {});
+  EXPECT_EQ(clip.map_name, "cmu-asf");
+  ASSERT_EQ(clip.info.frame_count, 517);
+  const auto [map, resolved] = choose_name_map(raw.skeleton, nullptr, raw.source);
+  std::vector<glm::vec3> pos;
+  std::vector<glm::mat3> car;
+  double worst_replay = 0, worst_length = 0;
+  std::array<float, kJoints> first_length{};
+  for (int f = 0; f < raw.frame_count; ++f) {
+    raw_forward_kinematics(raw, f, pos, car);
+    for (int j = 0; j < kJoints; ++j) {
+      // The motion database's forward kinematics lands on the source joints.
+      const glm::vec3 src = pos[static_cast<size_t>(resolved[j].from)];
+      worst_replay = std::max<double>(worst_replay, glm::distance(src, clip.positions[f * kJoints + j]));
+      const int p = core::kParent[j];
+      if (p < 0) continue;
+      const float len = glm::distance(src, pos[static_cast<size_t>(resolved[p].from)]);
+      if (f == 0) first_length[j] = len;
+      worst_length = std::max<double>(worst_length, std::abs(len - first_length[j]));
+    }
+  }
+  EXPECT_LT(worst_replay, 1e-3) << "metres between source and standard-skeleton joints";
+  EXPECT_LT(worst_length, 1e-4) << "metres of bone-length change over the clip";
+  // A person about 1.7 m tall: head above the feet by 1.4 to 1.9 m in the first frame.
+  const float height = clip.positions[core::kHead].y - std::min(clip.positions[core::kLeftFoot].y,
+                                                                 clip.positions[core::kRightFoot].y);
+  EXPECT_GT(height, 1.4f);
+  EXPECT_LT(height, 1.9f);
+}
+
+TEST(CmuTest, WalkKeepsAFootNearTheFloor) {
+  S2M_REQUIRE_SHARED_MOCAP();
+  const StandardClip clip = build_standard_clip(read_cmu("07", "05"), {});
+  float floor = INFINITY;
+  for (int f = 0; f < clip.info.frame_count; ++f)
+    for (int j : {core::kLeftFoot, core::kRightFoot}) floor = std::min(floor, clip.positions[f * kJoints + j].y);
+  // The ankle sits a few centimetres above the floor at y = 0.
+  EXPECT_GT(floor, -0.05f);
+  EXPECT_LT(floor, 0.15f);
+  float worst = 0;
+  for (int f = 0; f < clip.info.frame_count; ++f) {
+    const float low = std::min(clip.positions[f * kJoints + core::kLeftFoot].y,
+                               clip.positions[f * kJoints + core::kRightFoot].y);
+    worst = std::max(worst, low - floor);
+  }
+  EXPECT_LT(worst, 0.12f) << "in some frame both feet are this far above the lowest foot position";
+}
+
+TEST(CmuTest, BvhAndAsfAmcOfTheSameTrialAgree) {
+  S2M_REQUIRE_SHARED_MOCAP();
+  const StandardClip amc = build_standard_clip(read_cmu("131", "01"), {});
+  const StandardClip bvh = build_standard_clip(read_bvh(testing::shared_mocap() / "bvh" / "131_01.bvh"), {});
+  EXPECT_EQ(bvh.map_name, "cmu-bvh-3dsmax");
+  ASSERT_EQ(amc.info.frame_count, bvh.info.frame_count);
+  std::array<double, engine::kBones> worst{};
+  for (int f = 0; f < amc.info.frame_count; ++f) {
+    for (int b = 0; b < engine::kBones; ++b) {
+      const int j = engine::kBoneJoint[b], p = engine::kBoneParent[b];
+      const glm::vec3 u = glm::normalize(amc.positions[f * kJoints + j] - amc.positions[f * kJoints + p]);
+      const glm::vec3 v = glm::normalize(bvh.positions[f * kJoints + j] - bvh.positions[f * kJoints + p]);
+      worst[b] = std::max(worst[b], std::acos(std::clamp<double>(glm::dot(u, v), -1, 1)) * 180 / M_PI);
+    }
+  }
+  // The 3dsMax BVH folds the ASF's thorax into Chest2 (a zero offset to lowerneck), so
+  // its collar bone is the top half of the upper back rather than the thorax: that one
+  // bone is allowed the thorax's own turn, about 11 degrees at worst in this trial.
+  for (int b = 0; b < engine::kBones; ++b) {
+    const int j = engine::kBoneJoint[b];
+    EXPECT_LT(worst[b], j == core::kCollar ? 12.0 : 3.0) << "bone " << core::kJointName[j] << ": degrees apart at worst";
+  }
+  // Both land at the same place in metres: the BVH's unit is recognised as CMU's.
+  EXPECT_LT(glm::distance(amc.root_positions[500], bvh.root_positions[500]), 0.01f);
+}
+
+// Frames of the local extremes of the distance between the ankles: contact (widest)
+// and passing (narrowest) poses of a walk.
+std::vector<int> walk_extremes(const StandardClip& c) {
+  std::vector<float> d(static_cast<size_t>(c.info.frame_count));
+  for (int f = 0; f < c.info.frame_count; ++f) {
+    glm::vec3 v = c.positions[f * kJoints + core::kLeftFoot] - c.positions[f * kJoints + core::kRightFoot];
+    d[static_cast<size_t>(f)] = std::hypot(v.x, v.z);
+  }
+  std::vector<int> out;
+  const int w = 12;  // 0.1 s at 120 fps
+  for (int f = w; f + w < c.info.frame_count; ++f) {
+    bool max = true, min = true;
+    for (int g = f - w; g <= f + w; ++g) {
+      if (d[static_cast<size_t>(g)] > d[static_cast<size_t>(f)]) max = false;
+      if (d[static_cast<size_t>(g)] < d[static_cast<size_t>(f)]) min = false;
+    }
+    if (max || min) out.push_back(f);
+  }
+  return out;
+}
+
+TEST(ResampleTest, AngleKeepsFewerPosesButTheWalksExtremes) {
+  S2M_REQUIRE_SHARED_MOCAP();
+  for (const auto& [subject, trial] : {std::pair{"07", "05"}, std::pair{"07", "03"}, std::pair{"05", "01"}}) {
+    const StandardClip clip = build_standard_clip(read_cmu(subject, trial), {});
+    core::ResampleParams time;
+    time.method = core::ResampleMethod::kTime;
+    const std::vector<int> t = resample(clip, time);
+    const std::vector<int> a = resample(clip, core::ResampleParams{});
+    SCOPED_TRACE(clip.info.name);
+    EXPECT_NEAR(static_cast<double>(t.size()), clip.info.frame_count / 4.0, 2.0);  // 30 of 120 fps
+    EXPECT_LT(a.size() * 2, t.size()) << a.size() << " angle snapshots vs " << t.size() << " at 30/s";
+    const std::vector<int> extremes = walk_extremes(clip);
+    EXPECT_GE(extremes.size(), 4u);
+    for (int e : extremes) {
+      int nearest = 1 << 30;
+      for (int f : a) nearest = std::min(nearest, std::abs(f - e));
+      EXPECT_LE(nearest, 12) << "no snapshot within 0.1 s of the extreme pose at frame " << e;
+    }
+  }
+}
+
+TEST(ResampleTest, TimeResamplingHonoursTheRate) {
+  StandardClip clip;
+  clip.info.fps = 120;
+  clip.info.frame_count = 241;
+  clip.positions.assign(241 * kJoints, glm::vec3(0.0f));
+  core::ResampleParams p;
+  p.method = core::ResampleMethod::kTime;
+  p.snapshot_rate = 10;
+  const std::vector<int> t = resample(clip, p);
+  ASSERT_EQ(t.size(), 21u);
+  for (size_t i = 0; i < t.size(); ++i) EXPECT_EQ(t[i], static_cast<int>(i) * 12);
+}
+
+TEST(CollectionTest, IndexesAllOfTheSharedCorpus) {
+  S2M_REQUIRE_SHARED_MOCAP();
+  IndexOptions opt;
+  std::vector<Rejected> rejected;
+  const auto files = find_motion_files({testing::shared_mocap()}, opt, rejected);
+  EXPECT_TRUE(rejected.empty());
+  EXPECT_EQ(files.size(), 114u);  // 111 AMC + 3 BVH
+  const IndexResult r = index_files(files, opt, {});
+  for (const Rejected& x : r.rejected) ADD_FAILURE() << x.reason;
+  EXPECT_EQ(r.database.motion.clips.size(), 114u);
+  EXPECT_EQ(r.frames_read, 154635 + 994 + 1247 + 1102);
+  // Names stay unique: the BVH copies of 131_01..03 are told apart by their extension.
+  std::set<std::string> names;
+  for (const auto& c : r.database.motion.clips) EXPECT_TRUE(names.insert(c.name).second) << c.name;
+  core::validate(r.database, "memory");
+}
+
+TEST(CollectionTest, RejectsBadFilesAndIndexesTheRest) {
+  testing::TempDir dir;
+  fs::create_directories(dir.path() / "s");
+  testing::write_text(dir.path() / "s" / "two.asf", kTwoBoneAsf);
+  testing::write_text(dir.path() / "s" / "two_01.amc", ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\na 10\nb 5\n");
+  testing::write_text(dir.path() / "s" / "two_02.amc", ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\na x\nb 5\n");
+  IndexOptions opt;
+  std::vector<Rejected> rejected;
+  const auto files = find_motion_files({dir.path()}, opt, rejected);
+  ASSERT_EQ(files.size(), 2u);
+  const IndexResult r = index_files(files, opt, {});
+  // The two-bone skeleton has no name map, so both are rejected, each with its reason.
+  ASSERT_EQ(r.rejected.size(), 2u);
+  EXPECT_NE(r.rejected[0].reason.find("no name map fits"), std::string::npos) << r.rejected[0].reason;
+  EXPECT_NE(r.rejected[1].reason.find("two_02.amc:5:"), std::string::npos) << r.rejected[1].reason;
+}
+
+TEST(NameMapTest, UserMapFileIsReadAndChecked) {
+  testing::TempDir dir;
+  testing::write_text(dir / "bad.json", "{\"joints\": {\"pelvis\": \"root\", \"tail\": \"x\"}}");
+  try {
+    read_name_map(dir / "bad.json");
+    FAIL();
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("\"tail\" is not a standard joint"), std::string::npos) << e.what();
+  }
+  testing::write_text(dir / "short.json", "{\"joints\": {\"pelvis\": \"root\"}}");
+  EXPECT_THROW(read_name_map(dir / "short.json"), core::InputError);
+  // The builtin CMU map written out as a user file, with one joint between two points.
+  std::string text = "{\"name\": \"mine\", \"joints\": {";
+  const NameMap& cmu = builtin_name_maps()[0];
+  for (int j = 0; j < kJoints; ++j) {
+    if (j) text += ", ";
+    text += "\"" + std::string(core::kJointName[j]) + "\": ";
+    text += j == core::kUpperSpine ? "{\"between\": [\"lowerback\", \"thorax\"], \"at\": 0.5}"
+                                   : "\"" + cmu.joints[j].from + "\"";
+  }
+  text += "}}";
+  testing::write_text(dir / "mine.json", text);
+  const NameMap m = read_name_map(dir / "mine.json");
+  EXPECT_EQ(m.name, "mine");
+  EXPECT_EQ(m.joints[core::kUpperSpine].toward, "thorax");
+  EXPECT_FLOAT_EQ(m.joints[core::kUpperSpine].at, 0.5f);
+}
+
+}  // namespace
+}  // namespace s2m::indexer
