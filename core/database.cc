@@ -5,7 +5,9 @@
 
 #include <bit>
 #include <cmath>
+#include <cstddef>
 #include <cstring>
+#include <span>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -22,10 +24,23 @@ constexpr char kMagic[8] = {'S', '2', 'M', 'O', 'C', 'A', 'P', '\0'};
 constexpr size_t kHeaderBytes = 16;
 constexpr size_t kEntryBytes = 24;
 
+// A section as written: its payload is the concatenation of `parts`, which point into
+// the database (or into `owned`), so writing copies nothing.
 struct Section {
   std::string tag;
-  std::vector<char> bytes;
+  std::vector<std::span<const char>> parts;
+  std::string owned;
+  uint64_t size() const {
+    uint64_t n = 0;
+    for (const auto& p : parts) n += p.size();
+    return n;
+  }
 };
+
+template <typename T>
+std::span<const char> bytes_of(const std::vector<T>& v) {
+  return {reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T)};
+}
 
 template <typename T>
 void append(std::vector<char>& out, const T& value) {
@@ -33,42 +48,26 @@ void append(std::vector<char>& out, const T& value) {
   out.insert(out.end(), p, p + sizeof(T));
 }
 
-void append_floats(std::vector<char>& out, const float* data, size_t count) {
-  const char* p = reinterpret_cast<const char*>(data);
-  out.insert(out.end(), p, p + count * sizeof(float));
-}
+// Arrays go to disk as they lie in memory: glm::vec3 is three floats, glm::quat four in
+// the order x, y, z, w.
+static_assert(sizeof(glm::vec3) == 12 && sizeof(glm::quat) == 16);
+static_assert(offsetof(glm::quat, x) == 0 && offsetof(glm::quat, w) == 12, "GLM quaternions must be stored x, y, z, w");
 
-std::vector<char> vec3_bytes(const std::vector<glm::vec3>& v) {
-  std::vector<char> out;
-  out.reserve(v.size() * 12);
-  for (const glm::vec3& x : v) {
-    const float f[3] = {x.x, x.y, x.z};
-    append_floats(out, f, 3);
-  }
-  return out;
-}
-
-// Quaternions are stored (w, x, y, z), whatever GLM's memory order.
-std::vector<char> quat_bytes(const std::vector<glm::quat>& v) {
-  std::vector<char> out;
-  out.reserve(v.size() * 16);
-  for (const glm::quat& q : v) {
-    const float f[4] = {q.w, q.x, q.y, q.z};
-    append_floats(out, f, 4);
-  }
-  return out;
-}
-
-uint32_t crc_of(const char* data, size_t size) {
-  uLong crc = crc32(0L, Z_NULL, 0);
+uint32_t crc_of(uint32_t crc, const char* data, size_t size) {
   // zlib takes uInt lengths; feed large sections in chunks.
   while (size > 0) {
     const uInt chunk = static_cast<uInt>(std::min<size_t>(size, 1u << 30));
-    crc = crc32(crc, reinterpret_cast<const Bytef*>(data), chunk);
+    crc = static_cast<uint32_t>(crc32(crc, reinterpret_cast<const Bytef*>(data), chunk));
     data += chunk;
     size -= chunk;
   }
-  return static_cast<uint32_t>(crc);
+  return crc;
+}
+
+uint32_t crc_of(const Section& s) {
+  uint32_t crc = static_cast<uint32_t>(crc32(0L, Z_NULL, 0));
+  for (const auto& p : s.parts) crc = crc_of(crc, p.data(), p.size());
+  return crc;
 }
 
 nlohmann::json meta_json(const Database& db) {
@@ -96,24 +95,17 @@ nlohmann::json meta_json(const Database& db) {
 }
 
 std::vector<Section> build_sections(const Database& db) {
-  std::vector<Section> s;
-  const std::string meta = meta_json(db).dump();
-  s.push_back({"META", std::vector<char>(meta.begin(), meta.end())});
-  s.push_back({"REST", vec3_bytes(db.motion.rest_offsets)});
-  s.push_back({"ROTS", quat_bytes(db.motion.rotations)});
-  s.push_back({"ROOT", vec3_bytes(db.motion.root_positions)});
-  s.push_back({"MEAN", quat_bytes(db.motion.mean_pose)});
-  Section pos{"SPOS", {}};
-  append_floats(pos.bytes, db.snapshots.positions.data(), db.snapshots.positions.size());
-  s.push_back(std::move(pos));
+  std::vector<Section> s(7);
+  s[0].tag = "META";
+  s[0].owned = meta_json(db).dump();
+  s[0].parts = {std::span<const char>(s[0].owned.data(), s[0].owned.size())};
+  s[1] = {"REST", {bytes_of(db.motion.rest_offsets)}, {}};
+  s[2] = {"ROTS", {bytes_of(db.motion.rotations)}, {}};
+  s[3] = {"ROOT", {bytes_of(db.motion.root_positions)}, {}};
+  s[4] = {"MEAN", {bytes_of(db.motion.mean_pose)}, {}};
+  s[5] = {"SPOS", {bytes_of(db.snapshots.positions)}, {}};
   // SIDX: clip[n] (i32), frame[n] (i32), time[n] (f32), one array after the other.
-  Section idx{"SIDX", {}};
-  const size_t n = db.snapshots.size();
-  idx.bytes.reserve(n * 12);
-  for (int32_t c : db.snapshots.clip) append(idx.bytes, c);
-  for (int32_t f : db.snapshots.frame) append(idx.bytes, f);
-  append_floats(idx.bytes, db.snapshots.time.data(), db.snapshots.time.size());
-  s.push_back(std::move(idx));
+  s[6] = {"SIDX", {bytes_of(db.snapshots.clip), bytes_of(db.snapshots.frame), bytes_of(db.snapshots.time)}, {}};
   return s;
 }
 
@@ -192,7 +184,7 @@ void validate(const Database& db, const std::string& file) {
 
 std::vector<SectionSize> section_sizes(const Database& db) {
   std::vector<SectionSize> out;
-  for (const Section& s : build_sections(db)) out.push_back({s.tag, s.bytes.size()});
+  for (const Section& s : build_sections(db)) out.push_back({s.tag, s.size()});
   return out;
 }
 
@@ -206,17 +198,18 @@ void write_database(const Database& db, const std::filesystem::path& path) {
   uint64_t offset = kHeaderBytes + kEntryBytes * sections.size();
   for (const Section& s : sections) {
     header.insert(header.end(), s.tag.begin(), s.tag.end());
-    append(header, crc_of(s.bytes.data(), s.bytes.size()));
+    append(header, crc_of(s));
     append(header, offset);
-    append(header, static_cast<uint64_t>(s.bytes.size()));
-    offset += s.bytes.size();
+    append(header, s.size());
+    offset += s.size();
   }
   const std::filesystem::path tmp = path.string() + ".tmp-" + std::to_string(::getpid());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw InputError(path.string(), "cannot open " + tmp.string() + " for writing");
     out.write(header.data(), static_cast<std::streamsize>(header.size()));
-    for (const Section& s : sections) out.write(s.bytes.data(), static_cast<std::streamsize>(s.bytes.size()));
+    for (const Section& s : sections)
+      for (const auto& p : s.parts) out.write(p.data(), static_cast<std::streamsize>(p.size()));
     out.flush();
     if (!out) {
       std::error_code ec;
@@ -262,7 +255,7 @@ std::vector<glm::quat> read_quat(const SectionView& s) {
   for (size_t i = 0; i < out.size(); ++i) {
     float f[4];
     std::memcpy(f, s.data + i * 16, 16);
-    out[i] = glm::quat(f[0], f[1], f[2], f[3]);
+    out[i] = glm::quat(f[3], f[0], f[1], f[2]);  // glm::quat(w, x, y, z); the file holds x, y, z, w
   }
   return out;
 }
@@ -296,7 +289,7 @@ Database read_database(const std::filesystem::path& path) {
     if (offset > buf.size() || size > buf.size() - offset)
       throw InputError(file, "truncated: section " + tag + " needs bytes " + std::to_string(offset) + ".." +
                                  std::to_string(offset + size) + ", the file has " + std::to_string(buf.size()));
-    if (crc_of(buf.data() + offset, size) != crc)
+    if (crc_of(static_cast<uint32_t>(crc32(0L, Z_NULL, 0)), buf.data() + offset, size) != crc)
       throw InputError(file, "corrupted: checksum of section " + tag + " does not match");
     sections[tag] = {buf.data() + offset, size, true};
   }

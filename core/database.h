@@ -10,7 +10,9 @@
 //   section table          section_count x { char tag[4]; u32 crc32; u64 offset; u64 size }
 //   section payloads
 // Sections: META (JSON: parameters, clip table), REST, ROTS, ROOT, MEAN (motion
-// database), SPOS, SIDX (snapshot database). Every payload carries a CRC-32.
+// database), SPOS, SIDX (snapshot database), each a flat array of float32 or int32
+// as described at the fields below (vec3 as x, y, z; quaternions as x, y, z, w).
+// Every payload carries a CRC-32 (zlib's).
 
 #include <cstdint>
 #include <filesystem>

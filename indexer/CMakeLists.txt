@@ -9,3 +9,5 @@ add_library(s2m_indexer
   collection.cc
 )
 target_link_libraries(s2m_indexer PUBLIC s2m_core Threads::Threads)
+# Forward kinematics takes sines and cosines of every channel of every frame.
+target_compile_options(s2m_indexer PRIVATE -O3 -fno-math-errno)

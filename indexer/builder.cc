@@ -42,6 +42,14 @@ double bvh_metres_per_unit(const RawClip& raw, const NameMap& map, BvhUnits unit
   return 0.001;
 }
 
+std::array<glm::vec3, kJoints> StandardClip::pose(int frame) const {
+  std::array<glm::vec3, kJoints> p;
+  core::forward_kinematics(
+      rest_offsets, std::span<const glm::quat, kJoints>(rotations.data() + static_cast<size_t>(frame) * kJoints, kJoints),
+      root_positions[static_cast<size_t>(frame)], p);
+  return p;
+}
+
 StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options) {
   const auto [map, resolved] = choose_name_map(raw.skeleton, options.user_map, raw.source);
   if (raw.frame_count <= 0) throw core::InputError(raw.source, "the clip has no frames");
@@ -93,7 +101,6 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
   const size_t frames = static_cast<size_t>(raw.frame_count);
   out.rotations.resize(frames * kJoints);
   out.root_positions.resize(frames);
-  out.positions.resize(frames * kJoints);
   std::array<glm::quat, kJoints> world;
   for (size_t f = 0; f < frames; ++f) {
     raw_forward_kinematics(raw, static_cast<int>(f), pos, car);
@@ -111,9 +118,6 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
     const glm::vec3& root = out.root_positions[f];
     if (!std::isfinite(root.x) || !std::isfinite(root.y) || !std::isfinite(root.z))
       throw core::InputError(raw.source, "frame " + std::to_string(f + 1) + " gives a root position that is not finite");
-    core::forward_kinematics(std::span<const glm::vec3, kJoints>(out.rest_offsets),
-                             std::span<const glm::quat, kJoints>(out.rotations.data() + f * kJoints, kJoints), root,
-                             std::span<glm::vec3, kJoints>(out.positions.data() + f * kJoints, kJoints));
   }
 
   std::vector<glm::quat> samples(frames);

@@ -27,9 +27,10 @@ struct StandardClip {
   std::vector<glm::quat> rotations;       // [frame * kJoints + joint], as in core::MotionDb
   std::vector<glm::vec3> root_positions;  // [frame], metres
   std::array<glm::quat, core::kJoints> mean_pose{};
-  // [frame * kJoints + joint], metres, world: forward kinematics of the standard
+
+  // World joint positions of one frame (metres): forward kinematics of the standard
   // skeleton, i.e. exactly what the motion database replays.
-  std::vector<glm::vec3> positions;
+  std::array<glm::vec3, core::kJoints> pose(int frame) const;
 };
 
 // Metres per BVH unit: CMU's unit for CMU conversions, else guessed from the rest

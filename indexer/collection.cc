@@ -85,12 +85,13 @@ std::map<std::string, std::string> read_descriptions(const fs::path& path) {
   LineCursor cur(text, path.string());
   std::string_view line;
   while (cur.next(line)) {
-    std::string_view rest = line;
-    const std::string_view name = next_token(rest);
+    // "<clip><TAB><description>"; lines without a tab (titles, subject headings) are not entries.
+    const size_t tab = line.find('\t');
+    if (tab == std::string_view::npos || tab == 0) continue;
+    std::string_view name = line.substr(0, tab), rest = line.substr(tab + 1);
+    while (!name.empty() && is_blank(name.back())) name.remove_suffix(1);
     while (!rest.empty() && is_blank(rest.front())) rest.remove_prefix(1);
-    // Clip names look like "07_05": a digit first and an underscore inside.
-    if (name.empty() || rest.empty() || !(name[0] >= '0' && name[0] <= '9') || name.find('_') == std::string_view::npos)
-      continue;
+    if (name.empty() || rest.empty() || name.find(' ') != std::string_view::npos) continue;
     out[std::string(name)] = std::string(rest);
   }
   return out;
@@ -169,6 +170,19 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
   db.params = options.resample;
   db.generator = "sketch2mocap 0.1.0";
   std::set<std::string> used_names;
+  // Reserve the final sizes: growing 50 MB arrays by doubling costs more than the rest.
+  size_t frames = 0, snapshots = 0, clips = 0;
+  for (const Slot& slot : slots)
+    if (slot.ok) frames += slot.clip.rotations.size() / core::kJoints, snapshots += slot.kept.size(), ++clips;
+  db.motion.clips.reserve(clips);
+  db.motion.rest_offsets.reserve(clips * core::kJoints);
+  db.motion.mean_pose.reserve(clips * core::kJoints);
+  db.motion.rotations.reserve(frames * core::kJoints);
+  db.motion.root_positions.reserve(frames);
+  db.snapshots.positions.reserve(snapshots * core::kJoints * 3);
+  db.snapshots.clip.reserve(snapshots);
+  db.snapshots.frame.reserve(snapshots);
+  db.snapshots.time.reserve(snapshots);
   for (size_t i = 0; i < files.size(); ++i) {
     Slot& slot = slots[i];
     if (!slot.ok) {
@@ -195,7 +209,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
     db.motion.rotations.insert(db.motion.rotations.end(), c.rotations.begin(), c.rotations.end());
     db.motion.root_positions.insert(db.motion.root_positions.end(), c.root_positions.begin(), c.root_positions.end());
     for (int f : slot.kept) {
-      const glm::vec3* p = c.positions.data() + static_cast<size_t>(f) * core::kJoints;
+      const std::array<glm::vec3, core::kJoints> p = c.pose(f);
       for (int j = 0; j < core::kJoints; ++j) {
         const glm::vec3 r = p[j] - p[core::kPelvis];
         db.snapshots.positions.insert(db.snapshots.positions.end(), {r.x, r.y, r.z});

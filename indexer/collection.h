@@ -54,8 +54,8 @@ struct IndexResult {
 std::vector<MotionFile> find_motion_files(const std::vector<std::filesystem::path>& paths, const IndexOptions& options,
                                           std::vector<Rejected>& rejected);
 
-// Reads "<name><whitespace><description>" lines (CMU's cmu-mocap-index.txt is one);
-// other lines are ignored.
+// Reads "<clip><TAB><description>" lines (CMU's cmu-mocap-index.txt is such a file);
+// lines without a tab are ignored.
 std::map<std::string, std::string> read_descriptions(const std::filesystem::path& path);
 
 // Indexes `files`; `progress` (may be empty) is called from worker threads, serialised.

@@ -13,15 +13,16 @@ int RawSkeleton::find(const std::string& name) const {
 
 namespace {
 
-// Rotation about one principal axis by `angle` radians.
-glm::mat3 axis_rotation(int axis, float angle) {
+// m * R_axis(angle), touching only the two columns the rotation mixes.
+inline void rotate_columns(glm::mat3& m, int axis, float angle) {
   const float c = std::cos(angle), s = std::sin(angle);
-  switch (axis) {
-    case 0: return glm::mat3(1, 0, 0, 0, c, s, 0, -s, c);   // columns
-    case 1: return glm::mat3(c, 0, -s, 0, 1, 0, s, 0, c);
-    default: return glm::mat3(c, s, 0, -s, c, 0, 0, 0, 1);
-  }
+  const int a = (axis + 1) % 3, b = (axis + 2) % 3;  // x: (y, z), y: (z, x), z: (x, y)
+  const glm::vec3 ca = m[a], cb = m[b];
+  m[a] = c * ca + s * cb;
+  m[b] = c * cb - s * ca;
 }
+
+bool is_identity(const glm::mat3& m) { return m == glm::mat3(1.0f); }
 
 }  // namespace
 
@@ -40,9 +41,13 @@ void raw_forward_kinematics(const RawClip& clip, int frame, std::vector<glm::vec
   for (size_t i = 0; i < n; ++i) {
     const RawJoint& j = sk.joints[i];
     const float* v = values + j.first_channel;
-    glm::mat3 m(1.0f);
-    for (const RawRotation& r : j.rotations) m = m * axis_rotation(r.axis, v[r.slot] * to_rad);
-    const glm::mat3 local = j.pre * m * j.post;
+    glm::mat3 local(1.0f);
+    for (const RawRotation& r : j.rotations) rotate_columns(local, r.axis, v[r.slot] * to_rad);
+    // BVH joints and ASF bones without dof skip the frame change.
+    if (!j.rotations.empty() || !is_identity(j.pre) || !is_identity(j.post)) {
+      if (!is_identity(j.pre)) local = j.pre * local;
+      if (!is_identity(j.post)) local = local * j.post;
+    }
     glm::vec3 offset = j.offset;
     if (j.length_slot >= 0) {
       const float len = glm::length(offset);

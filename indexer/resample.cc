@@ -26,7 +26,7 @@ std::vector<int> candidate_frames(const StandardClip& clip, double rate) {
 std::vector<std::array<glm::vec3, kJoints>> bone_directions(const StandardClip& clip, const std::vector<int>& frames) {
   std::vector<std::array<glm::vec3, kJoints>> dirs(frames.size());
   for (size_t k = 0; k < frames.size(); ++k) {
-    const glm::vec3* p = clip.positions.data() + static_cast<size_t>(frames[k]) * kJoints;
+    const std::array<glm::vec3, kJoints> p = clip.pose(frames[k]);
     const glm::vec3 hip = p[core::kRightHip] - p[core::kLeftHip];
     const float yaw = std::atan2(hip.z, hip.x);  // turn the hip line onto +x
     const float c = std::cos(yaw), s = std::sin(yaw);

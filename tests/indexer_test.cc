@@ -92,7 +92,7 @@ TEST(CmuTest, StandardSkeletonReplaysTheSourceAndKeepsBoneLengths) {
     for (int j = 0; j < kJoints; ++j) {
       // The motion database's forward kinematics lands on the source joints.
       const glm::vec3 src = pos[static_cast<size_t>(resolved[j].from)];
-      worst_replay = std::max<double>(worst_replay, glm::distance(src, clip.positions[f * kJoints + j]));
+      worst_replay = std::max<double>(worst_replay, glm::distance(src, clip.pose(f)[j]));
       const int p = core::kParent[j];
       if (p < 0) continue;
       const float len = glm::distance(src, pos[static_cast<size_t>(resolved[p].from)]);
@@ -103,8 +103,8 @@ TEST(CmuTest, StandardSkeletonReplaysTheSourceAndKeepsBoneLengths) {
   EXPECT_LT(worst_replay, 1e-3) << "metres between source and standard-skeleton joints";
   EXPECT_LT(worst_length, 1e-4) << "metres of bone-length change over the clip";
   // A person about 1.7 m tall: head above the feet by 1.4 to 1.9 m in the first frame.
-  const float height = clip.positions[core::kHead].y - std::min(clip.positions[core::kLeftFoot].y,
-                                                                 clip.positions[core::kRightFoot].y);
+  const auto first = clip.pose(0);
+  const float height = first[core::kHead].y - std::min(first[core::kLeftFoot].y, first[core::kRightFoot].y);
   EXPECT_GT(height, 1.4f);
   EXPECT_LT(height, 1.9f);
 }
@@ -114,14 +114,14 @@ TEST(CmuTest, WalkKeepsAFootNearTheFloor) {
   const StandardClip clip = build_standard_clip(read_cmu("07", "05"), {});
   float floor = INFINITY;
   for (int f = 0; f < clip.info.frame_count; ++f)
-    for (int j : {core::kLeftFoot, core::kRightFoot}) floor = std::min(floor, clip.positions[f * kJoints + j].y);
+    for (int j : {core::kLeftFoot, core::kRightFoot}) floor = std::min(floor, clip.pose(f)[j].y);
   // The ankle sits a few centimetres above the floor at y = 0.
   EXPECT_GT(floor, -0.05f);
   EXPECT_LT(floor, 0.15f);
   float worst = 0;
   for (int f = 0; f < clip.info.frame_count; ++f) {
-    const float low = std::min(clip.positions[f * kJoints + core::kLeftFoot].y,
-                               clip.positions[f * kJoints + core::kRightFoot].y);
+    const auto p = clip.pose(f);
+    const float low = std::min(p[core::kLeftFoot].y, p[core::kRightFoot].y);
     worst = std::max(worst, low - floor);
   }
   EXPECT_LT(worst, 0.12f) << "in some frame both feet are this far above the lowest foot position";
@@ -137,8 +137,8 @@ TEST(CmuTest, BvhAndAsfAmcOfTheSameTrialAgree) {
   for (int f = 0; f < amc.info.frame_count; ++f) {
     for (int b = 0; b < engine::kBones; ++b) {
       const int j = engine::kBoneJoint[b], p = engine::kBoneParent[b];
-      const glm::vec3 u = glm::normalize(amc.positions[f * kJoints + j] - amc.positions[f * kJoints + p]);
-      const glm::vec3 v = glm::normalize(bvh.positions[f * kJoints + j] - bvh.positions[f * kJoints + p]);
+      const glm::vec3 u = glm::normalize(amc.pose(f)[j] - amc.pose(f)[p]);
+      const glm::vec3 v = glm::normalize(bvh.pose(f)[j] - bvh.pose(f)[p]);
       worst[b] = std::max(worst[b], std::acos(std::clamp<double>(glm::dot(u, v), -1, 1)) * 180 / M_PI);
     }
   }
@@ -158,7 +158,8 @@ TEST(CmuTest, BvhAndAsfAmcOfTheSameTrialAgree) {
 std::vector<int> walk_extremes(const StandardClip& c) {
   std::vector<float> d(static_cast<size_t>(c.info.frame_count));
   for (int f = 0; f < c.info.frame_count; ++f) {
-    glm::vec3 v = c.positions[f * kJoints + core::kLeftFoot] - c.positions[f * kJoints + core::kRightFoot];
+    const auto p = c.pose(f);
+    const glm::vec3 v = p[core::kLeftFoot] - p[core::kRightFoot];
     d[static_cast<size_t>(f)] = std::hypot(v.x, v.z);
   }
   std::vector<int> out;
@@ -199,7 +200,8 @@ TEST(ResampleTest, TimeResamplingHonoursTheRate) {
   StandardClip clip;
   clip.info.fps = 120;
   clip.info.frame_count = 241;
-  clip.positions.assign(241 * kJoints, glm::vec3(0.0f));
+  clip.rotations.assign(241 * kJoints, glm::quat(1, 0, 0, 0));
+  clip.root_positions.assign(241, glm::vec3(0.0f));
   core::ResampleParams p;
   p.method = core::ResampleMethod::kTime;
   p.snapshot_rate = 10;

@@ -1,0 +1,76 @@
+// Indexer throughput: parsing plus forward kinematics, and whole-collection indexing,
+// in frames per second. Runs on ../shared/mocap when it is there, else on data/sample.
+
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <thread>
+
+#include "indexer/builder.h"
+#include "indexer/collection.h"
+#include "indexer/readers.h"
+
+namespace fs = std::filesystem;
+using namespace s2m;
+
+namespace {
+
+fs::path corpus() {
+  const fs::path shared = fs::path(S2M_SHARED_MOCAP);
+  std::error_code ec;
+  if (fs::is_directory(shared / "cmu", ec)) return shared;
+  std::fprintf(stderr, "note: %s is absent; benchmarking data/sample instead\n", shared.c_str());
+  return fs::path(S2M_SOURCE_DIR) / "data" / "sample";
+}
+
+std::vector<indexer::MotionFile> amc_files() {
+  indexer::IndexOptions opt;
+  std::vector<indexer::Rejected> rejected;
+  std::vector<indexer::MotionFile> out;
+  for (auto& f : indexer::find_motion_files({corpus()}, opt, rejected))
+    if (!f.skeleton.empty()) out.push_back(f);
+  return out;
+}
+
+// One thread: read each AMC (and its ASF), run the source skeleton's forward kinematics
+// on every frame.
+void BM_ParseAndForwardKinematics(benchmark::State& state) {
+  const auto files = amc_files();
+  int64_t frames = 0;
+  std::vector<glm::vec3> pos;
+  std::vector<glm::mat3> car;
+  for (auto _ : state) {
+    for (const auto& f : files) {
+      const indexer::RawSkeleton sk = indexer::read_asf(f.skeleton);
+      const indexer::RawClip clip = indexer::read_amc(f.motion, sk, f.skeleton.string(), 120);
+      for (int i = 0; i < clip.frame_count; ++i) indexer::raw_forward_kinematics(clip, i, pos, car);
+      benchmark::DoNotOptimize(pos.data());
+      frames += clip.frame_count;
+    }
+  }
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_ParseAndForwardKinematics)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The whole `index` pipeline (read, convert to the standard skeleton, resample,
+// assemble) over the corpus with N worker threads.
+void BM_IndexCollection(benchmark::State& state) {
+  indexer::IndexOptions opt;
+  opt.jobs = static_cast<int>(state.range(0));
+  std::vector<indexer::Rejected> rejected;
+  const auto files = indexer::find_motion_files({corpus()}, opt, rejected);
+  int64_t frames = 0, snapshots = 0;
+  for (auto _ : state) {
+    const indexer::IndexResult r = indexer::index_files(files, opt, {});
+    frames += r.frames_read;
+    snapshots = static_cast<int64_t>(r.database.snapshots.size());
+  }
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
+  state.counters["snapshots"] = static_cast<double>(snapshots);
+}
+BENCHMARK(BM_IndexCollection)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+
+BENCHMARK_MAIN();
