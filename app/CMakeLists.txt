@@ -1,2 +1,2 @@
 add_executable(sketch2mocap main.cc)
-target_link_libraries(sketch2mocap PRIVATE s2m_indexer CLI11::CLI11)
+target_link_libraries(sketch2mocap PRIVATE s2m_indexer s2m_engine CLI11::CLI11)

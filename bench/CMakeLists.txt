@@ -4,3 +4,8 @@ add_executable(s2m_bench_indexer indexer_bench.cc)
 target_link_libraries(s2m_bench_indexer PRIVATE s2m_indexer benchmark::benchmark)
 target_compile_definitions(s2m_bench_indexer PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
                                                      S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(s2m_bench_matcher matcher_bench.cc)
+target_link_libraries(s2m_bench_matcher PRIVATE s2m_indexer s2m_engine benchmark::benchmark)
+target_compile_definitions(s2m_bench_matcher PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
+                                                     S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

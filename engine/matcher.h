@@ -34,11 +34,14 @@ bool parse_cost(const std::string& name, Cost& out);
 // The adaptive camera search of Algorithm 3, extended to pitch. Iteration 0 tries five
 // yaws 72 degrees apart (0, 72, ..., 288) and five pitches evenly over
 // [pitch_min, pitch_max]: a 5 x 5 grid. Each later iteration tries a 5 x 5 grid centred
-// on the best camera so far with both spacings divided by 4 (yaw: 72, 18, 4.5, 1.125
-// degrees...), pitches clamped to the range. Four iterations end at a yaw spacing of
-// 1.125 degrees. Each of the four left/right labellings is searched on its own.
+// on the best camera so far with both spacings divided by `shrink`, pitches clamped to
+// the range. With shrink 3 the five new yaws span two thirds of the old spacing on
+// either side, more than the half that holds the optimum of a smooth cost, and five
+// iterations end at a yaw spacing of 72 / 81 = 0.89 degrees and a pitch spacing of
+// 0.2 degrees. Each of the four left/right labellings is searched on its own.
 struct CameraSearch {
-  int iterations = 4;
+  int iterations = 5;
+  float shrink = 3.0f;
   float pitch_min = -10.0f;  // degrees above the horizon
   float pitch_max = 55.0f;
 };

@@ -63,7 +63,7 @@ struct GridStep {
   float yaw_step, pitch_step;  // radians between neighbouring cameras
 };
 inline GridStep grid_step(const CameraSearch& s, int iteration) {
-  const float shrink = std::pow(0.25f, static_cast<float>(iteration));
+  const float shrink = std::pow(1.0f / s.shrink, static_cast<float>(iteration));
   const float pitch_span = (s.pitch_max - s.pitch_min) * static_cast<float>(M_PI / 180.0);
   return {static_cast<float>(2 * M_PI / 5) * shrink, pitch_span / 4 * shrink};
 }

@@ -1,0 +1,147 @@
+// Pose matching: the CPU backend against the literal reference on seeded databases,
+// the search finding the camera a sketch was drawn from, and the costs' basic promises.
+
+#include <gtest/gtest.h>
+
+#include "engine/cpu/cpu_matcher.h"
+#include "engine/eval.h"
+#include "engine/pose_math.h"
+#include "engine/reference_matcher.h"
+#include "tests/synthetic.h"
+
+namespace s2m::engine {
+namespace {
+
+// Same answer: the same ids in the same order, except that where the reference's
+// neighbouring scores are within `tie` the two may swap; scores within `tol`.
+void expect_same(const MatchResults& want, const MatchResults& got, float tol, float tie) {
+  ASSERT_EQ(want.size(), got.size());
+  for (size_t i = 0; i < want.size(); ++i) {
+    EXPECT_NEAR(want.score[i], got.score[i], tol) << "rank " << i;
+    if (want.snapshot[i] == got.snapshot[i]) continue;
+    const bool near_tie = (i > 0 && want.score[i - 1] - want.score[i] < tie) ||
+                          (i + 1 < want.size() && want.score[i] - want.score[i + 1] < tie);
+    EXPECT_TRUE(near_tie) << "rank " << i << ": reference " << want.snapshot[i] << " (" << want.score[i] << "), got "
+                          << got.snapshot[i] << " (" << got.score[i] << ")";
+  }
+}
+
+class BackendAgreementTest : public ::testing::TestWithParam<Cost> {};
+
+TEST_P(BackendAgreementTest, CpuMatchesReference) {
+  const uint32_t seed = 20261213;
+  SCOPED_TRACE("database seed " + std::to_string(seed));
+  const core::Database db = testing::make_synthetic_database(seed, 12, 40);
+  const auto ref = make_reference_matcher(db.snapshots, db.motion.clips.size());
+  const auto cpu = make_cpu_matcher(db.snapshots, db.motion.clips.size());
+  MatchOptions opt;
+  opt.cost = GetParam();
+  for (int q = 0; q < 6; ++q) {
+    const EvalQuery query = make_eval_query(db.snapshots, seed, q, 0.02, 0.04, 0.1);
+    for (bool per_clip : {true, false}) {
+      opt.per_clip = per_clip;
+      for (int k : {1, 7, 30, 600}) {
+        SCOPED_TRACE("query " + std::to_string(q) + " per_clip " + std::to_string(per_clip) + " k " + std::to_string(k));
+        const MatchResults want = ref->match(query.sketch, k, opt);
+        const MatchResults got = cpu->match(query.sketch, k, opt);
+        expect_same(want, got, 2e-5f, 1e-4f);
+        for (size_t i = 0; i < want.size(); ++i) {
+          EXPECT_EQ(want.snapshot[i] < 0, got.snapshot[i] < 0);
+          if (want.snapshot[i] != got.snapshot[i] || want.snapshot[i] < 0) continue;
+          if (i + 1 < want.size() && want.score[i] - want.score[i + 1] < 1e-4f) continue;
+          EXPECT_EQ(want.swapped[i], got.swapped[i]) << "rank " << i;
+        }
+      }
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Costs, BackendAgreementTest, ::testing::Values(Cost::kVector, Cost::kAngle),
+                         [](const auto& info) { return std::string(to_string(info.param)); });
+
+TEST(PoseMatchTest, FindsTheDrawnSnapshotAndCamera) {
+  const core::Database db = testing::make_synthetic_database(7, 20, 30);
+  const auto cpu = make_cpu_matcher(db.snapshots, db.motion.clips.size());
+  for (Cost cost : {Cost::kVector, Cost::kAngle}) {
+    MatchOptions opt;
+    opt.cost = cost;
+    opt.per_clip = false;
+    for (int q = 0; q < 10; ++q) {
+      const EvalQuery query = make_eval_query(db.snapshots, 7, q, 0.0, -1, 0.0);
+      const MatchResults r = cpu->match(query.sketch, 3, opt);
+      SCOPED_TRACE(std::string(to_string(cost)) + " query " + std::to_string(q));
+      EXPECT_EQ(r.snapshot[0], query.snapshot);
+      EXPECT_GT(r.score[0], 0.999f);
+      EXPECT_EQ(r.swapped[0], 0);
+      // The search ends within about a degree of the camera the sketch was drawn with.
+      float dy = std::abs(r.yaw[0] - yaw_degrees(query.yaw));
+      dy = std::min(dy, 360 - dy);
+      EXPECT_LT(dy, 1.5f);
+      EXPECT_NEAR(r.pitch[0], query.pitch * 180 / M_PI, 1.5);
+    }
+  }
+}
+
+TEST(PoseMatchTest, MirroredSketchIsFoundWithSwappedSides) {
+  const core::Database db = testing::make_synthetic_database(11, 5, 20);
+  const auto cpu = make_cpu_matcher(db.snapshots, db.motion.clips.size());
+  EvalQuery q = make_eval_query(db.snapshots, 11, 3, 0.0, -1, 0.0);
+  // Relabel the drawing: its left arm is the snapshot's right arm.
+  Sketch2D swapped = q.sketch;
+  for (int j = 0; j < core::kJoints; ++j) swapped.joints[j] = q.sketch.joints[relabel(j, 1)];
+  MatchOptions opt;
+  opt.per_clip = false;
+  const MatchResults r = cpu->match(swapped, 1, opt);
+  EXPECT_EQ(r.snapshot[0], q.snapshot);
+  EXPECT_EQ(r.swapped[0], 1);
+  EXPECT_GT(r.score[0], 0.999f);
+}
+
+TEST(PoseMatchTest, VectorCostIgnoresTheDrawingsScaleAndPosition) {
+  const core::Database db = testing::make_synthetic_database(5, 4, 10);
+  const auto cpu = make_cpu_matcher(db.snapshots, db.motion.clips.size());
+  const EvalQuery q = make_eval_query(db.snapshots, 5, 1, 0.01, -1, 0.0);
+  Sketch2D moved = q.sketch;
+  for (auto& p : moved.joints) p = p * 37.0f + glm::vec2(400, -300);
+  MatchOptions opt;
+  opt.per_clip = false;
+  const MatchResults a = cpu->match(q.sketch, 5, opt), b = cpu->match(moved, 5, opt);
+  EXPECT_EQ(a.snapshot, b.snapshot);
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a.score[i], b.score[i], 1e-5);
+}
+
+TEST(PoseMatchTest, PadsWithMinusOneAndRejectsAnEmptySketch) {
+  const core::Database db = testing::make_synthetic_database(3, 3, 4);
+  const auto cpu = make_cpu_matcher(db.snapshots, db.motion.clips.size());
+  const EvalQuery q = make_eval_query(db.snapshots, 3, 0, 0.0, -1, 0.0);
+  MatchOptions opt;
+  const MatchResults r = cpu->match(q.sketch, 5, opt);  // 3 clips
+  ASSERT_EQ(r.size(), 5u);
+  EXPECT_GE(r.snapshot[2], 0);
+  EXPECT_EQ(r.snapshot[3], -1);
+  EXPECT_EQ(r.snapshot[4], -1);
+  Sketch2D one_bone;
+  one_bone.present[core::kPelvis] = one_bone.present[core::kLeftHip] = true;
+  one_bone.joints[core::kLeftHip] = glm::vec2(1, 0);
+  EXPECT_THROW(cpu->match(one_bone, 5, opt), std::exception);
+}
+
+TEST(PoseMatchTest, FastAtan2IsAccurate) {
+  float worst = 0;
+  for (int i = 0; i <= 2000; ++i) {
+    const float a = static_cast<float>(i) / 2000 * static_cast<float>(M_PI);
+    const float y = std::abs(std::sin(a)), x = std::cos(a);
+    worst = std::max(worst, std::abs(atan2_nonneg(y, x) - std::atan2(y, x)));
+  }
+  EXPECT_LT(worst, 1e-6f);
+  EXPECT_FLOAT_EQ(atan2_nonneg(0, -1), static_cast<float>(M_PI));
+}
+
+TEST(EvalTest, PoseErrorIsZeroForTheSamePoseAndBlindToLabelling) {
+  const core::Database db = testing::make_synthetic_database(9, 3, 10);
+  EXPECT_NEAR(pose_error(db.snapshots, 4, 4), 0.0, 0.05);
+  EXPECT_GT(pose_error(db.snapshots, 0, 25), 5.0);
+}
+
+}  // namespace
+}  // namespace s2m::engine
