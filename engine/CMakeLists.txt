@@ -6,9 +6,16 @@ add_library(s2m_engine
   backends.cc
   eval.cc
   cpu/cpu_matcher.cc
+  cpu/kernel_generic.cc
+  cpu/kernel_avx2.cc
 )
 target_link_libraries(s2m_engine PUBLIC s2m_core Threads::Threads)
-# The hot loops divide and take square roots across lanes; errno would stop them vectorising.
-target_compile_options(s2m_engine PRIVATE -O3 -fno-math-errno)
+# The hot loops divide and take square roots across lanes under a select; errno and
+# floating-point traps would stop them vectorising.
+target_compile_options(s2m_engine PRIVATE -O3 -fno-math-errno -fno-trapping-math)
+# One copy of the matching kernel for AVX2 + FMA, picked at run time (cpu/kernel.h).
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|i.86")
+  set_source_files_properties(cpu/kernel_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+endif()
 # The Vulkan backend (engine/vulkan) is the only code that includes Vulkan headers.
 include(vulkan/vulkan.cmake)

@@ -1,0 +1,49 @@
+#pragma once
+// The CPU backend's inner loop, compiled twice (kernel_avx2.cc with -mavx2 -mfma,
+// kernel_generic.cc without) and chosen at run time, so one binary runs everywhere and
+// vectorises as wide as the processor allows.
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "engine/pose_math.h"
+
+namespace s2m::engine::cpu {
+
+inline constexpr int kLanes = 16;  // snapshots per block
+
+// Bone vectors of kLanes snapshots, [bone][lane], metres.
+struct Block {
+  float x[kBones][kLanes], y[kBones][kLanes], z[kBones][kLanes];
+};
+
+// One iteration of the camera search, with the trigonometry of its grid precomputed.
+struct GridTrig {
+  float dyaw[5], cdy[5], sdy[5];        // iterations >= 1: offsets from the centre and their cos/sin
+  float dpitch[5], cdp[5], sdp[5];
+  float yaw0[5], cy0[5], sy0[5];         // iteration 0: absolute cameras
+  float pitch0[5], cp0[5], sp0[5];
+  float lo, hi, clo, slo, chi, shi;      // pitch range and the trigonometry of its ends
+};
+GridTrig grid_trig(const CameraSearch& s, int iteration);
+
+// The best camera of one block: per lane, over the four labellings.
+struct BlockResult {
+  float score[kLanes], yaw[kLanes], pitch[kLanes];
+  uint8_t combo[kLanes];
+};
+
+using ScoreBlocks = void (*)(const Block* blocks, size_t count, const PreparedSketch& sketch,
+                             const std::vector<GridTrig>& grids, BlockResult* out);
+
+void score_blocks_avx2(const Block*, size_t, const PreparedSketch&, const std::vector<GridTrig>&, BlockResult*);
+void score_blocks_generic(const Block*, size_t, const PreparedSketch&, const std::vector<GridTrig>&, BlockResult*);
+
+// The kernel's atan2 for y >= 0 (|error| < 1e-6 rad), exposed for tests.
+float atan2_nonneg(float y, float x);
+
+// The widest kernel this processor runs, and its name ("avx2" or "generic").
+ScoreBlocks best_kernel(const char** name = nullptr);
+
+}  // namespace s2m::engine::cpu

@@ -1,0 +1,210 @@
+// The body of the CPU kernel; included by kernel_avx2.cc and kernel_generic.cc with
+// S2M_KERNEL_NAME set. Loops run over the kLanes snapshots of a block, which is what
+// the compiler vectorises.
+//
+// Camera search, the same as the reference (Algorithm 3 on a 5 x 5 yaw/pitch grid per
+// iteration), organised for speed: yaw outer, pitch inner, so the yaw-dependent terms
+// are computed once per yaw; grid angles come from angle addition, not trigonometry;
+// the best camera is kept as a grid index and turned back into angles once per
+// iteration.
+//
+// Default cost (kVector) in closed form. With A = sum w dx R, B = sum w dy R and
+// M = sum w R R^T over the block's 3D bone vectors R, a camera ex = (cy, 0, sy),
+// ey = sp (sy, 0, -cy) + cp (0, 1, 0) gives
+//   N = ex.A + ey.B = (cy Ax + sy Az) + sp (sy Bx - cy Bz) + cp By
+//   D = ex^T M ex + ey^T M ey = E + sp^2 (T - E) + 2 sp cp (sy Mxy - cy Myz) + cp^2 Myy
+// with E = ex^T M ex and T = Mxx + Mzz, and the score N / sqrt(D) equals the
+// reference's cosine between drawn and projected bone vectors.
+
+namespace s2m::engine::cpu {
+
+namespace {
+
+using Lanes = float[kLanes];
+
+// Per-lane trigonometry of the five pitches of an iteration.
+struct PitchRow {
+  Lanes pitch[5], cp[5], sp[5];
+};
+
+// Per-lane yaws of an iteration.
+struct YawRow {
+  Lanes yaw[5], cy[5], sy[5];
+};
+
+inline void build_rows(const GridTrig& g, bool first, const Lanes& cyaw, const Lanes& ccy, const Lanes& csy,
+                       const Lanes& cpitch, const Lanes& ccp, const Lanes& csp, YawRow& yr, PitchRow& pr) {
+  for (int i = 0; i < 5; ++i) {
+    if (first) {
+      for (int l = 0; l < kLanes; ++l) {
+        yr.yaw[i][l] = g.yaw0[i], yr.cy[i][l] = g.cy0[i], yr.sy[i][l] = g.sy0[i];
+        pr.pitch[i][l] = g.pitch0[i], pr.cp[i][l] = g.cp0[i], pr.sp[i][l] = g.sp0[i];
+      }
+      continue;
+    }
+    for (int l = 0; l < kLanes; ++l) {
+      yr.yaw[i][l] = cyaw[l] + g.dyaw[i];
+      yr.cy[i][l] = ccy[l] * g.cdy[i] - csy[l] * g.sdy[i];
+      yr.sy[i][l] = csy[l] * g.cdy[i] + ccy[l] * g.sdy[i];
+      const float p = cpitch[l] + g.dpitch[i];
+      const float c = ccp[l] * g.cdp[i] - csp[l] * g.sdp[i];
+      const float s = csp[l] * g.cdp[i] + ccp[l] * g.sdp[i];
+      pr.pitch[i][l] = p < g.lo ? g.lo : (p > g.hi ? g.hi : p);
+      pr.cp[i][l] = p < g.lo ? g.clo : (p > g.hi ? g.chi : c);
+      pr.sp[i][l] = p < g.lo ? g.slo : (p > g.hi ? g.shi : s);
+    }
+  }
+}
+
+// Runs the whole search for one labelling; `eval(yr, pr, i, j, out)` scores camera (i, j).
+template <typename Eval>
+inline void search(const std::vector<GridTrig>& grids, Lanes& best, Lanes& best_yaw, Lanes& best_pitch,
+                   const Eval& eval) {
+  Lanes cyaw, ccy, csy, cpitch, ccp, csp, score;
+  int index[kLanes];
+  YawRow yr;
+  PitchRow pr;
+  for (int l = 0; l < kLanes; ++l) best[l] = -INFINITY;
+  for (size_t it = 0; it < grids.size(); ++it) {
+    build_rows(grids[it], it == 0, cyaw, ccy, csy, cpitch, ccp, csp, yr, pr);
+    for (int l = 0; l < kLanes; ++l) index[l] = -1;
+    for (int i = 0; i < 5; ++i) {
+      for (int j = 0; j < 5; ++j) {
+        eval(yr, pr, i, j, score);
+        const int ij = i * 5 + j;
+        for (int l = 0; l < kLanes; ++l) {
+          const bool better = score[l] > best[l];  // strictly: ties keep the earlier camera
+          best[l] = better ? score[l] : best[l];
+          index[l] = better ? ij : index[l];
+        }
+      }
+    }
+    // The new centre: this iteration's best camera, or the old centre if none beat it.
+    for (int l = 0; l < kLanes; ++l) {
+      if (index[l] < 0) continue;
+      const int i = index[l] / 5, j = index[l] % 5;
+      cyaw[l] = yr.yaw[i][l], ccy[l] = yr.cy[i][l], csy[l] = yr.sy[i][l];
+      cpitch[l] = pr.pitch[j][l], ccp[l] = pr.cp[j][l], csp[l] = pr.sp[j][l];
+    }
+  }
+  for (int l = 0; l < kLanes; ++l) best_yaw[l] = cyaw[l], best_pitch[l] = cpitch[l];
+}
+
+void vector_cost(const Block& blk, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids, Lanes& best,
+                 Lanes& yaw, Lanes& pitch) {
+  Lanes ax = {}, az = {}, bx = {}, by = {}, bz = {}, ay = {};
+  Lanes mxx = {}, mxy = {}, mxz = {}, myy = {}, myz = {}, mzz = {};
+  for (int b = 0; b < kBones; ++b) {
+    const float w = p.weight[combo][b];
+    if (w <= 0) continue;
+    const float dx = w * p.dir[combo][b].x, dy = w * p.dir[combo][b].y;
+    for (int l = 0; l < kLanes; ++l) {
+      const float x = blk.x[b][l], y = blk.y[b][l], z = blk.z[b][l];
+      ax[l] += dx * x, ay[l] += dx * y, az[l] += dx * z;
+      bx[l] += dy * x, by[l] += dy * y, bz[l] += dy * z;
+      mxx[l] += w * x * x, mxy[l] += w * x * y, mxz[l] += w * x * z;
+      myy[l] += w * y * y, myz[l] += w * y * z, mzz[l] += w * z * z;
+    }
+  }
+  (void)ay;
+  // Yaw terms, refreshed at the first pitch of each yaw.
+  Lanes na, nb, e, q;
+  search(grids, best, yaw, pitch, [&](const YawRow& yr, const PitchRow& pr, int i, int j, Lanes& out) {
+    if (j == 0) {
+      for (int l = 0; l < kLanes; ++l) {
+        const float cy = yr.cy[i][l], sy = yr.sy[i][l];
+        na[l] = cy * ax[l] + sy * az[l];
+        nb[l] = sy * bx[l] - cy * bz[l];
+        e[l] = cy * cy * mxx[l] + 2 * cy * sy * mxz[l] + sy * sy * mzz[l];
+        q[l] = sy * mxy[l] - cy * myz[l];
+      }
+    }
+    for (int l = 0; l < kLanes; ++l) {
+      const float cp = pr.cp[j][l], sp = pr.sp[j][l];
+      const float n = na[l] + sp * nb[l] + cp * by[l];
+      const float d = e[l] + sp * sp * (mxx[l] + mzz[l] - e[l]) + 2 * sp * cp * q[l] + cp * cp * myy[l];
+      // Branch-free so it vectorises; d is 0 only when every bone projects to nothing,
+      // and then n is 0 too.
+      const float score = n / std::sqrt(d < 1e-30f ? 1e-30f : d);
+      out[l] = n > 0 ? score : 0.0f;
+    }
+  });
+}
+
+// A fast atan2 for y >= 0 (Abramowitz and Stegun 4.4.49, |error| <= 2e-8 on [0, 1]).
+inline float atan2_nonneg_k(float y, float x) {
+  const float ax = std::abs(x);
+  const bool steep = y > ax;
+  // min / max without a branch around the division, so that it vectorises.
+  const float lo = ax < y ? ax : y, hi = ax < y ? y : ax;
+  const float a = lo / (hi < 1e-30f ? 1e-30f : hi);
+  const float s = a * a;
+  float r = 0.0028662257f;
+  r = r * s - 0.0161657367f;
+  r = r * s + 0.0429096138f;
+  r = r * s - 0.0752896400f;
+  r = r * s + 0.1065626393f;
+  r = r * s - 0.1420889944f;
+  r = r * s + 0.1999355085f;
+  r = r * s - 0.3333314528f;
+  r = a + a * s * r;
+  r = steep ? static_cast<float>(M_PI / 2) - r : r;
+  return x < 0 ? static_cast<float>(M_PI) - r : r;
+}
+
+// Equation 3.2: per camera, every bone is projected and its angle to the drawn bone taken.
+void angle_cost(const Block& blk, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids, Lanes& best,
+                Lanes& yaw, Lanes& pitch) {
+  const float inv = 1.0f / (p.weight_sum[combo] * static_cast<float>(M_PI));
+  // Screen x and the horizontal part of screen y of every bone, refreshed per yaw.
+  float rx[kBones][kLanes], h[kBones][kLanes];
+  search(grids, best, yaw, pitch, [&](const YawRow& yr, const PitchRow& pr, int i, int j, Lanes& out) {
+    if (j == 0) {
+      for (int b = 0; b < kBones; ++b) {
+        if (p.weight[combo][b] <= 0) continue;
+        for (int l = 0; l < kLanes; ++l) {
+          const float cy = yr.cy[i][l], sy = yr.sy[i][l];
+          rx[b][l] = cy * blk.x[b][l] + sy * blk.z[b][l];
+          h[b][l] = sy * blk.x[b][l] - cy * blk.z[b][l];
+        }
+      }
+    }
+    Lanes cost = {};
+    for (int b = 0; b < kBones; ++b) {
+      const float w = p.weight[combo][b];
+      if (w <= 0) continue;
+      const float vx = p.dir[combo][b].x, vy = p.dir[combo][b].y;
+      for (int l = 0; l < kLanes; ++l) {
+        const float ry = pr.sp[j][l] * h[b][l] + pr.cp[j][l] * blk.y[b][l];
+        const float cross = vx * ry - vy * rx[b][l], dot = vx * rx[b][l] + vy * ry;
+        const float angle =
+            (cross == 0 && dot == 0) ? static_cast<float>(M_PI / 2) : atan2_nonneg_k(std::abs(cross), dot);
+        cost[l] += w * angle;
+      }
+    }
+    for (int l = 0; l < kLanes; ++l) out[l] = 1.0f - cost[l] * inv;
+  });
+}
+
+}  // namespace
+
+void S2M_KERNEL_NAME(const Block* blocks, size_t count, const PreparedSketch& sketch,
+                     const std::vector<GridTrig>& grids, BlockResult* out) {
+  Lanes best, yaw, pitch;
+  for (size_t k = 0; k < count; ++k) {
+    BlockResult& r = out[k];
+    for (int l = 0; l < kLanes; ++l) r.score[l] = -INFINITY, r.combo[l] = 0;
+    for (int combo = 0; combo < 4; ++combo) {
+      if (sketch.cost == Cost::kVector) vector_cost(blocks[k], sketch, combo, grids, best, yaw, pitch);
+      else angle_cost(blocks[k], sketch, combo, grids, best, yaw, pitch);
+      for (int l = 0; l < kLanes; ++l) {
+        if (best[l] > r.score[l]) {
+          r.score[l] = best[l], r.yaw[l] = yaw[l], r.pitch[l] = pitch[l];
+          r.combo[l] = static_cast<uint8_t>(combo);
+        }
+      }
+    }
+  }
+}
+
+}  // namespace s2m::engine::cpu
