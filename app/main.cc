@@ -184,6 +184,7 @@ struct EngineArgs {
   std::string backend = "auto";
   std::string cost = "vector";
   int iterations = 5;
+  float shrink = 3.0f;
   std::vector<float> pitch_range = {-10.0f, 55.0f};
 };
 
@@ -204,6 +205,9 @@ void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost) {
                   "(5: yaw to 0.9 degrees)")
       ->check(CLI::Range(1, 12))
       ->capture_default_str();
+  cmd->add_option("--shrink", e.shrink, "How much finer each camera-search iteration's grid is than the last")
+      ->check(CLI::Range(1.5, 5.0))
+      ->capture_default_str();
   cmd->add_option("--pitch-range", e.pitch_range, "Camera pitches searched, degrees above the horizon: MIN,MAX")
       ->delimiter(',')
       ->expected(2)
@@ -213,6 +217,7 @@ void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost) {
 engine::CameraSearch camera_search(const EngineArgs& e) {
   engine::CameraSearch s;
   s.iterations = e.iterations;
+  s.shrink = e.shrink;
   s.pitch_min = e.pitch_range.at(0);
   s.pitch_max = e.pitch_range.at(1);
   if (!(s.pitch_min < s.pitch_max) || s.pitch_min < -89 || s.pitch_max > 89)
