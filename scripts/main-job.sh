@@ -9,3 +9,5 @@ out=build/out
 mkdir -p "$out"
 "$app" index data/sample -o "$out/sample.s2m"
 "$app" info "$out/sample.s2m" --clips
+# A sketched walking pose against the sample: the walk clip should come first.
+"$app" query "$out/sample.s2m" data/sketches/walk.json --top 5

@@ -39,9 +39,11 @@ void write_text(const std::filesystem::path& path, const std::string& text) {
   if (!out) throw std::runtime_error("cannot write " + path.string());
 }
 
-CommandResult run_app(const std::string& args) {
+CommandResult run_app(const std::string& args) { return run_app_env("", args); }
+
+CommandResult run_app_env(const std::string& env, const std::string& args) {
   CommandResult r;
-  const std::string cmd = std::string("'") + S2M_APP + "' " + args + " 2>&1";
+  const std::string cmd = env + "'" + S2M_APP + "' " + args + " 2>&1";
   FILE* pipe = ::popen(cmd.c_str(), "r");
   if (!pipe) return r;
   std::array<char, 4096> buf;

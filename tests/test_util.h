@@ -36,6 +36,8 @@ struct CommandResult {
 };
 // Runs the sketch2mocap binary with the given arguments (a shell-quoted string).
 CommandResult run_app(const std::string& args);
+// The same with environment assignments ("NAME=value ...") in front.
+CommandResult run_app_env(const std::string& env, const std::string& args);
 
 }  // namespace s2m::testing
 
