@@ -1,0 +1,20 @@
+#pragma once
+// The subcommands of `sketch2mocap`. Each add_* function registers its subcommands on
+// the app and the function that runs one when it was chosen; main() parses, runs and
+// turns bad input into "error: file:line: message" with exit code 1.
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <vector>
+
+namespace s2m::app {
+
+struct Command {
+  CLI::App* cli;
+  std::function<int()> run;
+};
+
+void add_index_commands(CLI::App& app, std::vector<Command>& out);   // index, info
+void add_engine_commands(CLI::App& app, std::vector<Command>& out);  // query, eval
+
+}  // namespace s2m::app

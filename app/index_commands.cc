@@ -1,0 +1,239 @@
+// `index` and `info`: building a database and summarising one.
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "app/commands.h"
+#include "core/database.h"
+#include "indexer/collection.h"
+#include "indexer/name_map.h"
+
+namespace fs = std::filesystem;
+
+namespace s2m::app {
+
+namespace {
+
+
+struct IndexArgs {
+  std::vector<std::string> paths;
+  std::string output;
+  std::string resample = "angle";
+  double snapshot_rate = 30.0;
+  double angle_threshold = 30.0;
+  double time_threshold = 0.5;
+  double fps = 120.0;
+  std::string map;
+  std::string bvh_units = "auto";
+  std::string skeleton;
+  std::string descriptions;
+  int jobs = 0;
+  bool strict = false;
+  bool quiet = false;
+};
+
+void print_progress(const indexer::Progress& p, std::chrono::steady_clock::time_point start) {
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const int width = 30;
+  const int filled = p.files_total ? width * p.files_done / p.files_total : width;
+  std::string bar(static_cast<size_t>(filled), '#');
+  bar.resize(width, '.');
+  std::fprintf(stderr, "\r[%s] %d/%d files  %.0f files/s  %.0f frames/s ", bar.c_str(), p.files_done, p.files_total,
+               secs > 0 ? p.files_done / secs : 0.0, secs > 0 ? p.frames_done / secs : 0.0);
+  std::fflush(stderr);
+}
+
+int run_index(const IndexArgs& a) {
+  indexer::IndexOptions opt;
+  opt.resample.method = a.resample == "time" ? core::ResampleMethod::kTime : core::ResampleMethod::kAngle;
+  opt.resample.snapshot_rate = a.snapshot_rate;
+  opt.resample.angle_threshold = a.angle_threshold;
+  opt.resample.time_threshold = a.time_threshold;
+  opt.amc_fps = a.fps;
+  opt.jobs = a.jobs;
+  opt.skeleton = a.skeleton;
+  static const std::map<std::string, indexer::BvhUnits> units = {
+      {"auto", indexer::BvhUnits::kAuto},        {"m", indexer::BvhUnits::kMetres},
+      {"cm", indexer::BvhUnits::kCentimetres},   {"mm", indexer::BvhUnits::kMillimetres},
+      {"inch", indexer::BvhUnits::kInches},      {"cmu", indexer::BvhUnits::kCmu}};
+  opt.build.bvh_units = units.at(a.bvh_units);
+  indexer::NameMap user_map;
+  if (!a.map.empty()) {
+    user_map = indexer::read_name_map(a.map);
+    opt.build.user_map = &user_map;
+  }
+  std::vector<fs::path> paths(a.paths.begin(), a.paths.end());
+  if (!a.descriptions.empty()) opt.descriptions = indexer::read_descriptions(a.descriptions);
+  // A collection folder may describe its clips itself.
+  for (const fs::path& p : paths)
+    for (const char* name : {"descriptions.txt", "cmu-mocap-index.txt"})
+      if (std::error_code ec; fs::is_regular_file(p / name, ec))
+        for (auto& [k, v] : indexer::read_descriptions(p / name)) opt.descriptions.emplace(k, v);
+
+  std::vector<indexer::Rejected> rejected;
+  const std::vector<indexer::MotionFile> files = indexer::find_motion_files(paths, opt, rejected);
+  const bool tty = !a.quiet && ::isatty(STDERR_FILENO);
+  const auto start = std::chrono::steady_clock::now();
+  auto last = start - std::chrono::seconds(1);
+  indexer::IndexResult r = indexer::index_files(files, opt, [&](const indexer::Progress& p) {
+    const auto now = std::chrono::steady_clock::now();
+    if (tty && (now - last > std::chrono::milliseconds(100) || p.files_done == p.files_total)) {
+      print_progress(p, start);
+      last = now;
+    }
+  });
+  if (tty) std::fprintf(stderr, "\n");
+  rejected.insert(rejected.end(), r.rejected.begin(), r.rejected.end());
+  for (const indexer::Rejected& x : rejected) std::fprintf(stderr, "rejected %s\n", x.reason.c_str());
+
+  const size_t clips = r.database.motion.clips.size();
+  std::printf("indexed %zu clips, %lld frames, %zu snapshots in %.2f s (%.0f frames/s, %d jobs); rejected %zu files\n",
+              clips, static_cast<long long>(r.frames_read), r.database.snapshots.size(), r.seconds,
+              r.seconds > 0 ? r.frames_read / r.seconds : 0.0,
+              a.jobs > 0 ? a.jobs : static_cast<int>(std::thread::hardware_concurrency()), rejected.size());
+  if (clips == 0) {
+    std::fprintf(stderr, "error: nothing could be indexed; no database written\n");
+    return 1;
+  }
+  if (a.strict && !rejected.empty()) {
+    std::fprintf(stderr, "error: --strict: %zu files were rejected; no database written\n", rejected.size());
+    return 1;
+  }
+  core::write_database(r.database, a.output);
+  std::printf("wrote %s\n", a.output.c_str());
+  return 0;
+}
+
+
+int run_info(const std::string& path, bool json, bool clips_table) {
+  const core::Database db = core::read_database(path);
+  const auto sizes = core::section_sizes(db);
+  uint64_t snapshot_bytes = 0;
+  for (const auto& s : sizes)
+    if (s.tag == "SPOS" || s.tag == "SIDX") snapshot_bytes += s.bytes;
+  std::error_code ec;
+  const uint64_t file_bytes = fs::file_size(path, ec);
+  double duration = 0;
+  for (const core::ClipInfo& c : db.motion.clips) duration += c.frame_count / c.fps;
+  const size_t n = db.snapshots.size();
+  if (json) {
+    nlohmann::json j;
+    j["file"] = path;
+    j["generator"] = db.generator;
+    j["version"] = core::kDatabaseVersion;
+    j["bytes"] = file_bytes;
+    j["clip_count"] = db.motion.clips.size();
+    j["frame_count"] = db.motion.total_frames();
+    j["snapshot_count"] = n;
+    j["duration_s"] = duration;
+    j["snapshot_bytes"] = snapshot_bytes;
+    j["bytes_per_snapshot"] = n ? static_cast<double>(snapshot_bytes) / n : 0.0;
+    j["resample"] = {{"method", core::to_string(db.params.method)},
+                     {"snapshot_rate", db.params.snapshot_rate},
+                     {"angle_threshold", db.params.angle_threshold},
+                     {"time_threshold", db.params.time_threshold}};
+    for (const auto& s : sizes) j["sections"][s.tag] = s.bytes;
+    j["clips"] = nlohmann::json::array();
+    for (const core::ClipInfo& c : db.motion.clips)
+      j["clips"].push_back({{"name", c.name},
+                            {"source", c.source},
+                            {"description", c.description},
+                            {"fps", c.fps},
+                            {"frames", c.frame_count},
+                            {"duration_s", c.frame_count / c.fps},
+                            {"snapshots", c.snapshot_count}});
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  std::printf("%s (%s, format version %u)\n", path.c_str(), db.generator.c_str(), core::kDatabaseVersion);
+  std::printf("  clips       %zu\n", db.motion.clips.size());
+  std::printf("  frames      %lld\n", static_cast<long long>(db.motion.total_frames()));
+  std::printf("  duration    %.1f s (%.1f min)\n", duration, duration / 60);
+  std::printf("  snapshots   %zu (%.2f per second of motion)\n", n, duration > 0 ? n / duration : 0.0);
+  std::printf("  resampling  %s, %g candidates/s", core::to_string(db.params.method), db.params.snapshot_rate);
+  if (db.params.method == core::ResampleMethod::kAngle)
+    std::printf(", angle threshold %g deg, time threshold %g s", db.params.angle_threshold, db.params.time_threshold);
+  std::printf("\n  size        %.2f MB on disk; snapshots %.2f MB (%.0f bytes each)\n", file_bytes / 1e6,
+              snapshot_bytes / 1e6, n ? static_cast<double>(snapshot_bytes) / n : 0.0);
+  std::printf("  sections   ");
+  for (const auto& s : sizes) std::printf(" %s %.2f MB", s.tag.c_str(), s.bytes / 1e6);
+  std::printf("\n");
+  if (clips_table) {
+    std::printf("\n  %-16s %8s %6s %9s %9s  %s\n", "clip", "frames", "fps", "seconds", "snapshots", "description");
+    for (const core::ClipInfo& c : db.motion.clips)
+      std::printf("  %-16s %8d %6g %9.2f %9d  %s\n", c.name.c_str(), c.frame_count, c.fps, c.frame_count / c.fps,
+                  c.snapshot_count, c.description.c_str());
+  }
+  return 0;
+}
+
+}  // namespace
+
+void add_index_commands(CLI::App& app, std::vector<Command>& out) {
+  auto ia_ptr = std::make_shared<IndexArgs>();
+  IndexArgs& ia = *ia_ptr;
+  CLI::App* index = app.add_subcommand(
+      "index", "Read ASF/AMC and BVH files into one database (motion sequences and snapshots)");
+  index->add_option("paths", ia.paths, "Motion files (.amc, .bvh) and folders, searched recursively")->required();
+  index->add_option("-o,--output", ia.output, "Database file to write")->required();
+  index->add_option("--resample", ia.resample, "Snapshot resampling: time (Algorithm 1) or angle (Algorithm 2)")
+      ->check(CLI::IsMember({"time", "angle"}))
+      ->capture_default_str();
+  index->add_option("--snapshot-rate", ia.snapshot_rate,
+                    "Poses per second: snapshots for --resample time, candidates for angle")
+      ->check(CLI::Range(0.1, 1000.0))
+      ->capture_default_str();
+  index->add_option("--angle-threshold", ia.angle_threshold,
+                    "Degrees any weighted bone must turn before a new pose is kept (angle)")
+      ->check(CLI::Range(0.1, 180.0))
+      ->capture_default_str();
+  index->add_option("--time-threshold", ia.time_threshold,
+                    "Seconds after which a pose that moved at least a sixth of the angle threshold is kept (angle)")
+      ->check(CLI::Range(0.0, 3600.0))
+      ->capture_default_str();
+  index->add_option("--fps", ia.fps, "Frame rate of AMC files, which do not state it (CMU: 120)")
+      ->check(CLI::Range(1.0, 10000.0))
+      ->capture_default_str();
+  index->add_option("--map", ia.map,
+                    "JSON name map from standard joints to your skeleton's names (default: the builtin maps "
+                    "cmu-asf, cmu-bvh-cgspeed, cmu-bvh-3dsmax, mixamo, chosen by the names found)")
+      ->check(CLI::ExistingFile);
+  index->add_option("--bvh-units", ia.bvh_units,
+                    "Length unit of BVH files: auto (CMU unit for CMU conversions, else guessed from the "
+                    "figure's height), m, cm, mm, inch, cmu")
+      ->check(CLI::IsMember({"auto", "m", "cm", "mm", "inch", "cmu"}))
+      ->capture_default_str();
+  index->add_option("--skeleton", ia.skeleton, "ASF skeleton for AMC files whose folder has none to pair with")
+      ->check(CLI::ExistingFile);
+  index->add_option("--descriptions", ia.descriptions,
+                    "Text file of \"<clip> <description>\" lines (a folder's descriptions.txt or "
+                    "cmu-mocap-index.txt is read by itself)")
+      ->check(CLI::ExistingFile);
+  index->add_option("-j,--jobs", ia.jobs, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  index->add_flag("--strict", ia.strict, "Fail, writing nothing, when any file is rejected");
+  index->add_flag("-q,--quiet", ia.quiet, "No progress bar");
+
+  out.push_back({index, [ia_ptr] { return run_index(*ia_ptr); }});
+  struct InfoArgs {
+    std::string path;
+    bool json = false, clips = false;
+  };
+  auto info_args = std::make_shared<InfoArgs>();
+  std::string& info_path = info_args->path;
+  bool& info_json = info_args->json;
+  bool& info_clips = info_args->clips;
+  CLI::App* info = app.add_subcommand("info", "Summarise a database: clips, frames, snapshots, sizes, parameters");
+  info->add_option("database", info_path, "Database file written by `index`")->required();
+  info->add_flag("--json", info_json, "Print the same as JSON, with every clip");
+  info->add_flag("--clips", info_clips, "Also list every clip");
+
+  out.push_back({info, [info_args] { return run_info(info_args->path, info_args->json, info_args->clips); }});
+}
+
+}  // namespace s2m::app
