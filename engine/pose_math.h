@@ -27,6 +27,10 @@ inline constexpr std::array<int, kBones> kBoneParent = {
     core::kLowerNeck,    core::kUpperNeck,     core::kCollar,     core::kCollar,     core::kLeftShoulder,
     core::kRightShoulder, core::kLeftElbow,    core::kRightElbow};
 
+// For each bone, the bone that ends at its parent joint, or -1 when its parent is the
+// pelvis: chaining bone vectors in index order gives every joint relative to the pelvis.
+inline constexpr std::array<int, kBones> kBoneParentBone = {-1, -1, -1, 2, 3, 0, 1, 5, 6, 4, 9, 10, 4, 4, 12, 13, 14, 15};
+
 // Joint relabelling of a sketch for labelling `combo` (bit 0: arms swapped, bit 1: legs).
 int relabel(int joint, int combo);
 
@@ -40,10 +44,15 @@ inline Camera camera_axes(float yaw, float pitch) {
   return {glm::vec3(cy, 0.0f, sy), glm::vec3(sp * sy, cp, -sp * cy)};
 }
 
-// The sketch ready for comparison, for each of the four labellings:
-//   dir[c][b]: the drawn bone vector, for kVector divided by the drawing's weighted size
-//              sqrt(sum w |v|^2), for kAngle a unit vector;
-//   weight[c][b]: the bone's Table 4.1 weight, 0 when the bone was not drawn.
+// The sketch ready for comparison, for each of the four labellings c:
+//   kAngle:  dir[c][b] is the drawn bone b as a unit vector, weight[c][b] its Table 4.1
+//            weight (0 when not drawn), weight_sum[c] the sum of the weights.
+//   kVector: dir[c][b] is the drawn joint at the end of bone b, relative to the centroid
+//            of the drawn points (the pelvis and those joints), the whole set scaled to
+//            unit size: sum w |p|^2 = 1 with the pelvis's own term included;
+//            weight[c][b] is 1 when that joint was drawn, 0 when not; weight_sum[c] counts
+//            the drawn points, pelvis included (it is required). The pelvis's centred
+//            position is -sum_b weight dir, since the weighted centred points sum to 0.
 struct PreparedSketch {
   Cost cost;
   std::array<std::array<glm::vec2, kBones>, 4> dir{};
@@ -51,10 +60,12 @@ struct PreparedSketch {
   std::array<float, 4> weight_sum{};
 };
 
-// Throws core::InputError when fewer than two weighted bones were drawn.
+// Throws core::InputError when too little was drawn to compare (fewer than two weighted
+// bones for kAngle; no pelvis, or fewer than three points, for kVector).
 PreparedSketch prepare_sketch(const Sketch2D& sketch, Cost cost);
 
-// Score of projected bone vectors r[b] (screen units) for labelling `combo`.
+// Score of projected bone vectors r[b] (screen units) for labelling `combo`; the points
+// of kVector are rebuilt from the bones with kBoneParentBone.
 float score_projected(const PreparedSketch& p, int combo, const std::array<glm::vec2, kBones>& r);
 
 // The search grid: camera (i, j), i, j in 0..4, of an iteration centred on (yaw, pitch)

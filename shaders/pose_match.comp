@@ -23,9 +23,12 @@ const float kHalfPi = 1.57079632679490;
 // This snapshot's bone vectors, metres, world axes.
 float g_x[kBones], g_y[kBones], g_z[kBones];
 
-// kVector in closed form (kernel_impl.inc): with A = sum w dx R, B = sum w dy R and
-// M = sum w R R^T over the bones R, the camera ex = (cy, 0, sy), ey = sp (sy, 0, -cy) +
-// cp (0, 1, 0) scores N / sqrt(D) with
+// kVector in closed form (kernel_impl.inc): over the snapshot's joints P_b relative to
+// the pelvis (g_x.. after chain_points()), with drawn centred points f_b and weights
+// w_b, W = 1 + sum w_b points (the pelvis counts) and c = sum w_b P_b / W,
+//   A = sum w_b f_bx P_b, B = sum w_b f_by P_b, M = sum w_b P_b P_b^T - W c c^T,
+// and the camera ex = (cy, 0, sy), ey = sp (sy, 0, -cy) + cp (0, 1, 0) scores
+// N / sqrt(D) with
 //   N = (cy Ax + sy Az) + sp (sy Bx - cy Bz) + cp By
 //   D = E + sp^2 (Mxx + Mzz - E) + 2 sp cp (sy Mxy - cy Myz) + cp^2 Myy,  E = ex^T M ex.
 float ax, az, bx, by, bz, mxx, mxy, mxz, myy, myz, mzz;
@@ -35,9 +38,23 @@ float yaw_na, yaw_nb, yaw_e, yaw_q;
 // kAngle's yaw terms per bone: screen x, and the horizontal part of screen y.
 float g_rx[kBones], g_h[kBones];
 
+// Bone vectors to joints relative to the pelvis: the chain of engine/pose_math.h's
+// kBoneParentBone (each bone's parent bone comes before it).
+const int kBoneParentBone[kBones] = int[kBones](-1, -1, -1, 2, 3, 0, 1, 5, 6, 4, 9, 10, 4, 4, 12, 13, 14, 15);
+void chain_points() {
+  for (int b = 0; b < kBones; ++b) {
+    const int pb = kBoneParentBone[b];
+    if (pb < 0) continue;
+    g_x[b] += g_x[pb];
+    g_y[b] += g_y[pb];
+    g_z[b] += g_z[pb];
+  }
+}
+
 void vector_sums(int combo) {
   ax = 0.0; az = 0.0; bx = 0.0; by = 0.0; bz = 0.0;
   mxx = 0.0; mxy = 0.0; mxz = 0.0; myy = 0.0; myz = 0.0; mzz = 0.0;
+  float cx = 0.0, cy = 0.0, cz = 0.0, count = 1.0;
   for (int b = 0; b < kBones; ++b) {
     const vec4 d = q.bone[combo * kBones + b];
     const float w = d.z;
@@ -48,7 +65,13 @@ void vector_sums(int combo) {
     bx += dy * x; by += dy * y; bz += dy * z;
     mxx += w * x * x; mxy += w * x * y; mxz += w * x * z;
     myy += w * y * y; myz += w * y * z; mzz += w * z * z;
+    cx += w * x; cy += w * y; cz += w * z;
+    count += w;
   }
+  // Subtract W c c^T = (sum w P)(sum w P)^T / W.
+  const float inv_w = 1.0 / count;
+  mxx -= cx * cx * inv_w; mxy -= cx * cy * inv_w; mxz -= cx * cz * inv_w;
+  myy -= cy * cy * inv_w; myz -= cy * cz * inv_w; mzz -= cz * cz * inv_w;
 }
 
 void yaw_terms(int combo, float cy, float sy) {
@@ -168,6 +191,7 @@ void main() {
       g_y[b] = bones[(uint(b) * 3u + 1u) * n + s];
       g_z[b] = bones[(uint(b) * 3u + 2u) * n + s];
     }
+    if (kCost == kCostVector) chain_points();
     float best = negative_infinity(), best_yaw = 0.0, best_pitch = 0.0;
     uint best_combo = 0u;
     for (int combo = 0; combo < 4; ++combo) {

@@ -8,13 +8,17 @@
 // the best camera is kept as a grid index and turned back into angles once per
 // iteration.
 //
-// Default cost (kVector) in closed form. With A = sum w dx R, B = sum w dy R and
-// M = sum w R R^T over the block's 3D bone vectors R, a camera ex = (cy, 0, sy),
-// ey = sp (sy, 0, -cy) + cp (0, 1, 0) gives
+// Default cost (kVector) in closed form. The points P_b (the joint ending bone b,
+// relative to the pelvis, which sits at 0) come from chaining bone vectors. With the
+// drawn points f_b already centred and scaled (PreparedSketch), weights w_b, W = 1 +
+// sum w_b points in all (the pelvis counts), and c = sum w_b P_b / W their centroid,
+//   A = sum w_b f_bx P_b,  B = sum w_b f_by P_b      (centring cancels: sum w f = 0)
+//   M = sum w_b P_b P_b^T - W c c^T                   (the centred points' scatter)
+// and a camera ex = (cy, 0, sy), ey = sp (sy, 0, -cy) + cp (0, 1, 0) gives
 //   N = ex.A + ey.B = (cy Ax + sy Az) + sp (sy Bx - cy Bz) + cp By
 //   D = ex^T M ex + ey^T M ey = E + sp^2 (T - E) + 2 sp cp (sy Mxy - cy Myz) + cp^2 Myy
-// with E = ex^T M ex and T = Mxx + Mzz, and the score N / sqrt(D) equals the
-// reference's cosine between drawn and projected bone vectors.
+// with E = ex^T M ex and T = Mxx + Mzz; the score N / sqrt(D) equals the reference's
+// cosine between the drawn and the projected centred points.
 
 namespace s2m::engine::cpu {
 
@@ -90,23 +94,46 @@ inline void search(const std::vector<GridTrig>& grids, Lanes& best, Lanes& best_
   for (int l = 0; l < kLanes; ++l) best_yaw[l] = cyaw[l], best_pitch[l] = cpitch[l];
 }
 
-void vector_cost(const Block& blk, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids, Lanes& best,
-                 Lanes& yaw, Lanes& pitch) {
-  Lanes ax = {}, az = {}, bx = {}, by = {}, bz = {}, ay = {};
+// The joints of a block relative to the pelvis, [bone][lane]: see kBoneParentBone.
+struct Points {
+  float x[kBones][kLanes], y[kBones][kLanes], z[kBones][kLanes];
+};
+
+void chain_points(const Block& blk, Points& p) {
+  for (int b = 0; b < kBones; ++b) {
+    const int pb = kBoneParentBone[b];
+    for (int l = 0; l < kLanes; ++l) {
+      p.x[b][l] = (pb < 0 ? 0.0f : p.x[pb][l]) + blk.x[b][l];
+      p.y[b][l] = (pb < 0 ? 0.0f : p.y[pb][l]) + blk.y[b][l];
+      p.z[b][l] = (pb < 0 ? 0.0f : p.z[pb][l]) + blk.z[b][l];
+    }
+  }
+}
+
+void vector_cost(const Points& pts, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids,
+                 Lanes& best, Lanes& yaw, Lanes& pitch) {
+  Lanes ax = {}, az = {}, bx = {}, by = {}, bz = {};
   Lanes mxx = {}, mxy = {}, mxz = {}, myy = {}, myz = {}, mzz = {};
+  Lanes cx = {}, cy_ = {}, cz = {};
   for (int b = 0; b < kBones; ++b) {
     const float w = p.weight[combo][b];
     if (w <= 0) continue;
     const float dx = w * p.dir[combo][b].x, dy = w * p.dir[combo][b].y;
     for (int l = 0; l < kLanes; ++l) {
-      const float x = blk.x[b][l], y = blk.y[b][l], z = blk.z[b][l];
-      ax[l] += dx * x, ay[l] += dx * y, az[l] += dx * z;
+      const float x = pts.x[b][l], y = pts.y[b][l], z = pts.z[b][l];
+      ax[l] += dx * x, az[l] += dx * z;
       bx[l] += dy * x, by[l] += dy * y, bz[l] += dy * z;
       mxx[l] += w * x * x, mxy[l] += w * x * y, mxz[l] += w * x * z;
       myy[l] += w * y * y, myz[l] += w * y * z, mzz[l] += w * z * z;
+      cx[l] += w * x, cy_[l] += w * y, cz[l] += w * z;
     }
   }
-  (void)ay;
+  // Subtract W c c^T = (sum w P)(sum w P)^T / W.
+  const float inv_w = 1.0f / p.weight_sum[combo];
+  for (int l = 0; l < kLanes; ++l) {
+    mxx[l] -= cx[l] * cx[l] * inv_w, mxy[l] -= cx[l] * cy_[l] * inv_w, mxz[l] -= cx[l] * cz[l] * inv_w;
+    myy[l] -= cy_[l] * cy_[l] * inv_w, myz[l] -= cy_[l] * cz[l] * inv_w, mzz[l] -= cz[l] * cz[l] * inv_w;
+  }
   // Yaw terms, refreshed at the first pitch of each yaw.
   Lanes na, nb, e, q;
   search(grids, best, yaw, pitch, [&](const YawRow& yr, const PitchRow& pr, int i, int j, Lanes& out) {
@@ -191,11 +218,13 @@ void angle_cost(const Block& blk, const PreparedSketch& p, int combo, const std:
 void S2M_KERNEL_NAME(const Block* blocks, size_t count, const PreparedSketch& sketch,
                      const std::vector<GridTrig>& grids, BlockResult* out) {
   Lanes best, yaw, pitch;
+  Points points;
   for (size_t k = 0; k < count; ++k) {
     BlockResult& r = out[k];
     for (int l = 0; l < kLanes; ++l) r.score[l] = -INFINITY, r.combo[l] = 0;
+    if (sketch.cost == Cost::kVector) chain_points(blocks[k], points);
     for (int combo = 0; combo < 4; ++combo) {
-      if (sketch.cost == Cost::kVector) vector_cost(blocks[k], sketch, combo, grids, best, yaw, pitch);
+      if (sketch.cost == Cost::kVector) vector_cost(points, sketch, combo, grids, best, yaw, pitch);
       else angle_cost(blocks[k], sketch, combo, grids, best, yaw, pitch);
       for (int l = 0; l < kLanes; ++l) {
         if (best[l] > r.score[l]) {
