@@ -31,10 +31,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-std::string_view strip_bom(std::string_view text) {
-  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
-  return text;
-}
 
 // Everything from '#' on is a comment, in ASF and AMC alike.
 std::string_view strip_comment(std::string_view line) {
@@ -43,15 +39,6 @@ std::string_view strip_comment(std::string_view line) {
   return line;
 }
 
-// Built by appending: GCC 12 warns falsely (-Wrestrict) on "\"" + std::string(s).
-std::string quoted(std::string_view s) {
-  std::string out;
-  out.reserve(s.size() + 2);
-  out += '"';
-  out += s;
-  out += '"';
-  return out;
-}
 
 // Rotation about one principal axis, the same convention as raw_forward_kinematics
 // (right-handed, column vectors; glm matrices are built column by column).
@@ -105,7 +92,7 @@ bool is_rotation(Dof d) { return d <= kRz; }
 // A number that must be finite (ASF geometry); fails quoting the token otherwise.
 double expect_finite(const LineCursor& cur, std::string_view tok, std::string_view what) {
   const double v = expect_number(cur, tok, what);
-  if (!std::isfinite(v)) cur.fail("expected " + std::string(what) + ", found " + quoted(tok));
+  if (!std::isfinite(v)) cur.fail("expected " + std::string(what) + ", found " + in_quotes(tok));
   return v;
 }
 
@@ -117,7 +104,7 @@ glm::dvec3 expect_vec3(const LineCursor& cur, std::string_view& rest, std::strin
 
 void expect_line_end(const LineCursor& cur, std::string_view rest, std::string_view after) {
   const std::string_view tok = next_token(rest);
-  if (!tok.empty()) cur.fail("unexpected " + quoted(tok) + " after " + std::string(after));
+  if (!tok.empty()) cur.fail("unexpected " + in_quotes(tok) + " after " + std::string(after));
 }
 
 // One `begin ... end` block of :bonedata, plus what :hierarchy says about it.
@@ -208,7 +195,7 @@ RawSkeleton AsfParser::parse() {
       continue;
     }
     switch (section_) {
-      case Section::kStart: cur_.fail("expected a :keyword such as :version or :root, found " + quoted(first));
+      case Section::kStart: cur_.fail("expected a :keyword such as :version or :root, found " + in_quotes(first));
       case Section::kSkip:
       case Section::kDocumentation: break;
       case Section::kUnits: units_line(body); break;
@@ -225,7 +212,7 @@ RawSkeleton AsfParser::parse() {
 // A keyword line or the end of the file while a begin/end block is open means the
 // block was cut off.
 void AsfParser::close_blocks(std::string_view found) {
-  const std::string where = found.empty() ? "the file ends" : quoted(found) + " comes";
+  const std::string where = found.empty() ? "the file ends" : in_quotes(found) + " comes";
   if (bone_begin_)
     cur_.fail("the bone block begun at line " + std::to_string(bone_begin_) + " has no \"end\" (" + where + " first)");
   if (hierarchy_begin_)
@@ -238,7 +225,7 @@ void AsfParser::units_line(std::string_view rest) {
   const std::string_view value = next_token(rest);
   if (key == "length") {
     length_unit_ = expect_finite(cur_, value, "the length unit (a number)");
-    if (length_unit_ <= 0) cur_.fail("the length unit must be positive, found " + quoted(value));
+    if (length_unit_ <= 0) cur_.fail("the length unit must be positive, found " + in_quotes(value));
   } else if (key == "mass") {
     expect_finite(cur_, value, "the mass unit (a number)");
   } else if (key == "angle") {
@@ -248,7 +235,7 @@ void AsfParser::units_line(std::string_view rest) {
     } else if (unit == "rad" || unit == "radian" || unit == "radians") {
       degrees_ = false;
     } else {
-      cur_.fail("expected the angle unit deg or rad, found " + quoted(value));
+      cur_.fail("expected the angle unit deg or rad, found " + in_quotes(value));
     }
   } else {
     return;  // unknown unit, not needed
@@ -263,15 +250,15 @@ void AsfParser::root_line(std::string_view rest) {
     for (std::string_view tok = next_token(rest); !tok.empty(); tok = next_token(rest)) {
       Dof dof;
       if (!parse_dof(tok, dof) || dof == kLength)
-        cur_.fail("unknown root channel " + quoted(tok) + " (expected TX TY TZ RX RY RZ)");
+        cur_.fail("unknown root channel " + in_quotes(tok) + " (expected TX TY TZ RX RY RZ)");
       if (std::find(root_order_.begin(), root_order_.end(), dof) != root_order_.end())
-        cur_.fail("root channel " + quoted(tok) + " is listed twice");
+        cur_.fail("root channel " + in_quotes(tok) + " is listed twice");
       root_order_.push_back(dof);
     }
   } else if (key == "axis") {
     const std::string_view tok = next_token(rest);
     if (!parse_axis_order(tok, root_axis_))
-      cur_.fail("expected the root rotation order (a permutation of XYZ), found " + quoted(tok));
+      cur_.fail("expected the root rotation order (a permutation of XYZ), found " + in_quotes(tok));
     expect_line_end(cur_, rest, "the root axis");
   } else if (key == "position") {
     root_position_ = expect_vec3(cur_, rest, "a root position coordinate");
@@ -291,7 +278,7 @@ void AsfParser::bonedata_line(std::string_view rest) {
     tok = tok.substr(0, paren);
   }
   if (!bone_begin_) {
-    if (lower(tok) != "begin") cur_.fail("expected \"begin\" of a bone, found " + quoted(tok));
+    if (lower(tok) != "begin") cur_.fail("expected \"begin\" of a bone, found " + in_quotes(tok));
     expect_line_end(cur_, rest, "begin");
     bone_begin_ = cur_.line_number();
     nodes_.push_back(AsfBone{});
@@ -302,7 +289,7 @@ void AsfParser::bonedata_line(std::string_view rest) {
   AsfBone& bone = nodes_.back();
   // Continuation lines of `limits` start with '(' and carry more ranges.
   if (tok.front() == '(') {
-    if (!in_limits_) cur_.fail("a limits range " + quoted(tok) + " outside a \"limits\" entry");
+    if (!in_limits_) cur_.fail("a limits range " + in_quotes(tok) + " outside a \"limits\" entry");
     parse_limits(std::string_view(tok.data(), rest.data() + rest.size() - tok.data()));
     return;
   }
@@ -322,7 +309,7 @@ void AsfParser::bonedata_line(std::string_view rest) {
   } else if (key == "id") {
     long id;
     const std::string_view v = next_token(rest);
-    if (!parse_int(v, id)) cur_.fail("expected a bone id (an integer), found " + quoted(v));
+    if (!parse_int(v, id)) cur_.fail("expected a bone id (an integer), found " + in_quotes(v));
     expect_line_end(cur_, rest, "the id");
   } else if (key == "name") {
     const std::string_view name = next_token(rest);
@@ -338,7 +325,7 @@ void AsfParser::bonedata_line(std::string_view rest) {
   } else if (key == "length") {
     const std::string_view v = next_token(rest);
     bone.length = expect_finite(cur_, v, "the bone length");
-    if (bone.length < 0) cur_.fail("the bone length must not be negative, found " + quoted(v));
+    if (bone.length < 0) cur_.fail("the bone length must not be negative, found " + in_quotes(v));
     bone.has_length = true;
     expect_line_end(cur_, rest, "the length");
   } else if (key == "axis") {
@@ -346,16 +333,16 @@ void AsfParser::bonedata_line(std::string_view rest) {
     const std::string_view order = next_token(rest);
     if (!order.empty()) {  // the order is optional and XYZ when left out
       if (!parse_axis_order(order, bone.axis_order))
-        cur_.fail("expected the axis rotation order (a permutation of XYZ), found " + quoted(order));
+        cur_.fail("expected the axis rotation order (a permutation of XYZ), found " + in_quotes(order));
       expect_line_end(cur_, rest, "the axis order");
     }
   } else if (key == "dof") {
     bone.dofs.clear();
     for (std::string_view d = next_token(rest); !d.empty(); d = next_token(rest)) {
       Dof dof;
-      if (!parse_dof(d, dof)) cur_.fail("unknown dof " + quoted(d) + " (expected rx ry rz tx ty tz l)");
+      if (!parse_dof(d, dof)) cur_.fail("unknown dof " + in_quotes(d) + " (expected rx ry rz tx ty tz l)");
       if (std::find(bone.dofs.begin(), bone.dofs.end(), dof) != bone.dofs.end())
-        cur_.fail("dof " + quoted(d) + " is listed twice");
+        cur_.fail("dof " + in_quotes(d) + " is listed twice");
       bone.dofs.push_back(dof);
     }
   } else if (key == "limits") {
@@ -374,7 +361,7 @@ void AsfParser::parse_limits(std::string_view rest) {
   while (true) {
     while (!rest.empty() && is_blank(rest.front())) rest.remove_prefix(1);
     if (rest.empty()) return;
-    if (rest.front() != '(') cur_.fail("expected a limits range \"(min max)\", found " + quoted(next_token(rest)));
+    if (rest.front() != '(') cur_.fail("expected a limits range \"(min max)\", found " + in_quotes(next_token(rest)));
     const size_t close = rest.find(')');
     if (close == std::string_view::npos) cur_.fail("a limits range has no closing \")\"");
     std::string_view inside = rest.substr(1, close - 1);
@@ -415,10 +402,10 @@ void AsfParser::hierarchy_line(std::string_view rest) {
     return;
   }
   const auto p = index_.find(std::string(parent_name));
-  if (p == index_.end()) cur_.fail("the hierarchy names unknown bone " + quoted(parent_name));
+  if (p == index_.end()) cur_.fail("the hierarchy names unknown bone " + in_quotes(parent_name));
   for (std::string_view child = next_token(rest); !child.empty(); child = next_token(rest)) {
     const auto c = index_.find(std::string(child));
-    if (c == index_.end()) cur_.fail("the hierarchy names unknown bone " + quoted(child));
+    if (c == index_.end()) cur_.fail("the hierarchy names unknown bone " + in_quotes(child));
     if (c->second == 0) cur_.fail("the hierarchy makes root a child of " + std::string(parent_name));
     if (c->second == p->second) cur_.fail("the hierarchy makes bone " + std::string(child) + " its own parent");
     AsfBone& bone = nodes_[c->second];
@@ -581,7 +568,7 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
     if (tok.empty()) continue;
 
     if (tok.front() == ':') {
-      if (frames > 0) cur.fail("unexpected keyword " + quoted(tok) + " after the frames began");
+      if (frames > 0) cur.fail("unexpected keyword " + in_quotes(tok) + " after the frames began");
       const std::string kw = lower(tok);
       Unit u = Unit::kUnstated;
       if (kw == ":degrees") u = Unit::kDegrees;
@@ -601,7 +588,7 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
       finish_frame(false);
       // Bounded so that number + 1 below cannot overflow.
       if (n_frame > std::numeric_limits<int>::max() || n_frame < -std::numeric_limits<int>::max())
-        cur.fail("frame number " + quoted(tok) + " is too large");
+        cur.fail("frame number " + in_quotes(tok) + " is too large");
       if (frames > 0 && n_frame != number + 1)
         cur.fail("frame numbers jump from " + std::to_string(number) + " to " + std::to_string(n_frame) +
                  " (expected " + std::to_string(number + 1) + ")");
@@ -614,13 +601,13 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
       continue;
     }
 
-    if (frames == 0) cur.fail("expected a frame number before the first bone line, found " + quoted(tok));
+    if (frames == 0) cur.fail("expected a frame number before the first bone line, found " + in_quotes(tok));
     const int frame = frames - 1;
     int j = follow[prev];
     if (j < 0 || skeleton.joints[j].name != tok) {
       const auto it = by_name.find(tok);
       if (it == by_name.end())
-        cur.fail("frame " + std::to_string(number) + ": bone " + quoted(tok) + " is not in " + skel);
+        cur.fail("frame " + std::to_string(number) + ": bone " + in_quotes(tok) + " is not in " + skel);
       j = it->second;
     }
     follow[prev] = j;
@@ -641,7 +628,7 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
       if (v.empty()) break;
       if (!parse_number(v, dst[k]) || !std::isfinite(dst[k]))
         cur.fail("frame " + std::to_string(number) + ": bone " + joint.name + ": expected a number, found " +
-                 quoted(v));
+                 in_quotes(v));
     }
     if (k == joint.channel_count) {
       while (!next_token(rest).empty()) ++k;

@@ -25,28 +25,6 @@ namespace s2m::indexer {
 
 namespace {
 
-// ASCII case-insensitive equality, without allocating.
-bool iequals(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  for (size_t i = 0; i < a.size(); ++i) {
-    char x = a[i], y = b[i];
-    if (x >= 'A' && x <= 'Z') x = static_cast<char>(x - 'A' + 'a');
-    if (y >= 'A' && y <= 'Z') y = static_cast<char>(y - 'A' + 'a');
-    if (x != y) return false;
-  }
-  return true;
-}
-
-std::string in_quotes(std::string_view s) {
-  // Built by appending: `"\"" + std::string(s)` trips GCC 12's false -Wrestrict (bug 105329).
-  std::string out;
-  out.reserve(s.size() + 2);
-  out += '"';
-  out += s;
-  out += '"';
-  return out;
-}
-
 // What was found where something else was expected: the quoted token, or where the text ended.
 std::string or_end_of_file(std::string_view tok) { return tok.empty() ? "the end of the file" : in_quotes(tok); }
 std::string or_end_of_line(std::string_view tok) { return tok.empty() ? "the end of the line" : in_quotes(tok); }
@@ -411,7 +389,7 @@ RawClip parse_bvh(std::string_view text, const std::string& file) {
   clip.skeleton.metres_per_unit = 1.0;  // BVH states no unit; the builder decides
 
   // A UTF-8 byte order mark, which some Windows exporters write, is not part of HIERARCHY.
-  if (text.substr(0, 3) == "\xEF\xBB\xBF") text.remove_prefix(3);
+  text = strip_bom(text);
   TokenStream in(text, file);
   HierarchyParser(in, clip.skeleton).parse();
   int frames_line = 0;

@@ -73,4 +73,13 @@ double expect_number(const LineCursor& cur, std::string_view tok, std::string_vi
 // Lower-cases ASCII.
 std::string lower(std::string_view s);
 
+// ASCII case-insensitive equality, without allocating.
+bool iequals(std::string_view a, std::string_view b);
+
+// `s` in double quotes, for messages ("found \"x\"").
+std::string in_quotes(std::string_view s);
+
+// The text without a leading UTF-8 byte-order mark.
+std::string_view strip_bom(std::string_view text);
+
 }  // namespace s2m::indexer
