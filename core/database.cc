@@ -240,23 +240,11 @@ T read_at(const std::vector<char>& buf, size_t offset) {
   return v;
 }
 
-std::vector<glm::vec3> read_vec3(const SectionView& s) {
-  std::vector<glm::vec3> out(s.size / 12);
-  for (size_t i = 0; i < out.size(); ++i) {
-    float f[3];
-    std::memcpy(f, s.data + i * 12, 12);
-    out[i] = glm::vec3(f[0], f[1], f[2]);
-  }
-  return out;
-}
-
-std::vector<glm::quat> read_quat(const SectionView& s) {
-  std::vector<glm::quat> out(s.size / 16);
-  for (size_t i = 0; i < out.size(); ++i) {
-    float f[4];
-    std::memcpy(f, s.data + i * 16, 16);
-    out[i] = glm::quat(f[3], f[0], f[1], f[2]);  // glm::quat(w, x, y, z); the file holds x, y, z, w
-  }
+// Arrays lie on disk as in memory (see the static_asserts above): one copy each.
+template <typename T>
+std::vector<T> read_array(const SectionView& s) {
+  std::vector<T> out(s.size / sizeof(T));
+  std::memcpy(out.data(), s.data, out.size() * sizeof(T));
   return out;
 }
 
@@ -330,13 +318,11 @@ Database read_database(const std::filesystem::path& path) {
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file, std::string("META section: ") + e.what());
   }
-  db.motion.rest_offsets = read_vec3(need("REST", 12));
-  db.motion.rotations = read_quat(need("ROTS", 16));
-  db.motion.root_positions = read_vec3(need("ROOT", 12));
-  db.motion.mean_pose = read_quat(need("MEAN", 16));
-  const SectionView& pos = need("SPOS", kJoints * 3 * 4);
-  db.snapshots.positions.resize(pos.size / 4);
-  std::memcpy(db.snapshots.positions.data(), pos.data, pos.size);
+  db.motion.rest_offsets = read_array<glm::vec3>(need("REST", 12));
+  db.motion.rotations = read_array<glm::quat>(need("ROTS", 16));
+  db.motion.root_positions = read_array<glm::vec3>(need("ROOT", 12));
+  db.motion.mean_pose = read_array<glm::quat>(need("MEAN", 16));
+  db.snapshots.positions = read_array<float>(need("SPOS", kJoints * 3 * 4));
   const SectionView& idx = need("SIDX", 12);
   const size_t n = idx.size / 12;
   db.snapshots.clip.resize(n);
