@@ -53,15 +53,17 @@ void run(benchmark::State& state, const engine::Matcher& m, engine::Cost cost) {
   engine::MatchOptions opt;
   opt.cost = cost;
   size_t i = 0;
+  double ms = 0;
   for (auto _ : state) {
+    const auto start = std::chrono::steady_clock::now();
     const engine::MatchResults r = m.match(qs[i++ % qs.size()], 10, opt);
     benchmark::DoNotOptimize(r.snapshot.data());
+    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   }
   const double n = static_cast<double>(database().snapshots.size());
   state.counters["snapshots"] = n;
   state.counters["snapshots/s"] = benchmark::Counter(n * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
-  state.counters["ms/query"] =
-      benchmark::Counter(static_cast<double>(state.iterations()) * 1e-3, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ms/query"] = benchmark::Counter(ms, benchmark::Counter::kAvgIterations);
   state.SetLabel(m.name());
 }
 
