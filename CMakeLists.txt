@@ -21,6 +21,9 @@ find_package(glm REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(ZLIB REQUIRED)
+# cpp-httplib (Debian: libcpp-httplib-dev) ships a pkg-config file, no CMake package.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # Where the shared CMU corpus lives for tests and benchmarks (skipped when absent).
 set(S2M_SHARED_MOCAP "${CMAKE_SOURCE_DIR}/../shared/mocap" CACHE PATH "CMU motion-capture corpus")
@@ -28,6 +31,7 @@ set(S2M_SHARED_MOCAP "${CMAKE_SOURCE_DIR}/../shared/mocap" CACHE PATH "CMU motio
 add_subdirectory(core)
 add_subdirectory(indexer)
 add_subdirectory(engine)
+add_subdirectory(viewer)
 add_subdirectory(data)
 add_subdirectory(app)
 

@@ -1,2 +1,16 @@
-add_executable(sketch2mocap main.cc index_commands.cc engine_commands.cc)
-target_link_libraries(sketch2mocap PRIVATE s2m_indexer s2m_engine CLI11::CLI11)
+add_executable(sketch2mocap main.cc index_commands.cc engine_commands.cc matching.cc serve_command.cc viewer_commands.cc)
+target_link_libraries(sketch2mocap PRIVATE s2m_indexer s2m_engine s2m_viewer CLI11::CLI11 PkgConfig::HTTPLIB)
+
+# The sketch pad's page: every file of web/ embedded in the binary (app/web_resources.h),
+# so `serve` needs no files on disk.
+file(GLOB_RECURSE S2M_WEB_FILES CONFIGURE_DEPENDS "${CMAKE_SOURCE_DIR}/web/*")
+set(S2M_WEB_SOURCE "${CMAKE_CURRENT_BINARY_DIR}/web_resources.cc")
+add_custom_command(
+  OUTPUT "${S2M_WEB_SOURCE}"
+  COMMAND "${CMAKE_COMMAND}" "-DOUTPUT=${S2M_WEB_SOURCE}" "-DBASE=${CMAKE_SOURCE_DIR}/web" "-DINPUTS=${S2M_WEB_FILES}"
+          "-DHEADER=app/web_resources.h" "-DNAMESPACE=s2m::app" "-DFUNCTION=web_resources"
+          -P "${CMAKE_SOURCE_DIR}/cmake/embed_files.cmake"
+  DEPENDS ${S2M_WEB_FILES} "${CMAKE_SOURCE_DIR}/cmake/embed_files.cmake"
+  COMMENT "Embedding web/ in web_resources.cc"
+  VERBATIM)
+target_sources(sketch2mocap PRIVATE "${S2M_WEB_SOURCE}")

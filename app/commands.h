@@ -16,5 +16,7 @@ struct Command {
 
 void add_index_commands(CLI::App& app, std::vector<Command>& out);   // index, info
 void add_engine_commands(CLI::App& app, std::vector<Command>& out);  // query, eval
+void add_serve_command(CLI::App& app, std::vector<Command>& out);    // serve
+void add_viewer_commands(CLI::App& app, std::vector<Command>& out);  // blend, render
 
 }  // namespace s2m::app

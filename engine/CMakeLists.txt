@@ -5,7 +5,10 @@ add_library(s2m_engine
   reference_matcher.cc
   backends.cc
   eval.cc
+  curve.cc
+  combine.cc
   cpu/cpu_matcher.cc
+  cpu/cpu_curve_matcher.cc
   cpu/kernel_generic.cc
   cpu/kernel_avx2.cc
 )

@@ -4,8 +4,10 @@
 #include <stdexcept>
 
 #include "engine/cpu/cpu_matcher.h"
+#include "engine/curve_matcher.h"
 #include "engine/matcher.h"
 #include "engine/reference_matcher.h"
+#include "engine/vulkan/vulkan_curve_matcher.h"
 #include "engine/vulkan/vulkan_matcher.h"
 
 namespace s2m::engine {
@@ -26,6 +28,22 @@ std::unique_ptr<Matcher> make_matcher(const core::SnapshotDb& db, const core::Mo
       }
   }
   return make_cpu_matcher(db, clips);
+}
+
+std::unique_ptr<CurveMatcher> make_curve_matcher(const JointTracks& tracks, Backend backend, std::string* note) {
+  switch (backend) {
+    case Backend::kReference:
+    case Backend::kCpu: return make_cpu_curve_matcher(tracks);
+    case Backend::kVulkan: return make_vulkan_curve_matcher(tracks);
+    case Backend::kAuto:
+      try {
+        return make_vulkan_curve_matcher(tracks);
+      } catch (const std::exception& e) {
+        if (note) *note = std::string("no usable Vulkan device for curves (") + e.what() + "), using the CPU backend";
+        return make_cpu_curve_matcher(tracks);
+      }
+  }
+  return make_cpu_curve_matcher(tracks);
 }
 
 }  // namespace s2m::engine

@@ -5,6 +5,7 @@
 #include <glm/geometric.hpp>
 #include <random>
 
+#include "engine/combine.h"
 #include "engine/pose_math.h"
 
 namespace s2m::engine {
@@ -40,6 +41,7 @@ EvalQuery make_eval_query(const core::SnapshotDb& db, uint64_t seed, int index, 
   float lo = p[0].y, hi = p[0].y;
   for (const glm::vec2& x : p) lo = std::min(lo, x.y), hi = std::max(hi, x.y);
   const double height = std::max(hi - lo, 1e-3f);
+  q.height = static_cast<float>(height);
   // Rough proportions: every bone scaled on its own, its children carried along.
   std::array<glm::vec2, core::kJoints> d = p;
   if (distort > 0) {
@@ -50,8 +52,8 @@ EvalQuery make_eval_query(const core::SnapshotDb& db, uint64_t seed, int index, 
     }
   }
   for (int j = 0; j < core::kJoints; ++j) {
-    // Uniform in a disc of radius jitter * height.
-    const double r = (is_extremity(j) && extremity_jitter >= 0 ? extremity_jitter : jitter) * height * std::sqrt(u(rng));
+    // Every joint moves by exactly jitter * height, in a random direction.
+    const double r = (is_extremity(j) && extremity_jitter >= 0 ? extremity_jitter : jitter) * height;
     const double a = u(rng) * 2 * M_PI;
     q.sketch.joints[j] = d[j] + glm::vec2(static_cast<float>(r * std::cos(a)), static_cast<float>(r * std::sin(a)));
     // Nobody draws the hand dummies.
@@ -126,6 +128,111 @@ std::vector<EvalRow> evaluate(const core::SnapshotDb& db, const Matcher& matcher
             static_cast<double>(std::lower_bound(errors.begin(), errors.end(), 15.0) - errors.begin()) / errors.size();
       }
       rows.push_back(row);
+    }
+  }
+  return rows;
+}
+
+std::vector<glm::vec2> make_eval_curve(const core::Database& db, const JointTracks& tracks, const EvalQuery& q,
+                                       uint64_t seed, int index, int joint, double duration, double jitter) {
+  // A generator of its own, so the poses are the same with and without curves.
+  std::mt19937_64 rng((seed ^ 0xC2B2AE3D27D4EB4Full) * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(index));
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const size_t s = static_cast<size_t>(q.snapshot);
+  const int32_t clip = db.snapshots.clip[s];
+  const double t = db.snapshots.time[s];
+  const int32_t first = tracks.sample_at(clip, t - duration / 2), last = tracks.sample_at(clip, t + duration / 2);
+  std::vector<glm::vec2> out;
+  if (last - first < 1) return out;
+  const Camera cam = camera_axes(q.yaw, q.pitch);
+  const int64_t base = tracks.first[static_cast<size_t>(clip)];
+  const double r = jitter * q.height;
+  const int32_t knot = std::max(1, static_cast<int32_t>(std::lround(kCurveKnotSeconds * kTrackRate)));
+  const int32_t knots = (last - first + knot - 1) / knot + 1;
+  std::vector<glm::vec2> offset(static_cast<size_t>(knots));
+  for (glm::vec2& o : offset) {
+    const double a = u(rng) * 2 * M_PI;
+    o = glm::vec2(static_cast<float>(r * std::cos(a)), static_cast<float>(r * std::sin(a)));
+  }
+  for (int32_t k = first; k <= last; ++k) {
+    const glm::vec3 P = tracks.position(joint, base + k);
+    const int32_t i = (k - first) / knot;
+    const float f = static_cast<float>((k - first) % knot) / static_cast<float>(knot);
+    const glm::vec2 o = offset[static_cast<size_t>(i)] * (1 - f) +
+                        offset[static_cast<size_t>(std::min(i + 1, knots - 1))] * f;
+    out.push_back(glm::vec2(glm::dot(cam.ex, P), glm::dot(cam.ey, P)) + o);
+  }
+  return out;
+}
+
+namespace {
+
+// The rank (1-based) of `clip` among the first `top` of `order`, else top + 1.
+int rank_of(const std::vector<const ClipMatch*>& order, int32_t clip, int top) {
+  for (size_t k = 0; k < order.size() && static_cast<int>(k) < top; ++k)
+    if (order[k]->clip == clip) return static_cast<int>(k) + 1;
+  return top + 1;
+}
+
+void finish_row(EvalRow& row, std::vector<double>& errors, int queries) {
+  for (double& s : row.success) s /= queries;
+  std::sort(errors.begin(), errors.end());
+  if (errors.empty()) return;
+  const size_t m = errors.size() / 2;
+  row.median_pose_error = errors.size() % 2 ? errors[m] : 0.5 * (errors[m - 1] + errors[m]);
+  row.share_under_15 =
+      static_cast<double>(std::lower_bound(errors.begin(), errors.end(), 15.0) - errors.begin()) / errors.size();
+}
+
+}  // namespace
+
+std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, const JointTracks& tracks,
+                              const CurveMatcher& curves, const EvalOptions& options) {
+  if (options.curve_joint < 0) return evaluate(db.snapshots, matcher, options);
+  std::vector<EvalRow> rows;
+  const int top = kSuccessRanks.back();
+  for (double jitter : options.jitter) {
+    for (Cost cost : options.costs) {
+      SearchOptions so;
+      so.match.cost = cost;
+      so.match.search = options.search;
+      so.curve_weight = options.curve_weight;
+      so.curve_window = options.curve_window;
+      EvalRow plain, with;
+      plain.cost = with.cost = cost;
+      plain.jitter = with.jitter = jitter;
+      with.curve_joint = options.curve_joint;
+      std::vector<double> plain_errors, with_errors;
+      for (int i = 0; i < options.queries; ++i) {
+        const EvalQuery q = make_eval_query(db.snapshots, options.seed, i, jitter, options.extremity_jitter,
+                                            options.distort);
+        Query query;
+        query.poses.push_back(KeyPose{.time = std::nullopt, .strokes = {}, .skeleton = q.sketch});
+        Curve curve;
+        curve.joint = options.curve_joint;
+        curve.points = make_eval_curve(db, tracks, q, options.seed, i, options.curve_joint, options.curve_duration, jitter);
+        if (curve.points.size() >= 2) query.curves.push_back(std::move(curve));
+        const std::vector<ClipMatch> ranked = search_clips(db, matcher, &tracks, &curves, query, so);
+        // Pose only: the same matches ordered by their pose score, as evaluate() ranks them.
+        std::vector<const ClipMatch*> by_pose, by_final;
+        for (const ClipMatch& m : ranked) by_final.push_back(&m);
+        by_pose = by_final;
+        std::stable_sort(by_pose.begin(), by_pose.end(), [](const ClipMatch* a, const ClipMatch* b) {
+          return a->pose_score > b->pose_score || (a->pose_score == b->pose_score && a->clip < b->clip);
+        });
+        const int32_t clip = db.snapshots.clip[static_cast<size_t>(q.snapshot)];
+        const int r_plain = rank_of(by_pose, clip, top), r_with = rank_of(by_final, clip, top);
+        for (size_t n = 0; n < kSuccessRanks.size(); ++n) {
+          plain.success[n] += r_plain <= kSuccessRanks[n];
+          with.success[n] += r_with <= kSuccessRanks[n];
+        }
+        plain_errors.push_back(by_pose.empty() ? 180.0 : pose_error(db.snapshots, q.snapshot, by_pose[0]->poses[0].snapshot));
+        with_errors.push_back(by_final.empty() ? 180.0 : pose_error(db.snapshots, q.snapshot, by_final[0]->poses[0].snapshot));
+      }
+      finish_row(plain, plain_errors, options.queries);
+      finish_row(with, with_errors, options.queries);
+      rows.push_back(plain);
+      rows.push_back(with);
     }
   }
   return rows;

@@ -8,6 +8,8 @@
 #include <vector>
 
 #include "core/database.h"
+#include "engine/curve.h"
+#include "engine/curve_matcher.h"
 #include "engine/matcher.h"
 
 namespace s2m::engine {
@@ -22,11 +24,18 @@ struct EvalOptions {
   uint64_t seed = 1;
   std::vector<Cost> costs = {Cost::kVector, Cost::kAngle};
   CameraSearch search;
+  // --with-curve: each query also carries the trajectory of this standard joint from the
+  // query's own clip (make_eval_curve), and every row is run again with it; -1: none.
+  int curve_joint = -1;
+  double curve_duration = 1.0;  // seconds of trajectory drawn, centred on the query's time
+  double curve_weight = 0.01;   // w of Equation 3.6 (SearchOptions::curve_weight)
+  double curve_window = 1.0;    // seconds either side of the matched time searched
 };
 
 struct EvalRow {
   Cost cost;
   double jitter;
+  int curve_joint = -1;  // the joint whose trajectory the queries carried; -1: pose only
   std::array<double, kSuccessRanks.size()> success{};  // share of queries whose clip is in the first n
   double median_pose_error = 0;                          // degrees
   double share_under_15 = 0;                             // share with pose error < 15 degrees
@@ -36,6 +45,7 @@ struct EvalRow {
 struct EvalQuery {
   int32_t snapshot;
   float yaw, pitch;  // radians
+  float height;      // of the projected figure, screen metres: what jitter is a fraction of
   Sketch2D sketch;
 };
 
@@ -48,5 +58,22 @@ EvalQuery make_eval_query(const core::SnapshotDb& db, uint64_t seed, int index, 
 double pose_error(const core::SnapshotDb& db, int32_t a, int32_t b);
 
 std::vector<EvalRow> evaluate(const core::SnapshotDb& db, const Matcher& matcher, const EvalOptions& options);
+
+// The trajectory the user "drew" beside query `index` (q, made by make_eval_query with
+// the same seed and index): `joint`'s track in the query snapshot's clip over `duration`
+// seconds centred on its time (cut at the clip's ends), at 30 samples per second,
+// projected by the query's camera, y up, and jittered like the pose but as a hand
+// wobbles rather than as a seismograph: offsets of exactly jitter * q.height in random
+// directions at knots every kCurveKnotSeconds, linear between them. Empty when the
+// window holds fewer than two samples.
+inline constexpr double kCurveKnotSeconds = 0.25;
+std::vector<glm::vec2> make_eval_curve(const core::Database& db, const JointTracks& tracks, const EvalQuery& q,
+                                       uint64_t seed, int index, int joint, double duration, double jitter);
+
+// The test of `evaluate` on the full database; with options.curve_joint >= 0, each
+// (jitter, cost) row is followed by the same queries carrying the joint's trajectory,
+// ranked by Equation 3.6 (engine/combine.h) with curves matched by `curves`.
+std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, const JointTracks& tracks,
+                              const CurveMatcher& curves, const EvalOptions& options);
 
 }  // namespace s2m::engine

@@ -20,11 +20,13 @@ enum class Cost {
   // Equation 3.2 with the Table 4.1 weights: the weighted mean angle between drawn and
   // projected parent-relative bone vectors. Score = 1 - mean angle / pi.
   kAngle,
-  // Default. The drawn and projected bone vectors, each figure scaled to unit weighted
-  // size, compared as one long vector: score = cosine of the angle between them
-  // (= sqrt(1 - least-squares residual after the best scale)). Long bones dominate and
-  // short ones (hips, neck, clavicles), whose directions jitter turns into noise, count
-  // by their length; no bone length is assumed, only the drawing's own.
+  // Default. The drawn figure and the projected snapshot compared as two point sets:
+  // the pelvis and the 18 joints ending a compared bone, each set moved to its centroid
+  // and scaled to unit size, every drawn joint weighted alike; score = the cosine
+  // between the two stacked position vectors, i.e. sqrt(1 - the least-squares residual
+  // after the best scale). A joint's jitter moves one point instead of turning two
+  // bones, so short bones (hips, neck, clavicles) stop adding noise; only the
+  // drawing's own proportions are used, never a bone length of ours.
   kVector,
 };
 
@@ -64,12 +66,32 @@ struct MatchResults {
   void resize(size_t k);
 };
 
+// Every snapshot's best camera and its score, as a scoring pass finds them before any
+// selection: what combining several key poses (Equation 3.5) needs.
+struct ScoredSnapshots {
+  std::vector<float> score;    // [snapshot], similarity in [0, 1]
+  std::vector<float> yaw;      // [snapshot], radians (not yet wrapped to [0, 2 pi))
+  std::vector<float> pitch;    // [snapshot], radians
+  std::vector<uint8_t> combo;  // [snapshot], left/right labelling as MatchResults::swapped
+
+  size_t size() const { return score.size(); }
+  void resize(size_t n) {
+    score.resize(n);
+    yaw.resize(n);
+    pitch.resize(n);
+    combo.resize(n);
+  }
+};
+
 class Matcher {
  public:
   virtual ~Matcher() = default;
   // Scores every snapshot against the sketch and returns the best k, best first;
   // ties go to the lower snapshot index.
   virtual MatchResults match(const Sketch2D& sketch, int k, const MatchOptions& options) const = 0;
+  // The score and best camera of every snapshot (options.per_clip is ignored): the pass
+  // match() selects from, read back whole.
+  virtual ScoredSnapshots score_all(const Sketch2D& sketch, const MatchOptions& options) const = 0;
   // "reference", "cpu" or "vulkan (<device name>)".
   virtual std::string name() const = 0;
 };

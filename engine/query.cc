@@ -1,12 +1,14 @@
 #include "engine/query.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <fstream>
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "engine/curve.h"
 
 namespace s2m::engine {
 
@@ -100,6 +102,19 @@ std::string part_name(Part p) {
 }
 
 }  // namespace
+
+const char* to_string(CurveKind k) { return k == CurveKind::kRotation ? "rotation" : "trajectory"; }
+
+int nearest_joint(const Sketch2D& sketch, const glm::vec2& point) {
+  int best = -1;
+  float best_d = INFINITY;
+  for (int j = 0; j < kJoints; ++j) {
+    if (!sketch.present[j] || j == core::kLeftHandDummy || j == core::kRightHandDummy) continue;
+    const float d = glm::distance(sketch.joints[j], point);
+    if (d < best_d) best_d = d, best = j;
+  }
+  return best;
+}
 
 std::optional<Part> parse_part(const std::string& name) {
   if (name == "spine") return Part::kSpine;
@@ -203,6 +218,57 @@ glm::vec2 parse_point(const nlohmann::json& v, const std::string& where) {
   return p;
 }
 
+std::vector<Curve> parse_curves(const nlohmann::json& cj, const Query& q, const std::string& file) {
+  if (!cj.is_array()) throw InputError(file, "\"curves\" must be an array of curves");
+  std::vector<Curve> curves;
+  for (size_t i = 0; i < cj.size(); ++i) {
+    const std::string where = file + ": curves[" + std::to_string(i) + "]";
+    const auto& c = cj[i];
+    if (!c.is_object() || !c.contains("points")) throw InputError(where, "must be an object with \"points\"");
+    Curve curve;
+    if (c.contains("kind")) {
+      const std::string kind = c["kind"].is_string() ? c["kind"].get<std::string>() : c["kind"].dump();
+      if (kind == "trajectory") curve.kind = CurveKind::kTrajectory;
+      else if (kind == "rotation") curve.kind = CurveKind::kRotation;
+      else throw InputError(where, "unknown \"kind\" " + kind + " (expected trajectory or rotation)");
+    }
+    if (c.contains("pose")) {
+      const auto& p = c["pose"];
+      if (!p.is_number_integer() || p.get<int64_t>() < 0 || p.get<int64_t>() >= static_cast<int64_t>(q.poses.size()))
+        throw InputError(where, "\"pose\" must be the index of a key pose, 0 to " +
+                                    std::to_string(q.poses.size() - 1) + ", found " + p.dump());
+      curve.pose = p.get<int>();
+    }
+    const auto& pts = c["points"];
+    if (!pts.is_array()) throw InputError(where, "\"points\" must be an array of [x, y]");
+    for (size_t m = 0; m < pts.size(); ++m) {
+      const glm::vec2 p = parse_point(pts[m], where + ".points[" + std::to_string(m) + "]");
+      curve.points.push_back(glm::vec2(p.x, -p.y));  // y up, as the sketch
+    }
+    const size_t need = curve.kind == CurveKind::kRotation ? 3 : 2;
+    if (curve.points.size() < need)
+      throw InputError(where, std::string("a ") + to_string(curve.kind) + " curve needs at least " +
+                                  std::to_string(need) + " points, has " + std::to_string(curve.points.size()));
+    float len = 0;
+    for (size_t m = 1; m < curve.points.size(); ++m) len += glm::distance(curve.points[m - 1], curve.points[m]);
+    if (!(len > 0)) throw InputError(where, "has zero length: every point is the same");
+    if (curve.kind == CurveKind::kRotation && !analyse_rotation_curve(curve.points).valid)
+      throw InputError(where, "a rotation curve must be an arc, and these points lie on a line");
+    if (c.contains("joint") && !c["joint"].is_null()) {
+      const std::string name = c["joint"].is_string() ? c["joint"].get<std::string>() : c["joint"].dump();
+      curve.joint = core::joint_from_name(name);
+      if (curve.joint < 0 || curve.joint == core::kLeftHandDummy || curve.joint == core::kRightHandDummy)
+        throw InputError(where, "unknown joint \"" + name + "\" (a standard joint such as right_hand or left_foot)");
+    } else {
+      curve.joint = nearest_joint(q.poses[static_cast<size_t>(curve.pose)].skeleton, curve.points.back());
+      curve.joint_inferred = true;
+      assert(curve.joint >= 0);  // every pose has at least a pelvis and a collar
+    }
+    curves.push_back(std::move(curve));
+  }
+  return curves;
+}
+
 }  // namespace
 
 Query parse_query(const nlohmann::json& j, const std::string& file) {
@@ -280,8 +346,15 @@ Query parse_query(const nlohmann::json& j, const std::string& file) {
       if (!pose.skeleton.present[core::kPelvis] || !pose.skeleton.present[core::kCollar])
         throw InputError(where, "\"joints\" needs at least \"pelvis\" and \"collar\"");
     }
+    if (pose.time) {
+      for (size_t e = 0; e < q.poses.size(); ++e)
+        if (q.poses[e].time && *q.poses[e].time > *pose.time)
+          throw InputError(where, "\"time\" " + nlohmann::json(*pose.time).dump() + " is before poses[" + std::to_string(e) +
+                                      "]'s " + nlohmann::json(*q.poses[e].time).dump() + ": key poses come in time order");
+    }
     q.poses.push_back(std::move(pose));
   }
+  if (j.contains("curves")) q.curves = parse_curves(j["curves"], q, file);
   return q;
 }
 

@@ -12,6 +12,10 @@ class ReferenceMatcher final : public Matcher {
   ReferenceMatcher(const core::SnapshotDb& db, size_t clip_count) : db_(db), clip_count_(clip_count) {}
 
   MatchResults match(const Sketch2D& sketch, int k, const MatchOptions& options) const override {
+    return select_top_k(score_all(sketch, options), db_, clip_count_, k, options.per_clip);
+  }
+
+  ScoredSnapshots score_all(const Sketch2D& sketch, const MatchOptions& options) const override {
     const PreparedSketch prepared = prepare_sketch(sketch, options.cost);
     const CameraSearch& search = options.search;
     ScoredSnapshots out;
@@ -57,7 +61,7 @@ class ReferenceMatcher final : public Matcher {
       out.pitch[s] = best_pitch;
       out.combo[s] = static_cast<uint8_t>(best_combo);
     }
-    return select_top_k(out, db_, clip_count_, k, options.per_clip);
+    return out;
   }
 
   std::string name() const override { return "reference"; }

@@ -78,6 +78,12 @@ const std::vector<NameMap>& builtin_name_maps() {
                {"Hips", "LeftUpLeg", "RightUpLeg", "Spine", "Spine2", "Neck", "LeftLeg", "RightLeg", "LeftFoot",
                 "RightFoot", "Neck>Head@0.333", "Neck>Head@0.667", "HeadTop_End", "LeftArm", "RightArm", "LeftForeArm",
                 "RightForeArm", "LeftHand", "RightHand", "LeftHandMiddle1", "RightHandMiddle1"}),
+      // What `sketch2mocap blend` writes (viewer/bvh_export.h): every standard joint is a
+      // BVH joint of the same name, at its point.
+      make_map("sketch2mocap", false,
+               {"pelvis", "left_hip", "right_hip", "lower_spine", "upper_spine", "collar", "left_knee", "right_knee",
+                "left_foot", "right_foot", "lower_neck", "upper_neck", "head", "left_shoulder", "right_shoulder",
+                "left_elbow", "right_elbow", "left_hand_dummy", "right_hand_dummy", "left_hand", "right_hand"}),
   };
   return maps;
 }

@@ -32,7 +32,8 @@ struct NameMap {
   std::array<MapPoint, core::kJoints> joints;
 };
 
-// The maps that ship with the program: "cmu-asf", "cmu-bvh-cgspeed", "cmu-bvh-3dsmax", "mixamo".
+// The maps that ship with the program: "cmu-asf", "cmu-bvh-cgspeed", "cmu-bvh-3dsmax", "mixamo",
+// "sketch2mocap" (the BVH that `blend` writes).
 const std::vector<NameMap>& builtin_name_maps();
 
 // Reads a user map, JSON: {"name": "...", "joints": {"pelvis": "Hips", "lower_neck":

@@ -7,9 +7,10 @@ packages=(
   cmake g++ make pkg-config git
   libvulkan-dev mesa-vulkan-drivers vulkan-tools vulkan-validationlayers
   glslang-tools spirv-tools
-  libglm-dev libflann-dev libopencv-dev zlib1g-dev
+  libglm-dev libflann-dev libopencv-dev libgif-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libcpp-httplib-dev
+  chromium
 )
 
 missing=()

@@ -4,10 +4,22 @@ include(GoogleTest)
 # Every *_test.cc here is one part of the one test program.
 file(GLOB S2M_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 add_executable(s2m_tests ${S2M_TEST_SOURCES} test_util.cc synthetic.cc)
-target_link_libraries(s2m_tests PRIVATE s2m_indexer s2m_engine GTest::gtest GTest::gtest_main)
+target_link_libraries(s2m_tests PRIVATE s2m_indexer s2m_engine s2m_viewer PkgConfig::HTTPLIB GTest::gtest GTest::gtest_main)
 target_compile_definitions(s2m_tests PRIVATE
   S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
   S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   S2M_APP="$<TARGET_FILE:sketch2mocap>")
 add_dependencies(s2m_tests sketch2mocap)
 gtest_discover_tests(s2m_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# The sketch pad end to end in headless Chromium (tests/e2e/run.mjs). It exits 77, a
+# skip, when Chromium or tests/e2e/node_modules (`npm ci`, scripts/install-e2e.sh) is missing.
+find_program(S2M_NODE node)
+if(S2M_NODE)
+  add_test(NAME s2m_e2e
+           COMMAND "${S2M_NODE}" "${CMAKE_CURRENT_SOURCE_DIR}/e2e/run.mjs" --app "$<TARGET_FILE:sketch2mocap>"
+                   --screenshot "${CMAKE_CURRENT_BINARY_DIR}/sketchpad.png" --timeout 240)
+else()
+  add_test(NAME s2m_e2e COMMAND sh -c "echo 'SKIP: node is not installed (scripts/install-e2e.sh)'; exit 77")
+endif()
+set_tests_properties(s2m_e2e PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

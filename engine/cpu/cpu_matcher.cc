@@ -38,6 +38,10 @@ class CpuMatcher final : public Matcher {
   }
 
   MatchResults match(const Sketch2D& sketch, int k, const MatchOptions& options) const override {
+    return select_top_k(score_all(sketch, options), db_, clip_count_, k, options.per_clip);
+  }
+
+  ScoredSnapshots score_all(const Sketch2D& sketch, const MatchOptions& options) const override {
     const PreparedSketch prepared = prepare_sketch(sketch, options.cost);
     std::vector<cpu::GridTrig> grids;
     for (int it = 0; it < options.search.iterations; ++it) grids.push_back(cpu::grid_trig(options.search, it));
@@ -64,7 +68,7 @@ class CpuMatcher final : public Matcher {
       out.pitch[s] = r.pitch[l];
       out.combo[s] = r.combo[l];
     }
-    return select_top_k(out, db_, clip_count_, k, options.per_clip);
+    return out;
   }
 
   std::string name() const override { return std::string("cpu (") + kernel_name_ + ", " + std::to_string(threads_) + " threads)"; }

@@ -44,6 +44,8 @@ add_custom_command(
   VERBATIM)
 
 target_sources(s2m_engine PRIVATE
+  ${CMAKE_CURRENT_LIST_DIR}/context.cc
   ${CMAKE_CURRENT_LIST_DIR}/vulkan_matcher.cc
+  ${CMAKE_CURRENT_LIST_DIR}/vulkan_curve_matcher.cc
   "${S2M_SHADER_SOURCE}")
 target_link_libraries(s2m_engine PRIVATE Vulkan::Vulkan)

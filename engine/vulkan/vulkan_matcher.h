@@ -12,9 +12,10 @@ struct VulkanOptions {
   bool validation = false;  // enable VK_LAYER_KHRONOS_validation; its messages become errors
 };
 
-// Uploads the snapshot arrays once. Throws std::runtime_error naming the reason when
-// no Vulkan device can be used (no loader, no device, no compute queue, a failed call
-// with its name and result).
+// Uploads the snapshot arrays once, on the process's shared Vulkan device (opened by
+// the first Vulkan backend created, kept while any holds it: vulkan/context.h). Throws
+// std::runtime_error naming the reason when no Vulkan device can be used (no loader, no
+// device, no compute queue, a failed call with its name and result).
 std::unique_ptr<Matcher> make_vulkan_matcher(const core::SnapshotDb& db, size_t clip_count,
                                              const VulkanOptions& options = {});
 
