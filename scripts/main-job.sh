@@ -11,3 +11,12 @@ mkdir -p "$out"
 "$app" info "$out/sample.s2m" --clips
 # A sketched walking pose against the sample: the walk clip should come first.
 "$app" query "$out/sample.s2m" data/sketches/walk.json --top 5
+# Blend the query's top three results into one animation: BVH for Blender, a contact
+# sheet seen from the camera the query matched, and a reference sheet for 2D animators.
+"$app" query "$out/sample.s2m" data/sketches/walk.json --top 3 --json > "$out/walk-query.json"
+"$app" blend "$out/sample.s2m" --from-query "$out/walk-query.json" --top 3 -o "$out/blend.bvh" \
+  --save-timeline "$out/blend-timeline.json"
+"$app" render "$out/blend.bvh" --from-query "$out/walk-query.json" -o "$out/blend.png"
+"$app" render "$out/sample.s2m" --timeline "$out/blend-timeline.json" --sheet -o "$out/blend-sheet.png"
+echo "wrote $out/blend.bvh, $out/blend.png and $out/blend-sheet.png"
+echo "the sketch pad on this sample: bash scripts/sketchpad.sh  (then open http://127.0.0.1:8080/)"
