@@ -76,51 +76,7 @@ int run_combined_query(const QueryArgs& a, const engine::Query& query, const cor
   const auto start = std::chrono::steady_clock::now();
   const std::vector<engine::ClipMatch> ranked = engine::search_clips(db, matcher, tracks.get(), curves.get(), query, so);
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  const size_t shown = std::min(ranked.size(), static_cast<size_t>(a.top));
-
-  nlohmann::json results = nlohmann::json::array();
-  for (size_t i = 0; i < shown; ++i) {
-    const engine::ClipMatch& m = ranked[i];
-    const core::ClipInfo& clip = db.motion.clips[static_cast<size_t>(m.clip)];
-    nlohmann::json poses = nlohmann::json::array(), curves_json = nlohmann::json::array();
-    for (size_t j = 0; j < m.poses.size(); ++j) {
-      const engine::PoseHit& h = m.poses[j];
-      const size_t s = static_cast<size_t>(h.snapshot);
-      poses.push_back({{"pose", j},
-                       {"snapshot", h.snapshot},
-                       {"frame", db.snapshots.frame[s]},
-                       {"time", db.snapshots.time[s]},
-                       {"score", h.score},
-                       {"time_weight", h.weight},
-                       {"yaw", engine::yaw_degrees(h.yaw)},
-                       {"pitch", h.pitch * 180.0 / M_PI},
-                       {"arms_swapped", (h.swapped & 1) != 0},
-                       {"legs_swapped", (h.swapped & 2) != 0}});
-    }
-    for (size_t c = 0; c < m.curves.size(); ++c) {
-      const engine::CurveHit& h = m.curves[c];
-      curves_json.push_back({{"curve", c},
-                             {"joint", joint_name(h.joint)},
-                             {"score", h.score},
-                             {"start", h.start},
-                             {"end", h.end}});
-    }
-    results.push_back({{"rank", i + 1},
-                       {"clip", clip.name},
-                       {"description", clip.description},
-                       {"score", m.score},
-                       {"pose_score", m.pose_score},
-                       {"curve_score", any_curve ? nlohmann::json(m.curve_score) : nlohmann::json(nullptr)},
-                       {"poses", poses},
-                       {"curves", curves_json}});
-  }
-  nlohmann::json curve_list = nlohmann::json::array();
-  for (const engine::Curve& c : query.curves)
-    curve_list.push_back({{"kind", engine::to_string(c.kind)},
-                          {"joint", joint_name(c.joint)},
-                          {"joint_inferred", c.joint_inferred},
-                          {"pose", c.pose},
-                          {"points", c.points.size()}});
+  const nlohmann::json results = combined_results(db, ranked, any_curve, a.top);
 
   if (a.json) {
     nlohmann::json out;
@@ -133,7 +89,7 @@ int run_combined_query(const QueryArgs& a, const engine::Query& query, const cor
     out["curve_weight"] = a.curve_weight;
     out["curve_window"] = a.curve_window;
     out["milliseconds"] = ms;
-    out["curves"] = curve_list;
+    out["curves"] = curve_list(query);
     out["results"] = results;
     // Each key pose on its own, as a one-pose query lists it.
     out["poses"] = match_poses(db, matcher, query, opt, a.top);
@@ -300,6 +256,7 @@ int run_eval(const EvalArgs& a) {
       out["rows"].push_back({{"cost", engine::to_string(r.cost)},
                              {"jitter", r.jitter},
                              {"curve", r.curve_joint >= 0 ? nlohmann::json(joint_name(r.curve_joint)) : nlohmann::json(nullptr)},
+                             {"share_with_curve", r.curve_share},
                              {"success", success},
                              {"median_pose_error_deg", r.median_pose_error},
                              {"share_pose_error_under_15_deg", r.share_under_15}});
@@ -327,7 +284,14 @@ int run_eval(const EvalArgs& a) {
     std::printf("  %6.1f   %5.1f%%\n", r.median_pose_error, 100 * r.share_under_15);
   }
   std::printf("\n(top-n: share of queries whose own clip is among the first n clips; pose-err: median degrees "
-              "between true and top-1 bone directions)\n%.1f s\n", secs);
+              "between true and top-1 bone directions)\n");
+  for (const auto& r : rows)
+    if (r.curve_joint >= 0)
+      std::printf("jitter %.3f, %s: %.1f%% of the queries carried a curve (the others' %s moved less than %.0f%% of "
+                  "the figure's height on screen, and are ranked by the pose alone)\n",
+                  r.jitter, engine::to_string(r.cost), 100 * r.curve_share, a.with_curve.c_str(),
+                  100 * engine::kCurveMinPath);
+  std::printf("%.1f s\n", secs);
   return 0;
 }
 

@@ -101,8 +101,8 @@ namespace {
 std::string joint_name(int j) { return j >= 0 ? std::string(core::kJointName[static_cast<size_t>(j)]) : "-"; }
 }  // namespace
 
-nlohmann::json combined_results(const core::Database& db, const std::vector<engine::ClipMatch>& ranked,
-                                bool any_curve, int top) {
+nlohmann::json combined_results(const core::Database& db, const std::vector<engine::ClipMatch>& ranked, bool any_curve,
+                                int top) {
   const size_t shown = std::min(ranked.size(), static_cast<size_t>(std::max(top, 0)));
   nlohmann::json results = nlohmann::json::array();
   for (size_t i = 0; i < shown; ++i) {

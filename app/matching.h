@@ -53,8 +53,8 @@ nlohmann::json match_poses(const core::Database& db, const engine::Matcher& matc
 //       without curves), "poses": [ { "pose", "snapshot", "frame", "time", "score",
 //       "time_weight", "yaw", "pitch", "arms_swapped", "legs_swapped" }, ... ],
 //       "curves": [ { "curve", "joint", "score", "start", "end" }, ... ] }, ... ]
-nlohmann::json combined_results(const core::Database& db, const std::vector<engine::ClipMatch>& ranked,
-                                bool any_curve, int top);
+nlohmann::json combined_results(const core::Database& db, const std::vector<engine::ClipMatch>& ranked, bool any_curve,
+                                int top);
 
 // The query's curves as parsed: [ { "kind", "joint", "joint_inferred", "pose", "points" } ].
 nlohmann::json curve_list(const engine::Query& query);

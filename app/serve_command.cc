@@ -1,20 +1,22 @@
 // `serve`: the sketch pad. One process keeps the database loaded and the matcher warm
 // and answers the page (web/, embedded in the binary) over HTTP on loopback:
 //   GET  /                  the page (index.html, app.js, style.css)
-//   POST /api/query         sketch JSON as for `query` -> ranked results per key pose
+//   POST /api/query         sketch JSON as for `query` -> ranked results per key pose, and
+//                           one combined ranking for several key poses or curves
 //   GET  /api/clip?name=N   a clip's frames as standard-skeleton joint positions, 30 fps
 //   POST /api/blend         a timeline of clip ranges -> the merged animation as BVH
 //   GET  /api/database      the clips
 //   GET  /api/skeleton      the standard skeleton
 // Every answer of the API is JSON except the BVH; errors are {"error": "..."} with a
-// 4xx status. The README documents the fields.
+// 4xx status. One line per request goes to stderr; SIGINT or SIGTERM stops listening and
+// exits 0. The README documents the fields.
 
 #include <httplib.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <pthread.h>
-#include <sys/socket.h>
 #include <signal.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -131,14 +133,16 @@ class SketchPadServer {
     svr.Post("/api/query", guarded([this](const auto& q, auto& r) { query(q, r); }));
     svr.Post("/api/blend", guarded([this](const auto& q, auto& r) { blend(q, r); }));
     svr.Get("/api/clip", guarded([this](const auto& q, auto& r) { clip(q, r); }));
-    svr.Get("/api/database", guarded([this](const auto&, auto& r) { r.set_content(database_json_, "application/json"); }));
-    svr.Get("/api/skeleton", guarded([this](const auto&, auto& r) { r.set_content(skeleton_json_, "application/json"); }));
+    svr.Get("/api/database",
+            guarded([this](const auto&, auto& r) { r.set_content(database_json_, "application/json"); }));
+    svr.Get("/api/skeleton",
+            guarded([this](const auto&, auto& r) { r.set_content(skeleton_json_, "application/json"); }));
     for (const char* path : {"/api/query", "/api/blend"})
       svr.Get(path, guarded([](const auto&, auto&) -> void { throw HttpError(405, "use POST with a JSON body"); }));
     svr.Get("/api/.*", guarded([](const auto& q, auto&) -> void {
-      throw HttpError(404, "no such API endpoint: " + q.path +
-                               " (query, clip, blend, database, skeleton: see the README)");
-    }));
+              throw HttpError(
+                  404, "no such API endpoint: " + q.path + " (query, clip, blend, database, skeleton: see the README)");
+            }));
     svr.Get("/.*", guarded([this](const auto& q, auto& r) { page(q, r); }));
   }
 
@@ -164,17 +168,19 @@ class SketchPadServer {
   // Optional number field of the request body within [lo, hi].
   static double body_number(const json& body, const char* key, double fallback, double lo, double hi) {
     if (!body.is_object() || !body.contains(key)) return fallback;
-    if (!body[key].is_number() || !(body[key].get<double>() >= lo && body[key].get<double>() <= hi))
-      throw HttpError(400, std::string("\"") + key + "\" must be a number from " + std::to_string(lo) + " to " +
-                               std::to_string(hi));
+    if (!body[key].is_number() || !(body[key].get<double>() >= lo && body[key].get<double>() <= hi)) {
+      char range[64];
+      std::snprintf(range, sizeof range, "%g to %g", lo, hi);
+      throw HttpError(400, std::string("\"") + key + "\" must be a number from " + range);
+    }
     return body[key].get<double>();
   }
 
   void query(const httplib::Request& req, httplib::Response& res) {
     const json body = parse_body(req);
-    const int top = static_cast<int>(body_number(body, "top", 10, 1, kMaxTop));
     if (body.is_object() && body.contains("top") && !body["top"].is_number_integer())
       throw HttpError(400, "\"top\" must be a whole number from 1 to " + std::to_string(kMaxTop));
+    const int top = static_cast<int>(body_number(body, "top", 10, 1, kMaxTop));
     bool all_snapshots = false;
     if (body.is_object() && body.contains("all_snapshots")) {
       if (!body["all_snapshots"].is_boolean()) throw HttpError(400, "\"all_snapshots\" must be true or false");
@@ -299,8 +305,7 @@ class SketchPadServer {
     const auto it = clip_index_.find(name);
     if (it != clip_index_.end()) return it->second;
     std::string known;
-    for (size_t c = 0; c < db_.motion.clips.size() && c < 10; ++c)
-      known += (c ? ", " : "") + db_.motion.clips[c].name;
+    for (size_t c = 0; c < db_.motion.clips.size() && c < 10; ++c) known += (c ? ", " : "") + db_.motion.clips[c].name;
     if (db_.motion.clips.size() > 10) known += ", ...";
     throw HttpError(404, "no clip named \"" + name + "\" in the database (clips: " + known + ")");
   }
@@ -379,7 +384,8 @@ class SketchPadServer {
     double end = 0;
     for (const auto& r : ranges) end = std::max(end, r.out_end());
     if (end > kMaxBlendSeconds)
-      throw HttpError(400, "the blend would last " + std::to_string(static_cast<int>(end)) + " s; the sketch pad makes at most " +
+      throw HttpError(400, "the blend would last " + std::to_string(static_cast<int>(end)) +
+                               " s; the sketch pad makes at most " +
                                std::to_string(static_cast<int>(kMaxBlendSeconds)) + " s");
     const viewer::Animation anim = viewer::blend(db_.motion, ranges, opt);
     res.set_header("Content-Disposition", "attachment; filename=\"blend.bvh\"");
@@ -454,8 +460,7 @@ class SketchPadServer {
     path = path.substr(1);
     if (path.empty()) path = "index.html";
     for (const auto& part : fs::path(path))
-      if (part == ".." || part == ".")
-        throw HttpError(403, "the path leaves the page's folder: " + req.path);
+      if (part == ".." || part == ".") throw HttpError(403, "the path leaves the page's folder: " + req.path);
     if (path.find('\\') != std::string::npos || path.find('\0') != std::string::npos)
       throw HttpError(403, "the path leaves the page's folder: " + req.path);
     if (web_root_.empty()) {
@@ -528,7 +533,10 @@ int run_serve(const ServeArgs& a) {
   svr.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
     std::string message = "HTTP " + std::to_string(res.status);
-    if (res.status == 413) message = "the request body is larger than the limit of " + std::to_string(kMaxBodyBytes) + " bytes";
+    // httplib caps a form-encoded body (curl -d's default type) at 8 KiB, any other at our limit.
+    if (res.status == 413)
+      message = "the request body is larger than the limit of " + std::to_string(kMaxBodyBytes) +
+                " bytes (8192 for application/x-www-form-urlencoded: send Content-Type: application/json)";
     if (res.status == 404) message = "not found";
     if (res.status == 400) message = "bad request: the request line or headers cannot be read";
     send_json(res, {{"error", message}}, res.status);
@@ -540,8 +548,9 @@ int run_serve(const ServeArgs& a) {
   svr.set_logger([](const httplib::Request& req, const httplib::Response& res) {
     char ms[32] = "-";
     if (request_started)
-      std::snprintf(ms, sizeof ms, "%.1f",
-                    std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - request_start).count());
+      std::snprintf(
+          ms, sizeof ms, "%.1f",
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - request_start).count());
     request_started = false;
     std::fprintf(stderr, "%s %s %d %s ms\n", req.method.c_str(), req.path.c_str(), res.status, ms);
   });
@@ -587,8 +596,12 @@ void add_serve_command(CLI::App& app, std::vector<Command>& out) {
       ->capture_default_str();
   serve->add_option("--host", sa.host, "Address to listen on (0.0.0.0 opens the sketch pad to the network)")
       ->capture_default_str();
-  serve->add_option("--threads", sa.threads, "Connections served at once")->check(CLI::Range(1, 256))->capture_default_str();
-  serve->add_option("--web", sa.web_dir, "Serve the page from this folder instead of the copy built in (for editing web/)")
+  serve->add_option("--threads", sa.threads, "Connections served at once")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  serve
+      ->add_option("--web", sa.web_dir,
+                   "Serve the page from this folder instead of the copy built in (for editing web/)")
       ->check(CLI::ExistingDirectory);
   add_engine_flags(serve, sa.engine, true);
   out.push_back({serve, [sa_ptr] { return run_serve(*sa_ptr); }});

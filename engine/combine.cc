@@ -110,10 +110,13 @@ PoseSequence best_pose_sequence(std::span<const std::span<const float>> scores, 
   int32_t best_sa = -1;
   for (int32_t sa = 0; sa < n; ++sa) {
     // The anchor's chain starts at sa; later poses at or after it.
-    const auto term = [&](int j, int32_t s) { return j == anchor ? (s == sa ? M(j, s) : -INFINITY) : M(j, s) * gauss(j, s, sa); };
+    const auto term = [&](int j, int32_t s) {
+      return j == anchor ? (s == sa ? M(j, s) : -INFINITY) : M(j, s) * gauss(j, s, sa);
+    };
     run_chain(chain, anchor, poses, sa, n, before[static_cast<size_t>(sa)], term);
     double end = -INFINITY;
-    for (int32_t s = sa; s < n; ++s) end = std::max(end, chain.value[static_cast<size_t>(poses - 1)][static_cast<size_t>(s)]);
+    for (int32_t s = sa; s < n; ++s)
+      end = std::max(end, chain.value[static_cast<size_t>(poses - 1)][static_cast<size_t>(s)]);
     if (end > best) best = end, best_sa = sa;
   }
   // Again for the best anchor snapshot, keeping the path.
@@ -154,8 +157,8 @@ std::vector<ClipMatch> search_clips(const core::Database& db, const Matcher& mat
     m.poses.resize(poses);
     std::vector<std::span<const float>> per_pose;
     for (const ScoredSnapshots& s : scored) per_pose.emplace_back(s.score.data() + first, n);
-    const PoseSequence seq = best_pose_sequence(per_pose, std::span<const float>(snaps.time.data() + first, n),
-                                                desired, options.time_sigma);
+    const PoseSequence seq =
+        best_pose_sequence(per_pose, std::span<const float>(snaps.time.data() + first, n), desired, options.time_sigma);
     for (size_t j = 0; j < poses; ++j) {
       const size_t s = first + static_cast<size_t>(seq.pick[j]);
       PoseHit& h = m.poses[j];
@@ -195,8 +198,9 @@ std::vector<ClipMatch> search_clips(const core::Database& db, const Matcher& mat
       } else {
         const DrawnRotation drawn = analyse_rotation_curve(curve.points);
         for (const TrajectoryWindow& w : windows)
-          hits.push_back(best_rotation_window(drawn, *tracks, w.joint, tracks->first[static_cast<size_t>(w.clip)] + w.first,
-                                              w.count, w.anchor, w.camera, lengths));
+          hits.push_back(best_rotation_window(drawn, *tracks, w.joint,
+                                              tracks->first[static_cast<size_t>(w.clip)] + w.first, w.count, w.anchor,
+                                              w.camera, lengths));
       }
       for (size_t i = 0; i < out.size(); ++i) {
         CurveHit ch;

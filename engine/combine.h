@@ -38,29 +38,29 @@
 namespace s2m::engine {
 
 struct SearchOptions {
-  MatchOptions match;          // pose matching; per_clip is ignored
-  double time_sigma = 0.5;     // seconds, Equation 3.5's Gaussian
+  MatchOptions match;       // pose matching; per_clip is ignored
+  double time_sigma = 0.5;  // seconds, Equation 3.5's Gaussian
   // w of Equation 3.6, in [0, 1]. 0.01 lifted top-1 most on `eval --with-curve` of
   // ../shared/mocap (the README has the numbers); larger weights let a curve override
   // clearly better poses.
   double curve_weight = 0.01;
-  double curve_window = 1.0;   // seconds either side of the matched time that curves search
+  double curve_window = 1.0;       // seconds either side of the matched time that curves search
   bool curve_through_pose = true;  // sub-windows must hold the matched time (curve.h anchor)
 };
 
 // Where one key pose matched in a clip.
 struct PoseHit {
-  int32_t snapshot = -1;  // index into the snapshot database
-  float score = 0;        // M_j(s_j)
-  float weight = 1;       // G(...) of Equation 3.5
+  int32_t snapshot = -1;     // index into the snapshot database
+  float score = 0;           // M_j(s_j)
+  float weight = 1;          // G(...) of Equation 3.5
   float yaw = 0, pitch = 0;  // camera, radians
   uint8_t swapped = 0;       // left/right labelling, as MatchResults::swapped
 };
 
 // Where one curve matched in a clip.
 struct CurveHit {
-  float score = 0;      // [0, 1]
-  int32_t joint = -1;   // the clip's joint compared (the curve's, relabelled)
+  float score = 0;            // [0, 1]
+  int32_t joint = -1;         // the clip's joint compared (the curve's, relabelled)
   double start = 0, end = 0;  // seconds from the clip's start of the best sub-window
 };
 

@@ -54,7 +54,8 @@ bool sub_window_at(std::span<const int32_t> lengths, int32_t samples, int32_t an
 TrajectoryHit match_polyline(const CurveCode& drawn, std::span<const glm::vec2> samples) {
   const auto n = static_cast<int32_t>(samples.size());
   const std::vector<int32_t> lengths = sub_window_lengths(n);
-  return best_sub_window(drawn, [&](int k) { return samples[static_cast<size_t>(k)]; }, n, -1, lengths);
+  return best_sub_window(
+      drawn, [&](int k) { return samples[static_cast<size_t>(k)]; }, n, -1, lengths);
 }
 
 // ---- Tracks ------------------------------------------------------------------------
@@ -84,7 +85,8 @@ JointTracks build_joint_tracks(const core::MotionDb& motion) {
     const std::span<const glm::vec3, kJoints> rest(motion.rest_offsets.data() + ci * kJoints, kJoints);
     const auto fk = [&](int64_t f, std::array<glm::vec3, kJoints>& p, std::array<glm::quat, kJoints>& w) {
       const size_t at = static_cast<size_t>(c.first_frame + f);
-      core::forward_kinematics(rest, std::span<const glm::quat, kJoints>(motion.rotations.data() + at * kJoints, kJoints),
+      core::forward_kinematics(rest,
+                               std::span<const glm::quat, kJoints>(motion.rotations.data() + at * kJoints, kJoints),
                                motion.root_positions[at], p, w.data());
     };
     int64_t have0 = -1, have1 = -1;  // frames held in p0/w0 and p1/w1
@@ -94,8 +96,10 @@ JointTracks build_joint_tracks(const core::MotionDb& motion) {
       const int64_t f1 = std::min<int64_t>(f0 + 1, c.frame_count - 1);
       const float a = static_cast<float>(std::clamp(f - static_cast<double>(f0), 0.0, 1.0));
       if (have0 != f0) {
-        if (have1 == f0) p0 = p1, w0 = w1;
-        else fk(f0, p0, w0);
+        if (have1 == f0)
+          p0 = p1, w0 = w1;
+        else
+          fk(f0, p0, w0);
         have0 = f0;
       }
       if (have1 != f1) {
@@ -201,7 +205,8 @@ DrawnRotation analyse_rotation_curve(std::span<const glm::vec2> points) {
     float acc = 0;
     for (int i = 0; i < kSamples; ++i) {
       const float want = total * static_cast<float>(i) / (kSamples - 1);
-      while (k + 2 < n && acc + curve_len(points[k + 1] - points[k]) < want) acc += curve_len(points[k + 1] - points[k]), ++k;
+      while (k + 2 < n && acc + curve_len(points[k + 1] - points[k]) < want)
+        acc += curve_len(points[k + 1] - points[k]), ++k;
       const float seg = curve_len(points[k + 1] - points[k]);
       const float t = seg > 0 ? std::clamp((want - acc) / seg, 0.0f, 1.0f) : 0.0f;
       q[i] = points[k] + (points[k + 1] - points[k]) * t;
@@ -242,7 +247,7 @@ DrawnRotation analyse_rotation_curve(std::span<const glm::vec2> points) {
   ey = glm::vec2(-ex.y, ex.x);
   std::array<glm::vec2, kSamples> uv;
   for (int i = 0; i < kSamples; ++i) uv[i] = glm::vec2(glm::dot(q[i] - c, ex), glm::dot(q[i] - c, ey));
-  if (!(rx > 0) || ry < 0.05f * rx) return r;  // a line: no circle to read
+  if (!(rx > 0) || ry < 0.05f * rx) return r;                     // a line: no circle to read
   const float dz = std::sqrt(std::max(0.0f, rx * rx - ry * ry));  // Equation 3.4
   const glm::vec3 X(rx * ex, 0.0f);
   for (int s = 0; s < 2; ++s) {

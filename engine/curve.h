@@ -64,21 +64,21 @@ namespace s2m::engine {
 inline constexpr int kCurveSteps = 32;
 inline constexpr int kCurvePoints = kCurveSteps + 1;
 inline constexpr int kCodeWords = kCurveSteps * 2 / 32;
-inline constexpr int kSmoothPasses = 2;            // (1 2 1) / 4 passes over the resampled points
-inline constexpr float kFlat = 0.15f;               // sin(8.6 degrees): a step this flat keeps its sign
-inline constexpr int kMinAgreeSteps = 20;           // of kCurveSteps: CompareBits
-inline constexpr float kCurvatureScale = 2.0f;      // curvature difference at which a step scores 1/2
-inline constexpr float kMinPath = 0.05f;            // metres a candidate joint must travel on screen
+inline constexpr int kSmoothPasses = 2;         // (1 2 1) / 4 passes over the resampled points
+inline constexpr float kFlat = 0.15f;           // sin(8.6 degrees): a step this flat keeps its sign
+inline constexpr int kMinAgreeSteps = 20;       // of kCurveSteps: CompareBits
+inline constexpr float kCurvatureScale = 2.0f;  // curvature difference at which a step scores 1/2
+inline constexpr float kMinPath = 0.05f;        // metres a candidate joint must travel on screen
 inline constexpr int kMaxSubWindowLengths = 16;
 inline constexpr int kMinSubWindowSamples = 5;
 
 // The encoding of one curve.
 struct CurveCode {
-  std::array<uint32_t, kCodeWords> code{};      // 2 bits per step, see above
-  std::array<float, kCurveSteps> curvature{};   // [step]: its section's curvature
-  glm::vec2 axis{1.0f, 0.0f};                   // xi_x, unit, in the input's frame
-  float length = 0;                             // of the input polyline, its units
-  bool valid = false;                           // false: fewer than 2 points or no length
+  std::array<uint32_t, kCodeWords> code{};     // 2 bits per step, see above
+  std::array<float, kCurveSteps> curvature{};  // [step]: its section's curvature
+  glm::vec2 axis{1.0f, 0.0f};                  // xi_x, unit, in the input's frame
+  float length = 0;                            // of the input polyline, its units
+  bool valid = false;                          // false: fewer than 2 points or no length
 };
 
 // The kernel's atan2 polynomial (Abramowitz and Stegun 4.4.49), signed: the shader uses
@@ -178,8 +178,14 @@ CurveCode encode_curve_points(const PointAt& point, int n, glm::vec2 reference) 
     const float lim = kFlat * curve_len(d);
     int x = u > lim ? 1 : (u < -lim ? 0 : -1);
     int y = w > lim ? 1 : (w < -lim ? 0 : -1);
-    if (x < 0) x = last_x; else last_x = x;
-    if (y < 0) y = last_y; else last_y = y;
+    if (x < 0)
+      x = last_x;
+    else
+      last_x = x;
+    if (y < 0)
+      y = last_y;
+    else
+      last_y = y;
     bx[i] = x;
     by[i] = y;
   }
@@ -189,7 +195,8 @@ CurveCode encode_curve_points(const PointAt& point, int n, glm::vec2 reference) 
     if (by[i] >= 0) fy = by[i];
   }
   for (int i = 0; i < kCurveSteps; ++i) {
-    const uint32_t code = static_cast<uint32_t>(bx[i] < 0 ? fx : bx[i]) | static_cast<uint32_t>(by[i] < 0 ? fy : by[i]) << 1;
+    const uint32_t code = static_cast<uint32_t>(bx[i] < 0 ? fx : bx[i]) | static_cast<uint32_t>(by[i] < 0 ? fy : by[i])
+                                                                              << 1;
     c.code[i / 16] |= code << (2 * (i % 16));
   }
   // 4. Equation 3.3 per section: the turns at the points inside it summed and divided
@@ -254,9 +261,9 @@ std::vector<int32_t> sub_window_lengths(int32_t max_samples);
 
 // The best sub-window of one candidate.
 struct TrajectoryHit {
-  float score = 0;       // [0, 1]
-  int32_t start = 0;     // first sample of the best sub-window, from the window's start
-  int32_t length = 0;    // its samples; 0 when no sub-window fits the window
+  float score = 0;     // [0, 1]
+  int32_t start = 0;   // first sample of the best sub-window, from the window's start
+  int32_t length = 0;  // its samples; 0 when no sub-window fits the window
 };
 
 // Candidates of a window of `samples` samples in the order both backends scan them:

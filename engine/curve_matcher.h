@@ -19,10 +19,10 @@ namespace s2m::engine {
 // One candidate window: samples [first, first + count) of `joint`'s track in `clip`,
 // projected by `camera` (screen metres, y up).
 struct TrajectoryWindow {
-  int32_t clip = 0;   // index into MotionDb::clips and JointTracks
-  int32_t joint = 0;  // standard joint whose track is read
-  int32_t first = 0;  // first sample, from the clip's start
-  int32_t count = 0;  // samples, at most the clip's
+  int32_t clip = 0;     // index into MotionDb::clips and JointTracks
+  int32_t joint = 0;    // standard joint whose track is read
+  int32_t first = 0;    // first sample, from the clip's start
+  int32_t count = 0;    // samples, at most the clip's
   int32_t anchor = -1;  // sample (from `first`) every sub-window must hold; -1: none
   Camera camera{};
 };

@@ -154,6 +154,12 @@ std::vector<glm::vec2> make_eval_curve(const core::Database& db, const JointTrac
     const double a = u(rng) * 2 * M_PI;
     o = glm::vec2(static_cast<float>(r * std::cos(a)), static_cast<float>(r * std::sin(a)));
   }
+  double path = 0;
+  for (int32_t k = first + 1; k <= last; ++k) {
+    const glm::vec3 a = tracks.position(joint, base + k - 1), b = tracks.position(joint, base + k);
+    path += glm::length(glm::vec2(glm::dot(cam.ex, b - a), glm::dot(cam.ey, b - a)));
+  }
+  if (path < kCurveMinPath * q.height) return out;
   for (int32_t k = first; k <= last; ++k) {
     const glm::vec3 P = tracks.position(joint, base + k);
     const int32_t i = (k - first) / knot;
@@ -211,7 +217,10 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
         Curve curve;
         curve.joint = options.curve_joint;
         curve.points = make_eval_curve(db, tracks, q, options.seed, i, options.curve_joint, options.curve_duration, jitter);
-        if (curve.points.size() >= 2) query.curves.push_back(std::move(curve));
+        if (curve.points.size() >= 2) {
+          query.curves.push_back(std::move(curve));
+          with.curve_share += 1.0 / options.queries;
+        }
         const std::vector<ClipMatch> ranked = search_clips(db, matcher, &tracks, &curves, query, so);
         // Pose only: the same matches ordered by their pose score, as evaluate() ranks them.
         std::vector<const ClipMatch*> by_pose, by_final;

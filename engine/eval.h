@@ -36,6 +36,7 @@ struct EvalRow {
   Cost cost;
   double jitter;
   int curve_joint = -1;  // the joint whose trajectory the queries carried; -1: pose only
+  double curve_share = 0;  // share of the queries that carried one (make_eval_curve)
   std::array<double, kSuccessRanks.size()> success{};  // share of queries whose clip is in the first n
   double median_pose_error = 0;                          // degrees
   double share_under_15 = 0;                             // share with pose error < 15 degrees
@@ -65,8 +66,11 @@ std::vector<EvalRow> evaluate(const core::SnapshotDb& db, const Matcher& matcher
 // projected by the query's camera, y up, and jittered like the pose but as a hand
 // wobbles rather than as a seismograph: offsets of exactly jitter * q.height in random
 // directions at knots every kCurveKnotSeconds, linear between them. Empty when the
-// window holds fewer than two samples.
+// window holds fewer than two samples, or when the joint's projected path is shorter
+// than kCurveMinPath figure heights: nobody draws a motion line for a part at rest, and
+// such a "curve" would be the jitter's own shape.
 inline constexpr double kCurveKnotSeconds = 0.25;
+inline constexpr double kCurveMinPath = 0.15;
 std::vector<glm::vec2> make_eval_curve(const core::Database& db, const JointTracks& tracks, const EvalQuery& q,
                                        uint64_t seed, int index, int joint, double duration, double jitter);
 

@@ -53,7 +53,8 @@ const std::filesystem::path& sample_db() {
   static TempDir dir;
   static const std::filesystem::path db = [] {
     const std::filesystem::path p = dir / "sample.s2m";
-    const CommandResult r = run_app("index '" + (source_dir() / "data" / "sample").string() + "' -o '" + p.string() + "' -q");
+    const CommandResult r =
+        run_app("index '" + (source_dir() / "data" / "sample").string() + "' -o '" + p.string() + "' -q");
     EXPECT_EQ(r.exit_code, 0) << r.output;
     return p;
   }();
@@ -209,7 +210,8 @@ std::string compare(const core::Database& db, const Expected& want, const json& 
     const json& r = results[i];
     const auto s = static_cast<size_t>(want.results.snapshot[i]);
     if (r.at("snapshot").get<int>() != want.results.snapshot[i]) err << "result " << i << ": snapshot differs; ";
-    if (r.at("clip") != db.motion.clips[static_cast<size_t>(db.snapshots.clip[s])].name) err << "result " << i << ": clip; ";
+    if (r.at("clip") != db.motion.clips[static_cast<size_t>(db.snapshots.clip[s])].name)
+      err << "result " << i << ": clip; ";
     if (std::abs(r.at("score").get<double>() - want.results.score[i]) > 1e-6) err << "result " << i << ": score; ";
     if (std::abs(r.at("yaw").get<double>() - want.results.yaw[i]) > 1e-4) err << "result " << i << ": yaw; ";
     if (std::abs(r.at("pitch").get<double>() - want.results.pitch[i]) > 1e-4) err << "result " << i << ": pitch; ";
@@ -307,11 +309,10 @@ TEST_F(ServerTest, ClipFramesAreForwardKinematicsAt30Fps) {
   for (int out : {0, 1}) {
     std::array<glm::vec3, core::kJoints> p;
     const int64_t g = info.first_frame + static_cast<int64_t>(out * f);
-    core::forward_kinematics(std::span<const glm::vec3, core::kJoints>(db.motion.rest_offsets.data() + c * core::kJoints,
-                                                                       core::kJoints),
-                             std::span<const glm::quat, core::kJoints>(db.motion.rotations.data() + g * core::kJoints,
-                                                                       core::kJoints),
-                             db.motion.root_positions[static_cast<size_t>(g)], p);
+    core::forward_kinematics(
+        std::span<const glm::vec3, core::kJoints>(db.motion.rest_offsets.data() + c * core::kJoints, core::kJoints),
+        std::span<const glm::quat, core::kJoints>(db.motion.rotations.data() + g * core::kJoints, core::kJoints),
+        db.motion.root_positions[static_cast<size_t>(g)], p);
     const json& frame = clip["positions"][out];
     ASSERT_EQ(frame.size(), static_cast<size_t>(3 * core::kJoints));
     for (int j = 0; j < core::kJoints; ++j)
@@ -379,7 +380,9 @@ TEST_F(ServerTest, SeveralKeyPosesAndCurvesAreRankedAsOneAsTheEngineDoes) {
   q["poses"][0]["time"] = 0.0;
   q["poses"].push_back(second);
   // The right hand's path, drawn forward from the hand of the first pose.
-  q["curves"] = json::array({{{"kind", "trajectory"}, {"joint", "right_hand"}, {"pose", 0},
+  q["curves"] = json::array({{{"kind", "trajectory"},
+                              {"joint", "right_hand"},
+                              {"pose", 0},
                               {"points", {{366, 300}, {380, 292}, {396, 288}, {412, 290}, {426, 296}}}}});
   auto r = server_->client().Post("/api/query", q.dump(), "application/json");
   ASSERT_TRUE(r);
@@ -443,8 +446,8 @@ TEST_F(ServerTest, BadRequestsGetA4xxWithAMessageAndTheServerKeepsServing) {
   auto outside = c.Post("/api/blend", R"({"ranges": [{"clip": "walk", "start": 0, "end": 99}]})", "application/json");
   EXPECT_EQ(outside->status, 400);
   EXPECT_NE(error_of(outside).find("outside clip walk"), std::string::npos) << error_of(outside);
-  auto far = c.Post("/api/blend", R"({"ranges": [{"clip": "walk", "start": 0, "end": 1, "at": 1e9}]})",
-                    "application/json");
+  auto far =
+      c.Post("/api/blend", R"({"ranges": [{"clip": "walk", "start": 0, "end": 1, "at": 1e9}]})", "application/json");
   EXPECT_EQ(far->status, 400) << far->body;
   EXPECT_EQ(c.Get("/api/query")->status, 405);
   EXPECT_EQ(c.Get("/api/nothing")->status, 404);
@@ -518,8 +521,10 @@ TEST_F(ServerTest, ConcurrentBurstIsAnsweredCorrectly) {
           continue;
         }
         const std::string diff = compare(db, expected[which], json::parse(r->body));
-        if (!diff.empty()) failures[t] += "query " + std::to_string(i) + ": " + diff + "\n";
-        else ++ok;
+        if (!diff.empty())
+          failures[t] += "query " + std::to_string(i) + ": " + diff + "\n";
+        else
+          ++ok;
       }
     });
   }
@@ -569,8 +574,9 @@ TEST(ServerCliTest, RefusesABusyPortAndABadDatabase) {
   ServerProcess first;
   ASSERT_GT(first.port(), 0) << first.log();
   // Bounded: a server that did bind would serve until killed.
-  const CommandResult busy = run_app_env(
-      "timeout -s KILL 30 ", "serve '" + sample_db().string() + "' --backend cpu --port " + std::to_string(first.port()));
+  const CommandResult busy =
+      run_app_env("timeout -s KILL 30 ",
+                  "serve '" + sample_db().string() + "' --backend cpu --port " + std::to_string(first.port()));
   EXPECT_EQ(busy.exit_code, 1) << busy.output;
   EXPECT_NE(busy.output.find("cannot listen on 127.0.0.1:" + std::to_string(first.port())), std::string::npos)
       << busy.output;

@@ -40,9 +40,10 @@ class CpuCurveMatcher final : public CurveMatcher {
     if (!drawn.valid) return hits;
     const auto one = [&](size_t i) {
       const TrajectoryWindow& w = windows[i];
-      const float* base = tracks_.positions.data() +
-                          (static_cast<size_t>(w.joint) * static_cast<size_t>(tracks_.total) +
-                           static_cast<size_t>(tracks_.first[static_cast<size_t>(w.clip)] + w.first)) * 3;
+      const float* base =
+          tracks_.positions.data() + (static_cast<size_t>(w.joint) * static_cast<size_t>(tracks_.total) +
+                                      static_cast<size_t>(tracks_.first[static_cast<size_t>(w.clip)] + w.first)) *
+                                         3;
       const glm::vec3 ex = w.camera.ex, ey = w.camera.ey;
       // The shader's projection, term by term.
       const auto point = [&](int k) {

@@ -249,16 +249,17 @@ void Context::create_device() {
   fence_ = S2M_VK(device_->createFenceUnique(vk::FenceCreateInfo()));
 }
 
-uint32_t Context::memory_type(uint32_t allowed, vk::MemoryPropertyFlags required, vk::MemoryPropertyFlags preferred) const {
+uint32_t Context::memory_type(uint32_t allowed, vk::MemoryPropertyFlags required,
+                              vk::MemoryPropertyFlags preferred) const {
   for (const vk::MemoryPropertyFlags want : {required | preferred, required})
     for (uint32_t i = 0; i < memory_.memoryTypeCount; ++i)
       if ((allowed & (1u << i)) && (memory_.memoryTypes[i].propertyFlags & want) == want) return i;
-  throw std::runtime_error("the Vulkan device " + device_name_ + " has no memory type with " +
-                           vk::to_string(required) + " for a buffer");
+  throw std::runtime_error("the Vulkan device " + device_name_ + " has no memory type with " + vk::to_string(required) +
+                           " for a buffer");
 }
 
 Buffer Context::make_buffer(vk::DeviceSize size, vk::BufferUsageFlags usage, vk::MemoryPropertyFlags required,
-                   vk::MemoryPropertyFlags preferred) const {
+                            vk::MemoryPropertyFlags preferred) const {
   Buffer b;
   b.size = std::max<vk::DeviceSize>(size, 16);  // Vulkan has no empty buffers
   b.buffer = S2M_VK(device_->createBufferUnique(vk::BufferCreateInfo({}, b.size, usage)));
@@ -273,7 +274,8 @@ Buffer Context::make_buffer(vk::DeviceSize size, vk::BufferUsageFlags usage, vk:
 
 // Fills `dst` [0, bytes) through a staging buffer, kStagingBytes at a time:
 // fill(first_byte, byte_count, out) writes that piece of the contents to `out`.
-void Context::upload(const Buffer& dst, vk::DeviceSize bytes, const std::function<void(size_t, size_t, void*)>& fill) const {
+void Context::upload(const Buffer& dst, vk::DeviceSize bytes,
+                     const std::function<void(size_t, size_t, void*)>& fill) const {
   if (bytes == 0) return;
   const vk::DeviceSize piece = std::min(bytes, kStagingBytes);
   const Buffer staging =
@@ -301,7 +303,6 @@ void Context::submit_and_wait() const {
   S2M_VK(queue_.submit(vk::SubmitInfo({}, {}, cmd), *fence_));
   S2M_VK(device_->waitForFences(*fence_, VK_TRUE, kFenceTimeoutNs));
 }
-
 
 vk::UniquePipeline Context::make_pipeline(const spirv::Code& code, vk::PipelineLayout layout,
                                           const int32_t* spec) const {

@@ -13,12 +13,12 @@ namespace s2m::engine::vulkan {
 // constants of engine/curve.h (passed, not repeated, so the two cannot drift) and the
 // sub-window lengths.
 struct GpuCurveQuery {
-  uint32_t code[4];         // (word 0, word 1, 0, 0): CurveCode::code
-  float curvature[8][4];    // [step / 4][step % 4]: CurveCode::curvature
-  float axis[4];            // (xi_x.x, xi_x.y, 0, 0): the sign reference of every candidate's axes
-  float limits[4];          // (kFlat, kCurvatureScale, kMinPath, 0)
-  int32_t counts[4];        // (windows, sub-window lengths, kMinAgreeSteps, kSmoothPasses)
-  int32_t lengths[4][4];    // [i / 4][i % 4]: sub-window lengths, samples, longest first
+  uint32_t code[4];       // (word 0, word 1, 0, 0): CurveCode::code
+  float curvature[8][4];  // [step / 4][step % 4]: CurveCode::curvature
+  float axis[4];          // (xi_x.x, xi_x.y, 0, 0): the sign reference of every candidate's axes
+  float limits[4];        // (kFlat, kCurvatureScale, kMinPath, 0)
+  int32_t counts[4];      // (windows, sub-window lengths, kMinAgreeSteps, kSmoothPasses)
+  int32_t lengths[4][4];  // [i / 4][i % 4]: sub-window lengths, samples, longest first
 };
 static_assert(kCodeWords == 2 && kCurveSteps == 32 && kMaxSubWindowLengths == 16,
               "GpuCurveQuery and shaders/curve_match.comp are laid out for 32 steps and 16 lengths");

@@ -31,8 +31,9 @@ class VulkanCurveMatcher final : public CurveMatcher {
       : tracks_(tracks), ctx_(std::move(context)) {
     const uint64_t elements = static_cast<uint64_t>(tracks.total) * core::kJoints;
     if (elements > UINT32_MAX)
-      throw std::invalid_argument("the Vulkan curve matcher holds at most " + std::to_string(UINT32_MAX / core::kJoints) +
-                                  " track samples (the database has " + std::to_string(tracks.total) + ")");
+      throw std::invalid_argument("the Vulkan curve matcher holds at most " +
+                                  std::to_string(UINT32_MAX / core::kJoints) + " track samples (the database has " +
+                                  std::to_string(tracks.total) + ")");
     const uint64_t bytes = elements * 3 * sizeof(float);
     if (bytes > ctx_->limits().maxStorageBufferRange)
       throw std::runtime_error("the Vulkan curve matcher holds at most " +
@@ -47,8 +48,8 @@ class VulkanCurveMatcher final : public CurveMatcher {
     ctx_->upload(tracks_buffer_, bytes, [&](size_t first, size_t n, void* out) {
       std::memcpy(out, reinterpret_cast<const char*>(src) + first, n);
     });
-    query_ = ctx_->make_buffer(sizeof(GpuCurveQuery), Usage::eUniformBuffer | Usage::eTransferDst, {},
-                               Mem::eDeviceLocal);
+    query_ =
+        ctx_->make_buffer(sizeof(GpuCurveQuery), Usage::eUniformBuffer | Usage::eTransferDst, {}, Mem::eDeviceLocal);
     create_pipeline();
     reserve(std::max<size_t>(tracks.count.size(), 1));
   }
@@ -59,9 +60,8 @@ class VulkanCurveMatcher final : public CurveMatcher {
                                    std::span<const int32_t> lengths) const override {
     for (size_t i = 0; i < windows.size(); ++i) check_window(tracks_, windows[i], i);
     if (lengths.size() > static_cast<size_t>(kMaxSubWindowLengths))
-      throw std::invalid_argument("the Vulkan curve matcher searches at most " +
-                                  std::to_string(kMaxSubWindowLengths) + " sub-window lengths (asked for " +
-                                  std::to_string(lengths.size()) + ")");
+      throw std::invalid_argument("the Vulkan curve matcher searches at most " + std::to_string(kMaxSubWindowLengths) +
+                                  " sub-window lengths (asked for " + std::to_string(lengths.size()) + ")");
     std::vector<TrajectoryHit> hits(windows.size());
     if (!drawn.valid || windows.empty() || lengths.empty()) return hits;
 
@@ -109,7 +109,8 @@ class VulkanCurveMatcher final : public CurveMatcher {
     const std::vector<vk::DescriptorPoolSize> sizes = {{vk::DescriptorType::eUniformBuffer, 1},
                                                        {vk::DescriptorType::eStorageBuffer, 3}};
     descriptor_pool_ = S2M_VK(device.createDescriptorPoolUnique(vk::DescriptorPoolCreateInfo({}, 1, sizes)));
-    set_ = S2M_VK(device.allocateDescriptorSets(vk::DescriptorSetAllocateInfo(*descriptor_pool_, *set_layout_))).front();
+    set_ =
+        S2M_VK(device.allocateDescriptorSets(vk::DescriptorSetAllocateInfo(*descriptor_pool_, *set_layout_))).front();
     pipeline_ = ctx_->make_pipeline(spirv::kCurveMatchSpirv, *pipeline_layout_, nullptr);
   }
 
@@ -128,8 +129,9 @@ class VulkanCurveMatcher final : public CurveMatcher {
     for (const Buffer* b : buffers) infos.emplace_back(*b->buffer, 0, VK_WHOLE_SIZE);
     std::vector<vk::WriteDescriptorSet> writes;
     for (uint32_t b = 0; b < 4; ++b)
-      writes.emplace_back(set_, b, 0, 1, b == 0 ? vk::DescriptorType::eUniformBuffer : vk::DescriptorType::eStorageBuffer,
-                          nullptr, &infos[b]);
+      writes.emplace_back(set_, b, 0, 1,
+                          b == 0 ? vk::DescriptorType::eUniformBuffer : vk::DescriptorType::eStorageBuffer, nullptr,
+                          &infos[b]);
     ctx_->device().updateDescriptorSets(writes, {});
   }
 
