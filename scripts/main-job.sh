@@ -11,6 +11,9 @@ mkdir -p "$out"
 "$app" info "$out/sample.s2m" --clips
 # A sketched walking pose against the sample: the walk clip should come first.
 "$app" query "$out/sample.s2m" data/sketches/walk.json --top 5
+# Two key poses, and a pose with the path its hand travels drawn beside it.
+"$app" query "$out/sample.s2m" data/sketches/two_poses.json --top 3
+"$app" query "$out/sample.s2m" data/sketches/walk_with_hand_curve.json --top 3
 # Blend the query's top three results into one animation: BVH for Blender, a contact
 # sheet seen from the camera the query matched, and a reference sheet for 2D animators.
 "$app" query "$out/sample.s2m" data/sketches/walk.json --top 3 --json > "$out/walk-query.json"
