@@ -15,6 +15,7 @@
 #include "engine/curve_matcher.h"
 #include "engine/eval.h"
 #include "engine/vulkan/vulkan_curve_matcher.h"
+#include "bench/corpus.h"
 #include "indexer/collection.h"
 
 namespace fs = std::filesystem;
@@ -23,21 +24,8 @@ using namespace s2m;
 namespace {
 
 const core::Database& database() {
-  static const core::Database db = [] {
-    fs::path corpus = fs::path(S2M_SHARED_MOCAP);
-    std::error_code ec;
-    if (!fs::is_directory(corpus / "cmu", ec)) {
-      std::fprintf(stderr, "note: %s is absent; benchmarking data/sample instead\n", corpus.c_str());
-      corpus = fs::path(S2M_SOURCE_DIR) / "data" / "sample";
-    }
-    indexer::IndexOptions opt;  // the default resampling: curves read the motion, not the snapshots
-    std::vector<indexer::Rejected> rejected;
-    const auto files = indexer::find_motion_files({corpus}, opt, rejected);
-    indexer::IndexResult r = indexer::index_files(files, opt, {});
-    std::fprintf(stderr, "database: %zu clips, %lld frames of %s\n", r.database.motion.clips.size(),
-                 static_cast<long long>(r.database.motion.total_frames()), corpus.c_str());
-    return std::move(r.database);
-  }();
+  // The default resampling: curves read the motion, not the snapshots.
+  static const core::Database db = bench::index_corpus(indexer::IndexOptions{});
   return db;
 }
 

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "bench/corpus.h"
 #include "indexer/builder.h"
 #include "indexer/collection.h"
 #include "indexer/readers.h"
@@ -16,13 +17,7 @@ using namespace s2m;
 
 namespace {
 
-fs::path corpus() {
-  const fs::path shared = fs::path(S2M_SHARED_MOCAP);
-  std::error_code ec;
-  if (fs::is_directory(shared / "cmu", ec)) return shared;
-  std::fprintf(stderr, "note: %s is absent; benchmarking data/sample instead\n", shared.c_str());
-  return fs::path(S2M_SOURCE_DIR) / "data" / "sample";
-}
+using bench::corpus;
 
 std::vector<indexer::MotionFile> amc_files() {
   indexer::IndexOptions opt;

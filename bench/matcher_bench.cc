@@ -14,6 +14,7 @@
 #include "engine/eval.h"
 #include "engine/reference_matcher.h"
 #include "engine/vulkan/vulkan_matcher.h"
+#include "bench/corpus.h"
 #include "indexer/collection.h"
 
 namespace fs = std::filesystem;
@@ -23,21 +24,10 @@ namespace {
 
 const core::Database& database() {
   static const core::Database db = [] {
-    fs::path corpus = fs::path(S2M_SHARED_MOCAP);
-    std::error_code ec;
-    if (!fs::is_directory(corpus / "cmu", ec)) {
-      std::fprintf(stderr, "note: %s is absent; benchmarking data/sample instead\n", corpus.c_str());
-      corpus = fs::path(S2M_SOURCE_DIR) / "data" / "sample";
-    }
     indexer::IndexOptions opt;
     opt.resample.method = core::ResampleMethod::kTime;
     opt.resample.snapshot_rate = 120;  // every frame
-    std::vector<indexer::Rejected> rejected;
-    const auto files = indexer::find_motion_files({corpus}, opt, rejected);
-    indexer::IndexResult r = indexer::index_files(files, opt, {});
-    std::fprintf(stderr, "database: %zu snapshots of %zu clips (every frame of %s)\n", r.database.snapshots.size(),
-                 r.database.motion.clips.size(), corpus.c_str());
-    return std::move(r.database);
+    return bench::index_corpus(opt);
   }();
   return db;
 }
