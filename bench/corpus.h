@@ -17,9 +17,8 @@ inline std::filesystem::path corpus() {
   return std::filesystem::path(S2M_SOURCE_DIR) / "data" / "sample";
 }
 
-// The corpus indexed with `options` (files that fail are left out, as `index` does).
-inline core::Database index_corpus(const indexer::IndexOptions& options) {
-  const std::filesystem::path dir = corpus();
+// `dir` indexed with `options` (files that fail are left out, as `index` does).
+inline core::Database index_folder(const std::filesystem::path& dir, const indexer::IndexOptions& options) {
   std::vector<indexer::Rejected> rejected;
   const auto files = indexer::find_motion_files({dir}, options, rejected);
   indexer::IndexResult r = indexer::index_files(files, options, {});
@@ -27,5 +26,7 @@ inline core::Database index_corpus(const indexer::IndexOptions& options) {
                r.database.motion.clips.size(), static_cast<long long>(r.database.motion.total_frames()), dir.c_str());
   return std::move(r.database);
 }
+
+inline core::Database index_corpus(const indexer::IndexOptions& options) { return index_folder(corpus(), options); }
 
 }  // namespace s2m::bench

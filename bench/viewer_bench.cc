@@ -12,6 +12,7 @@
 #include "indexer/collection.h"
 #include "viewer/blend.h"
 #include "viewer/bvh_export.h"
+#include "bench/corpus.h"
 #include "viewer/render.h"
 #include "viewer/timeline.h"
 
@@ -21,13 +22,8 @@ using namespace s2m;
 namespace {
 
 const core::Database& database() {
-  static const core::Database db = [] {
-    indexer::IndexOptions opt;
-    std::vector<indexer::Rejected> rejected;
-    const auto files = indexer::find_motion_files({fs::path(S2M_SOURCE_DIR) / "data" / "sample"}, opt, rejected);
-    indexer::IndexResult r = indexer::index_files(files, opt, {});
-    return std::move(r.database);
-  }();
+  static const core::Database db =
+      bench::index_folder(fs::path(S2M_SOURCE_DIR) / "data" / "sample", indexer::IndexOptions{});
   return db;
 }
 

@@ -27,6 +27,7 @@
 #include "engine/vulkan/vulkan_matcher.h"
 #include "tests/synthetic.h"
 #include "tests/test_util.h"
+#include "tests/vulkan_fixture.h"
 
 namespace s2m::engine {
 namespace {
@@ -575,15 +576,7 @@ std::unique_ptr<CurveMatcher> try_make_vulkan_curves(const JointTracks& tracks, 
   }
 }
 
-class VulkanCurveTest : public ::testing::Test {
- protected:
-  void SetUp() override { messages_before_ = vulkan_validation_message_count(); }
-  void TearDown() override {
-    EXPECT_EQ(vulkan_validation_message_count(), messages_before_)
-        << "the validation layer reported problems (printed above on stderr)";
-  }
-  size_t messages_before_ = 0;
-};
+using VulkanCurveTest = testing::SilentValidationTest;
 
 TEST_F(VulkanCurveTest, MatchesCpuOnEveryWindowOfASeededDatabase) {
   const uint32_t seed = test_seed(21);
@@ -592,10 +585,7 @@ TEST_F(VulkanCurveTest, MatchesCpuOnEveryWindowOfASeededDatabase) {
   const JointTracks tracks = build_joint_tracks(db.motion);
   std::string why;
   const auto gpu = try_make_vulkan_curves(tracks, why);
-  if (!gpu) {
-    if (std::getenv("S2M_REQUIRE_VULKAN")) FAIL() << why;
-    GTEST_SKIP() << why;
-  }
+  S2M_SKIP_WITHOUT_VULKAN(gpu, why);
   const auto cpu = make_cpu_curve_matcher(tracks);
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(0, 1);
@@ -657,10 +647,7 @@ TEST_F(VulkanCurveTest, SameRankingAsCpuInTheWholeSearch) {
   const JointTracks tracks = build_joint_tracks(db.motion);
   std::string why;
   const auto gpu = try_make_vulkan_curves(tracks, why);
-  if (!gpu) {
-    if (std::getenv("S2M_REQUIRE_VULKAN")) FAIL() << why;
-    GTEST_SKIP() << why;
-  }
+  S2M_SKIP_WITHOUT_VULKAN(gpu, why);
   const auto cpu = make_cpu_curve_matcher(tracks);
   const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
   SearchOptions so;
@@ -688,10 +675,7 @@ TEST_F(VulkanCurveTest, NoWindowsAndUnmatchableCurves) {
   const JointTracks tracks = build_joint_tracks(db.motion);
   std::string why;
   const auto gpu = try_make_vulkan_curves(tracks, why);
-  if (!gpu) {
-    if (std::getenv("S2M_REQUIRE_VULKAN")) FAIL() << why;
-    GTEST_SKIP() << why;
-  }
+  S2M_SKIP_WITHOUT_VULKAN(gpu, why);
   const CurveCode code = encode_drawn_curve(hand_path(30, 0, 1));
   const std::vector<int32_t> lengths = sub_window_lengths(31);
   EXPECT_TRUE(gpu->match(code, {}, lengths).empty());

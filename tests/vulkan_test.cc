@@ -24,6 +24,7 @@
 #include "engine/pose_math.h"
 #include "engine/vulkan/vulkan_matcher.h"
 #include "tests/synthetic.h"
+#include "tests/vulkan_fixture.h"
 
 namespace s2m::engine {
 namespace {
@@ -55,22 +56,11 @@ std::unique_ptr<Matcher> try_make_vulkan(const core::SnapshotDb& db, size_t clip
   do {                                                       \
     std::string why_;                                        \
     matcher = try_make_vulkan((db), (clips), why_);          \
-    if (!matcher) {                                          \
-      if (std::getenv("S2M_REQUIRE_VULKAN")) FAIL() << why_; \
-      GTEST_SKIP() << why_;                                  \
-    }                                                        \
+    S2M_SKIP_WITHOUT_VULKAN(matcher, why_);                  \
   } while (0)
 
 // Every test must leave the validation layer silent, destruction included.
-class VulkanMatcherTest : public ::testing::Test {
- protected:
-  void SetUp() override { messages_before_ = vulkan_validation_message_count(); }
-  void TearDown() override {
-    EXPECT_EQ(vulkan_validation_message_count(), messages_before_)
-        << "the validation layer reported problems (printed above on stderr)";
-  }
-  size_t messages_before_ = 0;
-};
+using VulkanMatcherTest = testing::SilentValidationTest;
 
 // The score of snapshot `s` seen from the camera a result reports, by the shared
 // arithmetic of engine/pose_math.h: the GPU's camera must really give the GPU's score.
