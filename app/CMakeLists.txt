@@ -1,5 +1,19 @@
-add_executable(sketch2mocap main.cc index_commands.cc engine_commands.cc matching.cc serve_command.cc viewer_commands.cc)
-target_link_libraries(sketch2mocap PRIVATE s2m_indexer s2m_engine s2m_viewer CLI11::CLI11 PkgConfig::HTTPLIB)
+# The edge: the command line, the sketch pad's server and the text formats (results,
+# timelines) in one library the tests link, and the program.
+add_library(s2m_app STATIC
+  engine_commands.cc
+  index_commands.cc
+  matching.cc
+  query_command.cc
+  result_json.cc
+  serve_command.cc
+  server_api.cc
+  timeline_io.cc
+  viewer_commands.cc
+)
+target_link_libraries(s2m_app PUBLIC s2m_indexer s2m_engine s2m_viewer CLI11::CLI11 PkgConfig::HTTPLIB)
+add_executable(sketch2mocap main.cc)
+target_link_libraries(sketch2mocap PRIVATE s2m_app)
 
 # The sketch pad's page: every file of web/ embedded in the binary (app/web_resources.h),
 # so `serve` needs no files on disk.
@@ -13,4 +27,4 @@ add_custom_command(
   DEPENDS ${S2M_WEB_FILES} "${CMAKE_SOURCE_DIR}/cmake/embed_files.cmake"
   COMMENT "Embedding web/ in web_resources.cc"
   VERBATIM)
-target_sources(sketch2mocap PRIVATE "${S2M_WEB_SOURCE}")
+target_sources(s2m_app PRIVATE "${S2M_WEB_SOURCE}")

@@ -15,8 +15,12 @@ struct Command {
 };
 
 void add_index_commands(CLI::App& app, std::vector<Command>& out);   // index, info
-void add_engine_commands(CLI::App& app, std::vector<Command>& out);  // query, eval
+void add_query_command(CLI::App& app, std::vector<Command>& out);    // query
+void add_eval_command(CLI::App& app, std::vector<Command>& out);     // eval
 void add_serve_command(CLI::App& app, std::vector<Command>& out);    // serve
 void add_viewer_commands(CLI::App& app, std::vector<Command>& out);  // blend, render
+
+// Flags of Equations 3.5 and 3.6 that `query` and `eval` share.
+void add_curve_weight_flags(CLI::App* cmd, double& weight, double& window);
 
 }  // namespace s2m::app

@@ -120,7 +120,7 @@ int run_info(const std::string& path, bool json, bool clips_table) {
   std::error_code ec;
   const uint64_t file_bytes = fs::file_size(path, ec);
   double duration = 0;
-  for (const core::ClipInfo& c : db.motion.clips) duration += c.frame_count / c.fps;
+  for (const core::ClipInfo& c : db.motion.clips) duration += c.span();
   const size_t n = db.snapshots.size();
   if (json) {
     nlohmann::json j;
@@ -146,7 +146,7 @@ int run_info(const std::string& path, bool json, bool clips_table) {
                             {"description", c.description},
                             {"fps", c.fps},
                             {"frames", c.frame_count},
-                            {"duration_s", c.frame_count / c.fps},
+                            {"duration_s", c.span()},
                             {"snapshots", c.snapshot_count}});
     std::cout << j.dump(2) << "\n";
     return 0;
@@ -167,7 +167,7 @@ int run_info(const std::string& path, bool json, bool clips_table) {
   if (clips_table) {
     std::printf("\n  %-16s %8s %6s %9s %9s  %s\n", "clip", "frames", "fps", "seconds", "snapshots", "description");
     for (const core::ClipInfo& c : db.motion.clips)
-      std::printf("  %-16s %8d %6g %9.2f %9d  %s\n", c.name.c_str(), c.frame_count, c.fps, c.frame_count / c.fps,
+      std::printf("  %-16s %8d %6g %9.2f %9d  %s\n", c.name.c_str(), c.frame_count, c.fps, c.span(),
                   c.snapshot_count, c.description.c_str());
   }
   return 0;

@@ -1,12 +1,14 @@
 // `blend` and `render`: merging chosen clip ranges into one animation (Yoo 2012, section
 // 3.5), exporting it as BVH, and drawing previews and reference sheets.
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <memory>
-#include <sstream>
+#include <nlohmann/json.hpp>
 
 #include "app/commands.h"
+#include "app/timeline_io.h"
 #include "core/database.h"
 #include "core/error.h"
 #include "indexer/builder.h"
@@ -82,12 +84,17 @@ void add_timeline_flags(CLI::App* cmd, TimelineArgs& t, bool with_bind_pose) {
                      ->capture_default_str();
 }
 
-std::string read_text(const std::string& path) {
+// The timeline of a `query --json` output file.
+viewer::Timeline read_query_timeline(const std::string& path, int top, double window) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw core::InputError(path, "cannot open the file");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw core::InputError(path, std::string("not valid JSON (expected the output of `query --json`): ") + e.what());
+  }
+  return timeline_from_query(j, path, top, window);
 }
 
 bool any_timeline(const TimelineArgs& t) { return !t.clips.empty() || !t.timeline.empty() || !t.from_query.empty(); }
@@ -96,9 +103,9 @@ viewer::Timeline gather_timeline(const TimelineArgs& t) {
   if (!t.timeline.empty() && !t.from_query.empty())
     throw core::InputError("", "give --timeline or --from-query, not both");
   viewer::Timeline tl;
-  if (!t.timeline.empty()) tl = viewer::read_timeline(t.timeline);
-  if (!t.from_query.empty()) tl = viewer::timeline_from_query(read_text(t.from_query), t.from_query, t.top, t.window);
-  for (const std::string& c : t.clips) tl.ranges.push_back(viewer::parse_clip_range(c));
+  if (!t.timeline.empty()) tl = read_timeline(t.timeline);
+  if (!t.from_query.empty()) tl = read_query_timeline(t.from_query, t.top, t.window);
+  for (const std::string& c : t.clips) tl.ranges.push_back(parse_clip_range(c));
   // Flags given on the command line win over the file's settings.
   if (t.fps_opt->count() || !tl.fps) tl.fps = t.fps;
   if (t.transition_opt->count() || !tl.transition) tl.transition = t.transition;
@@ -113,13 +120,8 @@ viewer::Timeline gather_timeline(const TimelineArgs& t) {
 
 viewer::Animation blend_timeline(const core::Database& db, const viewer::Timeline& tl,
                                  std::vector<viewer::ResolvedRange>* resolved_out = nullptr) {
-  const std::vector<viewer::ResolvedRange> ranges = viewer::resolve_timeline(tl, db.motion, *tl.fps, *tl.transition);
-  viewer::BlendOptions opt;
-  opt.fps = *tl.fps;
-  if (tl.skeleton) opt.skeleton_clip = viewer::find_clip(db.motion, *tl.skeleton, "--skeleton");
-  opt.bind_pose = tl.bind_pose && *tl.bind_pose == "mean" ? viewer::BindPose::kMean : viewer::BindPose::kRest;
-  if (resolved_out) *resolved_out = ranges;
-  return viewer::blend(db.motion, ranges, opt);
+  if (tl.skeleton) core::find_clip(db.motion, *tl.skeleton, "--skeleton");  // named as the user gave it
+  return viewer::blend_timeline(db.motion, tl, resolved_out);
 }
 
 const char* seam_name(viewer::SeamKind k) {
@@ -161,7 +163,7 @@ int run_blend(const BlendArgs& a) {
               anim.frame_count());
   if (!a.save_timeline.empty()) {
     std::ofstream out(a.save_timeline, std::ios::binary);
-    out << viewer::timeline_to_json(tl);
+    out << timeline_to_json(tl);
     if (!out) throw core::InputError(a.save_timeline, "cannot write the timeline");
     std::printf("wrote %s\n", a.save_timeline.c_str());
   }
@@ -219,9 +221,8 @@ int run_render(const RenderArgs& a) {
   std::optional<viewer::CameraAngles> camera;
   if (is_bvh) {
     // A timeline only lends its camera to a BVH.
-    if (!a.timeline.timeline.empty()) camera = viewer::read_timeline(a.timeline.timeline).camera;
-    if (!a.timeline.from_query.empty())
-      camera = viewer::timeline_from_query(read_text(a.timeline.from_query), a.timeline.from_query, 1, 1.0).camera;
+    if (!a.timeline.timeline.empty()) camera = read_timeline(a.timeline.timeline).camera;
+    if (!a.timeline.from_query.empty()) camera = read_query_timeline(a.timeline.from_query, 1, 1.0).camera;
     anim = animation_from_bvh(a.input);
   } else {
     if (!any_timeline(a.timeline))
@@ -235,8 +236,9 @@ int run_render(const RenderArgs& a) {
   }
 
   viewer::RenderOptions opt;
-  opt.yaw_deg = a.yaw ? *a.yaw : camera ? camera->yaw : 30.0;
-  opt.pitch_deg = a.pitch ? *a.pitch : camera ? camera->pitch : 15.0;
+  // Flags are degrees; the timeline's camera and the renderer's are radians.
+  opt.yaw = a.yaw ? *a.yaw * M_PI / 180 : camera ? camera->yaw : opt.yaw;
+  opt.pitch = a.pitch ? *a.pitch * M_PI / 180 : camera ? camera->pitch : opt.pitch;
   opt.labels = !a.no_labels;
   opt.title = a.title;
   opt.edges = a.edges == "sobel" ? viewer::EdgeFilter::kSobel : viewer::EdgeFilter::kCanny;
@@ -262,7 +264,7 @@ int run_render(const RenderArgs& a) {
     n = viewer::render_contact_sheet(anim, a.output, opt, a.frames), what = "key frames on a contact sheet";
   }
   std::printf("wrote %s: %d %s, %dx%d, camera yaw %.1f pitch %.1f degrees%s\n", a.output.c_str(), n, what, size.width,
-              size.height, opt.yaw_deg, opt.pitch_deg, camera && !a.yaw && !a.pitch ? " (the query's)" : "");
+              size.height, opt.yaw * 180 / M_PI, opt.pitch * 180 / M_PI, camera && !a.yaw && !a.pitch ? " (the query's)" : "");
   return 0;
 }
 

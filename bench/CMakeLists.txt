@@ -11,7 +11,7 @@ target_compile_definitions(s2m_bench_matcher PRIVATE S2M_SHARED_MOCAP="${S2M_SHA
                                                      S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(s2m_bench_viewer viewer_bench.cc)
-target_link_libraries(s2m_bench_viewer PRIVATE s2m_indexer s2m_viewer benchmark::benchmark)
+target_link_libraries(s2m_bench_viewer PRIVATE s2m_app benchmark::benchmark)
 target_compile_definitions(s2m_bench_viewer PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}" S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(s2m_bench_curve curve_bench.cc)

@@ -93,11 +93,11 @@ void BM_VulkanUpload(benchmark::State& state) {
   }
 }
 
-constexpr int kVector = static_cast<int>(engine::Cost::kVector);
+constexpr int kPoints = static_cast<int>(engine::Cost::kPoints);
 constexpr int kAngle = static_cast<int>(engine::Cost::kAngle);
-BENCHMARK(BM_Reference)->Arg(kVector)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
-BENCHMARK(BM_Cpu)->Arg(kVector)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_Vulkan)->Arg(kVector)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Reference)->Arg(kPoints)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
+BENCHMARK(BM_Cpu)->Arg(kPoints)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Vulkan)->Arg(kPoints)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_CpuSetup)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_VulkanUpload)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 

@@ -14,6 +14,7 @@
 #include "viewer/bvh_export.h"
 #include "bench/corpus.h"
 #include "viewer/render.h"
+#include "app/timeline_io.h"
 #include "viewer/timeline.h"
 
 namespace fs = std::filesystem;
@@ -31,7 +32,7 @@ const core::Database& database() {
 std::vector<viewer::ResolvedRange> ranges(double fps) {
   viewer::Timeline t;
   for (const char* s : {"walk:0-2.5", "run:0.2-1.6", "jump:0.3-2.0@3.6", "walk:0.5-2.5"})
-    t.ranges.push_back(viewer::parse_clip_range(s));
+    t.ranges.push_back(app::parse_clip_range(s));
   return viewer::resolve_timeline(t, database().motion, fps, 0.4);
 }
 

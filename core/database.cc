@@ -335,4 +335,14 @@ Database read_database(const std::filesystem::path& path) {
   return db;
 }
 
+int find_clip(const core::MotionDb& db, const std::string& name, const std::string& origin) {
+  for (size_t i = 0; i < db.clips.size(); ++i)
+    if (db.clips[i].name == name) return static_cast<int>(i);
+  std::string list;
+  for (size_t i = 0; i < db.clips.size() && i < 12; ++i) list += (i ? ", " : "") + db.clips[i].name;
+  if (db.clips.size() > 12) list += ", ...";
+  throw UnknownClipError(origin, "unknown clip \"" + name + "\" (the database has " + std::to_string(db.clips.size()) +
+                                     (db.clips.size() == 1 ? " clip: " : " clips: ") + list + ")");
+}
+
 }  // namespace s2m::core

@@ -21,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "core/error.h"
 #include "core/skeleton.h"
 
 namespace s2m::core {
@@ -46,6 +47,11 @@ struct ClipInfo {
   int64_t first_frame = 0;     // index of frame 0 in MotionDb::rotations / root_positions
   int32_t first_snapshot = 0;  // snapshots of a clip are contiguous in SnapshotDb
   int32_t snapshot_count = 0;
+
+  // Seconds from the first frame to the last: the time of the last frame.
+  double duration() const { return frame_count > 1 ? (frame_count - 1) / fps : 0.0; }
+  // Seconds the frames cover, each held 1 / fps: a 360-frame clip at 120 fps spans 3 s.
+  double span() const { return frame_count / fps; }
 };
 
 struct MotionDb {
@@ -74,7 +80,23 @@ struct SnapshotDb {
   std::vector<float> time;     // [snapshot]: seconds from the clip's start
 
   size_t size() const { return clip.size(); }
+  // The kJoints * 3 floats of snapshot `s`, and one joint of it.
+  const float* pose(size_t s) const { return positions.data() + s * kJoints * 3; }
+  glm::vec3 joint(size_t s, int j) const {
+    const float* p = pose(s) + j * 3;
+    return glm::vec3(p[0], p[1], p[2]);
+  }
 };
+
+// A clip name that is not in the database: an InputError the server answers with 404.
+class UnknownClipError : public InputError {
+ public:
+  using InputError::InputError;
+};
+
+// Index of the clip named `name`, or throws UnknownClipError naming `origin` ("--clip
+// walk_9:0-1", "timeline.json: ranges[2]") and listing the database's first clips.
+int find_clip(const MotionDb& db, const std::string& name, const std::string& origin);
 
 struct Database {
   ResampleParams params;

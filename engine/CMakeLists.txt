@@ -7,6 +7,7 @@ add_library(s2m_engine
   eval.cc
   curve.cc
   combine.cc
+  search.cc
   cpu/cpu_matcher.cc
   cpu/cpu_curve_matcher.cc
   cpu/kernel_generic.cc

@@ -2,19 +2,34 @@
 
 #include <cstdlib>
 #include <stdexcept>
+#include <string>
 
 #include "engine/cpu/cpu_matcher.h"
 #include "engine/curve_matcher.h"
 #include "engine/matcher.h"
 #include "engine/reference_matcher.h"
 #include "engine/vulkan/vulkan_curve_matcher.h"
+#include "engine/vulkan/gpu_layout.h"
 #include "engine/vulkan/vulkan_matcher.h"
 
 namespace s2m::engine {
 
+static_assert(kVulkanMaxResults == vulkan::kMaxResults, "matcher.h states the Vulkan backend's result limit");
+
 std::unique_ptr<Matcher> make_matcher(const core::SnapshotDb& db, const core::MotionDb& motion, Backend backend,
-                                      std::string* note) {
+                                      std::string* note, int max_results) {
   const size_t clips = motion.clips.size();
+  if (max_results > kVulkanMaxResults) {
+    if (backend == Backend::kVulkan)
+      throw std::runtime_error("the Vulkan backend returns at most " + std::to_string(kVulkanMaxResults) +
+                               " results (asked for " + std::to_string(max_results) + "): use --backend cpu");
+    if (backend == Backend::kAuto) {
+      if (note)
+        *note = "the Vulkan backend returns at most " + std::to_string(kVulkanMaxResults) + " results (asked for " +
+                std::to_string(max_results) + "), using the CPU backend";
+      return make_cpu_matcher(db, clips);
+    }
+  }
   switch (backend) {
     case Backend::kReference: return make_reference_matcher(db, clips);
     case Backend::kCpu: return make_cpu_matcher(db, clips);

@@ -140,10 +140,17 @@ PoseSequence best_pose_sequence(std::span<const std::span<const float>> scores, 
 
 std::vector<ClipMatch> search_clips(const core::Database& db, const Matcher& matcher, const JointTracks* tracks,
                                     const CurveMatcher* curves, const Query& query, const SearchOptions& options) {
-  const core::SnapshotDb& snaps = db.snapshots;
-  const size_t poses = query.poses.size();
   std::vector<ScoredSnapshots> scored;
   for (const KeyPose& p : query.poses) scored.push_back(matcher.score_all(p.skeleton, options.match));
+  return rank_clips(db, scored, tracks, curves, query, options);
+}
+
+std::vector<ClipMatch> rank_clips(const core::Database& db, std::span<const ScoredSnapshots> scored,
+                                  const JointTracks* tracks, const CurveMatcher* curves, const Query& query,
+                                  const SearchOptions& options) {
+  const core::SnapshotDb& snaps = db.snapshots;
+  const size_t poses = query.poses.size();
+  if (scored.size() != poses) throw std::invalid_argument("rank_clips: one scoring pass per key pose");
   std::vector<std::optional<double>> desired;
   for (const KeyPose& p : query.poses) desired.push_back(p.time);
 

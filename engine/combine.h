@@ -86,8 +86,14 @@ struct PoseSequence {
 PoseSequence best_pose_sequence(std::span<const std::span<const float>> scores, std::span<const float> times,
                                 std::span<const std::optional<double>> desired, double sigma);
 
-// Every clip with snapshots, best first (ties to the lower clip index). `curves` may be
-// null when the query has no trajectory curve; `tracks` when it has no curve at all.
+// Every clip with snapshots, best first (ties to the lower clip index), from each key
+// pose's scoring pass (`scored[pose]`, Matcher::score_all). `curves` may be null when
+// the query has no trajectory curve; `tracks` when it has no curve at all.
+std::vector<ClipMatch> rank_clips(const core::Database& db, std::span<const ScoredSnapshots> scored,
+                                  const JointTracks* tracks, const CurveMatcher* curves, const Query& query,
+                                  const SearchOptions& options);
+
+// The same, scoring each key pose with `matcher` first.
 std::vector<ClipMatch> search_clips(const core::Database& db, const Matcher& matcher, const JointTracks* tracks,
                                     const CurveMatcher* curves, const Query& query, const SearchOptions& options);
 

@@ -70,7 +70,7 @@ JointTracks build_joint_tracks(const core::MotionDb& motion) {
   using core::kJoints;
   JointTracks t;
   for (const core::ClipInfo& c : motion.clips) {
-    const double duration = c.frame_count > 1 ? (c.frame_count - 1) / c.fps : 0.0;
+    const double duration = c.duration();
     const int32_t n = c.frame_count > 0 ? static_cast<int32_t>(std::floor(duration * kTrackRate + 1e-9)) + 1 : 0;
     t.first.push_back(t.total);
     t.count.push_back(n);

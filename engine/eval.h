@@ -22,7 +22,7 @@ struct EvalOptions {
   double extremity_jitter = -1;  // hands and feet; < 0: same as the others
   double distort = 0;            // each drawn bone scaled by a factor in [1 - d, 1 + d]
   uint64_t seed = 1;
-  std::vector<Cost> costs = {Cost::kVector, Cost::kAngle};
+  std::vector<Cost> costs = {Cost::kPoints, Cost::kAngle};
   CameraSearch search;
   // --with-curve: each query also carries the trajectory of this standard joint from the
   // query's own clip (make_eval_curve), and every row is run again with it; -1: none.

@@ -8,11 +8,11 @@
 
 namespace s2m::engine {
 
-const char* to_string(Cost c) { return c == Cost::kAngle ? "angle" : "vector"; }
+const char* to_string(Cost c) { return c == Cost::kAngle ? "angle" : "points"; }
 
 bool parse_cost(const std::string& name, Cost& out) {
   if (name == "angle") out = Cost::kAngle;
-  else if (name == "vector") out = Cost::kVector;
+  else if (name == "points") out = Cost::kPoints;
   else return false;
   return true;
 }
@@ -62,8 +62,8 @@ MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, 
     const size_t c = static_cast<size_t>(candidates[i]);
     r.snapshot[i] = candidates[i];
     r.score[i] = s.score[c];
-    r.yaw[i] = yaw_degrees(s.yaw[c]);
-    r.pitch[i] = s.pitch[c] * static_cast<float>(180.0 / M_PI);
+    r.yaw[i] = wrap_yaw(s.yaw[c]);
+    r.pitch[i] = s.pitch[c];
     r.swapped[i] = s.combo[c];
   }
   return r;

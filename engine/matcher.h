@@ -5,6 +5,7 @@
 // as written, single-threaded), the CPU backend (all cores, vectorised) and the Vulkan
 // compute backend. The reference defines the answer; the others must agree with it.
 
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -27,7 +28,7 @@ enum class Cost {
   // after the best scale). A joint's jitter moves one point instead of turning two
   // bones, so short bones (hips, neck, clavicles) stop adding noise; only the
   // drawing's own proportions are used, never a bone length of ours.
-  kVector,
+  kPoints,
 };
 
 const char* to_string(Cost c);
@@ -44,12 +45,14 @@ bool parse_cost(const std::string& name, Cost& out);
 struct CameraSearch {
   int iterations = 5;
   float shrink = 3.0f;
-  float pitch_min = -10.0f;  // degrees above the horizon
-  float pitch_max = 55.0f;
+  // Radians above the horizon (-10 and 55 degrees), written as the degrees are
+  // converted everywhere so that every backend builds the same grid.
+  float pitch_min = -10.0f * static_cast<float>(M_PI / 180.0);
+  float pitch_max = 55.0f * static_cast<float>(M_PI / 180.0);
 };
 
 struct MatchOptions {
-  Cost cost = Cost::kVector;
+  Cost cost = Cost::kPoints;
   CameraSearch search;
   bool per_clip = true;  // the best snapshot of each clip, else every snapshot
 };
@@ -58,8 +61,8 @@ struct MatchOptions {
 struct MatchResults {
   std::vector<int32_t> snapshot;  // index into the snapshot database
   std::vector<float> score;       // similarity in [0, 1], 1 = identical
-  std::vector<float> yaw;         // camera yaw, degrees in [0, 360)
-  std::vector<float> pitch;       // camera pitch, degrees above the horizon
+  std::vector<float> yaw;         // camera yaw, radians in [0, 2 pi)
+  std::vector<float> pitch;       // camera pitch, radians above the horizon
   std::vector<uint8_t> swapped;   // bit 0: arms swapped, bit 1: legs swapped
 
   size_t size() const { return snapshot.size(); }
@@ -99,10 +102,15 @@ class Matcher {
 enum class Backend { kReference, kCpu, kVulkan, kAuto };
 bool parse_backend(const std::string& name, Backend& out);
 
-// Creates a matcher over `db` (which must outlive it). kAuto tries Vulkan and falls
-// back to the CPU, writing why to `note` when given. kVulkan throws
-// std::runtime_error with the reason when no Vulkan device can be used.
+// The Vulkan backend's match() returns at most this many results.
+inline constexpr int kVulkanMaxResults = 1024;
+
+// Creates a matcher over `db` (which must outlive it) able to return `max_results`
+// results. kAuto tries Vulkan and falls back to the CPU, writing why to `note` when
+// given; past kVulkanMaxResults it uses the CPU and says so. kVulkan throws
+// std::runtime_error with the reason when no Vulkan device can be used, or when
+// `max_results` is past its limit.
 std::unique_ptr<Matcher> make_matcher(const core::SnapshotDb& db, const core::MotionDb& motion, Backend backend,
-                                      std::string* note = nullptr);
+                                      std::string* note = nullptr, int max_results = 0);
 
 }  // namespace s2m::engine

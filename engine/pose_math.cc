@@ -30,7 +30,7 @@ PreparedSketch prepare_sketch(const Sketch2D& sketch, Cost cost) {
   for (int j = 0; j < core::kJoints; ++j)
     if (sketch.present[j]) lo = glm::min(lo, sketch.joints[j]), hi = glm::max(hi, sketch.joints[j]);
   const float extent = std::max(hi.x - lo.x, hi.y - lo.y);
-  if (cost == Cost::kVector) {
+  if (cost == Cost::kPoints) {
     if (!sketch.present[core::kPelvis]) throw core::InputError("", "the sketch needs a pelvis (the spine's lower end)");
     const glm::vec2 pelvis = sketch.joints[core::kPelvis];
     for (int c = 0; c < 4; ++c) {
@@ -83,7 +83,7 @@ PreparedSketch prepare_sketch(const Sketch2D& sketch, Cost cost) {
 }
 
 float score_projected(const PreparedSketch& p, int combo, const std::array<glm::vec2, kBones>& r) {
-  if (p.cost == Cost::kVector) {
+  if (p.cost == Cost::kPoints) {
     // The projected points: the pelvis at 0 and each bone's end joint along the chain.
     std::array<glm::vec2, kBones> q;
     glm::vec2 sum(0.0f), pelvis_dir(0.0f);
@@ -116,6 +116,14 @@ float score_projected(const PreparedSketch& p, int combo, const std::array<glm::
     cost += w * angle;
   }
   return 1.0f - cost / (p.weight_sum[combo] * static_cast<float>(M_PI));
+}
+
+float wrap_yaw(float yaw_radians) {
+  const float two_pi = static_cast<float>(2 * M_PI);
+  float y = std::fmod(yaw_radians, two_pi);
+  if (y < 0) y += two_pi;
+  if (y >= two_pi) y -= two_pi;
+  return y;
 }
 
 float yaw_degrees(float yaw_radians) {

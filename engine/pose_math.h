@@ -8,6 +8,7 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
+#include "core/camera.h"
 #include "core/skeleton.h"
 #include "engine/matcher.h"
 
@@ -34,20 +35,14 @@ inline constexpr std::array<int, kBones> kBoneParentBone = {-1, -1, -1, 2, 3, 0,
 // Joint relabelling of a sketch for labelling `combo` (bit 0: arms swapped, bit 1: legs).
 int relabel(int joint, int combo);
 
-// Screen axes of the orthographic camera at yaw / pitch (radians): a point P lands at
-// (dot(ex, P), dot(ey, P)), y up. Pitch > 0 looks down from above the horizon.
-struct Camera {
-  glm::vec3 ex, ey;
-};
-inline Camera camera_axes(float yaw, float pitch) {
-  const float cy = std::cos(yaw), sy = std::sin(yaw), cp = std::cos(pitch), sp = std::sin(pitch);
-  return {glm::vec3(cy, 0.0f, sy), glm::vec3(sp * sy, cp, -sp * cy)};
-}
+// The orthographic camera is core/camera.h's, the one the viewer renders with.
+using Camera = core::CameraAxes;
+using core::camera_axes;
 
 // The sketch ready for comparison, for each of the four labellings c:
 //   kAngle:  dir[c][b] is the drawn bone b as a unit vector, weight[c][b] its Table 4.1
 //            weight (0 when not drawn), weight_sum[c] the sum of the weights.
-//   kVector: dir[c][b] is the drawn joint at the end of bone b, relative to the centroid
+//   kPoints: dir[c][b] is the drawn joint at the end of bone b, relative to the centroid
 //            of the drawn points (the pelvis and those joints), the whole set scaled to
 //            unit size: sum w |p|^2 = 1 with the pelvis's own term included;
 //            weight[c][b] is 1 when that joint was drawn, 0 when not; weight_sum[c] counts
@@ -61,11 +56,11 @@ struct PreparedSketch {
 };
 
 // Throws core::InputError when too little was drawn to compare (fewer than two weighted
-// bones for kAngle; no pelvis, or fewer than three points, for kVector).
+// bones for kAngle; no pelvis, or fewer than three points, for kPoints).
 PreparedSketch prepare_sketch(const Sketch2D& sketch, Cost cost);
 
 // Score of projected bone vectors r[b] (screen units) for labelling `combo`; the points
-// of kVector are rebuilt from the bones with kBoneParentBone.
+// of kPoints are rebuilt from the bones with kBoneParentBone.
 float score_projected(const PreparedSketch& p, int combo, const std::array<glm::vec2, kBones>& r);
 
 // The search grid: camera (i, j), i, j in 0..4, of an iteration centred on (yaw, pitch)
@@ -75,7 +70,7 @@ struct GridStep {
 };
 inline GridStep grid_step(const CameraSearch& s, int iteration) {
   const float shrink = std::pow(1.0f / s.shrink, static_cast<float>(iteration));
-  const float pitch_span = (s.pitch_max - s.pitch_min) * static_cast<float>(M_PI / 180.0);
+  const float pitch_span = s.pitch_max - s.pitch_min;
   return {static_cast<float>(2 * M_PI / 5) * shrink, pitch_span / 4 * shrink};
 }
 inline float grid_yaw(const CameraSearch& s, int iteration, int i, float centre) {
@@ -84,12 +79,15 @@ inline float grid_yaw(const CameraSearch& s, int iteration, int i, float centre)
 }
 inline float grid_pitch(const CameraSearch& s, int iteration, int j, float centre) {
   const GridStep g = grid_step(s, iteration);
-  const float lo = s.pitch_min * static_cast<float>(M_PI / 180.0), hi = s.pitch_max * static_cast<float>(M_PI / 180.0);
+  const float lo = s.pitch_min, hi = s.pitch_max;
   const float p = iteration == 0 ? lo + j * g.pitch_step : centre + (j - 2) * g.pitch_step;
   return std::fmin(std::fmax(p, lo), hi);
 }
 
-// Yaw in degrees in [0, 360).
+// Yaw wrapped to [0, 2 pi) radians.
+float wrap_yaw(float yaw_radians);
+// Yaw in degrees in [0, 360): for the JSON and text edges only.
 float yaw_degrees(float yaw_radians);
+inline double degrees(double radians) { return radians * (180.0 / M_PI); }
 
 }  // namespace s2m::engine

@@ -15,7 +15,7 @@
 const int kBones = 18;
 const int kMaxSearchIterations = 16;
 const int kCostAngle = 0;
-const int kCostVector = 1;
+const int kCostPoints = 1;
 const uint kNoSnapshot = 0xFFFFFFFFu;
 
 layout(std140, set = 0, binding = 0) uniform QueryBlock {

@@ -15,7 +15,7 @@ layout(local_size_x = 64) in;
 
 // The cost, fixed when the pipeline is built (one pipeline per cost), so the compiler
 // drops the other cost's code instead of branching on it at every camera.
-layout(constant_id = 0) const int kCost = kCostVector;
+layout(constant_id = 0) const int kCost = kCostPoints;
 
 const float kPi = 3.14159265358979;
 const float kHalfPi = 1.57079632679490;
@@ -23,7 +23,7 @@ const float kHalfPi = 1.57079632679490;
 // This snapshot's bone vectors, metres, world axes.
 float g_x[kBones], g_y[kBones], g_z[kBones];
 
-// kVector in closed form (kernel_impl.inc): over the snapshot's joints P_b relative to
+// kPoints in closed form (kernel_impl.inc): over the snapshot's joints P_b relative to
 // the pelvis (g_x.. after chain_points()), with drawn centred points f_b and weights
 // w_b, W = 1 + sum w_b points (the pelvis counts) and c = sum w_b P_b / W,
 //   A = sum w_b f_bx P_b, B = sum w_b f_by P_b, M = sum w_b P_b P_b^T - W c c^T,
@@ -51,7 +51,7 @@ void chain_points() {
   }
 }
 
-void vector_sums(int combo) {
+void points_sums(int combo) {
   ax = 0.0; az = 0.0; bx = 0.0; by = 0.0; bz = 0.0;
   mxx = 0.0; mxy = 0.0; mxz = 0.0; myy = 0.0; myz = 0.0; mzz = 0.0;
   float cx = 0.0, cy = 0.0, cz = 0.0, count = 1.0;
@@ -75,7 +75,7 @@ void vector_sums(int combo) {
 }
 
 void yaw_terms(int combo, float cy, float sy) {
-  if (kCost == kCostVector) {
+  if (kCost == kCostPoints) {
     yaw_na = cy * ax + sy * az;
     yaw_nb = sy * bx - cy * bz;
     yaw_e = cy * cy * mxx + 2.0 * cy * sy * mxz + sy * sy * mzz;
@@ -89,7 +89,7 @@ void yaw_terms(int combo, float cy, float sy) {
   }
 }
 
-float score_vector(float cp, float sp) {
+float score_points(float cp, float sp) {
   const float n = yaw_na + sp * yaw_nb + cp * by;
   const float d = yaw_e + sp * sp * (mxx + mzz - yaw_e) + 2.0 * sp * cp * yaw_q + cp * cp * myy;
   // d is 0 only when every bone projects to nothing, and then n is 0 too.
@@ -135,7 +135,7 @@ float score_angle(int combo, float cp, float sp) {
 }
 
 float score_camera(int combo, float cp, float sp) {
-  return kCost == kCostVector ? score_vector(cp, sp) : score_angle(combo, cp, sp);
+  return kCost == kCostPoints ? score_points(cp, sp) : score_angle(combo, cp, sp);
 }
 
 // The best camera of one labelling, with its sines and cosines for the next grid.
@@ -191,11 +191,11 @@ void main() {
       g_y[b] = bones[(uint(b) * 3u + 1u) * n + s];
       g_z[b] = bones[(uint(b) * 3u + 2u) * n + s];
     }
-    if (kCost == kCostVector) chain_points();
+    if (kCost == kCostPoints) chain_points();
     float best = negative_infinity(), best_yaw = 0.0, best_pitch = 0.0;
     uint best_combo = 0u;
     for (int combo = 0; combo < 4; ++combo) {
-      if (kCost == kCostVector) vector_sums(combo);
+      if (kCost == kCostPoints) points_sums(combo);
       const Best c = search(combo);
       if (c.score > best) {
         best = c.score;

@@ -61,7 +61,7 @@ TEST_P(BackendAgreementTest, CpuMatchesReference) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(Costs, BackendAgreementTest, ::testing::Values(Cost::kVector, Cost::kAngle),
+INSTANTIATE_TEST_SUITE_P(Costs, BackendAgreementTest, ::testing::Values(Cost::kPoints, Cost::kAngle),
                          [](const auto& info) { return std::string(to_string(info.param)); });
 
 TEST(PoseMatchTest, FindsTheDrawnSnapshotAndCamera) {
@@ -78,10 +78,10 @@ TEST(PoseMatchTest, FindsTheDrawnSnapshotAndCamera) {
     // The adaptive search can end in a neighbouring basin of the cost (4 of 200 exact
     // queries on the CMU corpus), but never far from a perfect fit.
     EXPECT_GT(r.score[0], 0.99f);
-    float dy = std::abs(r.yaw[0] - yaw_degrees(query.yaw));
+    float dy = std::abs(yaw_degrees(r.yaw[0]) - yaw_degrees(query.yaw));
     dy = std::min(dy, 360 - dy);
     if (r.snapshot[0] == query.snapshot && r.score[0] > 0.9999f && dy < 1.5f &&
-        std::abs(r.pitch[0] - query.pitch * 180 / M_PI) < 1.5)
+        std::abs(degrees(r.pitch[0] - query.pitch)) < 1.5)
       ++exact;
   }
   EXPECT_GE(exact, n - 2) << "exact snapshot and camera (within 1.5 degrees) in " << exact << " of " << n;
@@ -89,7 +89,7 @@ TEST(PoseMatchTest, FindsTheDrawnSnapshotAndCamera) {
 
 TEST(PoseMatchTest, BothCostsScoreOneAtTheTrueCamera) {
   const core::Database db = testing::make_synthetic_database(8, 4, 10);
-  for (Cost cost : {Cost::kVector, Cost::kAngle}) {
+  for (Cost cost : {Cost::kPoints, Cost::kAngle}) {
     for (int q = 0; q < 10; ++q) {
       const EvalQuery query = make_eval_query(db.snapshots, 8, q, 0.0, -1, 0.0);
       const PreparedSketch p = prepare_sketch(query.sketch, cost);

@@ -32,6 +32,7 @@
 #include "tests/test_util.h"
 #include "viewer/blend.h"
 #include "viewer/bvh_export.h"
+#include "app/timeline_io.h"
 #include "viewer/timeline.h"
 
 extern char** environ;
@@ -213,8 +214,10 @@ std::string compare(const core::Database& db, const Expected& want, const json& 
     if (r.at("clip") != db.motion.clips[static_cast<size_t>(db.snapshots.clip[s])].name)
       err << "result " << i << ": clip; ";
     if (std::abs(r.at("score").get<double>() - want.results.score[i]) > 1e-6) err << "result " << i << ": score; ";
-    if (std::abs(r.at("yaw").get<double>() - want.results.yaw[i]) > 1e-4) err << "result " << i << ": yaw; ";
-    if (std::abs(r.at("pitch").get<double>() - want.results.pitch[i]) > 1e-4) err << "result " << i << ": pitch; ";
+    if (std::abs(r.at("yaw").get<double>() - engine::yaw_degrees(want.results.yaw[i])) > 1e-4)
+      err << "result " << i << ": yaw; ";
+    if (std::abs(r.at("pitch").get<double>() - engine::degrees(want.results.pitch[i])) > 1e-4)
+      err << "result " << i << ": pitch; ";
     if (r.at("arms_swapped").get<bool>() != ((want.results.swapped[i] & 1) != 0)) err << "result " << i << ": arms; ";
     if (r.at("rank").get<size_t>() != i + 1) err << "result " << i << ": rank; ";
     if (r.at("joints2d").size() != core::kJoints || r.at("overlay").size() != core::kJoints)
@@ -438,7 +441,7 @@ TEST_F(ServerTest, BadRequestsGetA4xxWithAMessageAndTheServerKeepsServing) {
   auto unknown = c.Get("/api/clip?name=moonwalk");
   ASSERT_TRUE(unknown);
   EXPECT_EQ(unknown->status, 404);
-  EXPECT_NE(error_of(unknown).find("no clip named \"moonwalk\""), std::string::npos) << error_of(unknown);
+  EXPECT_NE(error_of(unknown).find("unknown clip \"moonwalk\""), std::string::npos) << error_of(unknown);
   EXPECT_EQ(c.Get("/api/clip")->status, 400);
   auto blend_unknown = c.Post("/api/blend", R"({"ranges": [{"clip": "moonwalk"}]})", "application/json");
   EXPECT_EQ(blend_unknown->status, 404);
@@ -487,7 +490,7 @@ TEST_F(ServerTest, BlendAnswersTheViewersBvh) {
   EXPECT_EQ(r->body.rfind("HIERARCHY", 0), 0u);
   EXPECT_NE(r->get_header_value("Content-Disposition").find("blend.bvh"), std::string::npos);
   // Exactly what the viewer writes for the same timeline.
-  const viewer::Timeline t = viewer::parse_timeline_json(timeline, "timeline");
+  const viewer::Timeline t = app::parse_timeline_json(timeline, "timeline");
   const auto ranges = viewer::resolve_timeline(t, db.motion, 30, 0.4);
   const viewer::Animation anim = viewer::blend(db.motion, ranges, viewer::BlendOptions{});
   EXPECT_EQ(r->body, viewer::format_bvh(anim));

@@ -25,6 +25,7 @@
 #include "viewer/blend.h"
 #include "viewer/bvh_export.h"
 #include "viewer/render.h"
+#include "app/timeline_io.h"
 #include "viewer/timeline.h"
 
 namespace s2m::testing {
@@ -66,7 +67,7 @@ const std::filesystem::path& sample_db_file() {
 std::vector<ResolvedRange> resolve(const core::MotionDb& db, const std::vector<std::string>& specs, double fps = 30,
                                    double transition = 0.4) {
   viewer::Timeline t;
-  for (const std::string& s : specs) t.ranges.push_back(viewer::parse_clip_range(s));
+  for (const std::string& s : specs) t.ranges.push_back(app::parse_clip_range(s));
   return viewer::resolve_timeline(t, db, fps, transition);
 }
 
@@ -120,20 +121,20 @@ std::array<glm::quat, kJoints> random_pose(uint32_t seed, float max_angle) {
 // ---- timelines -------------------------------------------------------------------
 
 TEST(ViewerTimeline, ParsesClipRangesInSecondsAndFrames) {
-  const viewer::ClipRange a = viewer::parse_clip_range("walk:0.5-2");
+  const viewer::ClipRange a = app::parse_clip_range("walk:0.5-2");
   EXPECT_EQ(a.clip, "walk");
   ASSERT_TRUE(a.start && a.end);
   EXPECT_DOUBLE_EQ(a.start->value, 0.5);
   EXPECT_FALSE(a.start->frames);
   EXPECT_DOUBLE_EQ(a.end->value, 2.0);
   EXPECT_FALSE(a.at);
-  const viewer::ClipRange b = viewer::parse_clip_range("131_01:60f-240f@1.5");
+  const viewer::ClipRange b = app::parse_clip_range("131_01:60f-240f@1.5");
   EXPECT_EQ(b.clip, "131_01");
   EXPECT_TRUE(b.start->frames);
   EXPECT_DOUBLE_EQ(b.end->value, 240);
   ASSERT_TRUE(b.at);
   EXPECT_DOUBLE_EQ(b.at->value, 1.5);
-  const viewer::ClipRange whole = viewer::parse_clip_range("jump");
+  const viewer::ClipRange whole = app::parse_clip_range("jump");
   EXPECT_EQ(whole.clip, "jump");
   EXPECT_FALSE(whole.start);
 
@@ -149,20 +150,20 @@ TEST(ViewerTimeline, ParsesClipRangesInSecondsAndFrames) {
 }
 
 TEST(ViewerTimeline, ReadsTimelineJsonAndQueryOutput) {
-  const viewer::Timeline t = viewer::parse_timeline_json(
+  const viewer::Timeline t = app::parse_timeline_json(
       R"({"fps": 24, "transition": 0.3, "bind_pose": "mean", "camera": {"yaw": 40, "pitch": 12},
           "ranges": [{"clip": "walk", "start": 0.5, "end": "180f"}, {"clip": "run", "at": "36f"}]})",
       "t.json");
   EXPECT_EQ(*t.fps, 24);
   EXPECT_EQ(*t.bind_pose, "mean");
-  EXPECT_EQ(t.camera->yaw, 40);
+  EXPECT_NEAR(t.camera->yaw, 40 * M_PI / 180, 1e-12);  // radians inside
   ASSERT_EQ(t.ranges.size(), 2u);
   EXPECT_TRUE(t.ranges[0].end->frames);
   const auto r = viewer::resolve_timeline(t, sample_db().motion, 24, 0.3);
   EXPECT_DOUBLE_EQ(r[0].end, 1.5);
   EXPECT_DOUBLE_EQ(r[1].at, 1.5);  // 36 output frames at 24 fps
   // Written and read back, the same timeline.
-  const viewer::Timeline back = viewer::parse_timeline_json(viewer::timeline_to_json(t), "back.json");
+  const viewer::Timeline back = app::parse_timeline_json(app::timeline_to_json(t), "back.json");
   EXPECT_EQ(back.ranges.size(), 2u);
   EXPECT_EQ(back.ranges[1].at->value, 36);
   EXPECT_TRUE(back.ranges[1].at->frames);
@@ -171,10 +172,10 @@ TEST(ViewerTimeline, ReadsTimelineJsonAndQueryOutput) {
       {"rank": 1, "clip": "walk", "time": 0.2, "yaw": 31.5, "pitch": 8.0},
       {"rank": 2, "clip": "run", "time": 1.0, "yaw": 10, "pitch": 0},
       {"rank": 3, "clip": "jump", "time": 1.0, "yaw": 0, "pitch": 0}]}]})";
-  const viewer::Timeline qt = viewer::timeline_from_query(query, "q.json", 2, 1.0);
+  const viewer::Timeline qt = app::timeline_from_query(nlohmann::json::parse(query), "q.json", 2, 1.0);
   ASSERT_EQ(qt.ranges.size(), 2u);
   EXPECT_EQ(qt.ranges[1].clip, "run");
-  EXPECT_DOUBLE_EQ(qt.camera->yaw, 31.5);
+  EXPECT_NEAR(qt.camera->yaw, 31.5 * M_PI / 180, 1e-12);
   const auto qr = viewer::resolve_timeline(qt, sample_db().motion, 30, 0.4);
   EXPECT_DOUBLE_EQ(qr[0].start, 0.0);  // 0.2 - 1.0, cut to the clip
   EXPECT_DOUBLE_EQ(qr[0].end, 1.2);
@@ -205,13 +206,13 @@ TEST(ViewerTimeline, BadTimelinesGetClearErrors) {
   EXPECT_NE(inside.find("lies inside range walk 0-2 s"), std::string::npos) << inside;
   const std::string three = error_of([&] { resolve(db, {"walk:0-2@0", "run:0-1@1.5", "jump:0-1@1.8"}); });
   EXPECT_NE(three.find("overlap at once"), std::string::npos) << three;
-  EXPECT_NE(error_of([] { viewer::parse_clip_range("walk:1.5"); }).find("expected NAME:START-END"), std::string::npos);
-  EXPECT_NE(error_of([] { viewer::parse_clip_range("walk:a-2"); }).find("\"a\" is not a time"), std::string::npos);
+  EXPECT_NE(error_of([] { app::parse_clip_range("walk:1.5"); }).find("expected NAME:START-END"), std::string::npos);
+  EXPECT_NE(error_of([] { app::parse_clip_range("walk:a-2"); }).find("\"a\" is not a time"), std::string::npos);
   EXPECT_NE(error_of([] {
-              viewer::parse_timeline_json("{\"ranges\": [{\"start\": 1}]}", "t.json");
+              app::parse_timeline_json("{\"ranges\": [{\"start\": 1}]}", "t.json");
             }).find("t.json: ranges[0]: each range needs \"clip\""),
             std::string::npos);
-  EXPECT_NE(error_of([] { viewer::timeline_from_query("{\"poses\": []}", "q.json", 3, 1); }).find("no results"),
+  EXPECT_NE(error_of([] { app::timeline_from_query(nlohmann::json::parse("{\"poses\": []}"), "q.json", 3, 1); }).find("no results"),
             std::string::npos);
 }
 
@@ -229,7 +230,7 @@ TEST(BlendTest, SingleUnblendedRangeReproducesTheSourceClipExactly) {
   }
   // A real clip at its own 120 fps, and a part of it given in frames.
   const core::MotionDb& db = sample_db().motion;
-  const int walk = viewer::find_clip(db, "walk", "test");
+  const int walk = core::find_clip(db, "walk", "test");
   const core::ClipInfo& w = db.clips[static_cast<size_t>(walk)];
   const Animation b = blend(db, {"walk:100f-300f"}, w.fps);
   ASSERT_EQ(b.frame_count(), 201);
@@ -384,7 +385,7 @@ TEST(BlendTest, RootIsConnectedAcrossSeams) {
   EXPECT_GT(std::hypot(end.x, end.z), 4.0);
   // Vertical position is kept: in the solo part of the fourth range the height is the
   // source's at the same clip time.
-  const core::ClipInfo& w = db.clips[static_cast<size_t>(viewer::find_clip(db, "walk", "test"))];
+  const core::ClipInfo& w = db.clips[static_cast<size_t>(core::find_clip(db, "walk", "test"))];
   const ResolvedRange last = resolve(db, {"walk:0-2", "walk:0-2", "run:0-1.5@3.8", "walk:0-2"}, 30, 0.5)[3];
   for (int k = static_cast<int>(std::ceil((last.at + 0.6) * 30)); k < a.frame_count(); ++k) {
     const double tau = k / 30.0 - last.at;
@@ -560,7 +561,7 @@ TEST(BvhExportTest, MeanBindPoseBecomesTheRestPoseAndKeepsTheMotion) {
   // mean pose's bone vectors.
   const indexer::StandardClip back =
       indexer::build_standard_clip(indexer::parse_bvh(viewer::format_bvh(a), "m.bvh"), {});
-  const int walk = viewer::find_clip(db, "walk", "test");
+  const int walk = core::find_clip(db, "walk", "test");
   std::array<glm::quat, kJoints> mean;
   std::copy_n(db.mean_pose.begin() + walk * kJoints, kJoints, mean.begin());
   mean[core::kPelvis] = glm::quat(1, 0, 0, 0);
@@ -710,8 +711,8 @@ TEST(RenderTest, LeftLimbsAppearOnTheRightWhenTheFigureFacesTheCamera) {
   for (int f = 0; f < 3; ++f) db.rotations[static_cast<size_t>(f) * kJoints] = glm::quat(1, 0, 0, 0);
   const Animation a = blend(db, {"pose_0"});
   viewer::RenderOptions opt;
-  opt.yaw_deg = 0;
-  opt.pitch_deg = 0;
+  opt.yaw = 0;
+  opt.pitch = 0;
   opt.labels = false;
   const viewer::FigureRenderer r(a, opt);
   cv::Mat img;

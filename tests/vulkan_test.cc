@@ -64,10 +64,8 @@ using VulkanMatcherTest = testing::SilentValidationTest;
 
 // The score of snapshot `s` seen from the camera a result reports, by the shared
 // arithmetic of engine/pose_math.h: the GPU's camera must really give the GPU's score.
-float rescore(const core::SnapshotDb& db, const PreparedSketch& p, int32_t s, float yaw_deg, float pitch_deg,
-              int combo) {
-  const Camera cam =
-      camera_axes(yaw_deg * static_cast<float>(M_PI / 180.0), pitch_deg * static_cast<float>(M_PI / 180.0));
+float rescore(const core::SnapshotDb& db, const PreparedSketch& p, int32_t s, float yaw, float pitch, int combo) {
+  const Camera cam = camera_axes(yaw, pitch);
   const float* pos = db.positions.data() + static_cast<size_t>(s) * core::kJoints * 3;
   std::array<glm::vec2, kBones> r;
   for (int b = 0; b < kBones; ++b) {
@@ -120,10 +118,10 @@ void expect_same_answer(const core::SnapshotDb& db, const Sketch2D& sketch, cons
     const float again = rescore(db, prepared, gpu.snapshot[i], gpu.yaw[i], gpu.pitch[i], gpu.swapped[i]);
     EXPECT_NEAR(again, gpu.score[i], kScoreTolerance) << "the reported camera does not give the reported score";
     EXPECT_GE(gpu.yaw[i], 0.0f);
-    EXPECT_LT(gpu.yaw[i], 360.0f);
+    EXPECT_LT(gpu.yaw[i], static_cast<float>(2 * M_PI));
     if (gpu.snapshot[i] == cpu.snapshot[i]) {
-      const bool same_camera = yaw_difference(gpu.yaw[i], cpu.yaw[i]) <= kAngleTolerance &&
-                               std::abs(gpu.pitch[i] - cpu.pitch[i]) <= kAngleTolerance &&
+      const bool same_camera = yaw_difference(yaw_degrees(gpu.yaw[i]), yaw_degrees(cpu.yaw[i])) <= kAngleTolerance &&
+                               std::abs(degrees(gpu.pitch[i] - cpu.pitch[i])) <= kAngleTolerance &&
                                gpu.swapped[i] == cpu.swapped[i];
       if (!same_camera) {
         // Two cameras (or labellings) of one snapshot that score alike: the CPU's camera,
@@ -153,7 +151,7 @@ std::vector<float> all_scores(const Matcher& cpu, const core::SnapshotDb& db, co
 // Runs both backends on `queries` drawn sketches, both costs, both modes, every k.
 void compare_backends(const core::Database& db, const Matcher& cpu, const Matcher& gpu, uint32_t seed, int queries,
                       const std::vector<int>& ks_per_snapshot, const std::vector<int>& ks_per_clip,
-                      const std::vector<Cost>& costs = {Cost::kVector, Cost::kAngle}) {
+                      const std::vector<Cost>& costs = {Cost::kPoints, Cost::kAngle}) {
   for (int qi = 0; qi < queries; ++qi) {
     const EvalQuery query = make_eval_query(db.snapshots, seed, qi, 0.02, -1, 0);
     for (Cost cost : costs) {
@@ -234,7 +232,7 @@ TEST_F(VulkanMatcherTest, MatchesCpuOn200000Snapshots) {
   S2M_VULKAN_MATCHER_OR_SKIP(gpu, db.snapshots, db.motion.clips.size());
   const auto cpu = make_cpu_matcher(db.snapshots, db.motion.clips.size());
   // Per clip, 1024 is more than the 1000 clips.
-  compare_backends(db, *cpu, *gpu, seed, 1, {1024, 1, 513}, {1024}, {Cost::kVector});
+  compare_backends(db, *cpu, *gpu, seed, 1, {1024, 1, 513}, {1024}, {Cost::kPoints});
 }
 
 // Identical snapshots score identically on each backend: their order is the tie rule

@@ -282,4 +282,15 @@ Animation blend(const core::MotionDb& db, std::span<const ResolvedRange> ranges,
   return out;
 }
 
+Animation blend_timeline(const core::MotionDb& db, const Timeline& timeline, std::vector<ResolvedRange>* resolved) {
+  const std::vector<ResolvedRange> ranges =
+      resolve_timeline(timeline, db, timeline.fps.value_or(30.0), timeline.transition.value_or(0.0));
+  BlendOptions opt;
+  opt.fps = timeline.fps.value_or(30.0);
+  if (timeline.skeleton) opt.skeleton_clip = core::find_clip(db, *timeline.skeleton, "skeleton");
+  opt.bind_pose = timeline.bind_pose == "mean" ? BindPose::kMean : BindPose::kRest;
+  if (resolved) *resolved = ranges;
+  return blend(db, ranges, opt);
+}
+
 }  // namespace s2m::viewer

@@ -101,6 +101,12 @@ struct Animation {
 // first pose is held. Asserts that the ranges are valid for `db`.
 Animation blend(const core::MotionDb& db, std::span<const ResolvedRange> ranges, const BlendOptions& options);
 
+// A whole timeline blended: resolved (resolve_timeline), its skeleton clip looked up
+// and its bind pose chosen. Its fps and transition must be set (app/timeline_io.h
+// settle_timeline). The resolved ranges go to `resolved` when given.
+Animation blend_timeline(const core::MotionDb& db, const Timeline& timeline,
+                         std::vector<ResolvedRange>* resolved = nullptr);
+
 // The pieces of the merge, for tests.
 // Slerp from a to b along the shorter arc: b is negated first when dot(a, b) < 0.
 glm::quat slerp_shortest(const glm::quat& a, glm::quat b, float t);

@@ -78,8 +78,8 @@ const cv::Scalar kText(60, 60, 60);
 // Where the floor under the root lands, as a fraction of the picture's height. The
 // floor takes less of the picture the flatter the camera looks (from the horizon it is
 // a line), so the figure can stand lower.
-float ground_row(double pitch_deg) {
-  const float flat = 1.0f - std::min(1.0f, std::abs(std::sin(static_cast<float>(pitch_deg * kPi / 180))) / 0.26f);
+float ground_row(double pitch) {
+  const float flat = 1.0f - std::min(1.0f, std::abs(std::sin(static_cast<float>(pitch))) / 0.26f);
   return 0.82f + 0.1f * flat;
 }
 
@@ -145,13 +145,12 @@ FigureRenderer::FigureRenderer(const Animation& animation, const RenderOptions& 
 
 FigureRenderer::View FigureRenderer::view_for(int frame, cv::Size size) const {
   View v;
-  v.axes = core::camera_axes(static_cast<float>(options_.yaw_deg * kPi / 180),
-                             static_cast<float>(options_.pitch_deg * kPi / 180));
+  v.axes = core::camera_axes(static_cast<float>(options_.yaw), static_cast<float>(options_.pitch));
   v.toward = glm::normalize(v.axes.toward_camera());
   v.scale = std::min(0.6f * size.height / height_, 1.2f * size.width / height_);
   const glm::vec3& root = positions_[static_cast<size_t>(frame)][core::kPelvis];
   v.ground = glm::vec3(root.x, floor_y_, root.z);
-  v.origin = cv::Point2f(0.5f * size.width, ground_row(options_.pitch_deg) * size.height);
+  v.origin = cv::Point2f(0.5f * size.width, ground_row(options_.pitch) * size.height);
   return v;
 }
 
@@ -564,7 +563,7 @@ int render_reference_sheet(const Animation& animation, const std::filesystem::pa
   const int n = static_cast<int>(frames.size());
   char sub[160];
   std::snprintf(sub, sizeof sub, "%d key frames of %.2f s at %.0f fps, camera yaw %.1f deg, pitch %.1f deg, %s edges",
-                n, animation.duration(), animation.fps, options.yaw_deg, options.pitch_deg,
+                n, animation.duration(), animation.fps, options.yaw * 180 / kPi, options.pitch * 180 / kPi,
                 options.edges == EdgeFilter::kCanny ? "Canny" : "Sobel");
   cv::putText(sheet, sub, {margin, margin + cvRound(62 * title_scale)}, cv::FONT_HERSHEY_SIMPLEX, 0.55 * title_scale,
               cv::Scalar(90, 85, 80), 1, cv::LINE_AA);
@@ -600,7 +599,7 @@ int render_reference_sheet(const Animation& animation, const std::filesystem::pa
     roi.setTo(cv::Scalar(222, 228, 232), body);
     pencil_strokes(edges, ink, at, rng);
     // The floor line under the figure and the frame around the tile.
-    const int floor_y = at.y + cvRound(ground_row(options.pitch_deg) * tile.height);
+    const int floor_y = at.y + cvRound(ground_row(options.pitch) * tile.height);
     std::vector<cv::Point> ground = {fixed(cv::Point2f(at.x + 0.3f * tile.width, floor_y + 0.5f)),
                                      fixed(cv::Point2f(at.x + 0.7f * tile.width, floor_y - 0.5f))};
     cv::polylines(ink, ground, false, cv::Scalar(120), 1, cv::LINE_AA, kShift);

@@ -13,6 +13,7 @@
 
 #include <filesystem>
 #include <opencv2/core/mat.hpp>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -24,7 +25,7 @@ enum class EdgeFilter { kCanny, kSobel };
 
 struct RenderOptions {
   int width = 640, height = 480;          // pixels of a frame (video, GIF) or of the whole sheet
-  double yaw_deg = 30, pitch_deg = 15;    // camera, degrees (query --json's "yaw" and "pitch")
+  double yaw = M_PI / 6, pitch = M_PI / 12;  // camera, radians (30 and 15 degrees)
   bool labels = true;                     // frame number and time in a corner
   std::string title;                      // printed on sheets
   EdgeFilter edges = EdgeFilter::kCanny;  // reference sheet only

@@ -1,30 +1,12 @@
 #pragma once
 // The timeline a blend is made from: ranges of clips placed on the output's time axis
-// (Yoo 2012, section 3.5, Figure 3.10). It comes from `--clip NAME:START-END[@AT]`
-// arguments, from a timeline JSON file, or from the output of `query --json`.
-//
-// Timeline JSON (every field but "ranges" optional):
-//   {
-//     "fps": 30,                               output frames per second
-//     "transition": 0.4,                       seconds of overlap for ranges without "at"
-//     "skeleton": "walk",                      clip whose bone lengths the output uses
-//     "bind_pose": "rest" | "mean",
-//     "camera": {"yaw": 30.0, "pitch": 10.0},  degrees: the default camera of `render`
-//     "ranges": [
-//       {"clip": "walk", "start": 0.5, "end": 2.0},        seconds in the clip
-//       {"clip": "run", "start": "30f", "end": "150f", "at": 1.8},
-//       {"clip": "jump"}                                    the whole clip
-//     ]
-//   }
-// A time is a number of seconds (1.5, or the string "1.5") or a frame count ("180f":
-// source frames for start and end, output frames for at). "at" is where the range
-// starts on the output timeline; without it a range starts `transition` seconds before
-// the previous one ends, so the two blend over that overlap.
+// (Yoo 2012, section 3.5, Figure 3.10). The command line and the sketch pad build it
+// from `--clip` arguments, a timeline JSON file or a query's results (app/timeline_io.h
+// reads and writes those formats); here it is checked against the database and placed
+// on the output's time axis.
 
-#include <filesystem>
 #include <optional>
 #include <string>
-#include <string_view>
 #include <vector>
 
 #include "core/database.h"
@@ -46,7 +28,7 @@ struct ClipRange {
   std::string origin;  // where the range was given, for messages: "--clip walk:1-2"
 };
 
-// Camera angles in degrees, as `query --json` prints them.
+// A camera, radians (core/camera.h).
 struct CameraAngles {
   double yaw = 0, pitch = 0;
 };
@@ -59,23 +41,9 @@ struct Timeline {
   std::optional<CameraAngles> camera;
 };
 
-// "180f" or "1.5" (seconds). Throws InputError naming `origin`.
-TimeValue parse_time(std::string_view text, const std::string& origin);
-
-// NAME, NAME:START-END or either with @AT. Throws InputError("--clip SPEC", ...).
-ClipRange parse_clip_range(std::string_view spec);
-
-// A timeline JSON file (format above). Throws InputError naming the file and the field.
-Timeline parse_timeline_json(std::string_view text, const std::string& file);
-Timeline read_timeline(const std::filesystem::path& path);
-
-// The timeline of a `query --json` result: for each sketched pose in order, its first
-// `top` results, each the range of `window_s` seconds either side of the matched
-// snapshot (cut to the clip). The camera is the first result's.
-Timeline timeline_from_query(std::string_view text, const std::string& file, int top, double window_s);
-
-// The JSON of a timeline, in the format parse_timeline_json reads.
-std::string timeline_to_json(const Timeline& timeline);
+// Seconds as people write them ("3", "2.992", "0.5"), and a time as it was given ("1.5", "180f").
+std::string secs(double seconds);
+std::string time_text(const TimeValue& t);
 
 // A range checked against the database: source seconds and output seconds.
 struct ResolvedRange {
@@ -96,8 +64,5 @@ struct ResolvedRange {
 // their neighbours (a range inside another, or three at once).
 std::vector<ResolvedRange> resolve_timeline(const Timeline& timeline, const core::MotionDb& db, double fps,
                                             double transition);
-
-// Index of a clip by name, or throws the "unknown clip" InputError naming `origin`.
-int find_clip(const core::MotionDb& db, const std::string& name, const std::string& origin);
 
 }  // namespace s2m::viewer

@@ -11,8 +11,8 @@ namespace s2m::engine::cpu {
 GridTrig grid_trig(const CameraSearch& s, int it) {
   GridTrig g{};
   const GridStep st = grid_step(s, it);
-  g.lo = s.pitch_min * static_cast<float>(M_PI / 180.0);
-  g.hi = s.pitch_max * static_cast<float>(M_PI / 180.0);
+  g.lo = s.pitch_min;
+  g.hi = s.pitch_max;
   g.clo = std::cos(g.lo), g.slo = std::sin(g.lo), g.chi = std::cos(g.hi), g.shi = std::sin(g.hi);
   for (int i = 0; i < 5; ++i) {
     g.dyaw[i] = (i - 2) * st.yaw_step;

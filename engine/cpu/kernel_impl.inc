@@ -8,7 +8,7 @@
 // the best camera is kept as a grid index and turned back into angles once per
 // iteration.
 //
-// Default cost (kVector) in closed form. The points P_b (the joint ending bone b,
+// Default cost (kPoints) in closed form. The points P_b (the joint ending bone b,
 // relative to the pelvis, which sits at 0) come from chaining bone vectors. With the
 // drawn points f_b already centred and scaled (PreparedSketch), weights w_b, W = 1 +
 // sum w_b points in all (the pelvis counts), and c = sum w_b P_b / W their centroid,
@@ -110,7 +110,7 @@ void chain_points(const Block& blk, Points& p) {
   }
 }
 
-void vector_cost(const Points& pts, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids,
+void points_cost(const Points& pts, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids,
                  Lanes& best, Lanes& yaw, Lanes& pitch) {
   Lanes ax = {}, az = {}, bx = {}, by = {}, bz = {};
   Lanes mxx = {}, mxy = {}, mxz = {}, myy = {}, myz = {}, mzz = {};
@@ -222,9 +222,9 @@ void S2M_KERNEL_NAME(const Block* blocks, size_t count, const PreparedSketch& sk
   for (size_t k = 0; k < count; ++k) {
     BlockResult& r = out[k];
     for (int l = 0; l < kLanes; ++l) r.score[l] = -INFINITY, r.combo[l] = 0;
-    if (sketch.cost == Cost::kVector) chain_points(blocks[k], points);
+    if (sketch.cost == Cost::kPoints) chain_points(blocks[k], points);
     for (int combo = 0; combo < 4; ++combo) {
-      if (sketch.cost == Cost::kVector) vector_cost(points, sketch, combo, grids, best, yaw, pitch);
+      if (sketch.cost == Cost::kPoints) points_cost(points, sketch, combo, grids, best, yaw, pitch);
       else angle_cost(blocks[k], sketch, combo, grids, best, yaw, pitch);
       for (int l = 0; l < kLanes; ++l) {
         if (best[l] > r.score[l]) {

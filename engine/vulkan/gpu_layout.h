@@ -17,7 +17,7 @@ inline constexpr int kMaxSearchIterations = 16;
 // Values of GpuQuery::params[0], and of pose_match.comp's specialisation constant kCost
 // (the host picks the pipeline built for the query's cost).
 inline constexpr int32_t kGpuCostAngle = 0;
-inline constexpr int32_t kGpuCostVector = 1;
+inline constexpr int32_t kGpuCostPoints = 1;
 
 // The per-query uniform block (std140, every member a vec4 or an array of vec4 so the
 // C++ layout needs no padding rules). Built from a PreparedSketch and a CameraSearch

@@ -49,7 +49,7 @@ GpuQuery make_gpu_query(const PreparedSketch& p, const CameraSearch& s, uint32_t
     }
     q.angle_scale[c] = 1.0f / (p.weight_sum[c] * static_cast<float>(M_PI));
   }
-  const float lo = s.pitch_min * static_cast<float>(M_PI / 180.0), hi = s.pitch_max * static_cast<float>(M_PI / 180.0);
+  const float lo = s.pitch_min, hi = s.pitch_max;
   for (int i = 0; i < 5; ++i) {
     const float yaw = grid_yaw(s, 0, i, 0), pitch = grid_pitch(s, 0, i, 0);
     q.yaw0[i][0] = yaw, q.yaw0[i][1] = std::cos(yaw), q.yaw0[i][2] = std::sin(yaw);
@@ -68,7 +68,7 @@ GpuQuery make_gpu_query(const PreparedSketch& p, const CameraSearch& s, uint32_t
   q.pitch_range[0] = lo, q.pitch_range[1] = hi;
   q.pitch_trig[0] = std::cos(lo), q.pitch_trig[1] = std::sin(lo), q.pitch_trig[2] = std::cos(hi),
   q.pitch_trig[3] = std::sin(hi);
-  q.params[0] = p.cost == Cost::kVector ? kGpuCostVector : kGpuCostAngle;
+  q.params[0] = p.cost == Cost::kPoints ? kGpuCostPoints : kGpuCostAngle;
   q.params[1] = std::max(s.iterations, 0);
   q.params[2] = static_cast<int32_t>(snapshots);
   return q;
@@ -113,8 +113,8 @@ class VulkanMatcher final : public Matcher {
       if (g.snapshot < 0) break;  // padding from here on
       r.snapshot[i] = g.snapshot;
       r.score[i] = g.score;
-      r.yaw[i] = yaw_degrees(g.yaw);
-      r.pitch[i] = g.pitch * static_cast<float>(180.0 / M_PI);
+      r.yaw[i] = wrap_yaw(g.yaw);
+      r.pitch[i] = g.pitch;
       r.swapped[i] = static_cast<uint8_t>(g.combo);
     }
     return r;
@@ -268,7 +268,7 @@ class VulkanMatcher final : public Matcher {
     const auto make = [&](const spirv::Code& code, const int32_t* cost) {
       return ctx_->make_pipeline(code, *pipeline_layout_, cost);
     };
-    score_vector_pipeline_ = make(spirv::kPoseMatchSpirv, &kGpuCostVector);
+    score_points_pipeline_ = make(spirv::kPoseMatchSpirv, &kGpuCostPoints);
     score_angle_pipeline_ = make(spirv::kPoseMatchSpirv, &kGpuCostAngle);
     clip_pipeline_ = make(spirv::kClipBestSpirv, nullptr);
     topk_pipeline_ = make(spirv::kTopkSpirv, nullptr);
@@ -307,7 +307,7 @@ class VulkanMatcher final : public Matcher {
                         {});
     cmd.bindDescriptorSets(vk::PipelineBindPoint::eCompute, *pipeline_layout_, 0, set_, {});
     cmd.bindPipeline(vk::PipelineBindPoint::eCompute,
-                     query.params[0] == kGpuCostVector ? *score_vector_pipeline_ : *score_angle_pipeline_);
+                     query.params[0] == kGpuCostPoints ? *score_points_pipeline_ : *score_angle_pipeline_);
     cmd.dispatch(groups(snapshots_, kScoreGroup, max_groups), 1, 1);
   }
 
@@ -392,7 +392,7 @@ class VulkanMatcher final : public Matcher {
   vk::UniquePipelineLayout pipeline_layout_;
   vk::UniqueDescriptorPool descriptor_pool_;
   vk::DescriptorSet set_;                                            // freed with its pool
-  vk::UniquePipeline score_vector_pipeline_, score_angle_pipeline_;  // pose_match, one per cost
+  vk::UniquePipeline score_points_pipeline_, score_angle_pipeline_;  // pose_match, one per cost
   vk::UniquePipeline clip_pipeline_, topk_pipeline_;
 };
 

@@ -1,0 +1,40 @@
+#pragma once
+// The JSON of a search (engine/search.h) as `query --json` prints it and the sketch
+// pad's POST /api/query answers it: the one place that turns results into text.
+// Angles are degrees here (yaw in [0, 360), pitch above the horizon); canvas points
+// have y down, as drawn.
+//
+//   { "backend", "cost",
+//     "poses": [ { "pose": p, "milliseconds": ms,
+//                  "sketch": {joint: [x, y], ...}                       (with projections)
+//                  "results": [ { "rank", "clip", "description", "snapshot", "frame", "time",
+//                                 "score", "yaw", "pitch", "arms_swapped", "legs_swapped",
+//                                 "joints2d", "overlay" (with projections) }, ... ] }, ... ],
+//     several key poses or curves, also:
+//     "milliseconds", "curve_backend", "time_sigma", "curve_weight", "curve_window",
+//     "curves": [ { "kind", "joint", "joint_inferred", "pose", "points" } ],
+//     "results": [ { "rank", "clip", "description", "score", "pose_score", "curve_score"
+//                    (null without curves), "poses": [ { "pose", "snapshot", "frame",
+//                    "time", "score", "time_weight", "yaw", "pitch", "arms_swapped",
+//                    "legs_swapped", ("joints2d", "overlay") }, ... ],
+//                    "curves": [ { "curve", "joint", "score", "start", "end" }, ... ] }, ... ] }
+// joints2d: the matched snapshot through its camera, metres, x right, y up, pelvis at
+// the origin; overlay: the same figure fitted over the sketch, canvas units, y down.
+
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "core/database.h"
+#include "engine/query.h"
+#include "engine/search.h"
+
+namespace s2m::app {
+
+nlohmann::json search_json(const engine::Searcher& searcher, const engine::Query& query,
+                           const engine::SearchRequest& request, const engine::SearchResult& result,
+                           bool with_projections);
+
+// A standard joint's name, "-" for none (-1).
+std::string joint_name(int joint);
+
+}  // namespace s2m::app

@@ -1,0 +1,160 @@
+#include "app/server_api.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <glm/vec3.hpp>
+
+#include "core/error.h"
+#include "core/pose.h"
+#include "core/skeleton.h"
+#include "engine/pose_math.h"
+
+namespace s2m::app {
+
+namespace {
+
+using nlohmann::json;
+
+double round4(double x) { return std::round(x * 1e4) / 1e4; }
+
+// World joint positions of frame `f` of clip `c`.
+std::array<glm::vec3, core::kJoints> pose_at(const core::MotionDb& m, size_t c, int64_t f) {
+  const int64_t g = m.clips[c].first_frame + f;
+  std::array<glm::vec3, core::kJoints> out;
+  core::forward_kinematics(
+      std::span<const glm::vec3, core::kJoints>(m.rest_offsets.data() + c * core::kJoints, core::kJoints),
+      std::span<const glm::quat, core::kJoints>(m.rotations.data() + g * core::kJoints, core::kJoints),
+      m.root_positions[static_cast<size_t>(g)], out);
+  return out;
+}
+
+// Optional number field of the request body within [lo, hi].
+double body_number(const json& body, const char* key, double fallback, double lo, double hi) {
+  if (!body.is_object() || !body.contains(key)) return fallback;
+  if (!body[key].is_number() || !(body[key].get<double>() >= lo && body[key].get<double>() <= hi)) {
+    char range[64];
+    std::snprintf(range, sizeof range, "%g to %g", lo, hi);
+    throw core::InputError("query", std::string("\"") + key + "\" must be a number from " + range);
+  }
+  return body[key].get<double>();
+}
+
+}  // namespace
+
+json database_json(const engine::Searcher& searcher, const std::string& database_name) {
+  const core::Database& db = searcher.database();
+  json clips = json::array();
+  for (const core::ClipInfo& c : db.motion.clips)
+    clips.push_back({{"name", c.name},
+                     {"description", c.description},
+                     {"duration", c.duration()},
+                     {"fps", c.fps},
+                     {"frame_count", c.frame_count},
+                     {"snapshot_count", c.snapshot_count}});
+  return {{"database", database_name},
+          {"generator", db.generator},
+          {"backend", searcher.matcher().name()},
+          {"cost", engine::to_string(searcher.options().cost)},
+          {"snapshots", db.snapshots.size()},
+          {"max_body_bytes", kMaxBodyBytes},
+          {"max_top", kMaxTop},
+          // What the engine can match: the page enables its curve tool and second
+          // key-pose canvas from these.
+          {"features", {{"curves", true}, {"multi_pose", "combined"}}},
+          {"clips", clips}};
+}
+
+json skeleton_json(const core::Database& db) {
+  json joints = json::array();
+  // Rest bone vectors averaged over the clips, metres: a typical figure for drawing.
+  std::array<glm::vec3, core::kJoints> rest{};
+  const size_t clips = db.motion.clips.size();
+  for (size_t c = 0; c < clips; ++c)
+    for (int j = 0; j < core::kJoints; ++j) rest[j] += db.motion.rest_offsets[c * core::kJoints + j];
+  for (int j = 0; j < core::kJoints; ++j) {
+    const glm::vec3 r = clips ? rest[j] / static_cast<float>(clips) : glm::vec3(0.0f);
+    joints.push_back({{"name", core::kJointName[j]},
+                      {"parent", core::kParent[j]},
+                      {"mirror", core::kMirror[j]},
+                      {"weight", core::kMatchWeight[j]},
+                      {"rest_offset", {round4(r.x), round4(r.y), round4(r.z)}}});
+  }
+  json bones = json::array();
+  for (int b = 0; b < engine::kBones; ++b) bones.push_back({engine::kBoneParent[b], engine::kBoneJoint[b]});
+  using namespace core;
+  auto names = [](std::initializer_list<int> js) {
+    json a = json::array();
+    for (int j : js) a.push_back(kJointName[j]);
+    return a;
+  };
+  // The joints each stroke gives (engine/query.h, section 3.3), in the drawing order.
+  json parts = json::array({
+      {{"part", "spine"}, {"joints", names({kPelvis, kLowerSpine, kUpperSpine, kCollar})}},
+      {{"part", "head"}, {"joints", names({kLowerNeck, kUpperNeck, kHead})}},
+      {{"part", "arm"}, {"joints", names({kLeftShoulder, kLeftElbow, kLeftHandDummy, kLeftHand})}},
+      {{"part", "arm"}, {"joints", names({kRightShoulder, kRightElbow, kRightHandDummy, kRightHand})}},
+      {{"part", "leg"}, {"joints", names({kLeftHip, kLeftKnee, kLeftFoot})}},
+      {{"part", "leg"}, {"joints", names({kRightHip, kRightKnee, kRightFoot})}},
+  });
+  return {{"joints", joints}, {"compared_bones", bones}, {"parts", parts}};
+}
+
+json clip_json(const core::Database& db, size_t c) {
+  const core::ClipInfo& clip = db.motion.clips[c];
+  const double duration = clip.duration();
+  const int64_t frames = static_cast<int64_t>(std::floor(duration * kPlaybackFps + 1e-9)) + 1;
+  json positions = json::array();
+  for (int64_t i = 0; i < frames; ++i) {
+    // Positions between the two stored frames around i / 30 s, blended linearly: at
+    // 120 fps stored frames are 8 ms apart, too close for slerp to look different.
+    const double f = std::min(i / kPlaybackFps * clip.fps, static_cast<double>(clip.frame_count - 1));
+    const int64_t f0 = static_cast<int64_t>(std::floor(f));
+    const int64_t f1 = std::min<int64_t>(f0 + 1, clip.frame_count - 1);
+    const float t = static_cast<float>(f - static_cast<double>(f0));
+    const auto a = pose_at(db.motion, c, f0), b = pose_at(db.motion, c, f1);
+    json frame = json::array();
+    for (int j = 0; j < core::kJoints; ++j) {
+      const glm::vec3 p = a[j] + t * (b[j] - a[j]);
+      frame.push_back(round4(p.x));
+      frame.push_back(round4(p.y));
+      frame.push_back(round4(p.z));
+    }
+    positions.push_back(std::move(frame));
+  }
+  json snapshots = json::array();
+  for (int32_t s = clip.first_snapshot; s < clip.first_snapshot + clip.snapshot_count; ++s)
+    snapshots.push_back(db.snapshots.time[static_cast<size_t>(s)]);
+  return {{"name", clip.name},
+          {"description", clip.description},
+          {"fps", kPlaybackFps},
+          {"source_fps", clip.fps},
+          {"source_frames", clip.frame_count},
+          {"duration", duration},
+          {"frame_count", frames},
+          {"snapshot_times", snapshots},
+          {"positions", positions}};
+}
+
+QueryRequest parse_query_request(const json& body) {
+  QueryRequest q;
+  if (body.is_object() && body.contains("top") && !body["top"].is_number_integer())
+    throw core::InputError("query", "\"top\" must be a whole number from 1 to " + std::to_string(kMaxTop));
+  q.request.top = static_cast<int>(body_number(body, "top", 10, 1, kMaxTop));
+  if (body.is_object() && body.contains("all_snapshots")) {
+    if (!body["all_snapshots"].is_boolean()) throw core::InputError("query", "\"all_snapshots\" must be true or false");
+    q.request.all_snapshots = body["all_snapshots"].get<bool>();
+  }
+  q.query = engine::parse_query(body, "query");
+  const bool combined = q.query.poses.size() > 1 || !q.query.curves.empty();
+  if (combined && q.request.all_snapshots)
+    throw core::InputError("query",
+                           "\"all_snapshots\" lists one key pose's snapshots; this query has several poses or curves");
+  q.request.time_sigma = body_number(body, "time_sigma", q.request.time_sigma, 0.01, 60);
+  q.request.curve_weight = body_number(body, "curve_weight", q.request.curve_weight, 0, 1);
+  q.request.curve_window = body_number(body, "curve_window", q.request.curve_window, 0.1, 5);
+  return q;
+}
+
+}  // namespace s2m::app

@@ -1,0 +1,160 @@
+#include "engine/search.h"
+
+#include <algorithm>
+#include <chrono>
+#include <glm/geometric.hpp>
+#include <stdexcept>
+
+#include "core/camera.h"
+#include "engine/pose_math.h"
+#include "engine/scored.h"
+
+namespace s2m::engine {
+
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+SnapshotHit make_hit(const core::SnapshotDb& db, const Sketch2D& sketch, int32_t snapshot, float score, float yaw,
+                     float pitch, uint8_t swapped) {
+  SnapshotHit h;
+  h.snapshot = snapshot;
+  h.clip = db.clip[static_cast<size_t>(snapshot)];
+  h.score = score;
+  h.yaw = wrap_yaw(yaw);
+  h.pitch = pitch;
+  h.swapped = swapped;
+  h.projection = project_match(db, sketch, snapshot, h.yaw, pitch, swapped);
+  return h;
+}
+
+std::vector<SnapshotHit> hits_of(const core::SnapshotDb& db, const Sketch2D& sketch, const MatchResults& r) {
+  std::vector<SnapshotHit> out;
+  for (size_t i = 0; i < r.size() && r.snapshot[i] >= 0; ++i)
+    out.push_back(make_hit(db, sketch, r.snapshot[i], r.score[i], r.yaw[i], r.pitch[i], r.swapped[i]));
+  return out;
+}
+
+}  // namespace
+
+Projection project_match(const core::SnapshotDb& db, const Sketch2D& sketch, int32_t snapshot, float yaw, float pitch,
+                         uint8_t swapped) {
+  const core::CameraAxes cam = core::camera_axes(yaw, pitch);
+  Projection out;
+  for (int j = 0; j < core::kJoints; ++j) {
+    const glm::vec3 p = db.joint(static_cast<size_t>(snapshot), j);
+    out.joints[j] = glm::vec2(glm::dot(cam.ex, p), glm::dot(cam.ey, p));
+  }
+  // Snapshot joint j was compared with sketch joint relabel(j, swapped) (pose_math.h).
+  glm::vec2 pm(0.0f), qm(0.0f);
+  int n = 0;
+  for (int j = 0; j < core::kJoints; ++j) {
+    const int k = relabel(j, swapped);
+    if (!sketch.present[k]) continue;
+    pm += out.joints[j];
+    qm += sketch.joints[k];
+    ++n;
+  }
+  float scale = 0;
+  if (n > 0) {
+    pm /= static_cast<float>(n);
+    qm /= static_cast<float>(n);
+    float num = 0, den = 0;
+    for (int j = 0; j < core::kJoints; ++j) {
+      const int k = relabel(j, swapped);
+      if (!sketch.present[k]) continue;
+      num += glm::dot(out.joints[j] - pm, sketch.joints[k] - qm);
+      den += glm::dot(out.joints[j] - pm, out.joints[j] - pm);
+    }
+    scale = den > 0 && num > 0 ? num / den : 0;
+  }
+  for (int j = 0; j < core::kJoints; ++j) out.overlay[j] = qm + scale * (out.joints[j] - pm);
+  return out;
+}
+
+Searcher::Searcher(const core::Database& db, const SearcherOptions& options, NoteSink note)
+    : db_(db), options_(options), note_(std::move(note)) {
+  std::string message;
+  matcher_ = make_matcher(db.snapshots, db.motion, options.backend, &message, options.max_results);
+  if (!message.empty() && note_) note_(message);
+}
+
+Searcher::~Searcher() = default;
+
+MatchOptions Searcher::match_options(bool per_clip) const {
+  MatchOptions m;
+  m.cost = options_.cost;
+  m.search = options_.search;
+  m.per_clip = per_clip;
+  return m;
+}
+
+void Searcher::open_curves(bool trajectory) const {
+  if (!tracks_) tracks_ = std::make_unique<JointTracks>(build_joint_tracks(db_.motion));
+  if (trajectory && !curves_) {
+    std::string message;
+    curves_ = make_curve_matcher(*tracks_, options_.backend, &message);
+    if (!message.empty() && note_) note_(message);
+  }
+}
+
+SearchResult Searcher::search(const Query& query, const SearchRequest& request) const {
+  const bool combined = query.poses.size() > 1 || !query.curves.empty();
+  if (combined && request.all_snapshots)
+    throw std::invalid_argument("all snapshots are listed for one key pose; this query has " +
+                                std::to_string(query.poses.size()) + " key poses and " +
+                                std::to_string(query.curves.size()) + " curves");
+  if (request.top < 1 || request.top > options_.max_results)
+    throw std::invalid_argument("a search returns 1 to " + std::to_string(options_.max_results) + " results, not " +
+                                std::to_string(request.top));
+  const std::lock_guard<std::mutex> lock(mutex_);
+  SearchResult out;
+  out.combined = combined;
+  const MatchOptions mo = match_options(!request.all_snapshots);
+  if (!combined) {
+    // One pose: the backend's own selection (on the GPU for Vulkan).
+    const Sketch2D& sketch = query.poses[0].skeleton;
+    const auto start = std::chrono::steady_clock::now();
+    const MatchResults r = matcher_->match(sketch, request.top, mo);
+    out.poses.push_back({hits_of(db_.snapshots, sketch, r), ms_since(start)});
+    return out;
+  }
+  // Several poses or curves: each pose scored once, its own ranking selected from that
+  // pass, and the passes combined.
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<ScoredSnapshots> scored;
+  for (const KeyPose& p : query.poses) {
+    const auto pose_start = std::chrono::steady_clock::now();
+    scored.push_back(matcher_->score_all(p.skeleton, mo));
+    const MatchResults r = select_top_k(scored.back(), db_.snapshots, db_.motion.clips.size(), request.top, true);
+    out.poses.push_back({hits_of(db_.snapshots, p.skeleton, r), ms_since(pose_start)});
+  }
+  bool any_trajectory = false;
+  for (const Curve& c : query.curves) any_trajectory |= c.kind == CurveKind::kTrajectory;
+  if (!query.curves.empty()) open_curves(any_trajectory);
+  SearchOptions so;
+  so.match = mo;
+  so.time_sigma = request.time_sigma;
+  so.curve_weight = request.curve_weight;
+  so.curve_window = request.curve_window;
+  std::vector<ClipMatch> ranked =
+      rank_clips(db_, scored, tracks_.get(), any_trajectory ? curves_.get() : nullptr, query, so);
+  ranked.resize(std::min(ranked.size(), static_cast<size_t>(request.top)));
+  for (ClipMatch& m : ranked) {
+    RankedClip rc;
+    for (size_t j = 0; j < m.poses.size(); ++j) {
+      const PoseHit& h = m.poses[j];
+      rc.projections.push_back(
+          project_match(db_.snapshots, query.poses[j].skeleton, h.snapshot, h.yaw, h.pitch, h.swapped));
+    }
+    rc.match = std::move(m);
+    out.clips.push_back(std::move(rc));
+  }
+  out.milliseconds = ms_since(start);
+  if (any_trajectory) out.curve_backend = curves_->name();
+  return out;
+}
+
+}  // namespace s2m::engine

@@ -1,0 +1,119 @@
+#pragma once
+// One search for every front end (`query`, `serve`, the benchmarks): a Searcher holds
+// the database, the pose matcher and, made when a query first needs them, the joint
+// tracks and the curve matcher. search() scores each key pose once and returns each
+// pose's own ranking, the combined ranking of clips for several key poses or curves
+// (engine/combine.h: Equations 3.5 and 3.6), and every result's snapshot seen through
+// the camera its match found. Angles are radians; the JSON and text edges (app/) turn
+// them into degrees.
+
+#include <array>
+#include <functional>
+#include <glm/vec2.hpp>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "core/database.h"
+#include "engine/combine.h"
+#include "engine/curve.h"
+#include "engine/curve_matcher.h"
+#include "engine/matcher.h"
+#include "engine/query.h"
+
+namespace s2m::engine {
+
+struct SearcherOptions {
+  Backend backend = Backend::kAuto;
+  Cost cost = Cost::kPoints;
+  CameraSearch search;
+  int max_results = 10;  // the most results a request will ask for (the Vulkan backend has a limit)
+};
+
+struct SearchRequest {
+  int top = 10;                // results per key pose, and combined clips
+  bool all_snapshots = false;  // a one-pose query: every snapshot, not the best of each clip
+  double time_sigma = 0.5;     // SearchOptions (combine.h)
+  double curve_weight = 0.01;
+  double curve_window = 1.0;
+};
+
+// A matched snapshot seen through its matched camera.
+struct Projection {
+  // Screen metres, x right, y up, pelvis at the origin: the snapshot's joints.
+  std::array<glm::vec2, core::kJoints> joints{};
+  // The same figure scaled and moved (least squares over the drawn joints, each
+  // snapshot joint paired with the sketch joint its labelling compared it with) to lie
+  // over the sketch: sketch units, y up.
+  std::array<glm::vec2, core::kJoints> overlay{};
+};
+
+// One snapshot as a key pose matched it.
+struct SnapshotHit {
+  int32_t snapshot = -1;
+  int32_t clip = -1;
+  float score = 0;
+  float yaw = 0, pitch = 0;  // radians, yaw in [0, 2 pi)
+  uint8_t swapped = 0;       // bit 0: arms swapped, bit 1: legs swapped
+  Projection projection;
+};
+
+// A key pose matched on its own: its best `top` results, best first.
+struct PoseRanking {
+  std::vector<SnapshotHit> hits;
+  double milliseconds = 0;
+};
+
+// A clip of the combined ranking, with the projection of each key pose's hit.
+struct RankedClip {
+  ClipMatch match;
+  std::vector<Projection> projections;  // [key pose]
+};
+
+struct SearchResult {
+  std::vector<PoseRanking> poses;  // [key pose]
+  bool combined = false;           // several key poses or any curve: `clips` holds the ranking
+  std::vector<RankedClip> clips;   // the best `top` clips
+  double milliseconds = 0;         // the combined ranking, scoring included
+  std::string curve_backend;       // empty when no trajectory curve was matched
+};
+
+// `where` messages (backend fallbacks) go to `note`.
+using NoteSink = std::function<void(const std::string&)>;
+
+class Searcher {
+ public:
+  // `db` must outlive the searcher. Throws as make_matcher does.
+  Searcher(const core::Database& db, const SearcherOptions& options, NoteSink note = {});
+  ~Searcher();
+
+  // Thread-safe: searches run one at a time (each already uses every core, or the one
+  // GPU queue). Throws std::invalid_argument for all_snapshots with several poses or
+  // curves, and core::InputError as the matchers do for a sketch too small to compare.
+  SearchResult search(const Query& query, const SearchRequest& request) const;
+
+  const core::Database& database() const { return db_; }
+  const Matcher& matcher() const { return *matcher_; }
+  const SearcherOptions& options() const { return options_; }
+  MatchOptions match_options(bool per_clip) const;
+
+ private:
+  void open_curves(bool trajectory) const;
+
+  const core::Database& db_;
+  SearcherOptions options_;
+  NoteSink note_;
+  std::unique_ptr<Matcher> matcher_;
+  mutable std::mutex mutex_;
+  // Made on the first query with curves: the tracks hold every joint of every clip.
+  mutable std::unique_ptr<JointTracks> tracks_;
+  mutable std::unique_ptr<CurveMatcher> curves_;
+};
+
+// Snapshot `snapshot` seen through camera (yaw, pitch), fitted over `sketch` with
+// labelling `swapped` (Projection).
+Projection project_match(const core::SnapshotDb& db, const Sketch2D& sketch, int32_t snapshot, float yaw, float pitch,
+                         uint8_t swapped);
+
+}  // namespace s2m::engine
