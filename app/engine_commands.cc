@@ -21,18 +21,6 @@ namespace s2m::app {
 
 namespace {
 
-// The curve matcher the flags ask for (the pose matcher's backend). Writes why it fell
-// back to the CPU to stderr unless `quiet`.
-std::unique_ptr<engine::CurveMatcher> open_curve_matcher(const engine::JointTracks& tracks, const EngineArgs& e,
-                                                         bool quiet) {
-  engine::Backend backend;
-  engine::parse_backend(e.backend, backend);
-  std::string note;
-  auto m = engine::make_curve_matcher(tracks, backend, &note);
-  if (!note.empty() && !quiet) std::fprintf(stderr, "note: %s\n", note.c_str());
-  return m;
-}
-
 // ---- eval ----------------------------------------------------------------------
 
 struct EvalArgs {

@@ -67,4 +67,14 @@ std::unique_ptr<engine::Matcher> open_matcher(const core::Database& db, const En
   return m;
 }
 
+std::unique_ptr<engine::CurveMatcher> open_curve_matcher(const engine::JointTracks& tracks, const EngineArgs& e,
+                                                         bool quiet) {
+  engine::Backend backend;
+  if (!engine::parse_backend(e.backend, backend)) throw std::invalid_argument("--backend " + e.backend);
+  std::string note;
+  auto m = engine::make_curve_matcher(tracks, backend, &note);
+  if (!note.empty()) stderr_notes(quiet)(note);
+  return m;
+}
+
 }  // namespace s2m::app

@@ -8,6 +8,8 @@
 #include <vector>
 
 #include "core/database.h"
+#include "engine/curve.h"
+#include "engine/curve_matcher.h"
 #include "engine/matcher.h"
 #include "engine/search.h"
 
@@ -37,5 +39,9 @@ engine::NoteSink stderr_notes(bool quiet);
 // The matcher the flags ask for, able to return `max_results` results.
 std::unique_ptr<engine::Matcher> open_matcher(const core::Database& db, const EngineArgs& e, bool quiet,
                                               int max_results);
+
+// The curve matcher the flags ask for (the pose matcher's backend), notes as above.
+std::unique_ptr<engine::CurveMatcher> open_curve_matcher(const engine::JointTracks& tracks, const EngineArgs& e,
+                                                         bool quiet);
 
 }  // namespace s2m::app

@@ -774,7 +774,7 @@ TEST(CurveCliTest, QueryRejectsABadCurveAndBadFlags) {
 
 TEST(CurveCliTest, EvalWithACurveShowsBothRows) {
   const testing::CommandResult r = testing::run_app("eval " + q(sample_db()) +
-                                                    " --queries 12 --jitter 0.02 --cost vector --backend cpu "
+                                                    " --queries 12 --jitter 0.02 --cost points --backend cpu "
                                                     "--with-curve right_hand --json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const json out = json::parse(r.output);
@@ -783,7 +783,7 @@ TEST(CurveCliTest, EvalWithACurveShowsBothRows) {
   EXPECT_EQ(out["rows"][1]["curve"], "right_hand");
   EXPECT_EQ(out["with_curve"], "right_hand");
   const testing::CommandResult text = testing::run_app(
-      "eval " + q(sample_db()) + " --queries 5 --jitter 0.02 --cost vector --backend cpu --with-curve left_foot");
+      "eval " + q(sample_db()) + " --queries 5 --jitter 0.02 --cost points --backend cpu --with-curve left_foot");
   ASSERT_EQ(text.exit_code, 0) << text.output;
   EXPECT_NE(text.output.find("left_foot"), std::string::npos) << text.output;
   const testing::CommandResult bad = testing::run_app("eval " + q(sample_db()) + " --with-curve tail");

@@ -75,7 +75,10 @@ const postJson = (path, body, signal) =>
 // ---- geometry --------------------------------------------------------------------
 
 function cameraAxes(yawDeg, pitchDeg) {
-  // engine/pose_math.h camera_axes: P lands at (ex . P, ey . P), y up.
+  // The one camera, core/camera.h camera_axes (the formula the matcher searches and the
+  // server's "joints2d" are projected with), written again here only because the player
+  // turns the camera as the user drags: P lands at (ex . P, ey . P), y up. The API
+  // speaks degrees; the formula takes radians.
   const y = yawDeg * Math.PI / 180, p = pitchDeg * Math.PI / 180;
   const cy = Math.cos(y), sy = Math.sin(y), cp = Math.cos(p), sp = Math.sin(p);
   return { ex: [cy, 0, sy], ey: [sp * sy, cp, -sp * cy] };
