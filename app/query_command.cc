@@ -108,6 +108,9 @@ int run_query(QueryArgs& a) {
                                 std::to_string(query.poses.size()) + " key poses and " +
                                 std::to_string(query.curves.size()) + " curves");
   const engine::SearchResult result = searcher.search(query, a.request);
+  if (!a.request.text.empty() && !a.json)
+    std::printf("clips described by \"%s\": %d of %zu\n", a.request.text.c_str(), result.clips_searched,
+                db.motion.clips.size());
   json out = {{"database", a.database}, {"sketch", a.sketch}};
   out.update(search_json(searcher, query, a.request, result, false));
   if (a.json) {
@@ -149,6 +152,9 @@ void add_query_command(CLI::App& app, std::vector<Command>& out) {
                    "relative to the first timed key pose, a key pose may match")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  query->add_option("--text", qa->request.text,
+                    "Only clips whose name or description contains every one of these words (any case), e.g. "
+                    "--text kick or --text \"walk slow\"");
   add_curve_weight_flags(query, qa->request.curve_weight, qa->request.curve_window);
   add_engine_flags(query, qa->engine, true);
   out.push_back({query, [qa] { return run_query(*qa); }});

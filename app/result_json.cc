@@ -115,6 +115,10 @@ json search_json(const engine::Searcher& searcher, const engine::Query& query, c
                  const engine::SearchResult& result, bool with_projections) {
   const core::Database& db = searcher.database();
   json out = {{"backend", searcher.matcher().name()}, {"cost", engine::to_string(searcher.options().cost)}};
+  if (!request.text.empty()) {
+    out["text"] = request.text;
+    out["clips_searched"] = result.clips_searched;
+  }
   out["poses"] = json::array();
   for (size_t p = 0; p < result.poses.size(); ++p)
     out["poses"].push_back(pose_json(db, query, result, p, with_projections));

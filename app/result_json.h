@@ -4,7 +4,7 @@
 // Angles are degrees here (yaw in [0, 360), pitch above the horizon); canvas points
 // have y down, as drawn.
 //
-//   { "backend", "cost",
+//   { "backend", "cost", "text" and "clips_searched" (with a description filter),
 //     "poses": [ { "pose": p, "milliseconds": ms,
 //                  "sketch": {joint: [x, y], ...}                       (with projections)
 //                  "results": [ { "rank", "clip", "description", "snapshot", "frame", "time",

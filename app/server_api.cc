@@ -154,6 +154,12 @@ QueryRequest parse_query_request(const json& body) {
   q.request.time_sigma = body_number(body, "time_sigma", q.request.time_sigma, 0.01, 60);
   q.request.curve_weight = body_number(body, "curve_weight", q.request.curve_weight, 0, 1);
   q.request.curve_window = body_number(body, "curve_window", q.request.curve_window, 0.1, 5);
+  if (body.is_object() && body.contains("text")) {
+    if (!body["text"].is_string() || body["text"].get<std::string>().size() > kMaxTextBytes)
+      throw core::InputError("query", "\"text\" must be a string of at most " + std::to_string(kMaxTextBytes) +
+                                          " bytes: words the clips' descriptions must contain");
+    q.request.text = body["text"].get<std::string>();
+  }
   return q;
 }
 

@@ -16,6 +16,7 @@ namespace s2m::app {
 inline constexpr size_t kMaxBodyBytes = 1 << 20;  // 1 MiB: a sketch of a few thousand points is ~100 KiB
 inline constexpr int kMaxTop = 100;               // results per key pose
 inline constexpr double kPlaybackFps = 30.0;      // /api/clip frames per second
+inline constexpr size_t kMaxTextBytes = 200;       // the description filter's words
 
 // GET /api/database: the clips and what the engine offers.
 nlohmann::json database_json(const engine::Searcher& searcher, const std::string& database_name);
@@ -28,7 +29,7 @@ nlohmann::json skeleton_json(const core::Database& db);
 nlohmann::json clip_json(const core::Database& db, size_t c);
 
 // POST /api/query: the query and the request's options ("top", "all_snapshots",
-// "time_sigma", "curve_weight", "curve_window"). Throws core::InputError naming the
+// "time_sigma", "curve_weight", "curve_window", "text"). Throws core::InputError naming the
 // field for a bad value.
 struct QueryRequest {
   engine::Query query;

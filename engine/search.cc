@@ -1,7 +1,9 @@
 #include "engine/search.h"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
+#include <sstream>
 #include <glm/geometric.hpp>
 #include <stdexcept>
 
@@ -37,7 +39,32 @@ std::vector<SnapshotHit> hits_of(const core::SnapshotDb& db, const Sketch2D& ske
   return out;
 }
 
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+// excluded[clip] = 1 for the clips `text` filters out; empty when it filters none.
+std::vector<uint8_t> text_exclusions(const core::MotionDb& m, const std::string& text, int& searched) {
+  searched = static_cast<int>(m.clips.size());
+  std::vector<uint8_t> out;
+  if (text.find_first_not_of(' ') == std::string::npos) return out;
+  out.assign(m.clips.size(), 0);
+  for (size_t c = 0; c < m.clips.size(); ++c)
+    if (!clip_matches_text(m.clips[c], text)) out[c] = 1, --searched;
+  return out;
+}
+
 }  // namespace
+
+bool clip_matches_text(const core::ClipInfo& clip, const std::string& text) {
+  const std::string hay = lower(clip.name + " " + clip.description);
+  std::istringstream words(lower(text));
+  std::string w;
+  while (words >> w)
+    if (hay.find(w) == std::string::npos) return false;
+  return true;
+}
 
 Projection project_match(const core::SnapshotDb& db, const Sketch2D& sketch, int32_t snapshot, float yaw, float pitch,
                          uint8_t swapped) {
@@ -113,11 +140,17 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
   SearchResult out;
   out.combined = combined;
   const MatchOptions mo = match_options(!request.all_snapshots);
+  const std::vector<uint8_t> excluded = text_exclusions(db_.motion, request.text, out.clips_searched);
+  const std::vector<uint8_t>* mask = excluded.empty() ? nullptr : &excluded;
   if (!combined) {
-    // One pose: the backend's own selection (on the GPU for Vulkan).
+    // One pose: the backend's own selection (on the GPU for Vulkan), or the CPU's over
+    // the clips a text filter leaves.
     const Sketch2D& sketch = query.poses[0].skeleton;
     const auto start = std::chrono::steady_clock::now();
-    const MatchResults r = matcher_->match(sketch, request.top, mo);
+    const MatchResults r =
+        mask ? select_top_k(matcher_->score_all(sketch, mo), db_.snapshots, db_.motion.clips.size(), request.top,
+                            mo.per_clip, mask)
+             : matcher_->match(sketch, request.top, mo);
     out.poses.push_back({hits_of(db_.snapshots, sketch, r), ms_since(start)});
     return out;
   }
@@ -128,7 +161,8 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
   for (const KeyPose& p : query.poses) {
     const auto pose_start = std::chrono::steady_clock::now();
     scored.push_back(matcher_->score_all(p.skeleton, mo));
-    const MatchResults r = select_top_k(scored.back(), db_.snapshots, db_.motion.clips.size(), request.top, true);
+    const MatchResults r =
+        select_top_k(scored.back(), db_.snapshots, db_.motion.clips.size(), request.top, true, mask);
     out.poses.push_back({hits_of(db_.snapshots, p.skeleton, r), ms_since(pose_start)});
   }
   bool any_trajectory = false;
@@ -141,6 +175,8 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
   so.curve_window = request.curve_window;
   std::vector<ClipMatch> ranked =
       rank_clips(db_, scored, tracks_.get(), any_trajectory ? curves_.get() : nullptr, query, so);
+  if (mask)
+    std::erase_if(ranked, [&](const ClipMatch& m) { return excluded[static_cast<size_t>(m.clip)] != 0; });
   ranked.resize(std::min(ranked.size(), static_cast<size_t>(request.top)));
   for (ClipMatch& m : ranked) {
     RankedClip rc;

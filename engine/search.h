@@ -37,7 +37,14 @@ struct SearchRequest {
   double time_sigma = 0.5;     // SearchOptions (combine.h)
   double curve_weight = 0.01;
   double curve_window = 1.0;
+  // Words a clip's name or description must all contain (case-insensitive, e.g. "kick"
+  // or "walk slow"); empty: every clip. See clip_matches_text.
+  std::string text;
 };
+
+// Whether every word of `text` (split at spaces) occurs in the clip's name or
+// description, ignoring case; true for an empty text.
+bool clip_matches_text(const core::ClipInfo& clip, const std::string& text);
 
 // A matched snapshot seen through its matched camera.
 struct Projection {
@@ -77,6 +84,7 @@ struct SearchResult {
   std::vector<RankedClip> clips;   // the best `top` clips
   double milliseconds = 0;         // the combined ranking, scoring included
   std::string curve_backend;       // empty when no trajectory curve was matched
+  int clips_searched = 0;          // clips the text filter let through (all without one)
 };
 
 // `where` messages (backend fallbacks) go to `note`.

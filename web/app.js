@@ -6,7 +6,8 @@
 
 const $ = (id) => document.getElementById(id);
 const W = 800, H = 600;  // the query's canvas units, y down
-const TOP = 12;          // matches asked for per key pose
+const TOP = 12;          // matches asked for per key pose unless the page's "show" asks for more
+const resultCount = () => Number(document.getElementById('result-count')?.value) || TOP;
 const FPS = 30;          // timeline and blend frames per second
 const TRANSITION = 0.4;  // seconds of overlap between a new range and the previous one
 
@@ -378,6 +379,10 @@ function undo() {
   runQuery();
 }
 $('undo').onclick = undo;
+// The description filter and the number of matches re-run the query as they change.
+let filterTimer = null;
+$('text-filter').oninput = () => { clearTimeout(filterTimer); filterTimer = setTimeout(runQuery, 250); };
+$('result-count').onchange = () => runQuery();
 $('clear').onclick = () => { pose().items = []; state.nextSlot = null; renderAll(); runQuery(); };
 $('tool-pose').onclick = () => setTool('pose');
 $('tool-curve').onclick = () => setTool('curve');
@@ -417,7 +422,9 @@ function buildQuery() {
     poses.push(entry);
     sent.push(i);
   });
-  const body = { width: W, height: H, top: TOP, poses };
+  const body = { width: W, height: H, top: resultCount(), poses };
+  const text = $('text-filter').value.trim();
+  if (text) body.text = text;
   if (curves.length) body.curves = curves;
   return { sent, body };
 }

@@ -1,0 +1,147 @@
+// The one search (engine/search.h): what every front end relies on.
+
+#include <gtest/gtest.h>
+
+#include <glm/geometric.hpp>
+#include <set>
+
+#include "engine/eval.h"
+#include "engine/pose_math.h"
+#include "engine/search.h"
+#include "indexer/collection.h"
+#include "tests/test_util.h"
+
+namespace s2m::engine {
+namespace {
+
+const core::Database& sample() {
+  static const core::Database db = [] {
+    indexer::IndexOptions opt;
+    opt.jobs = 2;
+    opt.descriptions = indexer::read_descriptions(testing::source_dir() / "data" / "sample" / "descriptions.txt");
+    std::vector<indexer::Rejected> rejected;
+    const auto files = indexer::find_motion_files({testing::source_dir() / "data" / "sample"}, opt, rejected);
+    indexer::IndexResult r = indexer::index_files(files, opt, {});
+    EXPECT_TRUE(r.rejected.empty());
+    return std::move(r.database);
+  }();
+  return db;
+}
+
+SearcherOptions cpu_options() {
+  SearcherOptions o;
+  o.backend = Backend::kCpu;
+  o.max_results = 20;
+  return o;
+}
+
+// A query of one exact pose of the sample, seen from a known camera.
+Query exact_query(int index) {
+  Query q;
+  q.poses.push_back({});
+  q.poses[0].skeleton = make_eval_query(sample().snapshots, 11, index, 0.0, -1, 0.0).sketch;
+  return q;
+}
+
+TEST(SearchTest, OnePoseIsTheMatchersOwnRankingWithProjections) {
+  const Searcher s(sample(), cpu_options());
+  const Query q = exact_query(3);
+  SearchRequest req;
+  req.top = 5;
+  const SearchResult r = s.search(q, req);
+  ASSERT_FALSE(r.combined);
+  ASSERT_EQ(r.poses.size(), 1u);
+  const MatchResults want = s.matcher().match(q.poses[0].skeleton, 5, s.match_options(true));
+  ASSERT_EQ(r.poses[0].hits.size(), 5u);
+  for (size_t i = 0; i < 5; ++i) {
+    const SnapshotHit& h = r.poses[0].hits[i];
+    EXPECT_EQ(h.snapshot, want.snapshot[i]);
+    EXPECT_EQ(h.score, want.score[i]);
+    EXPECT_EQ(h.clip, sample().snapshots.clip[static_cast<size_t>(h.snapshot)]);
+    EXPECT_GE(h.yaw, 0.0f);
+    EXPECT_LT(h.yaw, static_cast<float>(2 * M_PI));
+  }
+  // An exact query's top match, fitted over the sketch, lies on the drawn joints.
+  const SnapshotHit& top = r.poses[0].hits[0];
+  ASSERT_GT(top.score, 0.999f);
+  const Sketch2D& sk = q.poses[0].skeleton;
+  float height = 0;
+  for (int j = 0; j < core::kJoints; ++j) height = std::max(height, std::abs(sk.joints[j].y - sk.joints[0].y));
+  for (int j = 0; j < core::kJoints; ++j) {
+    const int k = relabel(j, top.swapped);
+    if (!sk.present[k]) continue;
+    EXPECT_LT(glm::distance(top.projection.overlay[j], sk.joints[k]), 0.05f * height) << core::kJointName[j];
+  }
+}
+
+TEST(SearchTest, SeveralPosesAreScoredOnceAndEachListedAsOnItsOwn) {
+  const Searcher s(sample(), cpu_options());
+  Query q = exact_query(5);
+  q.poses.push_back(exact_query(9).poses[0]);
+  SearchRequest req;
+  req.top = 4;
+  const SearchResult r = s.search(q, req);
+  ASSERT_TRUE(r.combined);
+  ASSERT_EQ(r.poses.size(), 2u);
+  for (size_t p = 0; p < 2; ++p) {
+    const MatchResults want = s.matcher().match(q.poses[p].skeleton, 4, s.match_options(true));
+    ASSERT_EQ(r.poses[p].hits.size(), 4u);
+    for (size_t i = 0; i < 4; ++i) EXPECT_EQ(r.poses[p].hits[i].snapshot, want.snapshot[i]) << "pose " << p;
+  }
+  ASSERT_EQ(r.clips.size(), 4u);
+  for (size_t i = 1; i < r.clips.size(); ++i) EXPECT_GE(r.clips[i - 1].match.score, r.clips[i].match.score);
+  for (const RankedClip& c : r.clips) EXPECT_EQ(c.projections.size(), 2u);
+}
+
+TEST(SearchTest, TextKeepsOnlyClipsWhoseDescriptionHasEveryWord) {
+  const Searcher s(sample(), cpu_options());
+  const Query q = exact_query(2);
+  SearchRequest req;
+  req.top = 8;
+  req.text = "ARMS";  // walk ("arms swinging") and squat ("arms forward")
+  const SearchResult r = s.search(q, req);
+  EXPECT_EQ(r.clips_searched, 2);
+  std::set<std::string> names;
+  for (const SnapshotHit& h : r.poses[0].hits) names.insert(sample().motion.clips[static_cast<size_t>(h.clip)].name);
+  EXPECT_EQ(names, (std::set<std::string>{"walk", "squat"}));
+  req.text = "arms swinging";  // every word: walk only
+  EXPECT_EQ(s.search(q, req).clips_searched, 1);
+  req.text = "moonwalk";
+  const SearchResult none = s.search(q, req);
+  EXPECT_EQ(none.clips_searched, 0);
+  EXPECT_TRUE(none.poses[0].hits.empty());
+  // The combined ranking honours it too.
+  Query two = q;
+  two.poses.push_back(exact_query(4).poses[0]);
+  req.text = "jump";
+  const SearchResult c = s.search(two, req);
+  ASSERT_EQ(c.clips.size(), 1u);
+  EXPECT_EQ(sample().motion.clips[static_cast<size_t>(c.clips[0].match.clip)].name, "jump");
+}
+
+TEST(SearchTest, RefusesWhatItCannotAnswer) {
+  const Searcher s(sample(), cpu_options());
+  Query two = exact_query(1);
+  two.poses.push_back(two.poses[0]);
+  SearchRequest req;
+  req.all_snapshots = true;
+  EXPECT_THROW(s.search(two, req), std::invalid_argument);
+  req.all_snapshots = false;
+  req.top = 21;  // past max_results
+  EXPECT_THROW(s.search(two, req), std::invalid_argument);
+}
+
+TEST(SearchTest, AutoFallsBackToTheCpuPastTheGpuResultLimit) {
+  SearcherOptions o;
+  o.backend = Backend::kAuto;
+  o.max_results = kVulkanMaxResults + 1;
+  std::string note;
+  const Searcher s(sample(), o, [&](const std::string& n) { note = n; });
+  EXPECT_EQ(s.matcher().name().rfind("cpu", 0), 0u) << s.matcher().name();
+  EXPECT_NE(note.find("at most 1024 results"), std::string::npos) << note;
+  o.backend = Backend::kVulkan;
+  EXPECT_THROW(Searcher(sample(), o), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace s2m::engine
