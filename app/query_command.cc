@@ -34,6 +34,10 @@ void print_pose_table(const QueryArgs& a, const engine::Searcher& s, const json&
     std::printf("pose %d of %s: %zu snapshots of %zu clips, %s backend, %s cost, %.1f ms\n", pose["pose"].get<int>(),
                 a.sketch.c_str(), db.snapshots.size(), db.motion.clips.size(), s.matcher().name().c_str(),
                 engine::to_string(s.options().cost), pose["milliseconds"].get<double>());
+    const json& fig = pose["figure"];
+    if (fig["drawn"] != fig["compared"])
+      std::printf("  matched on %d of the figure's %d points (%s): a partial sketch fits many poses\n",
+                  fig["drawn"].get<int>(), fig["compared"].get<int>(), fig["parts"].dump().c_str());
     std::printf("  %4s  %-14s %6s %7s %6s %6s %6s  %-10s %s\n", "rank", "clip", "frame", "time", "score", "yaw",
                 "pitch", "swapped", "description");
     for (const json& x : pose["results"]) {

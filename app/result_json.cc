@@ -58,7 +58,11 @@ json pose_json(const core::Database& db, const engine::Query& query, const engin
     if (with_projections) add_projection(r, h.projection);
     results.push_back(std::move(r));
   }
-  json out = {{"pose", p}, {"milliseconds", ranking.milliseconds}, {"results", results}};
+  const engine::Coverage cov = engine::coverage(query.poses[p].skeleton);
+  json out = {{"pose", p},
+              {"milliseconds", ranking.milliseconds},
+              {"figure", {{"drawn", cov.drawn}, {"compared", cov.compared}, {"share", cov.share()}, {"parts", cov.parts}}},
+              {"results", results}};
   if (with_projections) out["sketch"] = sketch_json(query.poses[p].skeleton);
   return out;
 }

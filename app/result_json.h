@@ -6,6 +6,7 @@
 //
 //   { "backend", "cost", "text" and "clips_searched" (with a description filter),
 //     "poses": [ { "pose": p, "milliseconds": ms,
+//                  "figure": { "drawn", "compared", "share", "parts" }   how much of the figure was matched
 //                  "sketch": {joint: [x, y], ...}                       (with projections)
 //                  "results": [ { "rank", "clip", "description", "snapshot", "frame", "time",
 //                                 "score", "yaw", "pitch", "arms_swapped", "legs_swapped",

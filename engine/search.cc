@@ -66,6 +66,34 @@ bool clip_matches_text(const core::ClipInfo& clip, const std::string& text) {
   return true;
 }
 
+Coverage coverage(const Sketch2D& sketch) {
+  using namespace core;
+  struct PartJoints {
+    const char* name;
+    std::array<int, 4> joints;  // -1 pads
+  };
+  // The compared points of each part (kBoneJoint, and the pelvis for the spine).
+  static constexpr PartJoints kParts[] = {
+      {"spine", {kPelvis, kLowerSpine, kUpperSpine, kCollar}},
+      {"head", {kLowerNeck, kUpperNeck, kHead, -1}},
+      {"left_arm", {kLeftShoulder, kLeftElbow, kLeftHand, -1}},
+      {"right_arm", {kRightShoulder, kRightElbow, kRightHand, -1}},
+      {"left_leg", {kLeftHip, kLeftKnee, kLeftFoot, -1}},
+      {"right_leg", {kRightHip, kRightKnee, kRightFoot, -1}},
+  };
+  Coverage c;
+  for (const PartJoints& p : kParts) {
+    bool any = false;
+    for (int j : p.joints) {
+      if (j < 0) continue;
+      ++c.compared;
+      if (sketch.present[j]) ++c.drawn, any = true;
+    }
+    if (any) c.parts.push_back(p.name);
+  }
+  return c;
+}
+
 Projection project_match(const core::SnapshotDb& db, const Sketch2D& sketch, int32_t snapshot, float yaw, float pitch,
                          uint8_t swapped) {
   const core::CameraAxes cam = core::camera_axes(yaw, pitch);

@@ -119,6 +119,17 @@ class Searcher {
   mutable std::unique_ptr<CurveMatcher> curves_;
 };
 
+// How much of the figure a sketch gives the matcher: the compared points (the pelvis
+// and the 18 joints ending a compared bone, pose_math.h) it drew, and the parts those
+// belong to. After the spine alone every snapshot fits; results say so.
+struct Coverage {
+  int drawn = 0;                           // compared points drawn
+  int compared = 0;                        // compared points in all (19)
+  std::vector<std::string> parts;          // "spine", "head", "left_arm", ... with a drawn point
+  double share() const { return compared ? static_cast<double>(drawn) / compared : 0.0; }
+};
+Coverage coverage(const Sketch2D& sketch);
+
 // Snapshot `snapshot` seen through camera (yaw, pitch), fitted over `sketch` with
 // labelling `swapped` (Projection).
 Projection project_match(const core::SnapshotDb& db, const Sketch2D& sketch, int32_t snapshot, float yaw, float pitch,

@@ -143,5 +143,22 @@ TEST(SearchTest, AutoFallsBackToTheCpuPastTheGpuResultLimit) {
   EXPECT_THROW(Searcher(sample(), o), std::runtime_error);
 }
 
+TEST(SearchTest, CoverageSaysHowMuchOfTheFigureWasDrawn) {
+  Sketch2D spine;
+  for (int j : {core::kPelvis, core::kLowerSpine, core::kUpperSpine, core::kCollar}) spine.present[j] = true;
+  const Coverage c = coverage(spine);
+  EXPECT_EQ(c.drawn, 4);
+  EXPECT_EQ(c.compared, 19);
+  EXPECT_EQ(c.parts, std::vector<std::string>{"spine"});
+  spine.present[core::kRightHand] = true;
+  spine.present[core::kRightHandDummy] = true;  // never compared
+  const Coverage d = coverage(spine);
+  EXPECT_EQ(d.drawn, 5);
+  EXPECT_EQ(d.parts, (std::vector<std::string>{"spine", "right_arm"}));
+  const Coverage full = coverage(exact_query(0).poses[0].skeleton);
+  EXPECT_EQ(full.drawn, full.compared);
+  EXPECT_DOUBLE_EQ(full.share(), 1.0);
+}
+
 }  // namespace
 }  // namespace s2m::engine

@@ -460,7 +460,10 @@ async function runQuery() {
     const what = state.combined
       ? `${sent.length} key pose${sent.length > 1 ? 's' : ''}${state.combined.curves.length ? ` + ${state.combined.curves.length} curve${state.combined.curves.length > 1 ? 's' : ''}` : ''} combined · `
       : '';
-    $('query-status').textContent = `${what}${ms.toFixed(0)} ms · ${answer.backend}`;
+    const fig = pose().answer && pose().answer.figure;
+    const partial = fig && fig.drawn < fig.compared
+      ? ` · matched on ${fig.drawn} of ${fig.compared} joints (${fig.parts.join(', ').replaceAll('_', ' ')})` : '';
+    $('query-status').textContent = `${what}${ms.toFixed(0)} ms · ${answer.backend}${partial}`;
   } catch (e) {
     if (e.name === 'AbortError' || seq !== state.querySeq) return;
     sent.forEach((i) => { state.poses[i].answer = null; state.poses[i].error = e.message; });
