@@ -7,12 +7,19 @@
 set -euo pipefail
 dest=${1:-cmu-mocap}
 url=http://mocap.cs.cmu.edu/allasfamc.zip
+# The trial descriptions (B. Hahne's listing of CMU's index pages, as redistributed by
+# una-dinosauria/cmu-mocap at a fixed commit): `index` reads cmu-mocap-index.txt from the
+# indexed folder or any folder above it, so every clip gets its description.
+index_url=https://raw.githubusercontent.com/una-dinosauria/cmu-mocap/34e1472e5b8c/cmu-mocap-index-text.txt
+fetch() {  # URL FILE
+  if command -v curl >/dev/null; then curl -fL -o "$2.part" "$1"
+  else wget -O "$2.part" "$1"; fi
+  mv "$2.part" "$2"
+}
 mkdir -p "$dest"
-if [ ! -f "$dest/allasfamc.zip" ]; then
-  if command -v curl >/dev/null; then curl -fL -o "$dest/allasfamc.zip.part" "$url"
-  else wget -O "$dest/allasfamc.zip.part" "$url"; fi
-  mv "$dest/allasfamc.zip.part" "$dest/allasfamc.zip"
-fi
+[ -f "$dest/allasfamc.zip" ] || fetch "$url" "$dest/allasfamc.zip"
+[ -f "$dest/cmu-mocap-index.txt" ] || fetch "$index_url" "$dest/cmu-mocap-index.txt" ||
+  echo "download-cmu: could not fetch the descriptions; clips will have none" >&2
 command -v unzip >/dev/null || { echo "download-cmu: needs unzip (apt-get install unzip)" >&2; exit 1; }
 unzip -q -o "$dest/allasfamc.zip" -d "$dest"
 app=$(dirname "$0")/../build/app/sketch2mocap
