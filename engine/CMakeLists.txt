@@ -8,6 +8,7 @@ add_library(s2m_engine
   curve.cc
   combine.cc
   search.cc
+  hubness.cc
   cpu/cpu_matcher.cc
   cpu/cpu_curve_matcher.cc
   cpu/kernel_generic.cc
