@@ -6,6 +6,7 @@
 #include <fstream>
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
+#include <tuple>
 
 #include "core/error.h"
 #include "engine/curve.h"
@@ -22,8 +23,6 @@ namespace {
 // and lower limb segments are close to equal.
 constexpr float kElbowAt = 0.5f;
 constexpr float kDummyAt = 0.67f;
-// A limb stroke bends at an elbow (knee) when it turns by more than this.
-constexpr float kMinBendRadians = 0.35f;  // 20 degrees
 
 float length(const std::vector<glm::vec2>& p) {
   float l = 0;
@@ -50,29 +49,73 @@ std::vector<glm::vec2> resample(const std::vector<glm::vec2>& p, int n) {
   return out;
 }
 
-// Arc-length fraction of the sharpest bend, or -1 when the stroke is straight.
-float sharpest_bend(const std::vector<glm::vec2>& p) {
-  constexpr int kSamples = 33, kWindow = 4;
-  const std::vector<glm::vec2> r = resample(p, kSamples);
-  float best = kMinBendRadians;
-  int best_i = -1;
-  for (int i = kWindow; i + kWindow < kSamples; ++i) {
-    const glm::vec2 a = r[static_cast<size_t>(i)] - r[static_cast<size_t>(i - kWindow)];
-    const glm::vec2 b = r[static_cast<size_t>(i + kWindow)] - r[static_cast<size_t>(i)];
-    if (glm::length(a) <= 0 || glm::length(b) <= 0) continue;
-    const float turn = std::atan2(std::abs(a.x * b.y - a.y * b.x), glm::dot(a, b));
-    if (turn > best) {
-      best = turn;
-      best_i = i;
-    }
-  }
-  return best_i < 0 ? -1.0f : static_cast<float>(best_i) / (kSamples - 1);
+// ---- Elbows and knees (fit_limb) ----
+
+// 65 points evenly by arc length, 1/64 of the stroke apart; the break is one of those 10%
+// to 90% of the way along (samples 6 to 58).
+constexpr int kFitSamples = 65;
+constexpr size_t kBreakFirst = 6, kBreakLast = 58;
+
+float distance2_to_segment(const glm::vec2& p, const glm::vec2& a, const glm::vec2& b) {
+  const glm::vec2 ab = b - a;
+  const float l2 = glm::dot(ab, ab);
+  const float t = l2 > 0 ? std::clamp(glm::dot(p - a, ab) / l2, 0.0f, 1.0f) : 0.0f;
+  const glm::vec2 d = p - (a + t * ab);
+  return glm::dot(d, d);
 }
+
+// Sum of squared distances of r[first, last) to the segment a-b.
+float segment_cost(const std::vector<glm::vec2>& r, size_t first, size_t last, const glm::vec2& a, const glm::vec2& b) {
+  float c = 0;
+  for (size_t i = first; i < last; ++i) c += distance2_to_segment(r[i], a, b);
+  return c;
+}
+
+// The polyline r's first point, r[k], its last point as two segments: r[0..k] measured
+// against the first, the rest against the second.
+float two_segment_cost(const std::vector<glm::vec2>& r, size_t k) {
+  return segment_cost(r, 0, k + 1, r.front(), r[k]) + segment_cost(r, k + 1, r.size(), r[k], r.back());
+}
+
+// ---- Strokes and parts ----
 
 float min_distance(const glm::vec2& q, const std::vector<glm::vec2>& p) {
   float d = INFINITY;
   for (const glm::vec2& x : p) d = std::min(d, glm::distance(q, x));
   return d;
+}
+
+// A closed stroke: its ends within a quarter of its length of each other.
+bool is_closed(const std::vector<glm::vec2>& p) {
+  const float len = length(p);
+  return len > 0 && glm::distance(p.front(), p.back()) < 0.25f * len && p.size() >= 4;
+}
+
+// A head outline: closed, and about as wide as it is long (its points' principal axes
+// within 2:1; a limb folded back on itself is closed but long and thin, 3:1 typically).
+// Measured on 1,000 circles drawn with 1%-of-canvas wobble: at most 1.9:1.
+constexpr float kMaxLoopAspect = 2.0f;
+bool is_loop(const std::vector<glm::vec2>& p) {
+  if (!is_closed(p)) return false;
+  const std::vector<glm::vec2> r = resample(p, 32);
+  glm::vec2 c(0.0f);
+  for (const glm::vec2& x : r) c += x;
+  c /= static_cast<float>(r.size());
+  float xx = 0, xy = 0, yy = 0;  // covariance of the points
+  for (const glm::vec2& x : r) {
+    const glm::vec2 d = x - c;
+    xx += d.x * d.x, xy += d.x * d.y, yy += d.y * d.y;
+  }
+  // Its eigenvalues are mean +- spread, the squares of the principal axes (up to a factor).
+  const float mean = 0.5f * (xx + yy), spread = std::sqrt(std::max(0.0f, mean * mean - (xx * yy - xy * xy)));
+  return mean + spread <= kMaxLoopAspect * kMaxLoopAspect * (mean - spread);
+}
+
+// How far `s` is from the point `end` it would attach to: its nearer end, or any of its
+// points when it is a loop (a head outline touches the collar anywhere along its rim).
+float attach_distance(const std::vector<glm::vec2>& s, const glm::vec2& end) {
+  if (is_loop(s)) return min_distance(end, s);
+  return std::min(glm::distance(s.front(), end), glm::distance(s.back(), end));
 }
 
 // Orients a limb stroke to start at its attachment (collar or pelvis).
@@ -126,6 +169,35 @@ std::optional<Part> parse_part(const std::string& name) {
   return std::nullopt;
 }
 
+LimbFit fit_limb(const std::vector<glm::vec2>& limb) {
+  const float len = length(limb);
+  if (len <= 0) return {limb.front(), kElbowAt, false};
+  const std::vector<glm::vec2> r = resample(limb, kFitSamples);
+  size_t k = kBreakFirst;
+  float two = INFINITY;
+  for (size_t i = kBreakFirst; i <= kBreakLast; ++i) {
+    const float c = two_segment_cost(r, i);
+    if (c < two) two = c, k = i;
+  }
+  const float n = static_cast<float>(r.size());
+  const float gain = std::sqrt(segment_cost(r, 0, r.size(), r.front(), r.back()) / n) - std::sqrt(two / n);
+  if (gain < kMinBendGain * len) return {at_fraction(limb, kElbowAt), kElbowAt, false};
+  return {r[k], static_cast<float>(k) / (kFitSamples - 1), true};
+}
+
+bool collar_is_front(const std::vector<glm::vec2>& spine, const Stroke* head, const std::vector<const Stroke*>& arms,
+                     const std::vector<const Stroke*>& legs) {
+  if (head) return attach_distance(head->points, spine.front()) < attach_distance(head->points, spine.back());
+  // Sums of attachment distances with the collar at the first point, and at the last.
+  float front = 0, back = 0;
+  for (const Stroke* a : arms)
+    front += attach_distance(a->points, spine.front()), back += attach_distance(a->points, spine.back());
+  for (const Stroke* l : legs)
+    front += attach_distance(l->points, spine.back()), back += attach_distance(l->points, spine.front());
+  if (front != back) return front < back;
+  return spine.front().y < spine.back().y;  // canvas y grows down
+}
+
 Sketch2D extract_skeleton(const std::vector<Stroke>& strokes, const std::string& where) {
   const Stroke* part[6] = {};
   for (const Stroke& s : strokes) {
@@ -133,18 +205,17 @@ Sketch2D extract_skeleton(const std::vector<Stroke>& strokes, const std::string&
     if (part[i]) throw InputError(where, "two " + part_name(s.part) + " strokes");
     part[i] = &s;
   }
-  if (!part[0]) throw InputError(where, "needs a spine stroke (the first stroke, or \"part\": \"spine\")");
+  if (!part[0])
+    throw InputError(where, "needs a spine stroke (the stroke the others attach to, or \"part\": \"spine\")");
   std::vector<glm::vec2> spine = part[0]->points;
   const float spine_len = length(spine);
   if (spine_len <= 0) throw InputError(where, "the spine stroke has zero length");
-  // The collar is the spine's end nearer the head, else its upper end (canvas y grows down).
-  bool flip;
-  if (part[1]) {
-    flip = min_distance(spine.front(), part[1]->points) < min_distance(spine.back(), part[1]->points);
-  } else {
-    flip = spine.front().y < spine.back().y;
-  }
-  if (flip) std::reverse(spine.begin(), spine.end());
+  std::vector<const Stroke*> arms, legs;
+  for (const Stroke* a : {part[2], part[3]})
+    if (a) arms.push_back(a);
+  for (const Stroke* l : {part[4], part[5]})
+    if (l) legs.push_back(l);
+  if (collar_is_front(spine, part[1], arms, legs)) std::reverse(spine.begin(), spine.end());
   Sketch2D s;
   put(s, core::kPelvis, at_fraction(spine, 0.0f));
   put(s, core::kLowerSpine, at_fraction(spine, 1.0f / 3));
@@ -155,8 +226,7 @@ Sketch2D extract_skeleton(const std::vector<Stroke>& strokes, const std::string&
 
   if (part[1]) {
     const std::vector<glm::vec2>& h = part[1]->points;
-    const float len = length(h);
-    if (len > 0 && glm::distance(h.front(), h.back()) < 0.25f * len && h.size() >= 4) {
+    if (is_closed(h)) {
       // A closed stroke is the head's outline: its centre is the head.
       glm::vec2 c(0.0f);
       const std::vector<glm::vec2> r = resample(h, 32);
@@ -198,14 +268,276 @@ Sketch2D extract_skeleton(const std::vector<Stroke>& strokes, const std::string&
     const glm::vec2 attach = l.index < 4 ? collar : pelvis;
     const std::vector<glm::vec2> p = from_attachment(part[l.index]->points, attach, near);
     if (length(p) <= 0) throw InputError(where, "the " + part_name(part[l.index]->part) + " stroke has zero length");
-    const float bend = sharpest_bend(p);
-    const float mid_at = bend >= 0 ? bend : kElbowAt;
+    const LimbFit fit = fit_limb(p);
     put(s, l.root, p.front());
-    put(s, l.mid, at_fraction(p, mid_at));
-    if (l.dummy >= 0) put(s, l.dummy, at_fraction(p, mid_at + kDummyAt * (1 - mid_at)));
+    put(s, l.mid, fit.joint);
+    if (l.dummy >= 0) put(s, l.dummy, at_fraction(p, fit.at + kDummyAt * (1 - fit.at)));
     put(s, l.end, p.back());
   }
   return s;
+}
+
+namespace {
+
+// A part before left and right are told apart.
+enum class Kind { kSpine, kHead, kArm, kLeg };
+
+Kind kind_of(Part p) {
+  switch (p) {
+    case Part::kSpine: return Kind::kSpine;
+    case Part::kHead: return Kind::kHead;
+    case Part::kLeftArm:
+    case Part::kRightArm: return Kind::kArm;
+    case Part::kLeftLeg:
+    case Part::kRightLeg: return Kind::kLeg;
+  }
+  return Kind::kSpine;
+}
+
+std::string stroke_name(size_t i) { return "strokes[" + std::to_string(i) + "]"; }
+
+// "strokes[2], strokes[3] and strokes[5]"
+std::string stroke_list(const std::vector<size_t>& ix) {
+  std::string out;
+  for (size_t n = 0; n < ix.size(); ++n)
+    out += (n == 0 ? "" : n + 1 == ix.size() ? " and " : ", ") + stroke_name(ix[n]);
+  return out;
+}
+
+std::string canvas_units(float d) { return std::to_string(static_cast<int>(std::lround(d))); }
+
+// A stroke attaches to the spine (or to a candidate for it) when it comes this close to
+// one of its ends, as a fraction of the spine's length: hand-drawn limbs start near the
+// collar or pelvis, rarely on it, and half the spine still tells the two ends apart.
+constexpr float kAttach = 0.5f;
+
+// How well the other strokes attach to a candidate spine; smaller is better.
+struct SpineFit {
+  int unattached = 0;  // strokes near neither end
+  int bare_ends = 0;   // ends with no stroke attached (0, 1 or 2)
+  float distance = 0;  // sum of the attached strokes' distances, canvas units
+  bool operator<(const SpineFit& o) const {
+    return std::tie(unattached, bare_ends, distance) < std::tie(o.unattached, o.bare_ends, o.distance);
+  }
+};
+
+// Reads the parts of one figure's strokes: read_parts (query.h), one step per method.
+class PartReader {
+ public:
+  PartReader(std::vector<Stroke>& strokes, const std::vector<StrokeName>& names, const std::string& where)
+      : strokes_(strokes), names_(names), where_(where), kind_(strokes.size()) {}
+
+  void read() {
+    take_named();
+    find_head_loop();
+    find_spine();
+    place_at_ends();
+    assign_sides();
+  }
+
+ private:
+  [[noreturn]] void fail(size_t i, const std::string& why) const {
+    throw InputError(where_ + "." + stroke_name(i), why);
+  }
+  bool known(size_t i) const { return kind_[i].has_value(); }
+  int count(Kind k) const { return static_cast<int>(std::count(kind_.begin(), kind_.end(), k)); }
+  std::optional<size_t> first_of(Kind k) const {
+    for (size_t i = 0; i < kind_.size(); ++i)
+      if (kind_[i] == k) return i;
+    return std::nullopt;
+  }
+  std::vector<const Stroke*> strokes_of(Kind k) const {
+    std::vector<const Stroke*> out;
+    for (size_t i = 0; i < kind_.size(); ++i)
+      if (kind_[i] == k) out.push_back(&strokes_[i]);
+    return out;
+  }
+
+  // The parts the query named, each used once, and at most six strokes.
+  void take_named() {
+    for (size_t i = 0; i < strokes_.size(); ++i) {
+      const StrokeName& n = names_[i];
+      if (n.named == Named::kNothing) continue;
+      const Kind k = n.named == Named::kArm ? Kind::kArm : n.named == Named::kLeg ? Kind::kLeg : kind_of(n.part);
+      if ((k == Kind::kArm || k == Kind::kLeg) && count(k) >= 2)
+        fail(i, std::string("a third ") + (k == Kind::kArm ? "arm" : "leg") + " stroke");
+      for (size_t j = 0; j < i && n.named == Named::kPart; ++j) {
+        if (names_[j].named != Named::kPart || names_[j].part != n.part) continue;
+        const std::string p = part_name(n.part);
+        fail(i, "a second " + p + " stroke (" + stroke_name(j) + " is the " + p + ")");
+      }
+      kind_[i] = k;
+    }
+    if (strokes_.size() > 6) fail(6, "a seventh stroke: a figure has six (spine, head, two arms, two legs)");
+  }
+
+  // Step 1: the one loop is the head.
+  void find_head_loop() {
+    for (size_t i = 0; i < strokes_.size(); ++i) {
+      if (known(i) || !is_loop(strokes_[i].points)) continue;
+      if (auto h = first_of(Kind::kHead)) {
+        const bool named = names_[*h].named != Named::kNothing;
+        fail(i, std::string(named ? "a closed loop, but " : "a second closed loop, and ") + stroke_name(*h) +
+                    " is the head: only the head is drawn closed");
+      }
+      kind_[i] = Kind::kHead;
+    }
+  }
+
+  SpineFit spine_fit(size_t c) const {
+    const std::vector<glm::vec2>& p = strokes_[c].points;
+    const float tol = kAttach * length(p);
+    bool used[2] = {};
+    SpineFit f;
+    for (size_t x = 0; x < strokes_.size(); ++x) {
+      if (x == c) continue;
+      const float d0 = attach_distance(strokes_[x].points, p.front()),
+                  d1 = attach_distance(strokes_[x].points, p.back());
+      if (std::min(d0, d1) > tol) {
+        ++f.unattached;
+      } else {
+        used[d1 < d0 ? 1 : 0] = true;
+        f.distance += std::min(d0, d1);
+      }
+    }
+    f.bare_ends = !used[0] + !used[1];
+    return f;
+  }
+
+  // Step 2: the stroke the others attach to is the spine.
+  void find_spine() {
+    if (first_of(Kind::kSpine)) return;
+    std::optional<size_t> best;
+    SpineFit best_fit;
+    for (size_t c = 0; c < strokes_.size(); ++c) {
+      if (known(c)) continue;
+      const SpineFit f = spine_fit(c);
+      if (!best || f < best_fit) best = c, best_fit = f;  // ties keep the earlier drawn
+    }
+    if (!best)
+      throw InputError(where_, "needs a spine stroke (the stroke the others attach to, or \"part\": \"spine\")");
+    kind_[*best] = Kind::kSpine;
+  }
+
+  // Steps 3 to 5: strokes at the collar are arms (and maybe an open head), at the pelvis legs.
+  void place_at_ends() {
+    const size_t spine = *first_of(Kind::kSpine);
+    const std::vector<glm::vec2>& sp = strokes_[spine].points;
+    if (!(length(sp) > 0)) fail(spine, "the spine stroke has zero length: every point is the same");
+    const float tol = kAttach * length(sp);
+    const auto far_from_spine = [&](size_t i) {
+      const float d =
+          std::min(attach_distance(strokes_[i].points, sp.front()), attach_distance(strokes_[i].points, sp.back()));
+      return d > tol ? d : -1.0f;
+    };
+    const auto too_far = [&](size_t i, float d) {
+      fail(i, "cannot be placed: it comes no nearer than " + canvas_units(d) +
+                  " canvas units to the ends of the spine (" + stroke_name(spine) + "), and a part attaches within " +
+                  canvas_units(tol) + " (half the spine's length)");
+    };
+    std::vector<size_t> at[2];  // unplaced strokes nearer the spine's first point, its last
+    for (size_t i = 0; i < strokes_.size(); ++i) {
+      if (known(i)) continue;
+      if (const float d = far_from_spine(i); d >= 0) too_far(i, d);
+      at[attach_distance(strokes_[i].points, sp.back()) < attach_distance(strokes_[i].points, sp.front())].push_back(i);
+    }
+    const std::optional<size_t> head = first_of(Kind::kHead);
+    if (head && names_[*head].named == Named::kNothing)
+      if (const float d = far_from_spine(*head); d >= 0) too_far(*head, d);
+    const std::vector<const Stroke*> arms = strokes_of(Kind::kArm), legs = strokes_of(Kind::kLeg);
+    const bool guided = head || !arms.empty() || !legs.empty();
+    bool front;
+    if (!guided && (at[0].size() >= 3) != (at[1].size() >= 3)) {
+      front = at[0].size() >= 3;  // two arms and an open head
+    } else {
+      front = collar_is_front(sp, head ? &strokes_[*head] : nullptr, arms, legs);
+    }
+    place_at_collar(at[front ? 0 : 1], spine, front);
+    place_at_pelvis(at[front ? 1 : 0], spine);
+  }
+
+  // How unlike an open head stroke i is, at the collar end of the spine `sp` (the first
+  // point when `front`): its length in spine lengths plus twice one less the cosine of
+  // its turn away from the spine's direction (a head is short and carries the spine on).
+  float unlike_a_head(size_t i, const std::vector<glm::vec2>& sp, bool front) const {
+    const std::vector<glm::vec2>& p = strokes_[i].points;
+    const glm::vec2 collar = front ? sp.front() : sp.back();
+    const glm::vec2 along = collar - at_fraction(sp, front ? 1.0f / 3 : 2.0f / 3);  // upper spine to collar
+    const bool starts_here = glm::distance(p.front(), collar) <= glm::distance(p.back(), collar);
+    const glm::vec2 out = starts_here ? p.back() - p.front() : p.front() - p.back();
+    const float turn_cos =
+        glm::length(along) > 0 && glm::length(out) > 0 ? glm::dot(glm::normalize(along), glm::normalize(out)) : 0;
+    return length(p) / length(sp) + 2 * (1 - turn_cos);
+  }
+
+  void place_at_collar(std::vector<size_t> here, size_t spine, bool front) {
+    const size_t free_arms = static_cast<size_t>(2 - count(Kind::kArm));
+    const bool head_free = !first_of(Kind::kHead);
+    if (head_free && here.size() == free_arms + 1) {
+      // One stroke more than the arms: the most head-like is the head.
+      const std::vector<glm::vec2>& sp = strokes_[spine].points;
+      const auto head = std::min_element(here.begin(), here.end(), [&](size_t a, size_t b) {
+        return unlike_a_head(a, sp, front) < unlike_a_head(b, sp, front);
+      });
+      kind_[*head] = Kind::kHead;
+      here.erase(head);
+    } else if (here.size() > free_arms) {
+      too_many(here, spine, "collar", room(free_arms, "arm") + (head_free ? " and the head" : ""));
+    }
+    for (size_t i : here) kind_[i] = Kind::kArm;
+  }
+
+  void place_at_pelvis(const std::vector<size_t>& here, size_t spine) {
+    const size_t free_legs = static_cast<size_t>(2 - count(Kind::kLeg));
+    if (here.size() > free_legs) too_many(here, spine, "pelvis", room(free_legs, "leg"));
+    for (size_t i : here) kind_[i] = Kind::kLeg;
+  }
+
+  static std::string room(size_t n, const std::string& part) {
+    return n == 0 ? "no more " + part + "s" : std::to_string(n) + " more " + part + (n == 1 ? "" : "s");
+  }
+
+  // The last drawn of `here` is refused: more strokes start at that end than it has room for.
+  [[noreturn]] void too_many(const std::vector<size_t>& here, size_t spine, const std::string& end,
+                             const std::string& room) const {
+    const std::string who = here.size() == 1 ? "it starts" : stroke_list(here) + " start";
+    fail(here.back(), "cannot be placed: " + who + " at the " + end + " end of the spine (" + stroke_name(spine) +
+                          "), which has room for " + room);
+  }
+
+  // Step 6: named parts stay; other arms and legs take the free sides in drawing order, left first.
+  void assign_sides() {
+    bool taken[6] = {};
+    for (size_t i = 0; i < strokes_.size(); ++i)
+      if (names_[i].named == Named::kPart) taken[static_cast<int>(names_[i].part)] = true;
+    for (size_t i = 0; i < strokes_.size(); ++i) {
+      Stroke& s = strokes_[i];
+      s.part_given = names_[i].named != Named::kNothing;
+      if (names_[i].named == Named::kPart) {
+        s.part = names_[i].part;
+        continue;
+      }
+      switch (*kind_[i]) {
+        case Kind::kSpine: s.part = Part::kSpine; break;
+        case Kind::kHead: s.part = Part::kHead; break;
+        case Kind::kArm: s.part = taken[static_cast<int>(Part::kLeftArm)] ? Part::kRightArm : Part::kLeftArm; break;
+        case Kind::kLeg: s.part = taken[static_cast<int>(Part::kLeftLeg)] ? Part::kRightLeg : Part::kLeftLeg; break;
+      }
+      taken[static_cast<int>(s.part)] = true;
+    }
+  }
+
+  std::vector<Stroke>& strokes_;
+  const std::vector<StrokeName>& names_;
+  const std::string& where_;
+  std::vector<std::optional<Kind>> kind_;  // per stroke, once known
+};
+
+}  // namespace
+
+void read_parts(std::vector<Stroke>& strokes, const std::vector<StrokeName>& names, const std::string& where) {
+  assert(names.size() == strokes.size());
+  PartReader(strokes, names, where).read();
 }
 
 namespace {
@@ -216,6 +548,16 @@ glm::vec2 parse_point(const nlohmann::json& v, const std::string& where) {
   const glm::vec2 p(v[0].get<float>(), v[1].get<float>());
   if (!std::isfinite(p.x) || !std::isfinite(p.y)) throw InputError(where, "is not a finite point: " + v.dump());
   return p;
+}
+
+StrokeName parse_stroke_name(const nlohmann::json& v, const std::string& where) {
+  if (!v.is_string()) throw InputError(where, "\"part\" must be a string");
+  const std::string name = v.get<std::string>();
+  if (name == "arm") return {Named::kArm};
+  if (name == "leg") return {Named::kLeg};
+  if (auto p = parse_part(name)) return {Named::kPart, *p};
+  throw InputError(where, "unknown part \"" + name +
+                              "\" (expected spine, head, arm, left_arm, right_arm, leg, left_leg or right_leg)");
 }
 
 std::vector<Curve> parse_curves(const nlohmann::json& cj, const Query& q, const std::string& file) {
@@ -298,34 +640,13 @@ Query parse_query(const nlohmann::json& j, const std::string& file) {
     if (has_strokes) {
       const auto& sj = pj["strokes"];
       if (!sj.is_array() || sj.empty()) throw InputError(where, "\"strokes\" must be a non-empty array");
-      // Drawing order for strokes without a part: spine, head, arms, legs.
-      const Part order[] = {Part::kSpine, Part::kHead, Part::kLeftArm, Part::kRightArm, Part::kLeftLeg, Part::kRightLeg};
-      size_t next = 0;
-      bool used[6] = {};
+      std::vector<StrokeName> names;
       for (size_t k = 0; k < sj.size(); ++k) {
         const std::string sw = where + ".strokes[" + std::to_string(k) + "]";
         const auto& st = sj[k];
         if (!st.is_object() || !st.contains("points")) throw InputError(sw, "must be an object with \"points\"");
+        names.push_back(st.contains("part") ? parse_stroke_name(st["part"], sw) : StrokeName{});
         Stroke stroke;
-        if (st.contains("part")) {
-          if (!st["part"].is_string()) throw InputError(sw, "\"part\" must be a string");
-          const std::string name = st["part"].get<std::string>();
-          if (name == "arm" || name == "leg") {
-            const int a = name == "arm" ? 2 : 4;
-            if (used[a] && used[a + 1]) throw InputError(sw, "a third " + name + " stroke");
-            stroke.part = used[a] ? order[a + 1] : order[a];
-          } else if (auto p = parse_part(name)) {
-            stroke.part = *p;
-          } else {
-            throw InputError(sw, "unknown part \"" + name +
-                                     "\" (expected spine, head, arm, left_arm, right_arm, leg, left_leg or right_leg)");
-          }
-        } else {
-          while (next < 6 && used[next]) ++next;
-          if (next >= 6) throw InputError(sw, "more strokes than parts (spine, head, two arms, two legs)");
-          stroke.part = order[next];
-        }
-        used[static_cast<int>(stroke.part)] = true;
         const auto& pts = st["points"];
         if (!pts.is_array()) throw InputError(sw, "\"points\" must be an array of [x, y]");
         for (size_t m = 0; m < pts.size(); ++m)
@@ -334,6 +655,7 @@ Query parse_query(const nlohmann::json& j, const std::string& file) {
           throw InputError(sw, "needs at least two points, has " + std::to_string(stroke.points.size()));
         pose.strokes.push_back(std::move(stroke));
       }
+      read_parts(pose.strokes, names, where);
       pose.skeleton = extract_skeleton(pose.strokes, where);
     } else {
       const auto& jj = pj["joints"];

@@ -11,9 +11,10 @@
 //                   "joint": "right_hand",    optional, see Curve::joint
 //                   "pose": 0,                optional, the key pose it starts from
 //                   "points": [[x, y], ...] } ] }   optional
-// Parts: spine, head, arm (left_arm, right_arm), leg (left_leg, right_leg); a stroke
-// without "part" takes the next one of the drawing order spine, head, arm, arm, leg, leg.
-// Key poses come in time order: a pose's "time" may not be before an earlier pose's.
+// Parts: spine, head, arm (left_arm, right_arm), leg (left_leg, right_leg). "part" is
+// optional: strokes without it are recognised from the figure's shape (read_parts below),
+// in any drawing order and either direction. Key poses come in time order: a pose's
+// "time" may not be before an earlier pose's.
 
 #include <array>
 #include <glm/vec2.hpp>
@@ -37,13 +38,18 @@ struct Sketch2D {
 enum class Part { kSpine, kHead, kLeftArm, kRightArm, kLeftLeg, kRightLeg };
 
 struct Stroke {
-  Part part;
+  // The part the stroke became. After parse_query every stroke has its final part,
+  // whether the query named it or read_parts recognised it.
+  Part part = Part::kSpine;
+  // True when the query gave "part" for this stroke; a bare "arm" or "leg" counts as
+  // given (the kind was named), its side then follows the rule of read_parts.
+  bool part_given = false;
   std::vector<glm::vec2> points;  // canvas units, y down, as drawn
 };
 
 struct KeyPose {
-  std::optional<double> time;  // desired time, seconds
-  std::vector<Stroke> strokes;  // empty when given as joints
+  std::optional<double> time;   // desired time, seconds
+  std::vector<Stroke> strokes;  // in drawing order, each with its final part; empty when given as joints
   Sketch2D skeleton;
 };
 
@@ -80,14 +86,87 @@ int nearest_joint(const Sketch2D& sketch, const glm::vec2& point);
 Query parse_query(const nlohmann::json& j, const std::string& file);
 Query read_query(const std::string& path);
 
-// Stroke-based skeleton extraction (section 3.3 of the method): four points evenly
-// along the spine (pelvis, lower spine, upper spine, collar, the collar being the end
-// nearer the head stroke, else the upper end); lower neck, upper neck and head along
-// the head stroke (a closed head stroke is a circle: head at its centre); shoulders
-// and hips at the start of the limb strokes (the end nearer the collar or pelvis;
-// when both ends are near, the first drawn point); elbows and knees where the limb
-// bends most sharply, or at the standard skeleton's bone-length ratio when it is
-// straight; hands and feet at the far end. `where` prefixes error messages.
+// What a stroke of the query names itself: nothing (recognised from the figure), one
+// part, or only its kind ("arm", "leg": the side is left to read_parts).
+enum class Named { kNothing, kPart, kArm, kLeg };
+struct StrokeName {
+  Named named = Named::kNothing;
+  Part part = Part::kSpine;  // when named == kPart
+};
+
+// Gives every stroke its part (and part_given), keeping the parts the query named and
+// recognising the rest from the figure's shape; `names` runs parallel to `strokes`.
+// Throws core::InputError naming `where`.strokes[k] for a stroke that cannot be placed.
+//   1. Head: the one loop, a closed stroke (ends within a quarter of its length of each
+//      other) about as wide as long (principal axes within 2:1; a limb folded back on
+//      itself is closed but thin). Two loops, or one beside a named head, cannot be placed.
+//   2. Spine: the stroke the others attach to. A stroke attaches to a candidate when its
+//      nearer end (any point of a loop) lies within half the candidate's length
+//      of one of the candidate's ends. The spine is the candidate with the fewest strokes
+//      not attached, then with strokes attached at both of its ends rather than one, then
+//      with the smallest sum of attachment distances, then the earlier drawn.
+//   3. Every other unnamed stroke goes to the spine end nearer it; one farther than half
+//      the spine's length from both ends (a loop head too) cannot be placed.
+//   4. The collar, the spine's upper end: the end nearer the head; else the end the
+//      named arms attach to and the named legs do not; else an end with three strokes
+//      (two arms and an open head); else the upper end on the canvas.
+//   5. Strokes at the collar are arms; when there is one more than the free arm parts
+//      and the head is free, the most head-like of them is an open head: the short
+//      stroke on top of the spine, carrying it on (least length / spine length +
+//      2 (1 - cos a), a its turn from the direction of the spine's upper third).
+//      Strokes at the pelvis are legs. More than fit cannot be placed (the last drawn
+//      is named).
+//   6. Left and right: the method tries all four left/right labellings (matcher.h), so
+//      only consistency matters. Named sides are kept; the other arms (legs) take the
+//      free sides in drawing order, left first.
+// A whole figure drawn in the guided order (spine, head, arm, arm, leg, leg) reads as
+// that order did. Geometry cannot tell every partial figure apart: two open strokes
+// sharing one end take the earlier drawn as the spine, and an open head is recognised
+// only where a stroke too many for the arms starts at the collar (draw the head closed,
+// or name it, otherwise); three strokes at one end of a headless spine make it the
+// collar, the figure upside down, rather than three legs.
+void read_parts(std::vector<Stroke>& strokes, const std::vector<StrokeName>& names, const std::string& where);
+
+// Whether the spine's first point is the collar (its upper end), from the strokes known
+// to be the head (may be null), arms and legs: read_parts' step 4 without the rule of
+// three strokes, which extract_skeleton needs no more once the open head is known.
+bool collar_is_front(const std::vector<glm::vec2>& spine, const Stroke* head, const std::vector<const Stroke*>& arms,
+                     const std::vector<const Stroke*>& legs);
+
+// A limb stroke, points from its attachment (shoulder, hip) to its far end (hand, foot),
+// read as two straight segments meeting at the elbow (knee): of the stroke's points
+// resampled evenly by arc length (65), the break is the one between 10% and 90% of the
+// way along minimising the sum of squared distances of the points before it to the
+// segment from the first point to the break, and of the points after it to the segment
+// from the break to the last point. A least-squares fit over the whole stroke, so a
+// wobble of the hand, however sharp, does not pass for an elbow (the sharpest turn did).
+// The stroke is straight, and the joint sits halfway along (the standard skeleton's
+// bone-length ratio), unless two segments fit it clearly better than the one straight
+// line between its ends: the RMS distance of the points must drop by kMinBendGain of
+// the stroke's length, which is what a clean 20-degree bend halfway along gains
+// (sin(10 deg) / (2 sqrt 3) = 0.050), the threshold the sharpest-turn rule had.
+// Measured on strokes drawn through known joints with 1%-of-canvas wobble
+// (tests/stroke_reader_test.cc), mean elbow/knee error in figure heights: 0.025 for
+// limbs bent under 30 degrees, 0.024 for 30-90, 0.018 for 90-150; the sharpest turn
+// gave 0.067, 0.039 and 0.019. On limbs bent under 90 degrees the fit is no better than
+// putting every elbow halfway (0.023-0.025): there the wobble, more than the method,
+// sets the error.
+struct LimbFit {
+  glm::vec2 joint{0.0f};  // the elbow (knee), in the stroke's units: a point of the stroke
+  float at = 0.5f;        // arc-length fraction (0..1) of the stroke at the break
+  bool bent = false;      // false: straight, joint at the bone-length ratio
+};
+inline constexpr float kMinBendGain = 0.05f;
+LimbFit fit_limb(const std::vector<glm::vec2>& limb);
+
+// Stroke-based skeleton extraction (section 3.3 of the method), from strokes with their
+// parts: four points evenly along the spine (pelvis, lower spine, upper spine, collar,
+// the collar chosen by collar_is_front); lower neck, upper neck and head along the head
+// stroke (a closed head stroke is a circle: head at its centre); shoulders and hips at
+// the start of the limb strokes (the end nearer the collar or pelvis; when both ends
+// are near, the first drawn point); elbows and knees by fit_limb; the hand dummy two
+// thirds of the way along the stroke from the elbow's break to the hand; hands and feet
+// at the far end. `where` prefixes error messages.
 Sketch2D extract_skeleton(const std::vector<Stroke>& strokes, const std::string& where);
 
 // Parses a part name ("spine", "head", "arm", "left_arm", ...); nullopt if unknown.

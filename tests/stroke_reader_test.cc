@@ -1,0 +1,522 @@
+// The stroke reader on hand-drawn figures (engine/query.h: read_parts, fit_limb,
+// extract_skeleton): elbows and knees under wobble, parts in any drawing order.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/error.h"
+#include "engine/query.h"
+#include "tests/hand_drawn.h"
+#include "tests/test_util.h"
+
+namespace s2m::engine {
+namespace {
+
+using testing::TrueFigure;
+using testing::TrueLimb;
+
+// ---- The elbow the extraction used before fit_limb, the baseline measured against ----
+
+glm::vec2 old_at_fraction(const std::vector<glm::vec2>& p, float t) {
+  float total = 0;
+  for (size_t i = 1; i < p.size(); ++i) total += glm::distance(p[i - 1], p[i]);
+  float want = std::clamp(t, 0.0f, 1.0f) * total;
+  for (size_t i = 1; i < p.size(); ++i) {
+    const float seg = glm::distance(p[i - 1], p[i]);
+    if (want <= seg && seg > 0) return p[i - 1] + (p[i] - p[i - 1]) * (want / seg);
+    want -= seg;
+  }
+  return p.back();
+}
+
+// The sharpest turn over a window of 4 of 33 samples, when over 20 degrees, else halfway
+// (engine/query.cc before the two-segment fit).
+glm::vec2 sharpest_turn_elbow(const std::vector<glm::vec2>& p) {
+  constexpr int kSamples = 33, kWindow = 4;
+  std::vector<glm::vec2> r;
+  for (int i = 0; i < kSamples; ++i) r.push_back(old_at_fraction(p, static_cast<float>(i) / (kSamples - 1)));
+  float best = 0.35f;
+  int best_i = -1;
+  for (int i = kWindow; i + kWindow < kSamples; ++i) {
+    const glm::vec2 a = r[i] - r[i - kWindow], b = r[i + kWindow] - r[i];
+    if (glm::length(a) <= 0 || glm::length(b) <= 0) continue;
+    const float turn = std::atan2(std::abs(a.x * b.y - a.y * b.x), glm::dot(a, b));
+    if (turn > best) best = turn, best_i = i;
+  }
+  return old_at_fraction(p, best_i < 0 ? 0.5f : static_cast<float>(best_i) / (kSamples - 1));
+}
+
+struct ElbowErrors {
+  double old_mean = 0;       // the sharpest turn
+  double midpoint_mean = 0;  // always halfway along (the bone-length ratio alone)
+  double new_mean = 0, new_max = 0;
+  int straight = 0;  // strokes fit_limb called straight
+};
+
+// Mean distance of the found elbows and knees to the true ones, as a fraction of the
+// figure's height, over the limbs of `figures` random figures.
+ElbowErrors measure_elbows(uint32_t seed, int figures, float min_bend_deg, float max_bend_deg) {
+  std::mt19937 rng(seed);
+  ElbowErrors e;
+  int n = 0;
+  for (int f = 0; f < figures; ++f) {
+    const TrueFigure fig = testing::random_figure(rng, min_bend_deg, max_bend_deg);
+    for (const TrueLimb& l : fig.limbs) {
+      const std::vector<glm::vec2> stroke = testing::draw_through({l.root, l.mid, l.end}, testing::kWobble, rng);
+      const LimbFit fit = fit_limb(stroke);
+      const double err = glm::distance(fit.joint, l.mid) / fig.height;
+      e.old_mean += glm::distance(sharpest_turn_elbow(stroke), l.mid) / fig.height;
+      e.midpoint_mean += glm::distance(old_at_fraction(stroke, 0.5f), l.mid) / fig.height;
+      e.new_mean += err;
+      e.new_max = std::max(e.new_max, err);
+      e.straight += !fit.bent;
+      ++n;
+    }
+  }
+  e.old_mean /= n;
+  e.midpoint_mean /= n;
+  e.new_mean /= n;
+  return e;
+}
+
+// Clean strokes through shoulder, elbow, hand with the elbow halfway and a turn of `deg`.
+std::vector<glm::vec2> clean_limb(float deg) {
+  const TrueLimb l = testing::make_limb({100, 100}, 60, 60, 0.3f, deg * 3.14159265f / 180);
+  std::mt19937 rng(1);  // spacing only: no wobble
+  return testing::draw_through({l.root, l.mid, l.end}, 0, rng);
+}
+
+TEST(StrokeReaderTest, AStrokeBendsWhenTwoSegmentsFitItClearlyBetter) {
+  // kMinBendGain is what a clean 20-degree bend gains: 15 degrees is straight, 25 bent.
+  EXPECT_FALSE(fit_limb(clean_limb(15)).bent);
+  EXPECT_TRUE(fit_limb(clean_limb(25)).bent);
+  EXPECT_TRUE(fit_limb(clean_limb(-90)).bent);
+  const LimbFit bent = fit_limb(clean_limb(60));
+  EXPECT_LT(glm::distance(bent.joint, testing::make_limb({100, 100}, 60, 60, 0.3f, 60 * 3.14159265f / 180).mid), 1.0f);
+  EXPECT_NEAR(bent.at, 0.5f, 1.0f / 64);
+  // Straight and wobbling by 1% of the canvas: straight, the joint halfway along.
+  std::mt19937 rng(3);
+  int straight = 0;
+  for (int i = 0; i < 200; ++i) {
+    const TrueLimb l = testing::make_limb({400, 300}, 60, 60, 0.01f * static_cast<float>(i), 0);
+    const LimbFit fit = fit_limb(testing::draw_through({l.root, l.end}, testing::kWobble, rng));
+    straight += !fit.bent;
+    if (!fit.bent) {
+      EXPECT_LT(glm::distance(fit.joint, l.mid), 2 * testing::kWobble) << i;
+    }
+  }
+  EXPECT_GE(straight, 190) << "straight wobbly strokes read as bent";
+}
+
+// Old against new on limbs drawn through known joints with 1%-of-canvas wobble
+// (tests/hand_drawn.h), 100 figures (400 limbs) per range of bends, seed 7. Measured,
+// mean elbow/knee error as a fraction of the figure's height (350 units):
+//   bends    sharpest turn (old)   fit_limb (new)   halfway always
+//   0-30     0.067                 0.025            0.023   (mild, as in data/sketches)
+//   30-90    0.039                 0.024            0.025
+//   90-150   0.019                 0.018            0.026
+// The wobble alone keeps the drawn line 1.1-1.3% of the height from the true elbow (its
+// nearest point, on average), and no reading of the line can undo a wobble as long as
+// the limb's own bend. The bound, 3% (10 units), sits above that floor and well under the
+// 4-7% the sharpest turn gives where limbs bend little. Where they bend little the
+// bone-length ratio (halfway) is about as good as any fit; where they fold, the fit finds
+// the elbow the ratio misses.
+TEST(StrokeReaderTest, ElbowsAndKneesLandNearTheDrawnJointsDespiteWobble) {
+  for (auto [lo, hi] : {std::pair{0.0f, 30.0f}, {30.0f, 90.0f}, {90.0f, 150.0f}}) {
+    const ElbowErrors e = measure_elbows(7, 100, lo, hi);
+    std::printf(
+        "bends %3.0f-%3.0f deg: mean elbow/knee error / figure height: sharpest turn %.4f, fit_limb %.4f "
+        "(max %.4f, %d of 400 straight), halfway %.4f\n",
+        lo, hi, e.old_mean, e.new_mean, e.new_max, e.straight, e.midpoint_mean);
+    EXPECT_LT(e.new_mean, 0.03) << lo << "-" << hi << " degrees";
+    if (hi <= 90) {  // where the sharpest turn fails
+      EXPECT_LT(e.new_mean, 0.75 * e.old_mean) << lo << "-" << hi << " degrees";
+    } else {  // where the bone-length ratio fails
+      EXPECT_LT(e.new_mean, 0.85 * e.midpoint_mean) << lo << "-" << hi << " degrees";
+    }
+  }
+  // The wobble is strong enough to fool the sharpest turn, or the comparison says little.
+  EXPECT_GT(measure_elbows(7, 100, 0, 30).old_mean, 0.05);
+}
+
+// ---- Reading parts ----
+
+using nlohmann::json;
+
+// The standard joints a limb's stroke gives (dummy -1 for legs), or all -1.
+struct LimbJoints {
+  int root, mid, dummy, end;
+};
+LimbJoints joints_of(Part p) {
+  switch (p) {
+    case Part::kLeftArm: return {core::kLeftShoulder, core::kLeftElbow, core::kLeftHandDummy, core::kLeftHand};
+    case Part::kRightArm: return {core::kRightShoulder, core::kRightElbow, core::kRightHandDummy, core::kRightHand};
+    case Part::kLeftLeg: return {core::kLeftHip, core::kLeftKnee, -1, core::kLeftFoot};
+    case Part::kRightLeg: return {core::kRightHip, core::kRightKnee, -1, core::kRightFoot};
+    default: return {-1, -1, -1, -1};
+  }
+}
+
+// The strokes of one figure by role: 0 spine (pelvis to collar), 1 head (a circle, or a
+// line from the collar to the top of the head), 2 left arm, 3 right arm, 4 left leg,
+// 5 right leg; limbs from root to end.
+struct DrawnFigure {
+  TrueFigure fig;
+  bool open_head = false;
+  std::array<std::vector<glm::vec2>, 6> strokes;
+};
+
+float distance_to_segment(const glm::vec2& p, const glm::vec2& a, const glm::vec2& b) {
+  const float t = std::clamp(glm::dot(p - a, b - a) / glm::dot(b - a, b - a), 0.0f, 1.0f);
+  return glm::distance(p, a + t * (b - a));
+}
+
+// Whether a drawing of the figure says what each stroke is, either way round: hands and
+// feet end well away from where their limbs start (a stroke with both ends near the
+// collar keeps its drawn direction: a hand on the chest), and with an open head no arm
+// runs up along the head's line (it would look as much a head as the head does).
+bool is_clear(const TrueFigure& f, bool open_head) {
+  const float spine = glm::distance(f.pelvis, f.collar);
+  for (int l = 0; l < 4; ++l) {
+    const TrueLimb& t = f.limbs[l];
+    if (glm::distance(t.end, l < 2 ? f.collar : f.pelvis) <= 0.4f * spine) return false;
+    if (open_head && l < 2 && distance_to_segment(t.mid, f.collar, f.head_top) < 0.25f * spine) return false;
+  }
+  return true;
+}
+
+// A random clear figure, its six strokes drawn with wobble.
+DrawnFigure draw_figure(uint32_t seed, bool open_head, float min_bend_deg = 40, float max_bend_deg = 120) {
+  std::mt19937 rng(seed);
+  DrawnFigure d;
+  d.open_head = open_head;
+  do {
+    d.fig = testing::random_figure(rng, min_bend_deg, max_bend_deg);
+  } while (!is_clear(d.fig, open_head));
+  d.strokes[0] = testing::draw_through({d.fig.pelvis, d.fig.collar}, testing::kWobble, rng);
+  d.strokes[1] = open_head ? testing::draw_through({d.fig.collar, d.fig.head_top}, testing::kWobble, rng)
+                           : testing::draw_circle(d.fig.head_centre, d.fig.head_radius, testing::kWobble, rng);
+  for (int l = 0; l < 4; ++l) {
+    const TrueLimb& t = d.fig.limbs[l];
+    d.strokes[2 + l] = testing::draw_through({t.root, t.mid, t.end}, testing::kWobble, rng);
+  }
+  return d;
+}
+
+json points_json(const std::vector<glm::vec2>& p) {
+  json a = json::array();
+  for (const glm::vec2& x : p) a.push_back({x.x, x.y});
+  return a;
+}
+
+// A query of one pose: the figure's strokes of the roles in `order`, in that order, the
+// k-th reversed when bit k of `flips` is set, with "part" names[role] where given.
+json drawing(const DrawnFigure& d, const std::vector<int>& order, unsigned flips,
+             const std::array<const char*, 6>& names = {}) {
+  json strokes = json::array();
+  for (size_t k = 0; k < order.size(); ++k) {
+    std::vector<glm::vec2> p = d.strokes[order[k]];
+    if (flips >> k & 1) std::reverse(p.begin(), p.end());
+    json s = {{"points", points_json(p)}};
+    if (names[order[k]]) s["part"] = names[order[k]];
+    strokes.push_back(s);
+  }
+  return {{"width", testing::kCanvasWidth}, {"height", testing::kCanvasHeight}, {"poses", {{{"strokes", strokes}}}}};
+}
+
+// Parts of an unnamed drawing: spine, head, and the first drawn arm (leg) is the left one.
+std::vector<Part> expected_parts(const std::vector<int>& order) {
+  std::vector<Part> parts;
+  bool arm = false, leg = false;
+  for (int role : order) {
+    if (role == 0) parts.push_back(Part::kSpine);
+    if (role == 1) parts.push_back(Part::kHead);
+    if (role == 2 || role == 3) parts.push_back(std::exchange(arm, true) ? Part::kRightArm : Part::kLeftArm);
+    if (role == 4 || role == 5) parts.push_back(std::exchange(leg, true) ? Part::kRightLeg : Part::kLeftLeg);
+  }
+  return parts;
+}
+
+// How far an elbow or knee may land from the true one in these checks, a fraction of
+// the figure's height: the tail, not the mean (2%). Of 8,000 limbs bent 20 to 150
+// degrees the worst was 0.134, a moderately bent knee whose wobble the fit took for the
+// bend.
+constexpr float kElbowTolerance = 0.15f;
+
+// The skeleton's joints against the figure's, each stroke read as `parts` (drawing order).
+std::string wrong_joints(const Sketch2D& s, const DrawnFigure& d, const std::vector<int>& order,
+                         const std::vector<Part>& parts) {
+  std::string out;
+  const auto check = [&](int joint, const glm::vec2& want, float tol) {
+    const glm::vec2 got(s.joints[joint].x, -s.joints[joint].y);  // back to canvas y-down
+    if (s.present[joint] && glm::distance(got, want) <= tol) return;
+    out += ' ';
+    out += core::kJointName[joint];
+    out += " off by " + std::to_string(glm::distance(got, want));
+  };
+  const TrueFigure& f = d.fig;
+  check(core::kPelvis, f.pelvis, 1e-3f);
+  check(core::kCollar, f.collar, 1e-3f);
+  check(core::kLowerSpine, f.pelvis + (f.collar - f.pelvis) / 3.0f, 2 * testing::kWobble);
+  check(core::kUpperSpine, f.pelvis + (f.collar - f.pelvis) * (2.0f / 3), 2 * testing::kWobble);
+  for (size_t k = 0; k < order.size(); ++k) {
+    if (order[k] == 1)
+      check(core::kHead, d.open_head ? f.head_top : f.head_centre, d.open_head ? 1e-3f : 1.5f * testing::kWobble);
+    if (order[k] < 2) continue;
+    const LimbJoints j = joints_of(parts[k]);
+    if (j.root < 0) continue;  // read as something else: the parts check says so
+    const TrueLimb& t = f.limbs[order[k] - 2];
+    check(j.root, t.root, 1e-3f);
+    check(j.mid, t.mid, kElbowTolerance * f.height);
+    check(j.end, t.end, 1e-3f);
+    // The hand dummy two thirds of the way from the elbow to the hand, on the forearm.
+    if (j.dummy >= 0) check(j.dummy, t.mid + 0.67f * (t.end - t.mid), kElbowTolerance * f.height);
+  }
+  return out;
+}
+
+// Reads the drawing and checks every stroke's part and every joint; "" when all agree.
+std::string misread(const DrawnFigure& d, const std::vector<int>& order, unsigned flips) {
+  const Query q = parse_query(drawing(d, order, flips), "q.json");
+  const KeyPose& pose = q.poses[0];
+  const std::vector<Part> want = expected_parts(order);
+  std::string out;
+  for (size_t k = 0; k < order.size(); ++k) {
+    if (pose.strokes[k].part != want[k])
+      out += " strokes[" + std::to_string(k) + "] read as part " +
+             std::to_string(static_cast<int>(pose.strokes[k].part)) + ", drawn as " +
+             std::to_string(static_cast<int>(want[k]));
+    if (pose.strokes[k].part_given) out += " strokes[" + std::to_string(k) + "] says its part was given";
+    std::vector<glm::vec2> drawn = d.strokes[order[k]];
+    if (flips >> k & 1) std::reverse(drawn.begin(), drawn.end());
+    if (pose.strokes[k].points != drawn) out += " strokes[" + std::to_string(k) + "] is not kept as drawn";
+  }
+  return out + wrong_joints(pose.skeleton, d, order, want);
+}
+
+std::string order_name(const std::vector<int>& order, unsigned flips) {
+  std::string s = "roles drawn";
+  for (size_t k = 0; k < order.size(); ++k) {
+    s += ' ';
+    s += std::to_string(order[k]);
+    if (flips >> k & 1) s += 'r';  // reversed
+  }
+  return s;
+}
+
+TEST(StrokeReaderTest, ReadsEveryDrawingOrderInEitherDirection) {
+  // Three figures (closed head, open head), all 720 orders of their six strokes, each with
+  // a seeded choice of reversed strokes; the guided order also with all 64.
+  for (auto [seed, open_head] : {std::pair{11u, false}, {12u, true}, {13u, false}}) {
+    const DrawnFigure d = draw_figure(seed, open_head);
+    std::mt19937 rng(seed);
+    std::vector<int> order = {0, 1, 2, 3, 4, 5};
+    for (unsigned flips = 0; flips < 64; ++flips) EXPECT_EQ(misread(d, order, flips), "") << order_name(order, flips);
+    do {
+      const unsigned flips = rng() & 63;
+      EXPECT_EQ(misread(d, order, flips), "") << "figure " << seed << ", " << order_name(order, flips);
+    } while (std::next_permutation(order.begin(), order.end()));
+  }
+}
+
+TEST(StrokeReaderTest, ReadsRandomFiguresInRandomOrders) {
+  // 300 figures, bends of 20 to 150 degrees, closed and open heads, a random order and
+  // random directions each: every part and joint right.
+  std::mt19937 rng(5);
+  for (uint32_t seed = 100; seed < 400; ++seed) {
+    const DrawnFigure d = draw_figure(seed, seed % 3 == 0, 20, 150);
+    std::vector<int> order = {0, 1, 2, 3, 4, 5};
+    std::shuffle(order.begin(), order.end(), rng);
+    const unsigned flips = rng() & 63;
+    EXPECT_EQ(misread(d, order, flips), "") << "figure " << seed << ", " << order_name(order, flips);
+  }
+}
+
+TEST(StrokeReaderTest, AFigureWithoutAHeadHasItsCollarAtTheUpperEnd) {
+  // Five strokes in all 120 orders: the spine's upper end is the collar, arms attach there.
+  for (uint32_t seed : {21u, 22u}) {
+    const DrawnFigure d = draw_figure(seed, false);
+    std::mt19937 rng(seed);
+    std::vector<int> order = {0, 2, 3, 4, 5};
+    do {
+      const unsigned flips = rng() & 31;
+      EXPECT_EQ(misread(d, order, flips), "") << "figure " << seed << ", " << order_name(order, flips);
+    } while (std::next_permutation(order.begin(), order.end()));
+    const Query q = parse_query(drawing(d, {0, 2, 3, 4, 5}, 0), "q.json");
+    EXPECT_FALSE(q.poses[0].skeleton.present[core::kHead]);
+  }
+}
+
+TEST(StrokeReaderTest, AnOpenHeadIsTheShortStrokeOnTopAndACircleItsOutline) {
+  // The same figure with its head drawn both ways, in a few orders: the open line's far
+  // end is the top of the head, the circle's centre the head.
+  for (bool open_head : {true, false}) {
+    const DrawnFigure d = draw_figure(31, open_head);
+    for (const std::vector<int>& order :
+         {std::vector<int>{1, 0, 2, 3, 4, 5}, {5, 4, 3, 2, 1, 0}, {2, 1, 4, 0, 3, 5}, {3, 5, 0, 2, 4, 1}}) {
+      EXPECT_EQ(misread(d, order, 0b101010), "")
+          << (open_head ? "open head, " : "closed head, ") << order_name(order, 0b101010);
+      const Query q = parse_query(drawing(d, order, 0b101010), "q.json");
+      const Sketch2D& s = q.poses[0].skeleton;
+      const glm::vec2 head(s.joints[core::kHead].x, -s.joints[core::kHead].y);
+      EXPECT_LT(glm::distance(head, open_head ? d.fig.head_top : d.fig.head_centre),
+                open_head ? 1e-3f : 1.5f * testing::kWobble);
+    }
+  }
+}
+
+TEST(StrokeReaderTest, NamedPartsAreKeptAndTheRestTakeTheFreeOnes) {
+  const DrawnFigure d = draw_figure(41, false);
+  // Drawn left leg, left arm, spine, right leg, head, right arm; the right arm named
+  // "left_arm" (kept: the matcher tries both labellings), the right leg only "leg",
+  // the head "head". The unnamed arm takes the free side, right; the unnamed leg, drawn
+  // before the bare "leg", takes left.
+  const std::vector<int> order = {4, 2, 0, 5, 1, 3};
+  const json q = drawing(d, order, 0b010101, {nullptr, "head", nullptr, "left_arm", nullptr, "leg"});
+  const KeyPose pose = parse_query(q, "q.json").poses[0];
+  const std::vector<Part> want = {Part::kLeftLeg,  Part::kRightArm, Part::kSpine,
+                                  Part::kRightLeg, Part::kHead,     Part::kLeftArm};
+  const bool given[] = {false, false, false, true, true, true};
+  for (size_t k = 0; k < order.size(); ++k) {
+    EXPECT_EQ(pose.strokes[k].part, want[k]) << "strokes[" << k << "]";
+    EXPECT_EQ(pose.strokes[k].part_given, given[k]) << "strokes[" << k << "]";
+  }
+  EXPECT_EQ(wrong_joints(pose.skeleton, d, order, want), "");
+  // Everything named: the names decide, whatever the geometry says.
+  const json all = drawing(d, {0, 1, 2, 3, 4, 5}, 0, {"spine", "head", "right_arm", "left_arm", "leg", "leg"});
+  const KeyPose named = parse_query(all, "q.json").poses[0];
+  EXPECT_EQ(named.strokes[2].part, Part::kRightArm);
+  EXPECT_EQ(named.strokes[3].part, Part::kLeftArm);
+  EXPECT_EQ(named.strokes[4].part, Part::kLeftLeg);
+  EXPECT_EQ(named.strokes[5].part, Part::kRightLeg);
+  for (const Stroke& s : named.strokes) EXPECT_TRUE(s.part_given);
+}
+
+// The parts of the drawing order the reader replaced: strokes without "part" took the
+// next free one of spine, head, arm, arm, leg, leg; a bare "arm" ("leg") the left side
+// when free.
+std::vector<Part> guided_order_parts(const json& strokes) {
+  const Part order[] = {Part::kSpine, Part::kHead, Part::kLeftArm, Part::kRightArm, Part::kLeftLeg, Part::kRightLeg};
+  bool used[6] = {};
+  std::vector<Part> parts;
+  size_t next = 0;
+  for (const json& s : strokes) {
+    Part p;
+    if (!s.contains("part")) {
+      while (used[next]) ++next;
+      p = order[next];
+    } else if (s["part"] == "arm" || s["part"] == "leg") {
+      const int a = s["part"] == "arm" ? 2 : 4;
+      p = used[a] ? order[a + 1] : order[a];
+    } else {
+      p = *parse_part(s["part"].get<std::string>());
+    }
+    used[static_cast<int>(p)] = true;
+    parts.push_back(p);
+  }
+  return parts;
+}
+
+TEST(StrokeReaderTest, DrawingsInTheGuidedOrderReadAsBefore) {
+  int poses = 0;
+  for (const char* name : {"walk.json", "squat.json", "walk_with_hand_curve.json"}) {
+    const std::string path = (testing::source_dir() / "data" / "sketches" / name).string();
+    std::ifstream in(path);
+    const json j = json::parse(in);
+    const Query q = read_query(path);
+    for (size_t i = 0; i < q.poses.size(); ++i) {
+      const std::vector<Part> want = guided_order_parts(j["poses"][i]["strokes"]);
+      ASSERT_EQ(q.poses[i].strokes.size(), want.size()) << name;
+      for (size_t k = 0; k < want.size(); ++k) EXPECT_EQ(q.poses[i].strokes[k].part, want[k]) << name << " " << k;
+      ++poses;
+    }
+  }
+  EXPECT_EQ(poses, 3);
+  // squat.json names no part: every stroke was recognised.
+  for (const Stroke& s :
+       read_query((testing::source_dir() / "data" / "sketches" / "squat.json").string()).poses[0].strokes)
+    EXPECT_FALSE(s.part_given);
+}
+
+std::string error_of(const json& q) {
+  try {
+    parse_query(q, "query.json");
+  } catch (const core::InputError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(StrokeReaderTest, RefusesStrokesItCannotPlaceSayingWhichAndWhy) {
+  const DrawnFigure d = draw_figure(51, false);
+  const std::vector<int> all = {0, 1, 2, 3, 4, 5};
+  json q = drawing(d, all, 0);
+  json& strokes = q["poses"][0]["strokes"];
+  const auto expect_error = [](const json& query, const std::string& want) {
+    const std::string got = error_of(query);
+    EXPECT_NE(got.find(want), std::string::npos) << "wanted: " << want << "\ngot: " << got;
+  };
+  // A seventh stroke.
+  json seven = q;
+  seven["poses"][0]["strokes"].push_back(strokes[2]);
+  expect_error(seven, "query.json: poses[0].strokes[6]: a seventh stroke: a figure has six");
+  // An arm drawn far from the figure.
+  json far = q;
+  for (json& p : far["poses"][0]["strokes"][3]["points"]) p[0] = p[0].get<float>() + 300;
+  expect_error(far, "query.json: poses[0].strokes[3]: cannot be placed: it comes no nearer than");
+  expect_error(far, "canvas units to the ends of the spine (strokes[0]), and a part attaches within");
+  // A head far from the figure.
+  json far_head = q;
+  for (json& p : far_head["poses"][0]["strokes"][1]["points"]) p[1] = p[1].get<float>() - 250;
+  expect_error(far_head, "query.json: poses[0].strokes[1]: cannot be placed: it comes no nearer than");
+  // Two closed loops: a second circle in place of a leg.
+  json loops = q;
+  loops["poses"][0]["strokes"][5]["points"] = points_json(d.strokes[1]);
+  for (json& p : loops["poses"][0]["strokes"][5]["points"]) p[0] = p[0].get<float>() + 60;
+  expect_error(loops, "query.json: poses[0].strokes[5]: a second closed loop, and strokes[1] is the head");
+  // A closed loop beside a named head.
+  json named_head = drawing(d, all, 0, {nullptr, "head"});
+  named_head["poses"][0]["strokes"].push_back({{"points", loops["poses"][0]["strokes"][5]["points"]}});
+  named_head["poses"][0]["strokes"].erase(4);
+  expect_error(named_head, "query.json: poses[0].strokes[5]: a closed loop, but strokes[1] is the head");
+  // Three strokes at the pelvis under a head: three legs.
+  json legs = drawing(d, {0, 1, 4, 5}, 0);
+  legs["poses"][0]["strokes"].push_back(legs["poses"][0]["strokes"][2]);
+  for (json& p : legs["poses"][0]["strokes"][4]["points"]) p[0] = p[0].get<float>() + 5;
+  expect_error(legs,
+               "query.json: poses[0].strokes[4]: cannot be placed: strokes[2], strokes[3] and strokes[4] start at the "
+               "pelvis end of the spine (strokes[0]), which has room for 2 more legs");
+  // Both arms named, the head a circle: an unnamed stroke at the collar has nowhere to go.
+  json arms = drawing(d, {0, 1, 2, 3, 4}, 0, {nullptr, nullptr, "arm", "arm"});
+  arms["poses"][0]["strokes"][4]["points"] = points_json(d.strokes[2]);
+  for (json& p : arms["poses"][0]["strokes"][4]["points"]) p[1] = p[1].get<float>() + 3;
+  expect_error(arms,
+               "query.json: poses[0].strokes[4]: cannot be placed: it starts at the collar end of the spine "
+               "(strokes[0]), which has room for no more arms");
+  // An arm named a leg leaves two unnamed legs for one free leg part.
+  expect_error(
+      drawing(d, all, 0, {nullptr, nullptr, "left_leg"}),
+      "query.json: poses[0].strokes[5]: cannot be placed: strokes[4] and strokes[5] start at the pelvis end of "
+      "the spine (strokes[0]), which has room for 1 more leg");
+  // Nothing to be the spine.
+  expect_error(drawing(d, {1}, 0), "query.json: poses[0]: needs a spine stroke");
+  // Parts named twice.
+  expect_error(drawing(d, all, 0, {"spine", "spine"}),
+               "poses[0].strokes[1]: a second spine stroke (strokes[0] is the spine)");
+  expect_error(drawing(d, all, 0, {nullptr, nullptr, "left_arm", "left_arm"}),
+               "poses[0].strokes[3]: a second left_arm stroke (strokes[2] is the left_arm)");
+}
+
+}  // namespace
+}  // namespace s2m::engine
