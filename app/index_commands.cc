@@ -69,12 +69,8 @@ int run_index(const IndexArgs& a) {
     opt.build.user_map = &user_map;
   }
   std::vector<fs::path> paths(a.paths.begin(), a.paths.end());
+  // Folders describe their clips themselves (indexer::DescriptionFinder); --descriptions wins.
   if (!a.descriptions.empty()) opt.descriptions = indexer::read_descriptions(a.descriptions);
-  // A collection folder may describe its clips itself.
-  for (const fs::path& p : paths)
-    for (const char* name : {"descriptions.txt", "cmu-mocap-index.txt"})
-      if (std::error_code ec; fs::is_regular_file(p / name, ec))
-        for (auto& [k, v] : indexer::read_descriptions(p / name)) opt.descriptions.emplace(k, v);
 
   std::vector<indexer::Rejected> rejected;
   const std::vector<indexer::MotionFile> files = indexer::find_motion_files(paths, opt, rejected);
@@ -211,9 +207,11 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
       ->capture_default_str();
   index->add_option("--skeleton", ia.skeleton, "ASF skeleton for AMC files whose folder has none to pair with")
       ->check(CLI::ExistingFile);
-  index->add_option("--descriptions", ia.descriptions,
-                    "Text file of \"<clip> <description>\" lines (a folder's descriptions.txt or "
-                    "cmu-mocap-index.txt is read by itself)")
+  index
+      ->add_option("--descriptions", ia.descriptions,
+                   "Text file of \"<clip> <description>\" lines; it wins over the descriptions.txt or "
+                   "cmu-mocap-index.txt found in a motion file's folder or any folder above it, which are read "
+                   "by themselves")
       ->check(CLI::ExistingFile);
   index->add_option("-j,--jobs", ia.jobs, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
   index->add_flag("--strict", ia.strict, "Fail, writing nothing, when any file is rejected");

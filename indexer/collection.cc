@@ -97,6 +97,26 @@ std::map<std::string, std::string> read_descriptions(const fs::path& path) {
   return out;
 }
 
+const std::map<std::string, std::string>& DescriptionFinder::folder(const fs::path& dir) {
+  if (auto it = folders_.find(dir); it != folders_.end()) return it->second;
+  std::map<std::string, std::string> entries;
+  for (const char* name : kDescriptionFiles)
+    if (std::error_code ec; fs::is_regular_file(dir / name, ec))
+      for (auto& [k, v] : read_descriptions(dir / name)) entries.emplace(k, v);
+  return folders_[dir] = std::move(entries);
+}
+
+std::string DescriptionFinder::find(const fs::path& motion, const std::string& name) {
+  std::error_code ec;
+  fs::path dir = fs::absolute(motion, ec).lexically_normal().parent_path();
+  for (;;) {
+    const auto& entries = folder(dir);
+    if (auto it = entries.find(name); it != entries.end()) return it->second;
+    if (dir == dir.root_path() || dir.parent_path() == dir || dir.empty()) return {};
+    dir = dir.parent_path();
+  }
+}
+
 IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions& options,
                         const std::function<void(const Progress&)>& progress) {
   const auto start = std::chrono::steady_clock::now();
@@ -170,6 +190,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
   db.params = options.resample;
   db.generator = "sketch2mocap 0.1.0";
   std::set<std::string> used_names;
+  DescriptionFinder finder;
   // Reserve the final sizes: growing 50 MB arrays by doubling costs more than the rest.
   size_t frames = 0, snapshots = 0, clips = 0;
   for (const Slot& slot : slots)
@@ -192,6 +213,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
     StandardClip& c = slot.clip;
     const int32_t clip_index = static_cast<int32_t>(db.motion.clips.size());
     core::ClipInfo info = c.info;
+    const std::string source_name = info.name;
     // Clip names are how users pick clips, so they must be unique: the same trial as
     // AMC and as BVH becomes "131_01" and "131_01.bvh".
     if (!used_names.insert(info.name).second) {
@@ -199,7 +221,12 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
       for (int n = 2; !used_names.insert(name).second; ++n) name = info.name + "#" + std::to_string(n);
       info.name = name;
     }
-    if (auto it = options.descriptions.find(info.name); it != options.descriptions.end()) info.description = it->second;
+    // By the final name first, then by the file's own (the BVH copy "131_01.bvh" of 131_01 is 131_01 there).
+    for (const std::string& n : {info.name, source_name})
+      if (auto it = options.descriptions.find(n); info.description.empty() && it != options.descriptions.end())
+        info.description = it->second;
+    if (info.description.empty() && options.find_descriptions)
+      info.description = finder.find(files[i].motion, source_name);
     info.first_frame = db.motion.total_frames();
     info.first_snapshot = static_cast<int32_t>(db.snapshots.size());
     info.snapshot_count = static_cast<int32_t>(slot.kept.size());

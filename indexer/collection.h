@@ -27,8 +27,14 @@ struct IndexOptions {
   double amc_fps = 120.0;          // AMC files carry no rate
   int jobs = 0;                    // worker threads; 0 = all cores
   std::filesystem::path skeleton;  // ASF for AMC files whose folder has none to pair with
-  std::map<std::string, std::string> descriptions;  // clip name -> description
+  std::map<std::string, std::string> descriptions;  // clip name -> description; wins over found files
+  // Describe clips from the description files (kDescriptionFiles) found next to each
+  // motion file or in any folder above it (DescriptionFinder).
+  bool find_descriptions = true;
 };
+
+// The files a folder may describe its clips in, in order of precedence.
+inline constexpr const char* kDescriptionFiles[] = {"descriptions.txt", "cmu-mocap-index.txt"};
 
 struct Rejected {
   std::string file;
@@ -57,6 +63,22 @@ std::vector<MotionFile> find_motion_files(const std::vector<std::filesystem::pat
 // Reads "<clip><TAB><description>" lines (CMU's cmu-mocap-index.txt is such a file);
 // lines without a tab are ignored.
 std::map<std::string, std::string> read_descriptions(const std::filesystem::path& path);
+
+// Finds descriptions of clips in the description files of folders: the folder of a
+// motion file first, then each folder above it up to the root of the filesystem (the
+// path made absolute first), so CMU's cmu-mocap-index.txt in the folder above cmu/
+// describes every trial under it. The nearest folder that describes a clip wins;
+// within a folder, descriptions.txt wins over cmu-mocap-index.txt. Each folder is
+// read once.
+class DescriptionFinder {
+ public:
+  // The description of clip `name` read from `motion`, or empty.
+  std::string find(const std::filesystem::path& motion, const std::string& name);
+
+ private:
+  const std::map<std::string, std::string>& folder(const std::filesystem::path& dir);
+  std::map<std::filesystem::path, std::map<std::string, std::string>> folders_;
+};
 
 // Indexes `files`; `progress` (may be empty) is called from worker threads, serialised.
 IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions& options,

@@ -4,8 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <set>
 #include <glm/gtc/quaternion.hpp>
+#include <map>
+#include <set>
 
 #include "core/error.h"
 #include "engine/pose_math.h"
@@ -242,6 +243,44 @@ TEST(CollectionTest, RejectsBadFilesAndIndexesTheRest) {
   ASSERT_EQ(r.rejected.size(), 2u);
   EXPECT_NE(r.rejected[0].reason.find("no name map fits"), std::string::npos) << r.rejected[0].reason;
   EXPECT_NE(r.rejected[1].reason.find("two_02.amc:5:"), std::string::npos) << r.rejected[1].reason;
+}
+
+TEST(CollectionTest, DescriptionsComeFromTheFolderOrAnyAbove) {
+  // cmu-mocap-index.txt two folders above the motion files, as in ../shared/mocap; a
+  // nearer descriptions.txt wins for the clips it names; --descriptions wins over both.
+  testing::TempDir dir;
+  fs::create_directories(dir.path() / "mocap" / "cmu");
+  fs::copy(testing::source_dir() / "data" / "sample", dir.path() / "mocap" / "cmu" / "s");
+  fs::remove(dir.path() / "mocap" / "cmu" / "s" / "descriptions.txt");
+  testing::write_text(dir.path() / "mocap" / "cmu-mocap-index.txt",
+                      "Title line\n\nwalk\tfar walk\nrun\tfar run\njump\tfar jump\n");
+  testing::write_text(dir.path() / "mocap" / "cmu" / "descriptions.txt", "run\tnear run\n");
+  IndexOptions opt;
+  opt.descriptions = {{"jump", "given jump"}};
+  std::vector<Rejected> rejected;
+  const auto files = find_motion_files({dir.path() / "mocap" / "cmu"}, opt, rejected);
+  const IndexResult r = index_files(files, opt, {});
+  std::map<std::string, std::string> got;
+  for (const auto& c : r.database.motion.clips) got[c.name] = c.description;
+  EXPECT_EQ(got["walk"], "far walk");
+  EXPECT_EQ(got["run"], "near run");
+  EXPECT_EQ(got["jump"], "given jump");
+  EXPECT_EQ(got["kick"], "");
+  opt.find_descriptions = false;
+  opt.descriptions.clear();
+  for (const auto& c : index_files(files, opt, {}).database.motion.clips) EXPECT_EQ(c.description, "") << c.name;
+}
+
+TEST(CollectionTest, EveryCmuClipIsDescribed) {
+  S2M_REQUIRE_SHARED_MOCAP();
+  IndexOptions opt;
+  std::vector<Rejected> rejected;
+  // One subject's folder: the index file is in the folder above cmu/.
+  const auto files = find_motion_files({testing::shared_mocap() / "cmu" / "16"}, opt, rejected);
+  const IndexResult r = index_files(files, opt, {});
+  ASSERT_EQ(r.database.motion.clips.size(), 11u);
+  for (const auto& c : r.database.motion.clips) EXPECT_FALSE(c.description.empty()) << c.name;
+  EXPECT_EQ(r.database.motion.clips[0].description, "jump");  // 16_01
 }
 
 TEST(NameMapTest, UserMapFileIsReadAndChecked) {
