@@ -1,4 +1,4 @@
-add_executable(sketch2mocap main.cc index_commands.cc engine_commands.cc matching.cc serve_command.cc viewer_commands.cc)
+add_executable(sketch2mocap main.cc index_commands.cc engine_commands.cc eval_command.cc eval_report.cc matching.cc serve_command.cc viewer_commands.cc)
 target_link_libraries(sketch2mocap PRIVATE s2m_indexer s2m_engine s2m_viewer CLI11::CLI11 PkgConfig::HTTPLIB)
 
 # The sketch pad's page: every file of web/ embedded in the binary (app/web_resources.h),

@@ -15,7 +15,8 @@ struct Command {
 };
 
 void add_index_commands(CLI::App& app, std::vector<Command>& out);   // index, info
-void add_engine_commands(CLI::App& app, std::vector<Command>& out);  // query, eval
+void add_engine_commands(CLI::App& app, std::vector<Command>& out);  // query
+void add_eval_command(CLI::App& app, std::vector<Command>& out);     // eval
 void add_serve_command(CLI::App& app, std::vector<Command>& out);    // serve
 void add_viewer_commands(CLI::App& app, std::vector<Command>& out);  // blend, render
 

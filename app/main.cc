@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   std::vector<s2m::app::Command> commands;
   s2m::app::add_index_commands(app, commands);
   s2m::app::add_engine_commands(app, commands);
+  s2m::app::add_eval_command(app, commands);
   s2m::app::add_serve_command(app, commands);
   s2m::app::add_viewer_commands(app, commands);
   CLI11_PARSE(app, argc, argv);

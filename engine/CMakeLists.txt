@@ -5,6 +5,11 @@ add_library(s2m_engine
   reference_matcher.cc
   backends.cc
   eval.cc
+  eval_protocol.cc
+  eval_measure.cc
+  pose_floor.cc
+  draw_model.cc
+  action_labels.cc
   curve.cc
   combine.cc
   cpu/cpu_matcher.cc

@@ -5,7 +5,9 @@
 #include <glm/geometric.hpp>
 #include <random>
 
+#include "core/pose.h"
 #include "engine/combine.h"
+#include "engine/pose_floor.h"
 #include "engine/pose_math.h"
 
 namespace s2m::engine {
@@ -23,25 +25,33 @@ bool is_extremity(int j) {
 
 }  // namespace
 
-EvalQuery make_eval_query(const core::SnapshotDb& db, uint64_t seed, int index, double jitter,
-                          double extremity_jitter, double distort) {
-  // One generator per query, so queries do not depend on how many came before.
-  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(index));
+Pose3D snapshot_pose(const core::SnapshotDb& db, int32_t s) {
+  Pose3D p;
+  for (int j = 0; j < core::kJoints; ++j) p[j] = joint(db, s, j);
+  return p;
+}
+
+Pose3D frame_pose(const core::MotionDb& motion, int32_t clip, int32_t frame) {
+  const size_t c = static_cast<size_t>(clip);
+  const int64_t g = motion.clips[c].first_frame + frame;
+  Pose3D out;
+  core::forward_kinematics(
+      std::span<const glm::vec3, core::kJoints>(motion.rest_offsets.data() + c * core::kJoints, core::kJoints),
+      std::span<const glm::quat, core::kJoints>(motion.rotations.data() + g * core::kJoints, core::kJoints),
+      motion.root_positions[static_cast<size_t>(g)], out);
+  return out;
+}
+
+Sketch2D draw_joints(const Pose3D& pose, float yaw, float pitch, double jitter, double extremity_jitter, double distort,
+                     std::mt19937_64& rng, float* height_out) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  EvalQuery q;
-  q.snapshot = static_cast<int32_t>(std::min<double>(u(rng) * db.size(), db.size() - 1));
-  q.yaw = static_cast<float>(u(rng) * 2 * M_PI);
-  q.pitch = static_cast<float>(u(rng) * M_PI / 4);
-  const Camera cam = camera_axes(q.yaw, q.pitch);
+  const Camera cam = camera_axes(yaw, pitch);
   std::array<glm::vec2, core::kJoints> p;
-  for (int j = 0; j < core::kJoints; ++j) {
-    const glm::vec3 P = joint(db, q.snapshot, j);
-    p[j] = glm::vec2(glm::dot(cam.ex, P), glm::dot(cam.ey, P));
-  }
+  for (int j = 0; j < core::kJoints; ++j) p[j] = glm::vec2(glm::dot(cam.ex, pose[j]), glm::dot(cam.ey, pose[j]));
   float lo = p[0].y, hi = p[0].y;
   for (const glm::vec2& x : p) lo = std::min(lo, x.y), hi = std::max(hi, x.y);
   const double height = std::max(hi - lo, 1e-3f);
-  q.height = static_cast<float>(height);
+  if (height_out) *height_out = static_cast<float>(height);
   // Rough proportions: every bone scaled on its own, its children carried along.
   std::array<glm::vec2, core::kJoints> d = p;
   if (distort > 0) {
@@ -51,86 +61,65 @@ EvalQuery make_eval_query(const core::SnapshotDb& db, uint64_t seed, int index, 
       d[j] = d[parent] + static_cast<float>(f) * (p[j] - p[parent]);
     }
   }
+  Sketch2D sketch;
   for (int j = 0; j < core::kJoints; ++j) {
     // Every joint moves by exactly jitter * height, in a random direction.
     const double r = (is_extremity(j) && extremity_jitter >= 0 ? extremity_jitter : jitter) * height;
     const double a = u(rng) * 2 * M_PI;
-    q.sketch.joints[j] = d[j] + glm::vec2(static_cast<float>(r * std::cos(a)), static_cast<float>(r * std::sin(a)));
+    sketch.joints[j] = d[j] + glm::vec2(static_cast<float>(r * std::cos(a)), static_cast<float>(r * std::sin(a)));
     // Nobody draws the hand dummies.
-    q.sketch.present[j] = j != core::kLeftHandDummy && j != core::kRightHandDummy;
+    sketch.present[j] = j != core::kLeftHandDummy && j != core::kRightHandDummy;
   }
+  return sketch;
+}
+
+EvalQuery make_eval_query(const core::SnapshotDb& db, uint64_t seed, int index, double jitter, double extremity_jitter,
+                          double distort) {
+  // One generator per query, so queries do not depend on how many came before.
+  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + static_cast<uint64_t>(index));
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  EvalQuery q;
+  q.snapshot = static_cast<int32_t>(std::min<double>(u(rng) * db.size(), db.size() - 1));
+  q.yaw = static_cast<float>(u(rng) * 2 * M_PI);
+  q.pitch = static_cast<float>(u(rng) * M_PI / 4);
+  q.sketch =
+      draw_joints(snapshot_pose(db, q.snapshot), q.yaw, q.pitch, jitter, extremity_jitter, distort, rng, &q.height);
   return q;
 }
 
-double pose_error(const core::SnapshotDb& db, int32_t a, int32_t b) {
-  std::array<glm::vec3, kBones> da, db_[4];
-  for (int k = 0; k < kBones; ++k) da[k] = glm::normalize(joint(db, a, kBoneJoint[k]) - joint(db, a, kBoneParent[k]));
-  for (int c = 0; c < 4; ++c)
-    for (int k = 0; k < kBones; ++k)
-      db_[c][k] = glm::normalize(joint(db, b, relabel(kBoneJoint[k], c)) - joint(db, b, relabel(kBoneParent[k], c)));
-  auto mean_angle = [&](int c, double yaw) {
+double pose_error_labelled(const Pose3D& a, const Pose3D& b, int c) {
+  std::array<glm::vec3, kBones> da, db_;
+  for (int k = 0; k < kBones; ++k) da[k] = glm::normalize(a[kBoneJoint[k]] - a[kBoneParent[k]]);
+  for (int k = 0; k < kBones; ++k)
+    db_[k] = glm::normalize(b[relabel(kBoneJoint[k], c)] - b[relabel(kBoneParent[k], c)]);
+  auto mean_angle = [&](double yaw) {
     const double cy = std::cos(yaw), sy = std::sin(yaw);
     double sum = 0;
     for (int k = 0; k < kBones; ++k) {
-      const glm::vec3 v = db_[c][k];
+      const glm::vec3 v = db_[k];
       const glm::vec3 r(static_cast<float>(cy * v.x + sy * v.z), v.y, static_cast<float>(-sy * v.x + cy * v.z));
       sum += std::acos(std::clamp(static_cast<double>(glm::dot(da[k], r)), -1.0, 1.0));
     }
     return sum / kBones;
   };
-  double best = INFINITY;
-  for (int c = 0; c < 4; ++c) {
-    // 1-degree grid, then 0.05-degree steps around the best.
-    double by = 0, bv = INFINITY;
-    for (int i = 0; i < 360; ++i) {
-      const double v = mean_angle(c, i * M_PI / 180);
-      if (v < bv) bv = v, by = i * M_PI / 180;
-    }
-    for (int i = -20; i <= 20; ++i) bv = std::min(bv, mean_angle(c, by + i * 0.05 * M_PI / 180));
-    best = std::min(best, bv);
+  // 1-degree grid, then 0.05-degree steps around the best.
+  double by = 0, bv = INFINITY;
+  for (int i = 0; i < 360; ++i) {
+    const double v = mean_angle(i * M_PI / 180);
+    if (v < bv) bv = v, by = i * M_PI / 180;
   }
-  return best * 180 / M_PI;
+  for (int i = -20; i <= 20; ++i) bv = std::min(bv, mean_angle(by + i * 0.05 * M_PI / 180));
+  return bv * 180 / M_PI;
 }
 
-std::vector<EvalRow> evaluate(const core::SnapshotDb& db, const Matcher& matcher, const EvalOptions& options) {
-  std::vector<EvalRow> rows;
-  const int top = kSuccessRanks.back();
-  for (double jitter : options.jitter) {
-    for (Cost cost : options.costs) {
-      MatchOptions mo;
-      mo.cost = cost;
-      mo.search = options.search;
-      mo.per_clip = true;
-      EvalRow row;
-      row.cost = cost;
-      row.jitter = jitter;
-      std::vector<double> errors;
-      for (int i = 0; i < options.queries; ++i) {
-        const EvalQuery q =
-            make_eval_query(db, options.seed, i, jitter, options.extremity_jitter, options.distort);
-        const MatchResults r = matcher.match(q.sketch, top, mo);
-        const int32_t clip = db.clip[static_cast<size_t>(q.snapshot)];
-        int rank = top + 1;
-        for (size_t k = 0; k < r.size(); ++k)
-          if (r.snapshot[k] >= 0 && db.clip[static_cast<size_t>(r.snapshot[k])] == clip) {
-            rank = static_cast<int>(k) + 1;
-            break;
-          }
-        for (size_t n = 0; n < kSuccessRanks.size(); ++n) row.success[n] += rank <= kSuccessRanks[n];
-        errors.push_back(r.snapshot[0] >= 0 ? pose_error(db, q.snapshot, r.snapshot[0]) : 180.0);
-      }
-      for (double& s : row.success) s /= options.queries;
-      std::sort(errors.begin(), errors.end());
-      if (!errors.empty()) {
-        const size_t m = errors.size() / 2;
-        row.median_pose_error = errors.size() % 2 ? errors[m] : 0.5 * (errors[m - 1] + errors[m]);
-        row.share_under_15 =
-            static_cast<double>(std::lower_bound(errors.begin(), errors.end(), 15.0) - errors.begin()) / errors.size();
-      }
-      rows.push_back(row);
-    }
-  }
-  return rows;
+double pose_error(const Pose3D& a, const Pose3D& b) {
+  double best = INFINITY;
+  for (int c = 0; c < 4; ++c) best = std::min(best, pose_error_labelled(a, b, c));
+  return best;
+}
+
+double pose_error(const core::SnapshotDb& db, int32_t a, int32_t b) {
+  return pose_error(snapshot_pose(db, a), snapshot_pose(db, b));
 }
 
 std::vector<glm::vec2> make_eval_curve(const core::Database& db, const JointTracks& tracks, const EvalQuery& q,
@@ -180,23 +169,36 @@ int rank_of(const std::vector<const ClipMatch*>& order, int32_t clip, int top) {
   return top + 1;
 }
 
-void finish_row(EvalRow& row, std::vector<double>& errors, int queries) {
+// The least pose error among the first kBestOf of `order` against snapshot `truth`.
+double best_of(const core::SnapshotDb& db, const std::vector<const ClipMatch*>& order, int32_t truth) {
+  double best = 180.0;
+  for (size_t k = 0; k < order.size() && k < static_cast<size_t>(kBestOf); ++k)
+    best = std::min(best, pose_error(db, truth, order[k]->poses[0].snapshot));
+  return best;
+}
+
+void finish_row(EvalRow& row, std::vector<double>& errors, std::vector<double>& best8, std::vector<double>& floor,
+                int queries) {
   for (double& s : row.success) s /= queries;
-  std::sort(errors.begin(), errors.end());
-  if (errors.empty()) return;
-  const size_t m = errors.size() / 2;
-  row.median_pose_error = errors.size() % 2 ? errors[m] : 0.5 * (errors[m - 1] + errors[m]);
-  row.share_under_15 =
-      static_cast<double>(std::lower_bound(errors.begin(), errors.end(), 15.0) - errors.begin()) / errors.size();
+  row.queries = queries;
+  row.top1 = summarise_errors(errors);
+  row.best8 = summarise_errors(best8);
+  row.floor = summarise_errors(floor);
+  row.median_pose_error = row.top1.median;
+  row.share_under_15 = row.top1.under_15;
+  const bool ratio = row.floor.median >= kMinFloorForRatio;
+  row.top1_ratio = ratio ? row.top1.median / row.floor.median : NAN;
+  row.best8_ratio = ratio ? row.best8.median / row.floor.median : NAN;
 }
 
 }  // namespace
 
 std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, const JointTracks& tracks,
                               const CurveMatcher& curves, const EvalOptions& options) {
-  if (options.curve_joint < 0) return evaluate(db.snapshots, matcher, options);
+  if (options.curve_joint < 0) return evaluate(db, matcher, options);
   std::vector<EvalRow> rows;
   const int top = kSuccessRanks.back();
+  const PoseFloor floor(db.snapshots);
   for (double jitter : options.jitter) {
     for (Cost cost : options.costs) {
       SearchOptions so;
@@ -208,7 +210,7 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
       plain.cost = with.cost = cost;
       plain.jitter = with.jitter = jitter;
       with.curve_joint = options.curve_joint;
-      std::vector<double> plain_errors, with_errors;
+      std::vector<double> plain_errors, with_errors, plain_best, with_best, floors;
       for (int i = 0; i < options.queries; ++i) {
         const EvalQuery q = make_eval_query(db.snapshots, options.seed, i, jitter, options.extremity_jitter,
                                             options.distort);
@@ -237,9 +239,14 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
         }
         plain_errors.push_back(by_pose.empty() ? 180.0 : pose_error(db.snapshots, q.snapshot, by_pose[0]->poses[0].snapshot));
         with_errors.push_back(by_final.empty() ? 180.0 : pose_error(db.snapshots, q.snapshot, by_final[0]->poses[0].snapshot));
+        plain_best.push_back(best_of(db.snapshots, by_pose, q.snapshot));
+        with_best.push_back(best_of(db.snapshots, by_final, q.snapshot));
+        const FloorResult f = floor.floor(snapshot_pose(db.snapshots, q.snapshot), {});
+        floors.push_back(f.error);
       }
-      finish_row(plain, plain_errors, options.queries);
-      finish_row(with, with_errors, options.queries);
+      std::vector<double> floors2 = floors;
+      finish_row(plain, plain_errors, plain_best, floors, options.queries);
+      finish_row(with, with_errors, with_best, floors2, options.queries);
       rows.push_back(plain);
       rows.push_back(with);
     }

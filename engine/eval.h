@@ -1,20 +1,66 @@
 #pragma once
-// The method's accuracy test (section 5.2): draw a random snapshot from a random camera,
-// jitter it, query, and see whether its own clip comes back among the first n, and how
-// far the top result's pose is from the true one.
+// The method's accuracy test (section 5.2), and the harder tests built on it.
+//
+// In-database protocol (the paper's): a random snapshot seen from a random camera (yaw
+// 0-360, pitch 0-45 degrees), drawn as jittered joints, is queried against the whole
+// database; success at n when its own clip is among the first n clips.
+//
+// Cross-subject protocol (EvalOptions::leave_out): the searched database leaves out
+// some subjects' clips (a mask over clips: nothing is re-indexed), and the queries are
+// random frames (not only snapshots) of those clips, posed by forward kinematics from
+// the motion database: a pose captured on another person. Its own clip cannot come back,
+// so only the pose error and action measures below apply.
+//
+// Either protocol draws queries as joints (jitter, distortion) or as strokes
+// (engine/draw_model.h), read by the real extractor (engine::extract_skeleton), and
+// takes random poses or each action's characteristic ones (engine/action_labels.h).
+// Every row reports the top result's pose error, the best among the first 8, and the
+// library floor (engine/pose_floor.h): the least pose error any snapshot of the searched
+// database has against the query's true pose, i.e. the best the library allows.
 
 #include <array>
 #include <cstdint>
+#include <functional>
+#include <glm/vec3.hpp>
+#include <random>
+#include <string>
 #include <vector>
 
 #include "core/database.h"
 #include "engine/curve.h"
 #include "engine/curve_matcher.h"
+#include "engine/draw_model.h"
 #include "engine/matcher.h"
 
 namespace s2m::engine {
 
 inline constexpr std::array<int, 6> kSuccessRanks = {1, 2, 4, 8, 16, 32};
+inline constexpr int kBestOf = 8;       // the best pose error among the first kBestOf results
+inline constexpr int kActionRanks = 4;  // action retrieval: the same label among the first kActionRanks
+// Ratios to the floor's median are left out (NaN) below this many degrees: the query's
+// own pose is in the searched database and the floor is rounding.
+inline constexpr double kMinFloorForRatio = 0.1;
+
+enum class EvalInput { kJoints, kStrokes };
+enum class EvalPoses { kRandom, kCharacteristic };
+const char* to_string(EvalInput i);
+const char* to_string(EvalPoses p);
+
+struct LeaveOut {
+  bool each = false;                  // leave-one-subject-out: every query's own subject
+  std::vector<std::string> subjects;  // else these subjects (see clip_subjects)
+  bool active() const { return each || !subjects.empty(); }
+};
+
+// One query of one row as evaluate() measured it (EvalOptions::trace).
+struct EvalTrace {
+  size_t row = 0;  // index into evaluate()'s rows
+  int query = 0;
+  int32_t clip = -1, frame = 0;                 // the pose drawn: frame of clip
+  bool readable = true;                         // false: the extractor or the matcher rejected the drawing
+  std::vector<int32_t> results;                 // snapshots, best first (per clip), -1 padded
+  double top1 = 180, best8 = 180, floor = 180;  // pose errors, degrees
+};
 
 struct EvalOptions {
   int queries = 1000;
@@ -24,6 +70,16 @@ struct EvalOptions {
   uint64_t seed = 1;
   std::vector<Cost> costs = {Cost::kVector, Cost::kAngle};
   CameraSearch search;
+  // How queries are drawn: joints use `jitter` (one row per level), strokes `wobble`
+  // (one row per level) and `draw` for the rest of the stroke model (draw.wobble and
+  // draw.distort are set from `wobble` and `distort`).
+  EvalInput input = EvalInput::kJoints;
+  std::vector<double> wobble = {0.01};
+  DrawOptions draw;
+  std::vector<EvalPoses> poses = {EvalPoses::kRandom};
+  LeaveOut leave_out;
+  std::string subject_regex;                    // clip name -> subject, first capture group; empty: CMU naming
+  std::function<void(const EvalTrace&)> trace;  // when set, called for every query of every row
   // --with-curve: each query also carries the trajectory of this standard joint from the
   // query's own clip (make_eval_curve), and every row is run again with it; -1: none.
   int curve_joint = -1;
@@ -32,15 +88,73 @@ struct EvalOptions {
   double curve_window = 1.0;    // seconds either side of the matched time searched
 };
 
+// Pose errors of a row's queries, degrees.
+struct ErrorSummary {
+  double median = 0;
+  double under_15 = 0;  // share under 15 degrees
+  double under_20 = 0;
+};
+
+struct LabelScore {
+  int queries = 0;    // queries of clips with this label
+  double top1 = 0;    // share whose first result has the label
+  double top4 = 0;    // share with the label among the first kActionRanks results
+  double chance = 0;  // mean share of the searched clips that have the label
+};
+
 struct EvalRow {
   Cost cost;
-  double jitter;
+  double jitter;  // the noise level: jitter for joints, wobble for strokes
+  EvalInput input = EvalInput::kJoints;
+  EvalPoses poses = EvalPoses::kRandom;
+  int queries = 0;
   int curve_joint = -1;  // the joint whose trajectory the queries carried; -1: pose only
   double curve_share = 0;  // share of the queries that carried one (make_eval_curve)
-  std::array<double, kSuccessRanks.size()> success{};  // share of queries whose clip is in the first n
-  double median_pose_error = 0;                          // degrees
-  double share_under_15 = 0;                             // share with pose error < 15 degrees
+  // Share of queries whose clip is in the first n; only when the query's own clip is
+  // searched (not under leave-out).
+  bool own_clip_searched = true;
+  std::array<double, kSuccessRanks.size()> success{};
+  double median_pose_error = 0;  // degrees, of the top result (= top1.median)
+  double share_under_15 = 0;     // share with pose error < 15 degrees (= top1.under_15)
+  ErrorSummary top1, best8, floor;
+  double top1_ratio = 0, best8_ratio = 0;  // medians over the floor's median; NaN under kMinFloorForRatio
+  // Action retrieval over the queries of labelled clips (action_labels.h).
+  LabelScore action;
+  std::vector<LabelScore> per_label;  // [action_labels() index]
+  int unreadable = 0;                 // stroke queries the extractor rejected: 180 degrees, no label match
 };
+
+// Clip name -> subject: CMU naming by default (the name up to its first '_', the whole
+// name when it has none: "16_07" is subject 16), else the first capture group of
+// `regex` searched in the name. `names` sorted; of_clip[clip] indexes it. Throws
+// std::invalid_argument for a bad regex or a clip it does not match.
+struct ClipSubjects {
+  std::vector<std::string> names;
+  std::vector<int32_t> of_clip;
+};
+ClipSubjects clip_subjects(const core::MotionDb& motion, const std::string& regex);
+
+// Median and shares under 15 and 20 degrees of `errors` (sorted in place).
+ErrorSummary summarise_errors(std::vector<double>& errors);
+
+// Joint positions of one pose of the standard skeleton, [joint], metres, y up, any origin.
+using Pose3D = std::array<glm::vec3, core::kJoints>;
+
+// The joints of snapshot `s`, pelvis at the origin.
+Pose3D snapshot_pose(const core::SnapshotDb& db, int32_t s);
+
+// The world joints of frame `frame` of clip `clip`, by forward kinematics of the motion
+// database.
+Pose3D frame_pose(const core::MotionDb& motion, int32_t clip, int32_t frame);
+
+// The 2D joints a user "drew" of `pose` seen from the camera at (yaw, pitch) (radians),
+// y up, in screen metres: the projection, every bone scaled by a factor in
+// [1 - distort, 1 + distort] (children carried along), then every joint moved by
+// exactly jitter * the projected figure's height in a random direction (hands and feet
+// by extremity_jitter when >= 0). Hand dummies are left out. Draws from `rng` in that
+// order; `height` (optional) receives the projected figure's height.
+Sketch2D draw_joints(const Pose3D& pose, float yaw, float pitch, double jitter, double extremity_jitter, double distort,
+                     std::mt19937_64& rng, float* height = nullptr);
 
 // One drawn test query: the true snapshot and the 2D joints the user "drew".
 struct EvalQuery {
@@ -54,11 +168,23 @@ struct EvalQuery {
 EvalQuery make_eval_query(const core::SnapshotDb& db, uint64_t seed, int index, double jitter,
                           double extremity_jitter, double distort);
 
-// Mean angle in degrees between the 3D bone directions of two snapshots after the best
-// rotation about the vertical axis and the best left/right labelling.
+// Mean angle in degrees between the 3D bone directions (the kBones compared bones) of
+// two poses after the best rotation of `b` about the vertical axis and the best
+// left/right labelling of `b`: blind to bone lengths, so it compares poses across
+// subjects. The rotation is found on a 1-degree grid refined in 0.05-degree steps.
+double pose_error(const Pose3D& a, const Pose3D& b);
+// The same for one labelling `combo` of b (bit 0: arms swapped, bit 1: legs swapped):
+// pose_error is the least of the four.
+double pose_error_labelled(const Pose3D& a, const Pose3D& b, int combo);
+// pose_error of two snapshots.
 double pose_error(const core::SnapshotDb& db, int32_t a, int32_t b);
 
-std::vector<EvalRow> evaluate(const core::SnapshotDb& db, const Matcher& matcher, const EvalOptions& options);
+// Runs the test `options` describe: rows for each pose kind, noise level and cost, in
+// that order. With no leave-out and joint input, the random-pose rows are the method's
+// test exactly as make_eval_query draws it. Throws std::invalid_argument for options
+// the database cannot serve (an unknown subject, naming the known ones; no labelled clip
+// for characteristic poses; every subject left out).
+std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, const EvalOptions& options);
 
 // The trajectory the user "drew" beside query `index` (q, made by make_eval_query with
 // the same seed and index): `joint`'s track in the query snapshot's clip over `duration`

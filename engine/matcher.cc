@@ -1,7 +1,6 @@
 #include "engine/matcher.h"
 
 #include <algorithm>
-#include <numeric>
 
 #include "engine/pose_math.h"
 #include "engine/scored.h"
@@ -34,20 +33,25 @@ void MatchResults::resize(size_t k) {
   swapped.resize(k, 0);
 }
 
-MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k,
-                          bool per_clip) {
+MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k, bool per_clip,
+                          const std::vector<uint8_t>* excluded_clip) {
+  const auto excluded = [&](size_t i) {
+    return excluded_clip && (*excluded_clip)[static_cast<size_t>(db.clip[i])] != 0;
+  };
   std::vector<int32_t> candidates;
   if (per_clip) {
     std::vector<int32_t> best(clip_count, -1);
     for (size_t i = 0; i < db.size(); ++i) {
+      if (excluded(i)) continue;
       int32_t& b = best[static_cast<size_t>(db.clip[i])];
       if (b < 0 || s.score[i] > s.score[static_cast<size_t>(b)]) b = static_cast<int32_t>(i);
     }
     for (int32_t b : best)
       if (b >= 0) candidates.push_back(b);
   } else {
-    candidates.resize(db.size());
-    std::iota(candidates.begin(), candidates.end(), 0);
+    candidates.reserve(db.size());
+    for (size_t i = 0; i < db.size(); ++i)
+      if (!excluded(i)) candidates.push_back(static_cast<int32_t>(i));
   }
   const auto better = [&](int32_t a, int32_t b) {
     if (s.score[static_cast<size_t>(a)] != s.score[static_cast<size_t>(b)])

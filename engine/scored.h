@@ -10,8 +10,9 @@
 
 namespace s2m::engine {
 
-// The best k (per clip or per snapshot), best first, ties to the lower snapshot index.
-MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k,
-                          bool per_clip);
+// The best k (per clip or per snapshot), best first, ties to the lower snapshot index,
+// among the snapshots whose clip is not excluded (excluded_clip[clip] != 0; null: none is).
+MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k, bool per_clip,
+                          const std::vector<uint8_t>* excluded_clip = nullptr);
 
 }  // namespace s2m::engine

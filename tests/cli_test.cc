@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <fstream>
 
 #include "tests/test_util.h"
@@ -108,6 +110,55 @@ TEST(CliTest, EvalRunsOnTheSample) {
   EXPECT_NE(bad.exit_code, 0);
   const CommandResult missing = run_app("eval /nonexistent.s2m");
   EXPECT_NE(missing.exit_code, 0);
+}
+
+TEST(CliTest, EvalLeavesSubjectsOutAndDrawsStrokes) {
+  const CommandResult r = run_app("eval " + q(sample_db()) +
+                                  " --queries 4 --leave-out each --input strokes --wobble 0.01,0.03 --distort 0.2"
+                                  " --drop head --poses random,characteristic --cost vector --iterations 3"
+                                  " --backend cpu --seed 9 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["seed"], 9);
+  EXPECT_EQ(j["protocol"], "leave-out");
+  EXPECT_EQ(j["stroke_model"]["drop"], nlohmann::json::array({"head"}));
+  ASSERT_EQ(j["rows"].size(), 4u);  // two pose kinds x two wobble levels
+  for (const auto& row : j["rows"]) {
+    EXPECT_TRUE(row["success"].is_null()) << "the own clip is not searched";
+    EXPECT_LE(row["floor"]["median_deg"].get<double>(), row["top1"]["median_deg"].get<double>());
+    EXPECT_TRUE(row["action"].contains("per_label"));
+  }
+  EXPECT_EQ(j["rows"][2]["poses"], "characteristic");
+  const CommandResult table = run_app("eval " + q(sample_db()) +
+                                      " --queries 3 --leave-out walk,run --cost vector --iterations 3 --backend cpu");
+  ASSERT_EQ(table.exit_code, 0) << table.output;
+  EXPECT_NE(table.output.find("seed 1"), std::string::npos) << table.output;
+  EXPECT_NE(table.output.find("floor"), std::string::npos) << table.output;
+  EXPECT_NE(table.output.find("action retrieval"), std::string::npos) << table.output;
+}
+
+TEST(CliTest, EvalRefusesBadProtocolFlags) {
+  const std::string db = q(sample_db()) + " --queries 2 --backend cpu";
+  const CommandResult unknown = run_app("eval " + db + " --leave-out walk,118");
+  EXPECT_EQ(unknown.exit_code, 1);
+  EXPECT_NE(unknown.output.find("\"118\""), std::string::npos) << unknown.output;
+  EXPECT_NE(unknown.output.find("jump, kick, punch, run, sit, squat, walk, wave"), std::string::npos) << unknown.output;
+  const std::pair<const char*, const char*> bad[] = {
+      {" --leave-out each,walk", "stands alone"},
+      {" --subject-of '^(.*)$'", "give --leave-out too"},
+      {" --input strokes --drop spine", "the spine is always drawn"},
+      {" --input strokes --drop tail", "--drop tail: not a part"},
+      {" --wobble 0.02", "--wobble applies to --input strokes"},
+      {" --input strokes --jitter 0.02", "--jitter applies to --input joints"},
+      {" --leave-out each --subject-of '^[a-z]+'", "no capture group"},
+      {" --with-curve left_foot --leave-out walk", "cannot be combined"},
+  };
+  for (const auto& [flags, message] : bad) {
+    const CommandResult r = run_app("eval " + db + flags);
+    EXPECT_EQ(r.exit_code, 1) << flags << ": " << r.output;
+    EXPECT_NE(r.output.find(message), std::string::npos) << flags << ": " << r.output;
+  }
+  EXPECT_NE(run_app("eval " + db + " --poses sometimes").exit_code, 0);
 }
 
 TEST(CliTest, HelpExplainsEveryCommand) {

@@ -1,0 +1,243 @@
+// `eval`: the method's accuracy test (section 5.2) and the cross-subject, stroke-drawn
+// tests built on it (engine/eval.h).
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+
+#include "app/commands.h"
+#include "app/eval_report.h"
+#include "app/matching.h"
+#include "core/database.h"
+#include "engine/curve.h"
+#include "engine/curve_matcher.h"
+#include "engine/eval.h"
+
+namespace s2m::app {
+
+namespace {
+
+struct EvalArgs {
+  std::string database;
+  int queries = 1000;
+  std::vector<double> jitter = {0.01, 0.02, 0.05};
+  double extremity_jitter = -1;
+  double distort = 0;
+  std::string cost = "both";
+  uint64_t seed = 1;
+  bool json = false;
+  std::string with_curve;  // joint name, empty: none
+  double curve_duration = 1.0, curve_weight = 0.01, curve_window = 1.0;
+  std::vector<std::string> leave_out;
+  std::string subject_of;
+  std::string input = "joints";
+  std::vector<double> wobble = {0.01};
+  engine::DrawOptions draw;
+  std::vector<std::string> drop;
+  std::vector<std::string> poses = {"random"};
+  EngineArgs engine;
+  // Flags that only mean something with another, to refuse them clearly.
+  std::vector<CLI::Option*> stroke_only, joint_only;
+  CLI::Option* subject_of_flag = nullptr;
+};
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string out;
+  for (const std::string& x : v) out += (out.empty() ? "" : ",") + x;
+  return out;
+}
+
+engine::EvalOptions eval_options(const EvalArgs& a) {
+  engine::EvalOptions opt;
+  opt.queries = a.queries;
+  opt.jitter = a.jitter;
+  opt.extremity_jitter = a.extremity_jitter;
+  opt.distort = a.distort;
+  opt.seed = a.seed;
+  opt.search = camera_search(a.engine);
+  if (a.cost == "vector") opt.costs = {engine::Cost::kVector};
+  if (a.cost == "angle") opt.costs = {engine::Cost::kAngle};
+  opt.curve_duration = a.curve_duration;
+  opt.curve_weight = a.curve_weight;
+  opt.curve_window = a.curve_window;
+  opt.input = a.input == "strokes" ? engine::EvalInput::kStrokes : engine::EvalInput::kJoints;
+  for (CLI::Option* f : opt.input == engine::EvalInput::kStrokes ? a.joint_only : a.stroke_only)
+    if (f->count() > 0)
+      throw std::invalid_argument(f->get_name() + " applies to --input " +
+                                  (opt.input == engine::EvalInput::kStrokes ? "joints" : "strokes"));
+  opt.wobble = a.wobble;
+  opt.draw = a.draw;
+  for (const std::string& name : a.drop) {
+    const std::optional<engine::Part> p = engine::parse_part(name);
+    if (!p)
+      throw std::invalid_argument("--drop " + name + ": not a part (head, left_arm, right_arm, left_leg, right_leg)");
+    if (*p == engine::Part::kSpine)
+      throw std::invalid_argument("--drop spine: the spine is always drawn (the stroke extractor needs it)");
+    opt.draw.drop[static_cast<size_t>(*p)] = true;
+  }
+  opt.poses.clear();
+  for (const std::string& p : a.poses) {
+    const engine::EvalPoses kind =
+        p == "characteristic" ? engine::EvalPoses::kCharacteristic : engine::EvalPoses::kRandom;
+    if (std::find(opt.poses.begin(), opt.poses.end(), kind) == opt.poses.end()) opt.poses.push_back(kind);
+  }
+  for (const std::string& s : a.leave_out) {
+    if (s == "each" && a.leave_out.size() > 1)
+      throw std::invalid_argument("--leave-out each stands alone (leave-one-subject-out); or list subjects: 05,16");
+    if (s == "each")
+      opt.leave_out.each = true;
+    else if (!s.empty())
+      opt.leave_out.subjects.push_back(s);
+  }
+  if (a.subject_of_flag->count() > 0 && !opt.leave_out.active())
+    throw std::invalid_argument("--subject-of names the subjects --leave-out leaves out; give --leave-out too");
+  opt.subject_regex = a.subject_of;
+  return opt;
+}
+
+int run_eval(const EvalArgs& a) {
+  engine::EvalOptions opt = eval_options(a);
+  if (!a.with_curve.empty()) {
+    opt.curve_joint = core::joint_from_name(a.with_curve);
+    if (opt.curve_joint < 0 || opt.curve_joint == core::kLeftHandDummy || opt.curve_joint == core::kRightHandDummy)
+      throw std::invalid_argument("--with-curve " + a.with_curve +
+                                  ": not a standard joint (right_hand, left_foot, head, pelvis, ...)");
+    if (opt.leave_out.active() || opt.input != engine::EvalInput::kJoints ||
+        opt.poses != std::vector<engine::EvalPoses>{engine::EvalPoses::kRandom})
+      throw std::invalid_argument(
+          "--with-curve runs the in-database test with joints and random poses; it cannot be combined with "
+          "--leave-out, --input strokes or --poses characteristic");
+  }
+  const core::Database db = core::read_database(a.database);
+  const auto matcher = open_matcher(db, a.engine, a.json, engine::kSuccessRanks.back());
+  std::unique_ptr<engine::JointTracks> tracks;
+  std::unique_ptr<engine::CurveMatcher> curves;
+  if (opt.curve_joint >= 0) {
+    tracks = std::make_unique<engine::JointTracks>(engine::build_joint_tracks(db.motion));
+    engine::Backend backend;
+    engine::parse_backend(a.engine.backend, backend);
+    std::string note;
+    curves = engine::make_curve_matcher(*tracks, backend, &note);
+    if (!note.empty() && !a.json) std::fprintf(stderr, "note: %s\n", note.c_str());
+  }
+  const auto start = std::chrono::steady_clock::now();
+  const std::vector<engine::EvalRow> rows =
+      curves ? engine::evaluate(db, *matcher, *tracks, *curves, opt) : engine::evaluate(db, *matcher, opt);
+  EvalRun run;
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  run.database = a.database;
+  run.backend = matcher->name();
+  run.curve_backend = curves ? curves->name() : "";
+  run.snapshots = db.snapshots.size();
+  run.clips = db.motion.clips.size();
+  run.options = &opt;
+  run.with_curve = opt.curve_joint >= 0 ? a.with_curve : "";
+  run.leave_out = joined(a.leave_out);
+  if (a.json)
+    std::cout << eval_json(run, rows).dump(2) << "\n";
+  else
+    print_eval_tables(run, rows);
+  return 0;
+}
+
+}  // namespace
+
+void add_eval_command(CLI::App& app, std::vector<Command>& out) {
+  auto ea_ptr = std::make_shared<EvalArgs>();
+  EvalArgs& ea = *ea_ptr;
+  CLI::App* eval =
+      app.add_subcommand("eval",
+                         "The method's accuracy test (section 5.2): random poses drawn from random cameras, queried; "
+                         "in the database or leaving subjects out, drawn as joints or as strokes");
+  eval->add_option("database", ea.database, "Database file written by `index`")->required()->check(CLI::ExistingFile);
+  eval->add_option("--queries", ea.queries, "Queries per row (pose kind, noise level and cost)")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  eval->add_option("--cost", ea.cost, "vector, angle, or both side by side")
+      ->check(CLI::IsMember({"vector", "angle", "both"}))
+      ->capture_default_str();
+  eval->add_option("--seed", ea.seed, "Random seed: the same seed draws the same queries")->capture_default_str();
+  eval->add_flag("--json", ea.json, "Print JSON (every field of every row) instead of tables");
+  eval->add_option("--leave-out", ea.leave_out,
+                   "Cross-subject test: subjects (e.g. 05,16,118) whose clips are left out of the searched database "
+                   "and queried, as random frames; `each`: leave-one-subject-out, each query's own subject")
+      ->delimiter(',');
+  ea.subject_of_flag = eval->add_option("--subject-of", ea.subject_of,
+                                        "Regular expression whose first capture group is a clip name's subject "
+                                        "(default: CMU naming, the name up to its first '_': 16_07 is subject 16)");
+  eval->add_option("--poses", ea.poses,
+                   "random (frames drawn evenly; in the database: snapshots), characteristic (each labelled clip's "
+                   "characteristic frames: highest foot of a kick, widest stride of a walk, ...), or both")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"random", "characteristic"}))
+      ->capture_default_str();
+  eval->add_option("--input", ea.input,
+                   "joints (2D joints, jittered) or strokes (six strokes drawn like a person draws, read by the "
+                   "stroke extractor; engine/draw_model.h)")
+      ->check(CLI::IsMember({"joints", "strokes"}))
+      ->capture_default_str();
+  eval->add_option("--distort", ea.distort, "Scale every drawn bone by a random factor within 1 +- this")
+      ->check(CLI::Range(0.0, 0.9))
+      ->capture_default_str();
+  ea.joint_only.push_back(
+      eval->add_option("--jitter", ea.jitter,
+                       "Joints: jitter levels, one row each; each joint moves this fraction of the figure's height")
+          ->delimiter(',')
+          ->check(CLI::Range(0.0, 1.0))
+          ->capture_default_str());
+  ea.joint_only.push_back(eval->add_option("--extremity-jitter", ea.extremity_jitter,
+                                           "Joints: jitter of hands and feet (default: as the others)")
+                              ->check(CLI::Range(0.0, 1.0)));
+  ea.stroke_only.push_back(
+      eval->add_option("--wobble", ea.wobble,
+                       "Strokes: wobble levels, one row each: a hand's smooth wobble, fractions of the figure's height")
+          ->delimiter(',')
+          ->check(CLI::Range(0.0, 0.5))
+          ->capture_default_str());
+  ea.stroke_only.push_back(eval->add_option("--end-error", ea.draw.end_error,
+                                            "Strokes: ends overshoot or stop short by up to this share of the end "
+                                            "segment")
+                               ->check(CLI::Range(0.0, 0.9))
+                               ->capture_default_str());
+  ea.stroke_only.push_back(eval->add_option("--foreshortening", ea.draw.foreshortening,
+                                            "Strokes: share of a foreshortened bone's lost length drawn anyway (0: the "
+                                            "exact projection, 1: every bone at full length)")
+                               ->check(CLI::Range(0.0, 1.0))
+                               ->capture_default_str());
+  ea.stroke_only.push_back(eval->add_option("--head-circle", ea.draw.head_circle_share,
+                                            "Strokes: share of heads drawn as a circle (the others as an open line)")
+                               ->check(CLI::Range(0.0, 1.0))
+                               ->capture_default_str());
+  ea.stroke_only.push_back(eval->add_option("--inward", ea.draw.inward_share,
+                                            "Strokes: share of limbs drawn from the hand or foot towards the body")
+                               ->check(CLI::Range(0.0, 1.0))
+                               ->capture_default_str());
+  ea.stroke_only.push_back(eval->add_flag("--limbs-from-trunk", ea.draw.limbs_from_trunk,
+                                          "Strokes: arms start at the collar and legs at the pelvis (the extractor "
+                                          "then reads the collar as the shoulder)"));
+  ea.stroke_only.push_back(
+      eval->add_option("--drop", ea.drop, "Strokes: parts not drawn, e.g. head,left_arm")->delimiter(','));
+  eval->add_option("--with-curve", ea.with_curve,
+                   "Also run every row with the queries carrying this joint's true trajectory (e.g. right_hand), "
+                   "projected and jittered like the pose, and show both (in-database joints only)");
+  eval->add_option("--curve-duration", ea.curve_duration, "Seconds of trajectory drawn, centred on the query's time")
+      ->check(CLI::Range(0.1, 10.0))
+      ->capture_default_str();
+  eval->add_option("--curve-weight", ea.curve_weight,
+                   "w of Equation 3.6: final score = (1 - w) pose score + w curve score, for queries with curves "
+                   "(good pose matches differ in the third decimal, curve scores over 0..1: keep it small)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  eval->add_option("--curve-window", ea.curve_window,
+                   "Seconds either side of the time a key pose matched in a clip within which its curves are sought")
+      ->check(CLI::Range(0.1, 5.0))
+      ->capture_default_str();
+  add_engine_flags(eval, ea.engine, false);
+  out.push_back({eval, [ea_ptr] { return run_eval(*ea_ptr); }});
+}
+
+}  // namespace s2m::app

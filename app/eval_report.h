@@ -1,0 +1,30 @@
+#pragma once
+// What `eval` prints: the rows of engine::evaluate as tables or as JSON.
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "engine/eval.h"
+
+namespace s2m::app {
+
+// The run a report describes.
+struct EvalRun {
+  std::string database;
+  std::string backend, curve_backend;  // curve_backend: empty without --with-curve
+  size_t snapshots = 0, clips = 0;
+  const engine::EvalOptions* options = nullptr;
+  std::string with_curve;  // joint name, empty: none
+  std::string leave_out;   // as given ("each", "05,16"), empty: none
+  double seconds = 0;
+};
+
+// Every field of every row, and the run's settings (seed included).
+nlohmann::json eval_json(const EvalRun& run, const std::vector<engine::EvalRow>& rows);
+
+// The tables: pose errors against the floor, own clip among the first n (when
+// searched), action retrieval with a line per label.
+void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& rows);
+
+}  // namespace s2m::app

@@ -1,0 +1,191 @@
+// The accuracy test's measures (engine/eval.h): every query of every row drawn,
+// matched and scored against its true pose and the library floor.
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
+#include "core/error.h"
+#include "engine/action_labels.h"
+#include "engine/eval.h"
+#include "engine/eval_protocol.h"
+#include "engine/pose_floor.h"
+#include "engine/scored.h"
+
+namespace s2m::engine {
+
+ErrorSummary summarise_errors(std::vector<double>& errors) {
+  ErrorSummary out;
+  std::sort(errors.begin(), errors.end());
+  if (errors.empty()) return out;
+  const size_t m = errors.size() / 2;
+  out.median = errors.size() % 2 ? errors[m] : 0.5 * (errors[m - 1] + errors[m]);
+  const auto share_under = [&](double limit) {
+    return static_cast<double>(std::lower_bound(errors.begin(), errors.end(), limit) - errors.begin()) / errors.size();
+  };
+  out.under_15 = share_under(15.0);
+  out.under_20 = share_under(20.0);
+  return out;
+}
+
+namespace {
+
+// A row being filled.
+struct Tally {
+  EvalRow row;
+  std::vector<double> top1, best8, floor;
+  std::vector<LabelScore> labels = std::vector<LabelScore>(action_labels().size());
+};
+
+void finish(Tally& t) {
+  EvalRow& r = t.row;
+  r.queries = static_cast<int>(t.top1.size());
+  for (double& s : r.success) s /= std::max(r.queries, 1);
+  r.top1 = summarise_errors(t.top1);
+  r.best8 = summarise_errors(t.best8);
+  r.floor = summarise_errors(t.floor);
+  r.median_pose_error = r.top1.median;
+  r.share_under_15 = r.top1.under_15;
+  const bool ratio = r.floor.median >= kMinFloorForRatio;
+  r.top1_ratio = ratio ? r.top1.median / r.floor.median : NAN;
+  r.best8_ratio = ratio ? r.best8.median / r.floor.median : NAN;
+  for (LabelScore& l : t.labels) {
+    r.action.queries += l.queries;
+    r.action.top1 += l.top1, r.action.top4 += l.top4, r.action.chance += l.chance;
+    if (l.queries == 0) continue;
+    l.top1 /= l.queries, l.top4 /= l.queries, l.chance /= l.queries;
+  }
+  if (r.action.queries > 0) {
+    r.action.top1 /= r.action.queries, r.action.top4 /= r.action.queries, r.action.chance /= r.action.queries;
+  }
+  r.per_label = t.labels;
+}
+
+// The 2D skeleton query `index` draws of pose `t` at noise `level`; nullopt when the
+// stroke extractor rejects the strokes. The same random numbers at every level.
+std::optional<Sketch2D> draw_query(const core::SnapshotDb& snaps, const EvalOptions& o, EvalPoses kind,
+                                   const TestPose& t, int index, double level) {
+  const uint64_t i = static_cast<uint64_t>(index), k = static_cast<uint64_t>(kind);
+  if (o.input == EvalInput::kJoints && t.snapshot >= 0)
+    return make_eval_query(snaps, o.seed, index, level, o.extremity_jitter, o.distort).sketch;  // the method's test
+  if (o.input == EvalInput::kJoints) {
+    std::mt19937_64 rng(eval_seed(o.seed, i, 100 + k));
+    return draw_joints(t.pose, t.yaw, t.pitch, level, o.extremity_jitter, o.distort, rng);
+  }
+  DrawOptions d = o.draw;
+  d.wobble = level;
+  d.distort = o.distort;
+  const DrawnFigure fig = draw_figure(t.pose, t.yaw, t.pitch, d, eval_seed(o.seed, i, 200 + k));
+  try {
+    return extract_skeleton(fig.strokes, "eval query " + std::to_string(index));
+  } catch (const core::InputError&) {
+    return std::nullopt;
+  }
+}
+
+// The first kSuccessRanks.back() clips for the sketch, among those `t` searches;
+// nullopt when the matcher finds too little drawn to compare.
+std::optional<MatchResults> match_query(const core::Database& db, const Matcher& matcher, const Sketch2D& sketch,
+                                        const MatchOptions& mo, const TestPose& t) {
+  const int top = kSuccessRanks.back();
+  try {
+    if (!t.excluded) return matcher.match(sketch, top, mo);
+    return select_top_k(matcher.score_all(sketch, mo), db.snapshots, db.motion.clips.size(), top, true, t.excluded);
+  } catch (const core::InputError&) {
+    return std::nullopt;
+  }
+}
+
+// Adds one query's results (nullopt: unreadable) to its row; fills the trace's measures.
+void tally_query(Tally& tl, const core::SnapshotDb& snaps, const EvalProtocol& protocol, const TestPose& t,
+                 const std::optional<MatchResults>& r, double floor, EvalTrace& trace) {
+  const int label = protocol.label(t.clip);
+  tl.floor.push_back(floor);
+  trace.floor = floor;
+  LabelScore* score = label >= 0 ? &tl.labels[static_cast<size_t>(label)] : nullptr;
+  if (score) {
+    score->queries += 1;
+    score->chance += protocol.chance(t.mask, label);
+  }
+  if (!r) {
+    ++tl.row.unreadable;
+    tl.top1.push_back(180.0);
+    tl.best8.push_back(180.0);
+    trace.readable = false;
+    return;
+  }
+  trace.results = r->snapshot;
+  if (!t.excluded) {
+    int rank = kSuccessRanks.back() + 1;
+    for (size_t k = 0; k < r->size() && rank > kSuccessRanks.back(); ++k)
+      if (r->snapshot[k] >= 0 && snaps.clip[static_cast<size_t>(r->snapshot[k])] == t.clip)
+        rank = static_cast<int>(k) + 1;
+    for (size_t n = 0; n < kSuccessRanks.size(); ++n) tl.row.success[n] += rank <= kSuccessRanks[n];
+  }
+  double top1 = 180.0, best = 180.0;
+  bool hit1 = false, hit4 = false;
+  for (size_t k = 0; k < r->size() && k < static_cast<size_t>(kBestOf) && r->snapshot[k] >= 0; ++k) {
+    const double e = pose_error(t.pose, snapshot_pose(snaps, r->snapshot[k]));
+    if (k == 0) top1 = e;
+    best = std::min(best, e);
+    const bool same = label >= 0 && protocol.label(snaps.clip[static_cast<size_t>(r->snapshot[k])]) == label;
+    hit1 |= same && k == 0;
+    hit4 |= same && k < static_cast<size_t>(kActionRanks);
+  }
+  tl.top1.push_back(top1);
+  tl.best8.push_back(best);
+  trace.top1 = top1;
+  trace.best8 = best;
+  if (score) score->top1 += hit1, score->top4 += hit4;
+}
+
+}  // namespace
+
+std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, const EvalOptions& o) {
+  EvalProtocol protocol(db, o);
+  const PoseFloor floor(db.snapshots);
+  const std::vector<double>& levels = o.input == EvalInput::kStrokes ? o.wobble : o.jitter;
+  std::vector<EvalRow> rows;
+  for (EvalPoses kind : o.poses) {
+    if (kind == EvalPoses::kCharacteristic) protocol.prepare_characteristic();
+    // Rows of this pose kind: [level * costs + cost].
+    std::vector<Tally> tally(levels.size() * o.costs.size());
+    for (size_t n = 0; n < tally.size(); ++n) {
+      EvalRow& r = tally[n].row;
+      r.cost = o.costs[n % o.costs.size()];
+      r.jitter = levels[n / o.costs.size()];
+      r.input = o.input;
+      r.poses = kind;
+      r.own_clip_searched = !protocol.leave_out();
+    }
+    for (int i = 0; i < o.queries; ++i) {
+      const TestPose t = protocol.pose(kind, i);
+      const double floor_error = floor.floor(t.pose, t.excluded ? *t.excluded : std::vector<uint8_t>{}).error;
+      for (size_t l = 0; l < levels.size(); ++l) {
+        const std::optional<Sketch2D> sketch = draw_query(db.snapshots, o, kind, t, i, levels[l]);
+        for (size_t c = 0; c < o.costs.size(); ++c) {
+          MatchOptions mo;
+          mo.cost = o.costs[c];
+          mo.search = o.search;
+          mo.per_clip = true;
+          std::optional<MatchResults> r;
+          if (sketch) r = match_query(db, matcher, *sketch, mo, t);
+          EvalTrace trace;
+          trace.row = rows.size() + l * o.costs.size() + c;
+          trace.query = i;
+          trace.clip = t.clip;
+          trace.frame = t.frame;
+          tally_query(tally[l * o.costs.size() + c], db.snapshots, protocol, t, r, floor_error, trace);
+          if (o.trace) o.trace(trace);
+        }
+      }
+    }
+    for (Tally& t : tally) {
+      finish(t);
+      rows.push_back(std::move(t.row));
+    }
+  }
+  return rows;
+}
+
+}  // namespace s2m::engine
