@@ -1,7 +1,8 @@
 # The edge: the command line, the sketch pad's server and the text formats (results,
 # timelines) in one library the tests link, and the program.
 add_library(s2m_app STATIC
-  engine_commands.cc
+  eval_command.cc
+  eval_report.cc
   index_commands.cc
   matching.cc
   query_command.cc
