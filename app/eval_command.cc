@@ -34,6 +34,8 @@ struct EvalArgs {
   double curve_duration = 1.0, curve_weight = 0.01, curve_window = 1.0;
   std::vector<std::string> leave_out;
   std::string subject_of;
+  double hub_weight = 0;
+  int hub_references = 128;
   std::string input = "joints";
   std::vector<double> wobble = {0.01};
   engine::DrawOptions draw;
@@ -96,6 +98,8 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
   if (a.subject_of_flag->count() > 0 && !opt.leave_out.active())
     throw std::invalid_argument("--subject-of names the subjects --leave-out leaves out; give --leave-out too");
   opt.subject_regex = a.subject_of;
+  opt.hub_weight = a.hub_weight;
+  opt.hub.references = a.hub_references;
   return opt;
 }
 
@@ -224,6 +228,15 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
       ->check(CLI::Range(0.1, 10.0))
       ->capture_default_str();
   add_curve_weight_flags(eval, ea.curve_weight, ea.curve_window);
+  eval->add_option("--hub-weight", ea.hub_weight,
+                   "Ranking ablation (engine/hubness.h): subtract this times each snapshot's typical similarity over "
+                   "reference drawings of the searched clips (> 0 suppresses hubs as CSLS does, < 0 favours typical "
+                   "poses); 0: off")
+      ->check(CLI::Range(-2.0, 2.0))
+      ->capture_default_str();
+  eval->add_option("--hub-references", ea.hub_references, "Reference drawings for --hub-weight")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
   add_engine_flags(eval, ea.engine, false);
   out.push_back({eval, [ea_ptr] { return run_eval(*ea_ptr); }});
 }

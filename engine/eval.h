@@ -30,6 +30,7 @@
 #include "engine/curve.h"
 #include "engine/curve_matcher.h"
 #include "engine/draw_model.h"
+#include "engine/hubness.h"
 #include "engine/matcher.h"
 
 namespace s2m::engine {
@@ -79,6 +80,11 @@ struct EvalOptions {
   std::vector<EvalPoses> poses = {EvalPoses::kRandom};
   LeaveOut leave_out;
   std::string subject_regex;                    // clip name -> subject, first capture group; empty: CMU naming
+  // Ranking ablation (engine/hubness.h): every score minus hub_weight times the
+  // snapshot's typical similarity over `hub.references` drawings of the searched clips
+  // (> 0 suppresses hubs as CSLS does, < 0 favours typical poses); 0: off.
+  double hub_weight = 0;
+  HubnessOptions hub;
   std::function<void(const EvalTrace&)> trace;  // when set, called for every query of every row
   // --with-curve: each query also carries the trajectory of this standard joint from the
   // query's own clip (make_eval_curve), and every row is run again with it; -1: none.

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <optional>
 
 #include "core/error.h"
@@ -85,10 +86,30 @@ std::optional<Sketch2D> draw_query(const core::SnapshotDb& snaps, const EvalOpti
 
 // The first kSuccessRanks.back() clips for the sketch, among those `t` searches;
 // nullopt when the matcher finds too little drawn to compare.
+// Typical similarities (EvalOptions::hub_weight), one per searched mask, made on first use.
+class TypicalCache {
+ public:
+  const std::vector<float>& get(const core::Database& db, const Matcher& matcher, const MatchOptions& mo,
+                                const HubnessOptions& hub, const std::vector<uint8_t>* excluded) {
+    auto it = cache_.find(excluded);
+    if (it == cache_.end()) it = cache_.emplace(excluded, typical_similarity(db, matcher, mo, hub, excluded)).first;
+    return it->second;
+  }
+
+ private:
+  std::map<const std::vector<uint8_t>*, std::vector<float>> cache_;
+};
+
 std::optional<MatchResults> match_query(const core::Database& db, const Matcher& matcher, const Sketch2D& sketch,
-                                        const MatchOptions& mo, const TestPose& t) {
+                                        const MatchOptions& mo, const TestPose& t, const EvalOptions& o,
+                                        TypicalCache& typical) {
   const int top = kSuccessRanks.back();
   try {
+    if (o.hub_weight != 0) {
+      ScoredSnapshots scored = matcher.score_all(sketch, mo);
+      suppress_hubs(scored, typical.get(db, matcher, mo, o.hub, t.excluded), static_cast<float>(o.hub_weight));
+      return select_top_k(scored, db.snapshots, db.motion.clips.size(), top, true, t.excluded);
+    }
     if (!t.excluded) return matcher.match(sketch, top, mo);
     return select_top_k(matcher.score_all(sketch, mo), db.snapshots, db.motion.clips.size(), top, true, t.excluded);
   } catch (const core::InputError&) {
@@ -144,6 +165,7 @@ void tally_query(Tally& tl, const core::SnapshotDb& snaps, const EvalProtocol& p
 std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, const EvalOptions& o) {
   EvalProtocol protocol(db, o);
   const PoseFloor floor(db.snapshots);
+  TypicalCache typical;
   const std::vector<double>& levels = o.input == EvalInput::kStrokes ? o.wobble : o.jitter;
   std::vector<EvalRow> rows;
   for (EvalPoses kind : o.poses) {
@@ -169,7 +191,7 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
           mo.search = o.search;
           mo.per_clip = true;
           std::optional<MatchResults> r;
-          if (sketch) r = match_query(db, matcher, *sketch, mo, t);
+          if (sketch) r = match_query(db, matcher, *sketch, mo, t, o, typical);
           EvalTrace trace;
           trace.row = rows.size() + l * o.costs.size() + c;
           trace.query = i;

@@ -115,7 +115,7 @@ TEST(CliTest, EvalRunsOnTheSample) {
 TEST(CliTest, EvalLeavesSubjectsOutAndDrawsStrokes) {
   const CommandResult r = run_app("eval " + q(sample_db()) +
                                   " --queries 4 --leave-out each --input strokes --wobble 0.01,0.03 --distort 0.2"
-                                  " --drop head --poses random,characteristic --cost vector --iterations 3"
+                                  " --drop head --poses random,characteristic --cost points --iterations 3"
                                   " --backend cpu --seed 9 --json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const nlohmann::json j = nlohmann::json::parse(r.output);
@@ -130,7 +130,7 @@ TEST(CliTest, EvalLeavesSubjectsOutAndDrawsStrokes) {
   }
   EXPECT_EQ(j["rows"][2]["poses"], "characteristic");
   const CommandResult table = run_app("eval " + q(sample_db()) +
-                                      " --queries 3 --leave-out walk,run --cost vector --iterations 3 --backend cpu");
+                                      " --queries 3 --leave-out walk,run --cost points --iterations 3 --backend cpu");
   ASSERT_EQ(table.exit_code, 0) << table.output;
   EXPECT_NE(table.output.find("seed 1"), std::string::npos) << table.output;
   EXPECT_NE(table.output.find("floor"), std::string::npos) << table.output;
