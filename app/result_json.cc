@@ -63,7 +63,14 @@ json pose_json(const core::Database& db, const engine::Query& query, const engin
               {"milliseconds", ranking.milliseconds},
               {"figure", {{"drawn", cov.drawn}, {"compared", cov.compared}, {"share", cov.share()}, {"parts", cov.parts}}},
               {"results", results}};
-  if (with_projections) out["sketch"] = sketch_json(query.poses[p].skeleton);
+  if (with_projections) {
+    out["sketch"] = sketch_json(query.poses[p].skeleton);
+    // The part each stroke became, in drawing order: what the reader made of the drawing.
+    json strokes = json::array();
+    for (const engine::Stroke& s : query.poses[p].strokes)
+      strokes.push_back({{"part", engine::to_string(s.part)}, {"given", s.part_given}});
+    out["strokes"] = strokes;
+  }
   return out;
 }
 

@@ -8,6 +8,8 @@
 //     "poses": [ { "pose": p, "milliseconds": ms,
 //                  "figure": { "drawn", "compared", "share", "parts" }   how much of the figure was matched
 //                  "sketch": {joint: [x, y], ...}                       (with projections)
+//                  "strokes": [ { "part", "given" }, ... ]               (with projections: the part
+//                             each stroke became, in drawing order; given: named by the query)
 //                  "results": [ { "rank", "clip", "description", "snapshot", "frame", "time",
 //                                 "score", "yaw", "pitch", "arms_swapped", "legs_swapped",
 //                                 "joints2d", "overlay" (with projections) }, ... ] }, ... ],

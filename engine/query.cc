@@ -132,7 +132,11 @@ void put(Sketch2D& s, int joint, const glm::vec2& canvas) {
   s.present[joint] = true;
 }
 
-std::string part_name(Part p) {
+std::string part_name(Part p) { return to_string(p); }
+
+}  // namespace
+
+const char* to_string(Part p) {
   switch (p) {
     case Part::kSpine: return "spine";
     case Part::kHead: return "head";
@@ -143,8 +147,6 @@ std::string part_name(Part p) {
   }
   return "?";
 }
-
-}  // namespace
 
 const char* to_string(CurveKind k) { return k == CurveKind::kRotation ? "rotation" : "trajectory"; }
 

@@ -57,6 +57,8 @@ struct KeyPose {
 // (trajectory) or the arc its bone sweeps as it turns (rotation).
 enum class CurveKind { kTrajectory, kRotation };
 const char* to_string(CurveKind k);
+// "spine", "head", "left_arm", "right_arm", "left_leg", "right_leg".
+const char* to_string(Part p);
 
 struct Curve {
   CurveKind kind = CurveKind::kTrajectory;

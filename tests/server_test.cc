@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <sstream>
+#include <set>
 #include <thread>
 
 #include "core/database.h"
@@ -373,6 +374,35 @@ TEST_F(ServerTest, PartialFiguresAreQueriedAfterEveryStroke) {
     ASSERT_EQ(r->status, 200) << n << " strokes: " << r->body;
     EXPECT_EQ(compare(db, direct(db, q, 5), json::parse(r->body)), "") << n << " strokes";
   }
+}
+
+TEST_F(ServerTest, StrokesInAnyOrderComeBackNamedWithThePartTheyBecame) {
+  auto c = server_->client();
+  const json full = sketch("walk.json");
+  // The guided order reversed, every part name removed: the reader places them.
+  json q = full;
+  q["poses"][0]["strokes"] = json::array();
+  std::vector<std::string> want;
+  const json& drawn = full["poses"][0]["strokes"];
+  for (size_t k = drawn.size(); k-- > 0;) q["poses"][0]["strokes"].push_back({{"points", drawn[k]["points"]}});
+  auto r = c.Post("/api/query", q.dump(), "application/json");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  const json answer = json::parse(r->body);
+  const json& strokes = answer.at("poses").at(0).at("strokes");
+  ASSERT_EQ(strokes.size(), drawn.size());
+  std::multiset<std::string> parts;
+  for (const json& s : strokes) {
+    EXPECT_FALSE(s.at("given").get<bool>());
+    parts.insert(s.at("part").get<std::string>());
+  }
+  EXPECT_EQ(parts, (std::multiset<std::string>{"spine", "head", "left_arm", "right_arm", "left_leg", "right_leg"}));
+  // The last stroke drawn is the guided order's first: the spine.
+  EXPECT_EQ(strokes.back().at("part"), "spine");
+  // The same walk comes first as with the guided drawing.
+  auto guided = c.Post("/api/query", full.dump(), "application/json");
+  ASSERT_TRUE(guided);
+  EXPECT_EQ(answer["poses"][0]["results"][0]["clip"], json::parse(guided->body)["poses"][0]["results"][0]["clip"]);
 }
 
 TEST_F(ServerTest, SeveralKeyPosesAndCurvesAreRankedAsOneAsTheEngineDoes) {

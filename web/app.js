@@ -226,6 +226,20 @@ function renderSketch() {
     drawFigure(ctx, state.hover.overlay, { alpha: 0.55, width: 4 });
   drawStrokes(ctx, p);
   if (state.drawing) drawStrokes(ctx, { items: [state.drawing] });
+  // Drawn in any order: the part the engine read each stroke as, at the stroke's middle.
+  if (p.answer && p.answer.strokes && $('free-order').checked) {
+    const drawn = strokesOf(p);
+    ctx.save();
+    ctx.font = '12px system-ui, "DejaVu Sans", sans-serif';
+    ctx.fillStyle = '#111827';
+    p.answer.strokes.forEach((s, i) => {
+      const pts = drawn[i] && drawn[i].points;
+      if (!pts || !pts.length) return;
+      const m = pts[Math.floor(pts.length / 2)];
+      ctx.fillText(s.part.replace('_', ' '), m[0] + 8, m[1] - 6);
+    });
+    ctx.restore();
+  }
   // Where the engine put the joints of the strokes (elbows and knees at the bends).
   if (p.answer && p.answer.sketch) {
     ctx.save();
@@ -383,6 +397,7 @@ $('undo').onclick = undo;
 let filterTimer = null;
 $('text-filter').oninput = () => { clearTimeout(filterTimer); filterTimer = setTimeout(runQuery, 250); };
 $('result-count').onchange = () => runQuery();
+$('free-order').onchange = () => runQuery();
 $('clear').onclick = () => { pose().items = []; state.nextSlot = null; renderAll(); runQuery(); };
 $('tool-pose').onclick = () => setTool('pose');
 $('tool-curve').onclick = () => setTool('curve');
@@ -410,7 +425,11 @@ function buildQuery() {
   const sent = [], poses = [], curves = [];
   state.poses.forEach((p, i) => {
     if (!hasSpine(p)) return;
-    const strokes = strokesOf(p).slice().sort((a, b) => a.slot - b.slot).map((s) => ({ part: s.part, points: s.points }));
+    // Guided: the part of each slot, in slot order. Any order: the strokes as drawn, and the
+    // engine reads their parts from the figure (its answer's "strokes" name them).
+    const strokes = $('free-order').checked
+      ? strokesOf(p).map((s) => ({ points: s.points }))
+      : strokesOf(p).slice().sort((a, b) => a.slot - b.slot).map((s) => ({ part: s.part, points: s.points }));
     const entry = { strokes };
     if (p.time !== null) entry.time = p.time;
     if (state.features.curves)
