@@ -10,7 +10,8 @@ packages=(
   libglm-dev libflann-dev libopencv-dev libgif-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libcpp-httplib-dev
-  chromium
+  chromium   # the sketch pad's browser test (tests/e2e)
+  blender    # the BVH export's import test (tests/viewer_test.cc, BvhExportTest.ImportsIntoBlender)
 )
 
 missing=()

@@ -576,8 +576,12 @@ TEST(BvhExportTest, MeanBindPoseBecomesTheRestPoseAndKeepsTheMotion) {
 // Blender's own importer (bpy.ops.import_anim.bvh) on our file: joint count, frame
 // count and where the joints are (Blender turns y up into z up: (x, y, z) -> (x, -z, y)).
 TEST(BvhExportTest, ImportsIntoBlender) {
-  if (std::system("command -v blender >/dev/null 2>&1") != 0)
+  // scripts/install-deps.sh installs Debian's Blender; CI sets S2M_REQUIRE_BLENDER so that
+  // a missing one fails instead of skipping.
+  if (std::system("command -v blender >/dev/null 2>&1") != 0) {
+    if (std::getenv("S2M_REQUIRE_BLENDER")) FAIL() << "blender is not on PATH (scripts/install-deps.sh installs it)";
     GTEST_SKIP() << "skipped: blender is not on PATH (install Blender to check the BVH import)";
+  }
   TempDir dir;
   const Animation a = blend(sample_db().motion, {"walk:0-2", "run:0-1.5"}, 30);
   viewer::write_bvh(a, dir / "blend.bvh");
@@ -585,6 +589,12 @@ TEST(BvhExportTest, ImportsIntoBlender) {
   const std::string script = R"(
 import bpy, json, sys
 bpy.ops.wm.read_factory_settings(use_empty=True)
+# Debian 12's Blender 3.4 runs Python 3.11, and its BVH importer still opens the file
+# with mode 'rU' (io_anim_bvh/import_bvh.py, read_bvh); Python 3.11 removed the 'U'
+# (a no-op since Python 3) and refuses the mode. The importer's module gets an open()
+# that drops the 'U'; the file is read exactly as before.
+import builtins, io_anim_bvh.import_bvh as import_bvh
+import_bvh.open = lambda file, mode='r', *a, **k: builtins.open(file, mode.replace('U', ''), *a, **k)
 bpy.ops.import_anim.bvh(filepath=sys.argv[-2], update_scene_fps=True, update_scene_duration=True)
 arm = [o for o in bpy.context.scene.objects if o.type == 'ARMATURE'][0]
 act = arm.animation_data.action
