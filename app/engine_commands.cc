@@ -141,7 +141,7 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
   EvalArgs& ea = *ea_ptr;
   CLI::App* eval = app.add_subcommand(
       "eval", "The method's accuracy test (section 5.2): random snapshots drawn from random cameras, jittered, queried");
-  eval->add_option("database", ea.database, "Database file written by `index`")->required()->check(CLI::ExistingFile);
+  eval->add_option("database", ea.database, "Database file written by `index`")->required();
   eval->add_option("--queries", ea.queries, "Queries per jitter level and cost")
       ->check(CLI::Range(1, 1000000))
       ->capture_default_str();

@@ -202,19 +202,16 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
       ->capture_default_str();
   index->add_option("--map", ia.map,
                     "JSON name map from standard joints to your skeleton's names (default: the builtin maps "
-                    "cmu-asf, cmu-bvh-cgspeed, cmu-bvh-3dsmax, mixamo, chosen by the names found)")
-      ->check(CLI::ExistingFile);
+                    "cmu-asf, cmu-bvh-cgspeed, cmu-bvh-3dsmax, mixamo, chosen by the names found)");
   index->add_option("--bvh-units", ia.bvh_units,
                     "Length unit of BVH files: auto (CMU unit for CMU conversions, else guessed from the "
                     "figure's height), m, cm, mm, inch, cmu")
       ->check(CLI::IsMember({"auto", "m", "cm", "mm", "inch", "cmu"}))
       ->capture_default_str();
-  index->add_option("--skeleton", ia.skeleton, "ASF skeleton for AMC files whose folder has none to pair with")
-      ->check(CLI::ExistingFile);
+  index->add_option("--skeleton", ia.skeleton, "ASF skeleton for AMC files whose folder has none to pair with");
   index->add_option("--descriptions", ia.descriptions,
                     "Text file of \"<clip> <description>\" lines (a folder's descriptions.txt or "
-                    "cmu-mocap-index.txt is read by itself)")
-      ->check(CLI::ExistingFile);
+                    "cmu-mocap-index.txt is read by itself)");
   index->add_option("-j,--jobs", ia.jobs, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
   index->add_flag("--strict", ia.strict, "Fail, writing nothing, when any file is rejected");
   index->add_flag("-q,--quiet", ia.quiet, "No progress bar");

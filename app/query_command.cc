@@ -139,10 +139,8 @@ void add_curve_weight_flags(CLI::App* cmd, double& weight, double& window) {
 void add_query_command(CLI::App& app, std::vector<Command>& out) {
   auto qa = std::make_shared<QueryArgs>();
   CLI::App* query = app.add_subcommand("query", "Find the clips whose poses look like a sketch");
-  query->add_option("database", qa->database, "Database file written by `index`")->required()->check(CLI::ExistingFile);
-  query->add_option("sketch", qa->sketch, "Query JSON (strokes or joints per pose; see README)")
-      ->required()
-      ->check(CLI::ExistingFile);
+  query->add_option("database", qa->database, "Database file written by `index`")->required();
+  query->add_option("sketch", qa->sketch, "Query JSON (strokes or joints per pose; see README)")->required();
   query->add_option("-k,--top", qa->top, "How many results")->check(CLI::Range(1, 100000))->capture_default_str();
   query->add_flag("--all-snapshots", qa->all_snapshots, "List every snapshot, not only the best one of each clip");
   query->add_flag("--json", qa->json, "Print JSON instead of a table");

@@ -321,7 +321,7 @@ void add_serve_command(CLI::App& app, std::vector<Command>& out) {
   ServeArgs& sa = *sa_ptr;
   CLI::App* serve = app.add_subcommand(
       "serve", "The sketch pad: draw in the browser, see matching clips after every stroke, blend, download BVH");
-  serve->add_option("database", sa.database, "Database file written by `index`")->required()->check(CLI::ExistingFile);
+  serve->add_option("database", sa.database, "Database file written by `index`")->required();
   serve->add_option("--port", sa.port, "TCP port (0: any free port, printed on start)")
       ->check(CLI::Range(0, 65535))
       ->capture_default_str();
@@ -330,10 +330,8 @@ void add_serve_command(CLI::App& app, std::vector<Command>& out) {
   serve->add_option("--threads", sa.threads, "Connections served at once")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
-  serve
-      ->add_option("--web", sa.web_dir,
-                   "Serve the page from this folder instead of the copy built in (for editing web/)")
-      ->check(CLI::ExistingDirectory);
+  serve->add_option("--web", sa.web_dir,
+                    "Serve the page from this folder instead of the copy built in (for editing web/)");
   add_engine_flags(serve, sa.engine, true);
   out.push_back({serve, [sa_ptr] { return run_serve(*sa_ptr); }});
 }

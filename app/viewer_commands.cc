@@ -51,12 +51,10 @@ void add_timeline_flags(CLI::App* cmd, TimelineArgs& t, bool with_bind_pose) {
   cmd->add_option("--timeline", t.timeline,
                   "Timeline JSON: {\"ranges\": [{\"clip\": NAME, \"start\": s, \"end\": s, \"at\": s}, ...], and "
                   "optionally \"fps\", \"transition\", \"skeleton\", \"bind_pose\", \"camera\": {\"yaw\", \"pitch\"}} "
-                  "(see README); --clip ranges follow its ranges")
-      ->check(CLI::ExistingFile);
+                  "(see README); --clip ranges follow its ranges");
   cmd->add_option("--from-query", t.from_query,
                   "Output of `query --json`: its top results become the ranges, each --window seconds either side "
-                  "of the matched pose; the camera is the first result's")
-      ->check(CLI::ExistingFile);
+                  "of the matched pose; the camera is the first result's");
   cmd->add_option("--top", t.top, "With --from-query: how many results of each sketched pose to use")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
@@ -101,11 +99,17 @@ bool any_timeline(const TimelineArgs& t) { return !t.clips.empty() || !t.timelin
 
 viewer::Timeline gather_timeline(const TimelineArgs& t) {
   if (!t.timeline.empty() && !t.from_query.empty())
-    throw core::InputError("", "give --timeline or --from-query, not both");
+    throw core::UsageError("", "give --timeline or --from-query, not both");
   viewer::Timeline tl;
   if (!t.timeline.empty()) tl = read_timeline(t.timeline);
   if (!t.from_query.empty()) tl = read_query_timeline(t.from_query, t.top, t.window);
-  for (const std::string& c : t.clips) tl.ranges.push_back(parse_clip_range(c));
+  for (const std::string& c : t.clips) {
+    try {
+      tl.ranges.push_back(parse_clip_range(c));
+    } catch (const core::InputError& e) {
+      throw core::UsageError(e.file(), e.message());  // a malformed flag; an unknown clip is found later (exit 1)
+    }
+  }
   // Flags given on the command line win over the file's settings.
   if (t.fps_opt->count() || !tl.fps) tl.fps = t.fps;
   if (t.transition_opt->count() || !tl.transition) tl.transition = t.transition;
@@ -153,6 +157,9 @@ struct BlendArgs {
 };
 
 int run_blend(const BlendArgs& a) {
+  if (!any_timeline(a.timeline))
+    throw core::UsageError("blend",
+                           "which ranges? give --clip NAME[:START-END], --timeline FILE or --from-query QUERY.json");
   viewer::Timeline tl = gather_timeline(a.timeline);
   const core::Database db = core::read_database(a.database);
   std::vector<viewer::ResolvedRange> ranges;
@@ -190,7 +197,7 @@ cv::Size parse_size(const std::string& s) {
   char x = 0, extra = 0;
   if (std::sscanf(s.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') || w < 16 || h < 16 ||
       w > 16384 || h > 16384)
-    throw core::InputError("--size " + s, "expected WIDTHxHEIGHT in pixels, 16 to 16384, e.g. 640x480");
+    throw core::UsageError("--size " + s, "expected WIDTHxHEIGHT in pixels, 16 to 16384, e.g. 640x480");
   return {w, h};
 }
 
@@ -211,10 +218,10 @@ int run_render(const RenderArgs& a) {
   const std::string ext = fs::path(a.output).extension().string();
   const bool video = ext == ".mp4" || ext == ".avi", gif = ext == ".gif", image = ext == ".png" || ext == ".jpg";
   if (!video && !gif && !image)
-    throw core::InputError(a.output,
+    throw core::UsageError(a.output,
                            "render writes .mp4 or .avi (video), .gif (animation) or .png / .jpg (contact "
                            "sheet, or a reference sheet with --sheet)");
-  if (a.sheet && !image) throw core::InputError(a.output, "--sheet writes a .png (or .jpg) page");
+  if (a.sheet && !image) throw core::UsageError(a.output, "--sheet writes a .png (or .jpg) page");
 
   const bool is_bvh = fs::path(a.input).extension() == ".bvh" || fs::path(a.input).extension() == ".BVH";
   viewer::Animation anim;
@@ -226,7 +233,7 @@ int run_render(const RenderArgs& a) {
     anim = animation_from_bvh(a.input);
   } else {
     if (!any_timeline(a.timeline))
-      throw core::InputError(a.input,
+      throw core::UsageError(a.input,
                              "which part of the database? give --clip NAME[:START-END], --timeline FILE or "
                              "--from-query QUERY.json");
     const viewer::Timeline tl = gather_timeline(a.timeline);
@@ -277,7 +284,7 @@ void add_viewer_commands(CLI::App& app, std::vector<Command>& out) {
       "blend",
       "Merge ranges of clips into one animation (transitions over overlaps, interpolation over gaps, the "
       "root connected) and write it as BVH");
-  blend->add_option("database", ba.database, "Database file written by `index`")->required()->check(CLI::ExistingFile);
+  blend->add_option("database", ba.database, "Database file written by `index`")->required();
   add_timeline_flags(blend, ba.timeline, true);
   blend
       ->add_option("-o,--output", ba.output,
@@ -298,8 +305,7 @@ void add_viewer_commands(CLI::App& app, std::vector<Command>& out) {
       ->add_option("input", ra.input,
                    "A database (then say which part with --clip, --timeline or --from-query, as for `blend`) or a "
                    "BVH file (read with the indexer's reader; --timeline or --from-query then only lend their camera)")
-      ->required()
-      ->check(CLI::ExistingFile);
+      ->required();
   add_timeline_flags(render, ra.timeline, false);
   render->add_option("-o,--output", ra.output, "Output: .mp4 / .avi, .gif, or .png / .jpg")->required();
   render->add_option("--yaw", ra.yaw,

@@ -22,4 +22,12 @@ class InputError : public std::runtime_error {
   std::string message_;
 };
 
+// A command line that is wrong whatever the files hold (a flag's value out of its format,
+// flags that cannot go together): `sketch2mocap` exits 2 for it, as for CLI11's own
+// errors, where other bad input exits 1.
+class UsageError : public InputError {
+ public:
+  using InputError::InputError;
+};
+
 }  // namespace s2m::core

@@ -791,17 +791,17 @@ TEST(ViewerCli, BadTimelinesFailCleanly) {
   EXPECT_EQ(backwards.exit_code, 1);
   EXPECT_NE(backwards.output.find("end 1 s is before start 2 s"), std::string::npos) << backwards.output;
   const CommandResult empty = run_app("blend " + db + out);
-  EXPECT_EQ(empty.exit_code, 1);
-  EXPECT_NE(empty.output.find("empty timeline"), std::string::npos) << empty.output;
+  EXPECT_EQ(empty.exit_code, 2);  // a usage error (tests/exit_code_test.cc)
+  EXPECT_NE(empty.output.find("which ranges? give --clip"), std::string::npos) << empty.output;
   write_text(dir / "bad.json", "{\"ranges\": [{\"clip\": \"walk\", \"end\": \"x\"}]}");
   const CommandResult bad_file = run_app("blend " + db + " --timeline " + q(dir / "bad.json") + out);
   EXPECT_EQ(bad_file.exit_code, 1);
   EXPECT_NE(bad_file.output.find("bad.json: ranges[0].end: \"x\" is not a time"), std::string::npos) << bad_file.output;
   const CommandResult bad_ext = run_app("render " + db + " --clip walk -o " + q(dir / "x.txt"));
-  EXPECT_EQ(bad_ext.exit_code, 1);
+  EXPECT_EQ(bad_ext.exit_code, 2);
   EXPECT_NE(bad_ext.output.find("render writes .mp4"), std::string::npos) << bad_ext.output;
   const CommandResult no_range = run_app("render " + db + " -o " + q(dir / "x.png"));
-  EXPECT_EQ(no_range.exit_code, 1);
+  EXPECT_EQ(no_range.exit_code, 2);
   EXPECT_NE(no_range.output.find("which part of the database?"), std::string::npos) << no_range.output;
   EXPECT_FALSE(std::filesystem::exists(dir / "x.bvh"));
 }
