@@ -13,6 +13,24 @@ option(S2M_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(S2M_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+
+# Sanitizers for every target, as -fsanitize= takes them: address,undefined is what
+# scripts/sanitize.sh (and CI) runs the unit suite under. Any report aborts the program
+# (no recovery), so a test that triggers one fails.
+set(S2M_SANITIZE "" CACHE STRING "Build with these sanitizers, e.g. address,undefined (empty: none)")
+if(S2M_SANITIZE)
+  add_compile_options(-fsanitize=${S2M_SANITIZE} -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${S2M_SANITIZE})
+endif()
+# libFuzzer programs (fuzz/): every target gets coverage instrumentation; scripts/fuzz.sh
+# builds them in build-fuzz/ with clang and S2M_SANITIZE=address,undefined.
+option(S2M_FUZZ "Build the libFuzzer programs of fuzz/ (needs clang)" OFF)
+if(S2M_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "S2M_FUZZ needs clang: configure with -DCMAKE_CXX_COMPILER=clang++")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 # GLM: radians everywhere, no implicit degree APIs.
 add_compile_definitions(GLM_FORCE_RADIANS GLM_ENABLE_EXPERIMENTAL)
 
@@ -34,6 +52,7 @@ add_subdirectory(engine)
 add_subdirectory(viewer)
 add_subdirectory(data)
 add_subdirectory(app)
+add_subdirectory(fuzz)
 
 if(S2M_BUILD_TESTS)
   enable_testing()

@@ -8,6 +8,7 @@ add_library(s2m_app STATIC
   result_json.cc
   serve_command.cc
   server_api.cc
+  sketch_pad.cc
   timeline_io.cc
   viewer_commands.cc
 )

@@ -41,6 +41,49 @@ double body_number(const json& body, const char* key, double fallback, double lo
   return body[key].get<double>();
 }
 
+// The request's size against the limits, counted on the JSON before anything is
+// computed; a body of the wrong shape is left to parse_query to name.
+void check_limits(const json& body) {
+  if (!body.is_object()) return;
+  size_t total = 0;
+  auto count = [&](const json& owner, const std::string& where) {
+    if (!owner.is_object() || !owner.contains("points") || !owner["points"].is_array()) return;
+    const size_t n = owner["points"].size();
+    if (n > kMaxStrokePoints)
+      throw RequestTooLarge("query", "stroke_points", kMaxStrokePoints,
+                            where + ".points has " + std::to_string(n) + " points; the sketch pad takes at most " +
+                                std::to_string(kMaxStrokePoints) + " per stroke or curve");
+    total += n;
+  };
+  if (body.contains("poses") && body["poses"].is_array()) {
+    const json& poses = body["poses"];
+    if (poses.size() > kMaxKeyPoses)
+      throw RequestTooLarge("query", "key_poses", kMaxKeyPoses,
+                            "\"poses\" has " + std::to_string(poses.size()) +
+                                " key poses; the sketch pad takes at most " + std::to_string(kMaxKeyPoses) +
+                                " per request");
+    for (size_t i = 0; i < poses.size(); ++i) {
+      if (!poses[i].is_object() || !poses[i].contains("strokes") || !poses[i]["strokes"].is_array()) continue;
+      const json& strokes = poses[i]["strokes"];
+      for (size_t k = 0; k < strokes.size(); ++k)
+        count(strokes[k], "poses[" + std::to_string(i) + "].strokes[" + std::to_string(k) + "]");
+    }
+  }
+  if (body.contains("curves") && body["curves"].is_array()) {
+    const json& curves = body["curves"];
+    if (curves.size() > kMaxCurves)
+      throw RequestTooLarge("query", "curves", kMaxCurves,
+                            "\"curves\" has " + std::to_string(curves.size()) +
+                                " curves; the sketch pad takes at most " + std::to_string(kMaxCurves) + " per request");
+    for (size_t i = 0; i < curves.size(); ++i) count(curves[i], "curves[" + std::to_string(i) + "]");
+  }
+  if (total > kMaxPoints)
+    throw RequestTooLarge("query", "points", kMaxPoints,
+                          "the strokes and curves have " + std::to_string(total) +
+                              " points together; the sketch pad takes at most " + std::to_string(kMaxPoints) +
+                              " per request");
+}
+
 }  // namespace
 
 json database_json(const engine::Searcher& searcher, const std::string& database_name) {
@@ -60,6 +103,12 @@ json database_json(const engine::Searcher& searcher, const std::string& database
           {"snapshots", db.snapshots.size()},
           {"max_body_bytes", kMaxBodyBytes},
           {"max_top", kMaxTop},
+          {"limits",
+           {{"key_poses", kMaxKeyPoses},
+            {"curves", kMaxCurves},
+            {"stroke_points", kMaxStrokePoints},
+            {"points", kMaxPoints},
+            {"text_bytes", kMaxTextBytes}}},
           // What the engine can match: the page enables its curve tool and second
           // key-pose canvas from these.
           {"features", {{"curves", true}, {"multi_pose", "combined"}}},
@@ -138,6 +187,7 @@ json clip_json(const core::Database& db, size_t c) {
 }
 
 QueryRequest parse_query_request(const json& body) {
+  check_limits(body);
   QueryRequest q;
   if (body.is_object() && body.contains("top") && !body["top"].is_number_integer())
     throw core::InputError("query", "\"top\" must be a whole number from 1 to " + std::to_string(kMaxTop));

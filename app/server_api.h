@@ -7,6 +7,7 @@
 #include <string>
 
 #include "core/database.h"
+#include "core/error.h"
 #include "engine/query.h"
 #include "engine/search.h"
 
@@ -17,6 +18,23 @@ inline constexpr size_t kMaxBodyBytes = 1 << 20;  // 1 MiB: a sketch of a few th
 inline constexpr int kMaxTop = 100;               // results per key pose
 inline constexpr double kPlaybackFps = 30.0;      // /api/clip frames per second
 inline constexpr size_t kMaxTextBytes = 200;       // the description filter's words
+// What one query may cost: each key pose is one scoring pass over every snapshot and each
+// curve one comparison per clip, so these bound the seconds a request holds the matcher
+// (measured with bench/s2m_bench_request; README, API table). Points are counted over
+// strokes and curves together.
+inline constexpr size_t kMaxKeyPoses = 8;
+inline constexpr size_t kMaxCurves = 8;
+inline constexpr size_t kMaxStrokePoints = 5000;  // per stroke or curve
+inline constexpr size_t kMaxPoints = 20000;       // per request
+
+// A request over one of the limits: the sketch pad answers 413 with the message, the
+// limit's name ("key_poses", "curves", "stroke_points", "points", "ranges") and its value.
+struct RequestTooLarge : core::InputError {
+  std::string limit;
+  size_t max;
+  RequestTooLarge(const std::string& file, std::string limit_name, size_t limit_value, const std::string& message)
+      : core::InputError(file, message), limit(std::move(limit_name)), max(limit_value) {}
+};
 
 // GET /api/database: the clips and what the engine offers.
 nlohmann::json database_json(const engine::Searcher& searcher, const std::string& database_name);
@@ -29,8 +47,9 @@ nlohmann::json skeleton_json(const core::Database& db);
 nlohmann::json clip_json(const core::Database& db, size_t c);
 
 // POST /api/query: the query and the request's options ("top", "all_snapshots",
-// "time_sigma", "curve_weight", "curve_window", "text"). Throws core::InputError naming the
-// field for a bad value.
+// "time_sigma", "curve_weight", "curve_window", "text"). Throws RequestTooLarge for a
+// request over the limits above (checked before any stroke is read) and core::InputError
+// naming the field for a bad value.
 struct QueryRequest {
   engine::Query query;
   engine::SearchRequest request;

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/json_text.h"
 
 namespace s2m::app {
 
@@ -73,12 +74,7 @@ viewer::ClipRange parse_clip_range(std::string_view spec) {
 }
 
 viewer::Timeline parse_timeline_json(std::string_view text, const std::string& file) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw core::InputError(file, std::string("not valid JSON: ") + e.what());
-  }
+  const nlohmann::json j = core::parse_json(text, file);
   if (!j.is_object()) throw core::InputError(file, "a timeline is a JSON object with \"ranges\"");
   viewer::Timeline t;
   auto number = [&](const char* key) -> std::optional<double> {

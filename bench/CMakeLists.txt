@@ -18,3 +18,8 @@ add_executable(s2m_bench_curve curve_bench.cc)
 target_link_libraries(s2m_bench_curve PRIVATE s2m_indexer s2m_engine benchmark::benchmark)
 target_compile_definitions(s2m_bench_curve PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
                                                    S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(s2m_bench_request request_bench.cc)
+target_link_libraries(s2m_bench_request PRIVATE s2m_app benchmark::benchmark)
+target_compile_definitions(s2m_bench_request PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
+                                                     S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

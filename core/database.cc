@@ -1,7 +1,11 @@
 #include "core/database.h"
 
-#include <zlib.h>
+#include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
+#include <zlib.h>
+
+#include <cerrno>
 
 #include <bit>
 #include <cmath>
@@ -188,6 +192,41 @@ std::vector<SectionSize> section_sizes(const Database& db) {
   return out;
 }
 
+namespace {
+
+std::filesystem::path temporary_name(const std::filesystem::path& path, pid_t pid) {
+  return path.string() + ".tmp-" + std::to_string(pid);
+}
+
+bool write_all(int fd, std::span<const char> bytes) {
+  while (!bytes.empty()) {
+    const ssize_t n = ::write(fd, bytes.data(), bytes.size());
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    bytes = bytes.subspan(static_cast<size_t>(n));
+  }
+  return true;
+}
+
+// The temporaries "<path>.tmp-<pid>" of earlier writes that were killed: their process
+// is gone. A temporary of a process still running (another write of the same path) stays.
+void remove_stale_temporaries(const std::filesystem::path& path) {
+  const std::string prefix = path.filename().string() + ".tmp-";
+  const std::filesystem::path folder = path.has_parent_path() ? path.parent_path() : ".";
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(folder, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.size() <= prefix.size() || name.size() > prefix.size() + 9 || name.rfind(prefix, 0) != 0) continue;
+    const std::string digits = name.substr(prefix.size());
+    if (digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(digits));
+    if (pid <= 0 || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    std::filesystem::remove(e.path(), ec);
+  }
+}
+
+}  // namespace
+
 void write_database(const Database& db, const std::filesystem::path& path) {
   validate(db, path.string());
   const std::vector<Section> sections = build_sections(db);
@@ -203,18 +242,23 @@ void write_database(const Database& db, const std::filesystem::path& path) {
     append(header, s.size());
     offset += s.size();
   }
-  const std::filesystem::path tmp = path.string() + ".tmp-" + std::to_string(::getpid());
+  const std::filesystem::path tmp = temporary_name(path, ::getpid());
   {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(path.string(), "cannot open " + tmp.string() + " for writing");
-    out.write(header.data(), static_cast<std::streamsize>(header.size()));
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0)
+      throw InputError(path.string(), "cannot open " + tmp.string() + " for writing: " + std::strerror(errno));
+    bool ok = write_all(fd, header);
     for (const Section& s : sections)
-      for (const auto& p : s.parts) out.write(p.data(), static_cast<std::streamsize>(p.size()));
-    out.flush();
-    if (!out) {
+      for (const auto& p : s.parts) ok = ok && write_all(fd, p);
+    // On the disk before the rename makes it the database: a crash of the machine, not
+    // only of the program, leaves the old file or the whole new one.
+    ok = ok && ::fsync(fd) == 0;
+    const int error = errno;
+    ok = ::close(fd) == 0 && ok;
+    if (!ok) {
       std::error_code ec;
       std::filesystem::remove(tmp, ec);
-      throw InputError(path.string(), "writing " + tmp.string() + " failed (disk full?)");
+      throw InputError(path.string(), "writing " + tmp.string() + " failed: " + std::strerror(error));
     }
   }
   std::error_code ec;
@@ -223,6 +267,7 @@ void write_database(const Database& db, const std::filesystem::path& path) {
     std::filesystem::remove(tmp, ec);
     throw InputError(path.string(), "cannot rename " + tmp.string() + " into place: " + ec.message());
   }
+  remove_stale_temporaries(path);
 }
 
 namespace {
@@ -234,7 +279,7 @@ struct SectionView {
 };
 
 template <typename T>
-T read_at(const std::vector<char>& buf, size_t offset) {
+T read_at(std::span<const char> buf, size_t offset) {
   T v;
   std::memcpy(&v, buf.data() + offset, sizeof(T));
   return v;
@@ -254,7 +299,11 @@ Database read_database(const std::filesystem::path& path) {
   const std::string file = path.string();
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(file, "cannot open the database (does the file exist?)");
-  std::vector<char> buf((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parse_database(bytes, file);
+}
+
+Database parse_database(std::span<const char> buf, const std::string& file) {
   if (buf.size() < kHeaderBytes)
     throw InputError(file, "truncated: " + std::to_string(buf.size()) + " bytes, shorter than the header");
   if (std::memcmp(buf.data(), kMagic, 8) != 0) throw InputError(file, "not a sketch2mocap database (wrong magic tag)");

@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -109,14 +110,18 @@ struct Database {
 // Throws InputError naming `file` and the field at fault.
 void validate(const Database& db, const std::string& file);
 
-// Writes to "<path>.tmp-<pid>" and renames it into place, so an interrupted write never
-// leaves a half file at `path`. Throws InputError when the file cannot be written.
+// Writes to "<path>.tmp-<pid>", flushes it to the disk and renames it into place, so an
+// interrupted write (the program killed, the machine down) never leaves a half file at
+// `path`; then removes the temporaries of earlier writes whose process is gone. Throws
+// InputError when the file cannot be written.
 void write_database(const Database& db, const std::filesystem::path& path);
 
 // Reads and validates a database. Throws InputError for a missing file, a wrong magic
 // tag, an unknown version (naming the number found), a truncated file or a section
 // whose checksum does not match.
 Database read_database(const std::filesystem::path& path);
+// The same from the file's bytes in memory; `file` names it in messages.
+Database parse_database(std::span<const char> bytes, const std::string& file);
 
 // Size in bytes of each section as it would be written, for `info`.
 struct SectionSize {

@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cassert>
+#include <cfloat>
 #include <cmath>
 #include <fstream>
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/json_text.h"
 #include "engine/curve.h"
 
 namespace s2m::engine {
@@ -213,9 +215,11 @@ namespace {
 glm::vec2 parse_point(const nlohmann::json& v, const std::string& where) {
   if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number())
     throw InputError(where, "must be a point [x, y] of two numbers, found " + v.dump());
-  const glm::vec2 p(v[0].get<float>(), v[1].get<float>());
-  if (!std::isfinite(p.x) || !std::isfinite(p.y)) throw InputError(where, "is not a finite point: " + v.dump());
-  return p;
+  // Read as doubles: a number beyond a float's range would not convert.
+  const double x = v[0].get<double>(), y = v[1].get<double>();
+  if (!(std::abs(x) <= FLT_MAX && std::abs(y) <= FLT_MAX))
+    throw InputError(where, "a coordinate does not fit a float (at most about 3.4e38): " + v.dump());
+  return glm::vec2(static_cast<float>(x), static_cast<float>(y));
 }
 
 std::vector<Curve> parse_curves(const nlohmann::json& cj, const Query& q, const std::string& file) {
@@ -359,15 +363,10 @@ Query parse_query(const nlohmann::json& j, const std::string& file) {
 }
 
 Query read_query(const std::string& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "cannot open the query file");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(path, std::string("not valid JSON: ") + e.what());
-  }
-  return parse_query(j, path);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return parse_query(core::parse_json(text, path), path);
 }
 
 }  // namespace s2m::engine

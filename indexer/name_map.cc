@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/json_text.h"
 #include "indexer/text.h"
 
 namespace s2m::indexer {
@@ -89,16 +90,22 @@ const std::vector<NameMap>& builtin_name_maps() {
 }
 
 NameMap read_name_map(const std::filesystem::path& path) {
-  const std::string file = path.string();
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(read_file(path));
-  } catch (const nlohmann::json::parse_error& e) {
-    throw core::InputError(file, std::string("not valid JSON: ") + e.what());
-  }
+  return parse_name_map(read_file(path), path.string(), path.stem().string());
+}
+
+NameMap parse_name_map(std::string_view text, const std::string& file, const std::string& default_name) {
+  const nlohmann::json j = core::parse_json(text, file);
+  if (!j.is_object()) throw core::InputError(file, "a name map is a JSON object with \"joints\"");
   NameMap m;
-  m.name = j.value("name", path.stem().string());
-  m.cmu_units = j.value("cmu_units", false);
+  m.name = default_name;
+  if (j.contains("name")) {
+    if (!j["name"].is_string()) throw core::InputError(file, "\"name\" must be a string");
+    m.name = j["name"].get<std::string>();
+  }
+  if (j.contains("cmu_units")) {
+    if (!j["cmu_units"].is_boolean()) throw core::InputError(file, "\"cmu_units\" must be true or false");
+    m.cmu_units = j["cmu_units"].get<bool>();
+  }
   if (!j.contains("joints") || !j["joints"].is_object()) throw core::InputError(file, "needs an object \"joints\"");
   const auto& joints = j["joints"];
   for (auto it = joints.begin(); it != joints.end(); ++it)

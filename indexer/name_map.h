@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/skeleton.h"
@@ -39,6 +40,9 @@ const std::vector<NameMap>& builtin_name_maps();
 // Reads a user map, JSON: {"name": "...", "joints": {"pelvis": "Hips", "lower_neck":
 // {"between": ["Neck", "Head"], "at": 0.33}, ...}} with all 21 standard joints.
 NameMap read_name_map(const std::filesystem::path& path);
+// The same from the text; `file` names it in messages, `default_name` is the map's name
+// when the JSON gives none (read_name_map: the file's stem).
+NameMap parse_name_map(std::string_view text, const std::string& file, const std::string& default_name);
 
 // Source joint indices a map resolves to on one skeleton.
 struct ResolvedPoint {

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every build, test and run dependency of sketch2mocap from Debian 12's packages.
 # Run as root (or with sudo available). Does nothing when everything is already installed.
+# Arguments name further packages to install with them.
 set -euo pipefail
 
 packages=(
@@ -13,6 +14,8 @@ packages=(
   chromium   # the sketch pad's browser test (tests/e2e)
   blender    # the BVH export's import test (tests/viewer_test.cc, BvhExportTest.ImportsIntoBlender)
 )
+# Extra packages a script needs on top (scripts/fuzz.sh: clang and its runtimes).
+packages+=("$@")
 
 missing=()
 for p in "${packages[@]}"; do

@@ -82,8 +82,8 @@ TEST(ExitCodeTest, MissingOrBadInputIsOneForEveryCommand) {
   write_text(dir / "bad.json", "{\"poses\": [");
   expect_all({
       {"index " + q(dir / "nothing") + " -o " + q(dir / "o.s2m"), 1, "no such file or folder"},
-      {"index " + q(source_dir() / "data" / "sample") + " -o " + q(dir / "o.s2m") + " --map " + q(dir / "map.json"),
-       1, "map.json: cannot open"},
+      {"index " + q(source_dir() / "data" / "sample") + " -o " + q(dir / "o.s2m") + " --map " + q(dir / "map.json"), 1,
+       "map.json: cannot open"},
       {"info " + missing, 1, "missing.s2m: cannot open the database"},
       {"query " + missing + " " + sketch(), 1, "missing.s2m: cannot open the database"},
       {"query " + db + " " + q(dir / "missing.json"), 1, "missing.json: cannot open the query file"},

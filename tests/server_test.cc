@@ -21,6 +21,7 @@
 #include <sstream>
 #include <thread>
 
+#include "app/timeline_io.h"
 #include "core/database.h"
 #include "core/pose.h"
 #include "engine/combine.h"
@@ -29,10 +30,10 @@
 #include "engine/matcher.h"
 #include "engine/pose_math.h"
 #include "engine/query.h"
+#include "tests/server_process.h"
 #include "tests/test_util.h"
 #include "viewer/blend.h"
 #include "viewer/bvh_export.h"
-#include "app/timeline_io.h"
 #include "viewer/timeline.h"
 
 extern char** environ;
@@ -60,124 +61,6 @@ const std::filesystem::path& sample_db() {
     return p;
   }();
   return db;
-}
-
-// A `sketch2mocap serve` child process, its output in a log file.
-class ServerProcess {
- public:
-  explicit ServerProcess(std::vector<std::string> extra = {}) {
-    log_ = dir_ / "serve.log";
-    std::vector<std::string> args = {S2M_APP, "serve", sample_db().string(), "--port", "0", "--backend", "cpu"};
-    args.insert(args.end(), extra.begin(), extra.end());
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    posix_spawn_file_actions_addopen(&fa, 1, log_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_adddup2(&fa, 1, 2);
-    const int rc = posix_spawn(&pid_, S2M_APP, &fa, nullptr, argv.data(), environ);
-    posix_spawn_file_actions_destroy(&fa);
-    if (rc != 0) {
-      pid_ = -1;
-      return;
-    }
-    // The server prints its address once it listens.
-    const std::regex address(R"(serving the sketch pad at http://127\.0\.0\.1:(\d+)/)");
-    for (auto deadline = std::chrono::steady_clock::now() + 60s; std::chrono::steady_clock::now() < deadline;) {
-      std::smatch m;
-      const std::string text = log();
-      if (std::regex_search(text, m, address)) {
-        port_ = std::stoi(m[1]);
-        return;
-      }
-      int status;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return;
-      }
-      std::this_thread::sleep_for(20ms);
-    }
-  }
-  ~ServerProcess() {
-    if (pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-  }
-
-  int port() const { return port_; }
-  std::string log() const { return read_file(log_); }
-  // The server logs a request after answering it: wait up to 10 s for the line.
-  bool wait_for_log(const std::regex& line) const {
-    for (auto deadline = std::chrono::steady_clock::now() + 10s; std::chrono::steady_clock::now() < deadline;) {
-      if (std::regex_search(log(), line)) return true;
-      std::this_thread::sleep_for(20ms);
-    }
-    return false;
-  }
-
-  // SIGINT, as Ctrl-C sends it; the exit status, or -1 when it did not stop within 10 s.
-  int interrupt() {
-    if (pid_ <= 0) return -1;
-    kill(pid_, SIGINT);
-    for (auto deadline = std::chrono::steady_clock::now() + 10s; std::chrono::steady_clock::now() < deadline;) {
-      int status;
-      if (waitpid(pid_, &status, WNOHANG) == pid_) {
-        pid_ = -1;
-        return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      }
-      std::this_thread::sleep_for(20ms);
-    }
-    return -1;
-  }
-
-  httplib::Client client() const {
-    httplib::Client c("127.0.0.1", port_);
-    c.set_connection_timeout(10);
-    c.set_read_timeout(60);
-    c.set_write_timeout(10);
-    return c;
-  }
-
- private:
-  TempDir dir_;
-  std::filesystem::path log_;
-  pid_t pid_ = -1;
-  int port_ = -1;
-};
-
-// Bytes on the wire exactly as given (no client normalises the path), answer as read.
-std::string raw_request(int port, const std::string& request) {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  timeval tv{10, 0};
-  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  std::string out;
-  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0 &&
-      send(fd, request.data(), request.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(request.size())) {
-    // Until the server closes or one whole answer (headers and Content-Length bytes) is in.
-    char buf[4096];
-    ssize_t n;
-    while ((n = recv(fd, buf, sizeof buf, 0)) > 0) {
-      out.append(buf, static_cast<size_t>(n));
-      const size_t head = out.find("\r\n\r\n");
-      if (head == std::string::npos) continue;
-      std::smatch m;
-      const std::string headers = out.substr(0, head);
-      if (std::regex_search(headers, m, std::regex("Content-Length: (\\d+)", std::regex::icase)) &&
-          out.size() >= head + 4 + std::stoul(m[1]))
-        break;
-    }
-  }
-  close(fd);
-  return out;
-}
-int status_of(const std::string& response) {
-  return response.size() > 12 && response.rfind("HTTP/1.1 ", 0) == 0 ? std::stoi(response.substr(9, 3)) : -1;
 }
 
 json sketch(const char* name) { return json::parse(read_file(source_dir() / "data" / "sketches" / name)); }
@@ -229,7 +112,7 @@ std::string compare(const core::Database& db, const Expected& want, const json& 
 class ServerTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    server_ = std::make_unique<ServerProcess>();
+    server_ = std::make_unique<ServerProcess>(sample_db());
     ASSERT_GT(server_->port(), 0) << "the server did not start:\n" << server_->log();
   }
   void TearDown() override {
@@ -557,7 +440,7 @@ TEST(ServerWebDirTest, AFolderOnDiskServesOnlyWhatIsInside) {
   write_text(dir / "web" / "index.html", "<p>edited page</p>");
   write_text(dir / "secret.txt", "root:secret");
   std::filesystem::create_symlink(dir / "secret.txt", dir / "web" / "link.txt");
-  ServerProcess server({"--web", (dir / "web").string()});
+  ServerProcess server(sample_db(), {"--web", (dir / "web").string()});
   ASSERT_GT(server.port(), 0) << server.log();
   auto c = server.client();
   auto index = c.Get("/");
@@ -574,7 +457,7 @@ TEST(ServerWebDirTest, AFolderOnDiskServesOnlyWhatIsInside) {
 }
 
 TEST(ServerCliTest, RefusesABusyPortAndABadDatabase) {
-  ServerProcess first;
+  ServerProcess first(sample_db());
   ASSERT_GT(first.port(), 0) << first.log();
   // Bounded: a server that did bind would serve until killed.
   const CommandResult busy =

@@ -1,0 +1,18 @@
+# The fuzz targets (targets.h) and their seeds, in a library the normal test suite links
+# to replay tests/fuzz_regressions/; with S2M_FUZZ (clang, scripts/fuzz.sh) also one
+# libFuzzer program per target, s2m_fuzz_<target>.
+add_library(s2m_fuzz STATIC targets.cc seeds.cc fixtures.cc)
+target_link_libraries(s2m_fuzz PUBLIC s2m_app)
+target_compile_definitions(s2m_fuzz PRIVATE S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(s2m_fuzz_seeds make_seeds.cc)
+target_link_libraries(s2m_fuzz_seeds PRIVATE s2m_fuzz)
+
+if(S2M_FUZZ)
+  foreach(target asf amc bvh name_map query timeline database http)
+    add_executable(s2m_fuzz_${target} fuzzer_main.cc)
+    target_compile_definitions(s2m_fuzz_${target} PRIVATE S2M_FUZZ_TARGET="${target}")
+    target_link_libraries(s2m_fuzz_${target} PRIVATE s2m_fuzz)
+    target_link_options(s2m_fuzz_${target} PRIVATE -fsanitize=fuzzer)
+  endforeach()
+endif()

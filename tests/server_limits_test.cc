@@ -1,0 +1,298 @@
+// What one sketch-pad request may cost (app/server_api.h limits), numbers too large for
+// their field, and the server under load on the loopback: 8 clients querying while one
+// holds a connection open without sending, memory after 10,000 requests against memory
+// after 100.
+
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "app/server_api.h"
+#include "core/error.h"
+#include "core/json_text.h"
+#include "tests/server_process.h"
+#include "tests/test_util.h"
+
+namespace s2m::testing {
+namespace {
+
+using nlohmann::json;
+
+json sketch(const char* name) {
+  std::ifstream in(source_dir() / "data" / "sketches" / name);
+  return json::parse(in);
+}
+
+const std::filesystem::path& sample_db() {
+  static TempDir dir;
+  static const std::filesystem::path db = [] {
+    const std::filesystem::path p = dir / "sample.s2m";
+    const CommandResult r =
+        run_app("index '" + (source_dir() / "data" / "sample").string() + "' -o '" + p.string() + "' -q");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return p;
+  }();
+  return db;
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const core::InputError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// ---- numbers that do not fit ------------------------------------------------------
+
+TEST(JsonTextTest, ANumberTooLargeForADoubleNamesItsField) {
+  EXPECT_EQ(error_of([] { core::parse_json(R"({"poses": [{"strokes": [{"points": [[1, 2], [3, 1e309]]}]}]})", "q"); }),
+            "q: poses[0].strokes[0].points[1][1]: the number 1e309 is too large");
+  EXPECT_EQ(error_of([] { core::parse_json(R"({"a": [1, {"b": -2e400}]})", "q"); }),
+            "q: a[1].b: the number -2e400 is too large");
+  EXPECT_EQ(error_of([] { core::parse_json("1e999", "q"); }), "q: the number 1e999 is too large");
+  EXPECT_NE(error_of([] { core::parse_json(R"({"a": [1,)", "q"); }).find("q: not valid JSON: "), std::string::npos);
+  EXPECT_EQ(core::parse_json(R"({"a": [1.5e308, -3]})", "q")["a"][0].get<double>(), 1.5e308);
+}
+
+TEST(QueryLimitsTest, ACoordinateBeyondAFloatIsABadField) {
+  json q = sketch("walk.json");
+  q["poses"][0]["strokes"][1]["points"][2][0] = 1e39;  // a double, not a float
+  EXPECT_NE(error_of([&] {
+              app::parse_query_request(q);
+            }).find("poses[0].strokes[1].points[2]: a coordinate does not fit a float"),
+            std::string::npos)
+      << error_of([&] { app::parse_query_request(q); });
+  json j = sketch("two_poses.json");
+  j["poses"][0]["joints"]["pelvis"][1] = -4e38;
+  EXPECT_NE(error_of([&] { app::parse_query_request(j); }).find("poses[0].joints.pelvis: a coordinate does not fit"),
+            std::string::npos);
+}
+
+// ---- request limits ---------------------------------------------------------------
+
+// `error_of` for RequestTooLarge: the limit's name, or "" when the request passed.
+std::string limit_of(const json& body) {
+  try {
+    app::parse_query_request(body);
+  } catch (const app::RequestTooLarge& e) {
+    EXPECT_NE(std::string(e.what()).find(std::to_string(e.max)), std::string::npos) << e.what();
+    return e.limit;
+  }
+  return "";
+}
+
+json with_poses(size_t n) {
+  json q = sketch("walk.json");
+  const json pose = q["poses"][0];
+  q["poses"] = json::array();
+  for (size_t i = 0; i < n; ++i) q["poses"].push_back(pose);
+  return q;
+}
+
+json with_curves(size_t n) {
+  json q = sketch("walk_with_hand_curve.json");
+  const json curve = q["curves"][0];
+  q["curves"] = json::array();
+  for (size_t i = 0; i < n; ++i) q["curves"].push_back(curve);
+  return q;
+}
+
+// walk.json with stroke `k` (0..5) redrawn with `n` points along the same line.
+json with_points(json q, size_t k, size_t n) {
+  json& pts = q["poses"][0]["strokes"][k]["points"];
+  const json a = pts.front(), b = pts.back();
+  pts = json::array();
+  for (size_t i = 0; i < n; ++i) {
+    const double t = static_cast<double>(i) / static_cast<double>(n - 1);
+    pts.push_back(
+        {a[0].get<double>() * (1 - t) + b[0].get<double>() * t, a[1].get<double>() * (1 - t) + b[1].get<double>() * t});
+  }
+  return q;
+}
+
+TEST(QueryLimitsTest, EachLimitIsReachedButNotPassed) {
+  EXPECT_EQ(limit_of(with_poses(app::kMaxKeyPoses)), "");
+  EXPECT_EQ(limit_of(with_poses(app::kMaxKeyPoses + 1)), "key_poses");
+  EXPECT_EQ(limit_of(with_poses(200)), "key_poses");
+  EXPECT_EQ(limit_of(with_curves(app::kMaxCurves)), "");
+  EXPECT_EQ(limit_of(with_curves(app::kMaxCurves + 1)), "curves");
+  const json walk = sketch("walk.json");
+  EXPECT_EQ(limit_of(with_points(walk, 0, app::kMaxStrokePoints)), "");
+  EXPECT_EQ(limit_of(with_points(walk, 0, app::kMaxStrokePoints + 1)), "stroke_points");
+  json curve = with_curves(1);
+  curve["curves"][0]["points"] = with_points(walk, 2, app::kMaxStrokePoints + 1)["poses"][0]["strokes"][2]["points"];
+  EXPECT_EQ(limit_of(curve), "stroke_points");
+  // Six strokes each within its limit, together at the total and just over it.
+  static_assert(6 * app::kMaxStrokePoints > app::kMaxPoints && app::kMaxPoints / 6 <= app::kMaxStrokePoints);
+  json total = walk, over = walk;
+  for (size_t k = 0; k < 6; ++k) {
+    total = with_points(total, k, app::kMaxPoints / 6);
+    over = with_points(over, k, app::kMaxPoints / 6 + 1);
+  }
+  EXPECT_EQ(limit_of(total), "");
+  EXPECT_EQ(limit_of(over), "points");
+}
+
+// ---- over HTTP ------------------------------------------------------------------------
+
+TEST(ServerLimitsTest, OverALimitIs413NamingItAndABadNumberIs400NamingTheField) {
+  ServerProcess server(sample_db());
+  ASSERT_GT(server.port(), 0) << server.log();
+  auto c = server.client();
+  auto many = c.Post("/api/query", with_poses(200).dump(), "application/json");
+  ASSERT_TRUE(many);
+  EXPECT_EQ(many->status, 413) << many->body;
+  const json m = json::parse(many->body);
+  EXPECT_EQ(m.at("limit"), "key_poses");
+  EXPECT_EQ(m.at("max").get<size_t>(), app::kMaxKeyPoses);
+  EXPECT_NE(m.at("error").get<std::string>().find("\"poses\" has 200 key poses"), std::string::npos) << many->body;
+
+  std::string body = sketch("walk.json").dump();
+  const size_t at = body.find("400.5");
+  ASSERT_NE(at, std::string::npos);
+  body.replace(at, 5, "1e309");
+  auto huge = c.Post("/api/query", body, "application/json");
+  ASSERT_TRUE(huge);
+  EXPECT_EQ(huge->status, 400) << huge->body;
+  EXPECT_EQ(json::parse(huge->body).at("error"),
+            "query: poses[0].strokes[0].points[1][0]: the number 1e309 is too large");
+
+  auto db = c.Get("/api/database");
+  ASSERT_TRUE(db);
+  const json limits = json::parse(db->body).at("limits");
+  EXPECT_EQ(limits.at("key_poses").get<size_t>(), app::kMaxKeyPoses);
+  EXPECT_EQ(limits.at("points").get<size_t>(), app::kMaxPoints);
+  EXPECT_EQ(server.interrupt(), 0) << server.log();
+}
+
+// ---- load -----------------------------------------------------------------------------
+
+// Resident memory of a process, bytes (VmRSS).
+size_t rss_of(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind("VmRSS:", 0) == 0) return std::stoul(line.substr(6)) * 1024;
+  return 0;
+}
+
+// 8 clients, 200 queries each (single-pose sketches, every answer checked), cheaper
+// requests between them (the database, the skeleton, a clip, a bad request) up to
+// 10,000 requests in all, while one more client holds a connection open without sending
+// a byte. Bounded: a fixed count of requests, each with a 60 s client timeout.
+TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
+  ServerProcess server(sample_db());
+  ASSERT_GT(server.port(), 0) << server.log();
+
+  // The silent client: connected, never sends.
+  const int idle = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(server.port()));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(connect(idle, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+
+  const std::vector<std::pair<std::string, std::string>> queries = {{sketch("walk.json").dump(), "walk"},
+                                                                    {sketch("wave.json").dump(), "wave"},
+                                                                    {sketch("squat.json").dump(), "squat"}};
+  constexpr int kClients = 8, kQueriesPerClient = 200, kTotal = 10000, kWarmup = 100;
+  // Requests of one client, in order: its share of the warm-up, then its queries with
+  // cheap requests spread between them.
+  struct Step {
+    bool query;
+    int which;
+  };
+  std::vector<std::vector<Step>> plan(kClients);
+  for (int c = 0; c < kClients; ++c) {
+    const int warm = kWarmup / kClients + (c < kWarmup % kClients);
+    for (int i = 0; i < warm; ++i) plan[c].push_back({i % 4 == 0, i});
+    const int rest = (kTotal - kWarmup) / kClients + (c < (kTotal - kWarmup) % kClients);
+    const int stride = rest / kQueriesPerClient;  // a query every `stride` requests
+    for (int i = 0, q = 0, k = 0; i < rest; ++i) {
+      const bool is_query = i % stride == 0 && q < kQueriesPerClient;
+      plan[c].push_back({is_query, is_query ? q++ : k++});
+    }
+  }
+  const char* cheap_targets[] = {"/api/database", "/api/skeleton", "/api/clip?name=walk", "/api/clip?name=moonwalk",
+                                 "/api/nothing"};
+
+  std::atomic<int> done{0};
+  std::atomic<bool> warm_done{false};
+  std::atomic<int> warm_count{0};
+  std::vector<std::vector<double>> latency(kClients);  // ms, timed queries only
+  std::vector<std::string> failures(kClients);
+  std::vector<std::thread> threads;
+  for (int c = 0; c < kClients; ++c) {
+    threads.emplace_back([&, c] {
+      httplib::Client client = server.client();
+      client.set_keep_alive(true);
+      const int warm = static_cast<int>(kWarmup / kClients + (c < kWarmup % kClients));
+      for (size_t i = 0; i < plan[c].size(); ++i) {
+        if (static_cast<int>(i) == warm) {
+          // Everyone's warm-up is over before the timed part starts.
+          ++warm_count;
+          while (!warm_done) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        }
+        const Step s = plan[c][i];
+        const auto start = std::chrono::steady_clock::now();
+        if (s.query) {
+          const auto& [body, clip] = queries[static_cast<size_t>(s.which) % queries.size()];
+          auto r = client.Post("/api/query", body, "application/json");
+          const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+          if (!r || r->status != 200) {
+            failures[c] += "query: " + (r ? std::to_string(r->status) : httplib::to_string(r.error())) + "\n";
+          } else if (json::parse(r->body)["poses"][0]["results"][0]["clip"] != clip) {
+            failures[c] += "query: the top clip is not " + clip + "\n";
+          } else if (static_cast<int>(i) >= warm) {
+            latency[c].push_back(ms);
+          }
+        } else {
+          const char* target = cheap_targets[static_cast<size_t>(s.which) % std::size(cheap_targets)];
+          auto r = client.Get(target);
+          if (!r || r->status >= 500) failures[c] += std::string(target) + ": no answer or 5xx\n";
+        }
+        ++done;
+      }
+    });
+  }
+  // Memory once the 100 warm-up requests are answered, and again after all 10,000.
+  while (warm_count < kClients) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  const size_t rss_100 = rss_of(server.pid());
+  const int after_warmup = done;
+  warm_done = true;
+  for (std::thread& t : threads) t.join();
+  const size_t rss_10000 = rss_of(server.pid());
+  close(idle);
+
+  std::string all;
+  for (const std::string& f : failures) all += f;
+  EXPECT_EQ(all, "");
+  EXPECT_EQ(after_warmup, kWarmup);
+  EXPECT_EQ(done.load(), kTotal);
+  std::vector<double> ms;
+  for (const auto& l : latency) ms.insert(ms.end(), l.begin(), l.end());
+  ASSERT_EQ(ms.size(), static_cast<size_t>(kClients * kQueriesPerClient));
+  std::sort(ms.begin(), ms.end());
+  const double median = ms[ms.size() / 2], p99 = ms[ms.size() * 99 / 100], worst = ms.back();
+  std::printf("%zu timed queries: median %.1f ms, p90 %.1f ms, p99 %.1f ms, max %.1f ms (%.1fx the median)\n",
+              ms.size(), median, ms[ms.size() * 9 / 10], p99, worst, worst / median);
+  std::printf("server RSS: %.1f MiB after %d requests, %.1f MiB after %d (%+.1f%%)\n", rss_100 / 1048576.0, kWarmup,
+              rss_10000 / 1048576.0, kTotal, 100.0 * (static_cast<double>(rss_10000) / rss_100 - 1));
+  EXPECT_LE(worst, 10 * median);
+  EXPECT_LE(static_cast<double>(rss_10000), 1.10 * static_cast<double>(rss_100));
+  EXPECT_EQ(server.interrupt(), 0) << server.log();
+}
+
+}  // namespace
+}  // namespace s2m::testing
