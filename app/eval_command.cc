@@ -153,7 +153,7 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
       app.add_subcommand("eval",
                          "The method's accuracy test (section 5.2): random poses drawn from random cameras, queried; "
                          "in the database or leaving subjects out, drawn as joints or as strokes");
-  eval->add_option("database", ea.database, "Database file written by `index`")->required()->check(CLI::ExistingFile);
+  eval->add_option("database", ea.database, "Database file written by `index`")->required();
   eval->add_option("--queries", ea.queries, "Queries per row (pose kind, noise level and cost)")
       ->check(CLI::Range(1, 1000000))
       ->capture_default_str();

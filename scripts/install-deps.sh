@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every build, test and run dependency of sketch2mocap from Debian 12's packages.
 # Run as root (or with sudo available). Does nothing when everything is already installed.
+# Arguments name further packages to install with them.
 set -euo pipefail
 
 packages=(
@@ -10,8 +11,11 @@ packages=(
   libglm-dev libflann-dev libopencv-dev libgif-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libcpp-httplib-dev
-  chromium
+  chromium   # the sketch pad's browser test (tests/e2e)
+  blender    # the BVH export's import test (tests/viewer_test.cc, BvhExportTest.ImportsIntoBlender)
 )
+# Extra packages a script needs on top (scripts/fuzz.sh: clang and its runtimes).
+packages+=("$@")
 
 missing=()
 for p in "${packages[@]}"; do
