@@ -25,18 +25,7 @@ namespace {
 using core::kJoints;
 
 // data/sample indexed in-process, once: eight clips, each its own subject.
-const core::Database& sample() {
-  static const core::Database db = [] {
-    indexer::IndexOptions opt;
-    opt.jobs = 2;
-    std::vector<indexer::Rejected> rejected;
-    const auto files = indexer::find_motion_files({testing::source_dir() / "data" / "sample"}, opt, rejected);
-    indexer::IndexResult r = indexer::index_files(files, opt, {});
-    EXPECT_TRUE(r.rejected.empty());
-    return std::move(r.database);
-  }();
-  return db;
-}
+const core::Database& sample() { return testing::sample_database(); }
 
 int32_t clip_named(const core::Database& db, const std::string& name) {
   for (size_t c = 0; c < db.motion.clips.size(); ++c)

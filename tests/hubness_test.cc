@@ -9,16 +9,7 @@
 namespace s2m::engine {
 namespace {
 
-const core::Database& sample() {
-  static const core::Database db = [] {
-    indexer::IndexOptions opt;
-    opt.jobs = 2;
-    std::vector<indexer::Rejected> rejected;
-    const auto files = indexer::find_motion_files({testing::source_dir() / "data" / "sample"}, opt, rejected);
-    return std::move(indexer::index_files(files, opt, {}).database);
-  }();
-  return db;
-}
+const core::Database& sample() { return testing::sample_database(); }
 
 MatchOptions options() {
   MatchOptions mo;

@@ -14,19 +14,7 @@
 namespace s2m::engine {
 namespace {
 
-const core::Database& sample() {
-  static const core::Database db = [] {
-    indexer::IndexOptions opt;
-    opt.jobs = 2;
-    opt.descriptions = indexer::read_descriptions(testing::source_dir() / "data" / "sample" / "descriptions.txt");
-    std::vector<indexer::Rejected> rejected;
-    const auto files = indexer::find_motion_files({testing::source_dir() / "data" / "sample"}, opt, rejected);
-    indexer::IndexResult r = indexer::index_files(files, opt, {});
-    EXPECT_TRUE(r.rejected.empty());
-    return std::move(r.database);
-  }();
-  return db;
-}
+const core::Database& sample() { return testing::sample_database(); }
 
 SearcherOptions cpu_options() {
   SearcherOptions o;

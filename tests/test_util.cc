@@ -1,5 +1,9 @@
 #include "tests/test_util.h"
 
+#include <gtest/gtest.h>
+
+#include "indexer/collection.h"
+
 #include <unistd.h>
 
 #include <array>
@@ -52,6 +56,20 @@ CommandResult run_app_env(const std::string& env, const std::string& args) {
   const int status = ::pclose(pipe);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+const core::Database& sample_database() {
+  static const core::Database db = [] {
+    indexer::IndexOptions opt;
+    opt.jobs = 2;
+    opt.descriptions = indexer::read_descriptions(source_dir() / "data" / "sample" / "descriptions.txt");
+    std::vector<indexer::Rejected> rejected;
+    const auto files = indexer::find_motion_files({source_dir() / "data" / "sample"}, opt, rejected);
+    indexer::IndexResult r = indexer::index_files(files, opt, {});
+    EXPECT_TRUE(r.rejected.empty());
+    return std::move(r.database);
+  }();
+  return db;
 }
 
 }  // namespace s2m::testing

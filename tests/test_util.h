@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <string>
 
+#include "core/database.h"
+
 namespace s2m::testing {
 
 // ../shared/mocap, or an empty path when it is absent (tests then GTEST_SKIP()).
@@ -26,6 +28,9 @@ class TempDir {
  private:
   std::filesystem::path path_;
 };
+
+// data/sample indexed in-process once, with its descriptions (eight clips, each its own subject).
+const core::Database& sample_database();
 
 // Writes `text` to `path` byte for byte.
 void write_text(const std::filesystem::path& path, const std::string& text);
