@@ -31,9 +31,11 @@ struct HttpError : std::runtime_error {
   HttpError(int s, const std::string& message) : std::runtime_error(message), status(s) {}
 };
 
+// Invalid UTF-8 is replaced (U+FFFD), never an error: a message may quote the bytes of a
+// broken request ("ill-formed UTF-8 byte; last read: ...").
 void send_json(httplib::Response& res, const json& j, int status = 200) {
   res.status = status;
-  res.set_content(j.dump(), "application/json");
+  res.set_content(j.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
 }
 
 json parse_body(const httplib::Request& req, const std::string& what) {

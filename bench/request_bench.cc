@@ -14,6 +14,7 @@
 #include "app/result_json.h"
 #include "app/server_api.h"
 #include "bench/corpus.h"
+#include "engine/query.h"
 #include "engine/search.h"
 
 using namespace s2m;
@@ -54,15 +55,18 @@ json densify(const json& points, size_t n) {
   return out;
 }
 
-// The request as the server handles it; the answer's size keeps the work from being elided.
+// The request as the server handles it, past its limits (parse_query_request would
+// refuse those): parsed, searched with the server's defaults, written as JSON. The
+// answer's size keeps the work from being elided.
 void run(benchmark::State& state, const json& body) {
   searcher();  // indexing and the matcher's set-up are not the request's
   const std::string text = body.dump();
   size_t bytes = 0;
   for (auto _ : state) {
-    const app::QueryRequest q = app::parse_query_request(json::parse(text));
-    const engine::SearchResult r = searcher().search(q.query, q.request);
-    bytes += app::search_json(searcher(), q.query, q.request, r, true).dump().size();
+    const engine::Query query = engine::parse_query(json::parse(text), "query");
+    const engine::SearchRequest request;
+    const engine::SearchResult r = searcher().search(query, request);
+    bytes += app::search_json(searcher(), query, request, r, true).dump().size();
   }
   benchmark::DoNotOptimize(bytes);
   state.counters["request_bytes"] = static_cast<double>(text.size());

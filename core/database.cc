@@ -101,7 +101,8 @@ nlohmann::json meta_json(const Database& db) {
 std::vector<Section> build_sections(const Database& db) {
   std::vector<Section> s(7);
   s[0].tag = "META";
-  s[0].owned = meta_json(db).dump();
+  // Names come from file names, which need not be UTF-8: invalid bytes become U+FFFD.
+  s[0].owned = meta_json(db).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
   s[0].parts = {std::span<const char>(s[0].owned.data(), s[0].owned.size())};
   s[1] = {"REST", {bytes_of(db.motion.rest_offsets)}, {}};
   s[2] = {"ROTS", {bytes_of(db.motion.rotations)}, {}};

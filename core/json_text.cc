@@ -12,7 +12,8 @@ using nlohmann::json;
 
 // One open object or array on the way from the root to the value being read.
 struct Frame {
-  bool array = false;
+  explicit Frame(bool is_array) : array(is_array) {}
+  bool array;
   size_t next = 0;   // array: index of the next element to start
   size_t index = 0;  // array: index of the element being read
   std::string key;   // object: the last key read
@@ -43,11 +44,11 @@ json parse_json(std::string_view text, const std::string& file) {
     switch (event) {
       case json::parse_event_t::object_start:
         start_element();
-        stack.push_back({});
+        stack.emplace_back(false);
         break;
       case json::parse_event_t::array_start:
         start_element();
-        stack.push_back({true});
+        stack.emplace_back(true);
         break;
       case json::parse_event_t::key: stack.back().key = parsed.get<std::string>(); break;
       case json::parse_event_t::value: start_element(); break;

@@ -67,6 +67,20 @@ std::string read_error(const std::filesystem::path& p) {
   return "no error";
 }
 
+// A clip named after a file whose name is not UTF-8 (Latin-1 "café") is written, the
+// bad byte replaced, instead of failing the whole index at the end.
+TEST(DatabaseTest, NamesThatAreNotUtf8AreWrittenWithAReplacementCharacter) {
+  s2m::testing::TempDir dir;
+  Database db = make_database(3);
+  db.motion.clips[0].name = "caf\xe9";
+  db.motion.clips[0].source = "/data/caf\xe9.amc";
+  write_database(db, dir / "latin1.s2m");
+  const Database back = read_database(dir / "latin1.s2m");
+  EXPECT_EQ(back.motion.clips[0].name, "caf\xef\xbf\xbd");
+  EXPECT_EQ(back.motion.clips[0].source, "/data/caf\xef\xbf\xbd.amc");
+  EXPECT_EQ(back.motion.clips[1].name, db.motion.clips[1].name);
+}
+
 TEST(DatabaseTest, RoundTripKeepsEveryField) {
   testing::TempDir dir;
   const Database db = make_database(7);

@@ -27,7 +27,11 @@ std::string bytes_of(const fs::path& p) {
 
 // tests/fuzz_regressions/<target>/<file>: part of the outcome once the bug is fixed
 // ("" when the input must be accepted). Every file there must be listed.
-const std::map<std::string, std::string> kExpected = {};
+const std::map<std::string, std::string> kExpected = {
+    // A key with a byte that is not UTF-8: the parser's message quotes it, and writing that
+    // message as JSON threw inside the error handler, so the answer was a 500.
+    {"http/invalid_utf8_quoted_in_an_error.http", "400 {\"error\":\"query: not valid JSON: "},
+};
 
 TEST(FuzzRegressionTest, EveryFoundInputIsHandled) {
   const fs::path root = source_dir() / "tests" / "fuzz_regressions";
