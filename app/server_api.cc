@@ -10,6 +10,7 @@
 #include "core/pose.h"
 #include "core/skeleton.h"
 #include "engine/pose_math.h"
+#include "indexer/name_map.h"
 
 namespace s2m::app {
 
@@ -97,6 +98,7 @@ json database_json(const engine::Searcher& searcher, const std::string& database
                      {"frame_count", c.frame_count},
                      {"snapshot_count", c.snapshot_count}});
   return {{"database", database_name},
+          {"api_version", kApiVersion},
           {"generator", db.generator},
           {"backend", searcher.matcher().name()},
           {"cost", engine::to_string(searcher.options().cost)},
@@ -184,6 +186,47 @@ json clip_json(const core::Database& db, size_t c) {
           {"frame_count", frames},
           {"snapshot_times", snapshots},
           {"positions", positions}};
+}
+
+json blend_positions_json(const viewer::Animation& anim) {
+  json joints = json::array(), parents = json::array();
+  for (int j = 0; j < core::kJoints; ++j) {
+    joints.push_back(core::kJointName[j]);
+    parents.push_back(core::kParent[j]);
+  }
+  json positions = json::array();
+  for (int f = 0; f < anim.frame_count(); ++f) {
+    const auto p = anim.positions(f);
+    json frame = json::array();
+    for (int j = 0; j < core::kJoints; ++j) {
+      frame.push_back(round4(p[j].x));
+      frame.push_back(round4(p[j].y));
+      frame.push_back(round4(p[j].z));
+    }
+    positions.push_back(std::move(frame));
+  }
+  return {{"fps", anim.fps},
+          {"frame_count", anim.frame_count()},
+          {"joints", joints},
+          {"parents", parents},
+          {"positions", positions}};
+}
+
+json name_maps_json() {
+  json maps = json::array();
+  for (const indexer::NameMap& m : indexer::builtin_name_maps()) {
+    json joints = json::object();
+    for (int j = 0; j < core::kJoints; ++j) {
+      const indexer::MapPoint& p = m.joints[j];
+      if (p.toward.empty())
+        joints[core::kJointName[j]] = p.from;
+      else
+        joints[core::kJointName[j]] = {{"between", {p.from, p.toward}}, {"at", p.at}};
+    }
+    // An ASF point is the end of the bone of that name (indexer/name_map.h).
+    maps.push_back({{"name", m.name}, {"anchor", m.name == "cmu-asf" ? "tail" : "head"}, {"joints", joints}});
+  }
+  return {{"maps", maps}};
 }
 
 QueryRequest parse_query_request(const json& body) {

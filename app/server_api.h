@@ -10,8 +10,13 @@
 #include "core/error.h"
 #include "engine/query.h"
 #include "engine/search.h"
+#include "viewer/blend.h"
 
 namespace s2m::app {
+
+// The API's version, /api/database's "api_version": raised when an answer changes in a
+// way a client (the Blender add-on, blender/sketch2mocap) must know about.
+inline constexpr int kApiVersion = 1;
 
 // Limits of one request, in the user's terms.
 inline constexpr size_t kMaxBodyBytes = 1 << 20;  // 1 MiB: a sketch of a few thousand points is ~100 KiB
@@ -45,6 +50,19 @@ nlohmann::json skeleton_json(const core::Database& db);
 
 // GET /api/clip: clip `c`'s frames as standard-skeleton joint positions at kPlaybackFps.
 nlohmann::json clip_json(const core::Database& db, size_t c);
+
+// POST /api/blend?format=json: the blended animation as joint positions, for clients that
+// pose their own armature (the Blender add-on retargets with them): "fps", "frame_count",
+// "joints" (names), "parents", and "positions", one array of 63 numbers per frame (x, y, z
+// of the 21 joints; metres, world, y up), as /api/clip.
+nlohmann::json blend_positions_json(const viewer::Animation& anim);
+
+// GET /api/name_maps: the name maps that ship (indexer/name_map.h), so that a client can
+// find the standard joints on an armature of Mixamo, CMU or our own naming: "maps", each
+// "name", "anchor" ("head": a point is a joint's origin, a bone's head; "tail": the end of
+// the bone of that name, as in CMU's ASF) and "joints": {standard joint: name, or
+// {"between": [a, b], "at": f}}.
+nlohmann::json name_maps_json();
 
 // POST /api/query: the query and the request's options ("top", "all_snapshots",
 // "time_sigma", "curve_weight", "curve_window", "text"). Throws RequestTooLarge for a

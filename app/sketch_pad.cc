@@ -101,11 +101,12 @@ void SketchPad::install(httplib::Server& svr) const {
           guarded([this](const auto&, auto& r) { r.set_content(database_json_, "application/json"); }));
   svr.Get("/api/skeleton",
           guarded([this](const auto&, auto& r) { r.set_content(skeleton_json_, "application/json"); }));
+  svr.Get("/api/name_maps", guarded([](const auto&, auto& r) { send_json(r, name_maps_json()); }));
   for (const char* path : {"/api/query", "/api/blend"})
     svr.Get(path, guarded([](const auto&, auto&) -> void { throw HttpError(405, "use POST with a JSON body"); }));
   svr.Get("/api/.*", guarded([](const auto& q, auto&) -> void {
             throw HttpError(
-                404, "no such API endpoint: " + q.path + " (query, clip, blend, database, skeleton: see the README)");
+                404, "no such API endpoint: " + q.path + " (query, clip, blend, database, skeleton, name_maps: see the README)");
           }));
   svr.Get("/.*", guarded([this](const auto& q, auto& r) { page(q, r); }));
 
@@ -141,8 +142,11 @@ void SketchPad::clip(const httplib::Request& req, httplib::Response& res) const 
 }
 
 // The body is a timeline as `blend --timeline` reads it (app/timeline_io.h); the
-// answer is the BVH file.
+// answer is the BVH file, or with ?format=json the joint positions (blend_positions_json).
 void SketchPad::blend(const httplib::Request& req, httplib::Response& res) const {
+  const std::string format = req.has_param("format") ? req.get_param_value("format") : "bvh";
+  if (format != "bvh" && format != "json")
+    throw HttpError(400, "format=" + format + ": /api/blend answers format=bvh (the default) or format=json");
   if (req.body.empty()) throw HttpError(400, "the request has no body; send a timeline JSON");
   viewer::Timeline t = parse_timeline_json(req.body, "timeline");
   if (t.ranges.size() > kMaxBlendRanges)
@@ -158,6 +162,7 @@ void SketchPad::blend(const httplib::Request& req, httplib::Response& res) const
                              " s; the sketch pad makes at most " + std::to_string(static_cast<int>(kMaxBlendSeconds)) +
                              " s");
   const viewer::Animation anim = viewer::blend_timeline(db_.motion, t);
+  if (format == "json") return send_json(res, blend_positions_json(anim));
   res.set_header("Content-Disposition", "attachment; filename=\"blend.bvh\"");
   res.set_content(viewer::format_bvh(anim), "text/plain; charset=utf-8");
 }

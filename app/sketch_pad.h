@@ -8,9 +8,11 @@
 //                           one combined ranking for several key poses or curves
 //                           (engine/search.h; the answer's format is app/result_json.h)
 //   GET  /api/clip?name=N   a clip's frames as standard-skeleton joint positions, 30 fps
-//   POST /api/blend         a timeline of clip ranges -> the merged animation as BVH
-//   GET  /api/database      the clips and the request limits
+//   POST /api/blend         a timeline of clip ranges -> the merged animation as BVH, or
+//                           with ?format=json as joint positions per frame
+//   GET  /api/database      the clips, the request limits and the API's version
 //   GET  /api/skeleton      the standard skeleton
+//   GET  /api/name_maps     the shipped name maps (for the Blender add-on's retargeting)
 // Every answer of the API is JSON except the BVH; errors are {"error": "..."} with a
 // 4xx status (500 only for our own bugs). The README documents the fields.
 
