@@ -105,8 +105,8 @@ void SketchPad::install(httplib::Server& svr) const {
   for (const char* path : {"/api/query", "/api/blend"})
     svr.Get(path, guarded([](const auto&, auto&) -> void { throw HttpError(405, "use POST with a JSON body"); }));
   svr.Get("/api/.*", guarded([](const auto& q, auto&) -> void {
-            throw HttpError(
-                404, "no such API endpoint: " + q.path + " (query, clip, blend, database, skeleton, name_maps: see the README)");
+            throw HttpError(404, "no such API endpoint: " + q.path +
+                                     " (query, clip, blend, database, skeleton, name_maps: see the README)");
           }));
   svr.Get("/.*", guarded([this](const auto& q, auto& r) { page(q, r); }));
 

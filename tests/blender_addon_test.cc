@@ -169,8 +169,8 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
   // The zip as a user gets it, installed into a Blender whose user folders are this test's.
   const CommandResult zip = [&] {
     CommandResult r;
-    const std::string cmd = "bash " + q(source_dir() / "scripts" / "blender-addon.sh") + " " +
-                            q(dir / "sketch2mocap.zip") + " 2>&1";
+    const std::string cmd =
+        "bash " + q(source_dir() / "scripts" / "blender-addon.sh") + " " + q(dir / "sketch2mocap.zip") + " 2>&1";
     FILE* pipe = ::popen(cmd.c_str(), "r");
     char buf[4096];
     size_t n;
@@ -207,8 +207,7 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
   EXPECT_EQ(out["no_server"]["result"], "CANCELLED");
   EXPECT_NE(out["no_server"]["status"].get<std::string>().find("No sketch2mocap server"), std::string::npos)
       << out["no_server"];
-  EXPECT_NE(out["no_server"]["status"].get<std::string>().find("sketch2mocap serve DATABASE.s2m"),
-            std::string::npos)
+  EXPECT_NE(out["no_server"]["status"].get<std::string>().find("sketch2mocap serve DATABASE.s2m"), std::string::npos)
       << out["no_server"];
   EXPECT_EQ(out["other_version"]["result"], "CANCELLED");
   EXPECT_NE(out["other_version"]["status"].get<std::string>().find("API version 999"), std::string::npos)
@@ -234,6 +233,13 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
       for (int k = 0; k < 2; ++k)
         EXPECT_NEAR(a[i][k].get<double>(), b["points"][i][k].get<double>(), 0.02) << "stroke " << s << " point " << i;
   }
+  // A Grease Pencil object's stroke joins them, through its transform: world x 0.5..0.9,
+  // z 0.25 on a 4 m wide orthographic view of 800 x 600 centred at z = 1.
+  ASSERT_EQ(out["gp_object"]["strokes"].get<size_t>(), out["drawn"].size() + 1);
+  const json& last = out["gp_object"]["last"];
+  EXPECT_NEAR(last[0][0].get<double>(), 500, 0.02);
+  EXPECT_NEAR(last[1][0].get<double>(), 580, 0.02);
+  EXPECT_NEAR(last[0][1].get<double>(), 450, 0.02);
   // The list shows the server's ranking of that sketch; the walk sketch finds walk.
   auto r = server.client().Post("/api/query", sent.dump(), "application/json");
   ASSERT_TRUE(r);
@@ -324,8 +330,8 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
   const double leg = glm::length(head(f0, "LeftLeg") - head(f0, "LeftUpLeg")) +
                      glm::length(head(f0, "LeftFoot") - head(f0, "LeftLeg"));
   const json& p0 = anim["positions"][0];
-  const double clip_leg =
-      glm::length(joint(p0, kLeftKnee) - joint(p0, kLeftHip)) + glm::length(joint(p0, kLeftFoot) - joint(p0, kLeftKnee));
+  const double clip_leg = glm::length(joint(p0, kLeftKnee) - joint(p0, kLeftHip)) +
+                          glm::length(joint(p0, kLeftFoot) - joint(p0, kLeftKnee));
   EXPECT_NEAR(leg, 0.85, 0.005);
   const float s = static_cast<float>(leg / clip_leg);
   glm::vec3 origin;

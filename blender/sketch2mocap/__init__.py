@@ -212,10 +212,8 @@ class S2M_UL_results(bpy.types.UIList):
     def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
         row = layout.row(align=True)
         row.prop(item, "use", text="")
-        row.label(text="%s  %.2f s" % (item.clip, item.time))
+        row.label(text=item.clip)
         row.label(text="%.3f" % item.score)
-        if item.description:
-            layout.label(text=item.description)
 
 
 class S2M_PT_panel(bpy.types.Panel):
@@ -227,7 +225,7 @@ class S2M_PT_panel(bpy.types.Panel):
     def draw(self, context):
         state = context.scene.sketch2mocap
         col = self.layout.column()
-        col.label(text="Draw the figure (Annotate tool), any order")
+        col.label(text="Draw the figure: Annotate tool")
         row = col.row(align=True)
         row.prop(state, "through", expand=True)
         row = col.row(align=True)
@@ -238,9 +236,10 @@ class S2M_PT_panel(bpy.types.Panel):
         if 0 <= state.active < len(state.results):
             r = state.results[state.active]
             box = col.box()
-            box.label(text="%s: score %.3f, camera yaw %.0f, pitch %.0f" % (r.clip, r.score, r.yaw, r.pitch))
-            if r.description:
-                box.label(text=r.description)
+            box.label(text="%s at %.2f s, score %.3f" % (r.clip, r.time, r.score))
+            box.label(text="camera yaw %.0f, pitch %.0f" % (r.yaw, r.pitch))
+            for line in _wrap(r.description, 34):
+                box.label(text=line)
         col.prop(state, "window")
         row = col.row(align=True)
         row.operator(S2M_OT_apply.bl_idname, icon='ARMATURE_DATA')
@@ -249,7 +248,7 @@ class S2M_PT_panel(bpy.types.Panel):
         col.label(text=("Onto: " + obj.name) if obj is not None and obj.type == 'ARMATURE' and obj.select_get()
                   else "Onto: a new armature")
         if state.status:
-            for line in _wrap(state.status, 48):
+            for line in _wrap(state.status, 30):
                 col.label(text=line)
 
 

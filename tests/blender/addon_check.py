@@ -119,6 +119,22 @@ out["search"] = run(lambda: bpy.ops.sketch2mocap.search())
 out["results"] = [{"clip": r.clip, "description": r.description, "score": r.score, "time": r.time}
                   for r in state.results]
 
+# A Grease Pencil object's strokes count too (in world space: its transform applies) when
+# it is the active object.
+gpo_data = bpy.data.grease_pencils.new("GP")
+gpo = bpy.data.objects.new("GP", gpo_data)
+scene.collection.objects.link(gpo)
+gpo.location = (0.5, 0.0, 0.25)
+gp_frame = gpo_data.layers.new("Lines").frames.new(scene.frame_current)
+gp_stroke = gp_frame.strokes.new()
+gp_stroke.points.add(count=2)
+gp_stroke.points[0].co, gp_stroke.points[1].co = (0.0, 0.0, 0.0), (0.4, 0.0, 0.0)
+bpy.context.view_layer.objects.active = gpo
+bpy.context.view_layer.update()
+gp_body, _ = sketch2mocap.strokes.sketch(bpy.context, 'CAMERA')
+out["gp_object"] = {"strokes": len(gp_body["poses"][0]["strokes"]), "last": gp_body["poses"][0]["strokes"][-1]["points"]}
+bpy.data.objects.remove(gpo)
+
 # 5. Picking the first result previews it.
 state.active = 0
 pv = sketch2mocap.preview.state
