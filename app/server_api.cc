@@ -177,9 +177,15 @@ json clip_json(const core::Database& db, size_t c) {
   json snapshots = json::array();
   for (int32_t s = clip.first_snapshot; s < clip.first_snapshot + clip.snapshot_count; ++s)
     snapshots.push_back(db.snapshots.time[static_cast<size_t>(s)]);
-  return {{"name", clip.name},      {"description", clip.description},   {"fps", kPlaybackFps},
-          {"source_fps", clip.fps}, {"source_frames", clip.frame_count}, {"duration", duration},
-          {"frame_count", frames},  {"snapshot_times", snapshots},       {"positions", positions}};
+  return {{"name", clip.name},
+          {"description", clip.description},
+          {"fps", kPlaybackFps},
+          {"source_fps", clip.fps},
+          {"source_frames", clip.frame_count},
+          {"duration", duration},
+          {"frame_count", frames},
+          {"snapshot_times", snapshots},
+          {"positions", positions}};
 }
 
 json blend_positions_json(const viewer::Animation& anim) {

@@ -22,7 +22,7 @@ inline constexpr int kApiVersion = 1;
 inline constexpr size_t kMaxBodyBytes = 1 << 20;  // 1 MiB: a sketch of a few thousand points is ~100 KiB
 inline constexpr int kMaxTop = 100;               // results per key pose
 inline constexpr double kPlaybackFps = 30.0;      // /api/clip frames per second
-inline constexpr size_t kMaxTextBytes = 200;      // the description filter's words
+inline constexpr size_t kMaxTextBytes = 200;       // the description filter's words
 // What one query may cost: each key pose is one scoring pass over every snapshot and each
 // curve one comparison per clip, so these bound the seconds a request holds the matcher
 // (measured with bench/s2m_bench_request; README, API table). Points are counted over
