@@ -156,6 +156,34 @@ glm::vec3 head(const json& frame, const char* bone) {
   return {h[0].get<float>(), h[1].get<float>(), h[2].get<float>()};
 }
 
+struct Limb {
+  const char *from, *to;  // bone heads (or "NAME@tail") in the armature
+  int a, b;               // standard joints
+};
+
+// Every limb of the armature points where the blend's does, on every frame (Blender's own
+// pose evaluation of the keyed action against the server's forward kinematics).
+void expect_limbs_follow(const json& rec, const json& anim, const std::vector<Limb>& limbs, const char* what) {
+  const int frames = anim["frame_count"].get<int>();
+  ASSERT_EQ(rec["frames"].size(), static_cast<size_t>(frames)) << what;
+  EXPECT_TRUE(rec["rest_kept"].get<bool>()) << what;
+  glm::mat3 turn;
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k) turn[k][i] = rec["matrix_world"][i][k].get<float>();
+  double worst = 0;
+  for (int f = 0; f < frames; ++f) {
+    const json& got = rec["frames"][f];
+    const json& p = anim["positions"][f];
+    for (const Limb& l : limbs) {
+      const glm::vec3 a = head(got, l.from), b = head(got, l.to);
+      const double e = angle_deg(b - a, to_world(joint(p, l.b) - joint(p, l.a), turn));
+      worst = std::max(worst, e);
+      EXPECT_LT(e, 1.0) << what << ": " << l.from << " frame " << f;
+    }
+  }
+  std::printf("%s: largest limb direction error over %d frames: %.3f degrees\n", what, frames, worst);
+}
+
 TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArmature) {
   // scripts/install-deps.sh installs Debian's Blender; CI sets S2M_REQUIRE_BLENDER so that
   // a missing one fails instead of skipping.
@@ -278,39 +306,30 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
   ASSERT_EQ(mix["frame_range"].size(), 2u);
   EXPECT_EQ(std::lround(mix["frame_range"][1].get<double>() - mix["frame_range"][0].get<double>()) + 1, frames);
   ASSERT_EQ(mix["frames"].size(), static_cast<size_t>(frames));
-  EXPECT_TRUE(mix["rest_kept"].get<bool>());
   glm::mat3 turn;
   for (int i = 0; i < 3; ++i)
     for (int k = 0; k < 3; ++k) turn[k][i] = mix["matrix_world"][i][k].get<float>();
-
-  // Every limb of the armature points where the clip's does, on every frame (Blender's
-  // own pose evaluation of the keyed action against the server's forward kinematics).
-  struct Limb {
-    const char *from, *to;
-    int a, b;
-  };
   using namespace core;
-  const Limb limbs[] = {{"LeftArm", "LeftForeArm", kLeftShoulder, kLeftElbow},
-                        {"LeftForeArm", "LeftHand", kLeftElbow, kLeftHandDummy},
-                        {"RightArm", "RightForeArm", kRightShoulder, kRightElbow},
-                        {"RightForeArm", "RightHand", kRightElbow, kRightHandDummy},
-                        {"LeftUpLeg", "LeftLeg", kLeftHip, kLeftKnee},
-                        {"LeftLeg", "LeftFoot", kLeftKnee, kLeftFoot},
-                        {"RightUpLeg", "RightLeg", kRightHip, kRightKnee},
-                        {"RightLeg", "RightFoot", kRightKnee, kRightFoot},
-                        {"Spine", "Spine2", kLowerSpine, kUpperSpine},
-                        {"Neck", "HeadTop_End", kCollar, kHead}};
-  double worst = 0;
+  expect_limbs_follow(mix, anim,
+                      {{"LeftArm", "LeftForeArm", kLeftShoulder, kLeftElbow},
+                       {"LeftForeArm", "LeftHand", kLeftElbow, kLeftHandDummy},
+                       {"LeftHand", "LeftHandMiddle1", kLeftHandDummy, kLeftHand},
+                       {"RightArm", "RightForeArm", kRightShoulder, kRightElbow},
+                       {"RightForeArm", "RightHand", kRightElbow, kRightHandDummy},
+                       {"LeftUpLeg", "LeftLeg", kLeftHip, kLeftKnee},
+                       {"LeftLeg", "LeftFoot", kLeftKnee, kLeftFoot},
+                       {"RightUpLeg", "RightLeg", kRightHip, kRightKnee},
+                       {"RightLeg", "RightFoot", kRightKnee, kRightFoot},
+                       {"LeftUpLeg", "RightUpLeg", kLeftHip, kRightHip},
+                       {"Spine", "Spine2", kLowerSpine, kUpperSpine},
+                       {"LeftArm", "RightArm", kLeftShoulder, kRightShoulder},
+                       {"Neck", "HeadTop_End", kCollar, kHead}},
+                      "mixamo");
   std::vector<double> hand_fwd, hand_fwd_clip, hand_up, hand_up_clip;
-  const glm::vec3 fwd = turn * glm::vec3(0, -1, 0), up(0, 0, 1);
+  const glm::vec3 fwd = turn * glm::vec3(0, -1, 0);
   for (int f = 0; f < frames; ++f) {
     const json& got = mix["frames"][f];
     const json& p = anim["positions"][f];
-    for (const Limb& l : limbs) {
-      const double a = angle_deg(head(got, l.to) - head(got, l.from), to_world(joint(p, l.b) - joint(p, l.a), turn));
-      worst = std::max(worst, a);
-      EXPECT_LT(a, 1.0) << l.from << " frame " << f;
-    }
     // The hand relative to the hips, forward and up: the armature's and the clip's.
     const glm::vec3 h = head(got, "LeftHand") - head(got, "Hips");
     const glm::vec3 hc = to_world(joint(p, kLeftHandDummy) - joint(p, kPelvis), turn);
@@ -319,7 +338,6 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
     hand_up.push_back(h.z);
     hand_up_clip.push_back(hc.z);
   }
-  std::printf("largest limb direction error over %d frames: %.3f degrees\n", frames, worst);
   const auto [lo, hi] = std::minmax_element(hand_fwd_clip.begin(), hand_fwd_clip.end());
   EXPECT_GT(*hi - *lo, 0.1) << "the walk swings its hand";
   EXPECT_GT(correlation(hand_fwd, hand_fwd_clip), 0.99);
@@ -348,12 +366,41 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
   }
   EXPECT_GT(travelled, 0.5) << "the walk travels";
 
+  // The CMU BVH naming, its head an end site (the Head bone's tail), turned the other way.
+  EXPECT_EQ(out["cmu"]["apply"]["result"], "FINISHED") << out["cmu"]["apply"];
+  EXPECT_NE(out["cmu"]["apply"]["status"].get<std::string>().find("cmu-bvh-cgspeed names"), std::string::npos)
+      << out["cmu"]["apply"];
+  expect_limbs_follow(out["cmu"], anim,
+                      {{"LeftArm", "LeftForeArm", kLeftShoulder, kLeftElbow},
+                       {"LeftForeArm", "LeftHand", kLeftElbow, kLeftHandDummy},
+                       {"LeftHand", "LeftFingerBase", kLeftHandDummy, kLeftHand},
+                       {"RightForeArm", "RightHand", kRightElbow, kRightHandDummy},
+                       {"LeftUpLeg", "LeftLeg", kLeftHip, kLeftKnee},
+                       {"RightLeg", "RightFoot", kRightKnee, kRightFoot},
+                       {"LeftUpLeg", "RightUpLeg", kLeftHip, kRightHip},
+                       {"Spine", "Spine1", kLowerSpine, kUpperSpine},
+                       {"Neck", "Neck1", kCollar, kLowerNeck},
+                       {"Head", "Head@tail", kUpperNeck, kHead}},
+                      "cmu-bvh-cgspeed");
+
   // Nothing selected: a new armature of our 27 joints, from Blender's BVH importer.
   EXPECT_EQ(out["apply_new"]["result"], "FINISHED") << out["apply_new"];
   EXPECT_EQ(out["new"]["armatures"].get<int>(), 1);
   EXPECT_EQ(out["new"]["bones"].get<int>(), 27);
   EXPECT_EQ(std::lround(out["new"]["frame_range"][1].get<double>() - out["new"]["frame_range"][0].get<double>()) + 1,
             frames);
+  // That one selected, Apply retargets with our own names.
+  EXPECT_NE(out["ours"]["apply"]["status"].get<std::string>().find("sketch2mocap names"), std::string::npos)
+      << out["ours"]["apply"];
+  expect_limbs_follow(out["ours"], anim,
+                      {{"left_shoulder", "left_elbow", kLeftShoulder, kLeftElbow},
+                       {"left_elbow", "left_hand_dummy", kLeftElbow, kLeftHandDummy},
+                       {"right_elbow", "right_hand_dummy", kRightElbow, kRightHandDummy},
+                       {"left_hip", "left_knee", kLeftHip, kLeftKnee},
+                       {"right_knee", "right_foot", kRightKnee, kRightFoot},
+                       {"lower_spine", "upper_spine", kLowerSpine, kUpperSpine},
+                       {"upper_neck", "head", kUpperNeck, kHead}},
+                      "sketch2mocap");
 }
 
 }  // namespace

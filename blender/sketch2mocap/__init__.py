@@ -170,10 +170,11 @@ class S2M_OT_apply(bpy.types.Operator):
         try:
             client.database(url)
             if onto:
-                name, joint_of_bone = retarget.choose_map(target, _name_maps(url))
+                name, heads, tails = retarget.choose_map(target, _name_maps(url))
                 anim = client.blend_positions(url, timeline)
                 action = retarget.retarget(target, anim["joints"], anim["positions"],
-                                           {b: j for j, b in joint_of_bone.items()}, context.scene.frame_start)
+                                           {b: j for j, b in heads.items()}, {b: j for j, b in tails.items()},
+                                           context.scene.frame_start)
                 what = "retargeted onto '%s' (%s names)" % (target.name, name)
             else:
                 arm = _import_bvh(client.blend_bvh(url, timeline), context)

@@ -27,24 +27,33 @@ def _key(name):
 
 
 def choose_map(armature, maps):
-    """(map name, {joint: bone name}) of the first head-anchored map whose plain points all
-    name bones of the armature (case and a "mixamorig:"-style prefix ignored). Raises
-    MapError naming the closest map's missing bones."""
+    """(map name, {joint: bone name}, {joint: bone name}) of the first head-anchored map whose
+    points all name bones of the armature (case and a "mixamorig:"-style prefix ignored): the
+    joints at a bone's head, and the end sites ("Head_End") at a bone's tail, as Blender's BVH
+    importer makes them (no bone of their own). Raises MapError naming the closest map's
+    missing bones."""
     bones = {_key(b.name): b.name for b in armature.data.bones}
+
+    def end_site(name):
+        k = _key(name)
+        return bones.get(k[:-4]) if k.endswith("_end") and k not in bones else None
     closest = None
     for m in maps:
         if m.get("anchor") != "head":
             continue  # CMU's ASF naming names bone ends; Blender has no ASF armatures
-        found, missing = {}, []
+        heads, tails, missing = {}, {}, []
         for joint, point in m["joints"].items():
             names = point["between"] if isinstance(point, dict) else [point]
             for n in names:
-                if _key(n) not in bones:
+                if _key(n) not in bones and end_site(n) is None:
                     missing.append(n)
-            if isinstance(point, str) and _key(point) in bones:
-                found[joint] = bones[_key(point)]
+            if isinstance(point, str):
+                if _key(point) in bones:
+                    heads[joint] = bones[_key(point)]
+                elif end_site(point) is not None:
+                    tails[joint] = end_site(point)
         if not missing:
-            return m["name"], found
+            return m["name"], heads, tails
         if closest is None or len(missing) < len(closest[1]):
             closest = (m["name"], missing)
     detail = "" if closest is None else " (closest: %s, which lacks %s)" % (closest[0], ", ".join(closest[1][:8]))
@@ -66,7 +75,7 @@ class _Bone:
     pass
 
 
-def _plan(armature, joint_of_bone):
+def _plan(armature, joint_of_bone, tail_joint_of_bone):
     """Bones parents first, each with its rest orientation and, when driven, its targets."""
     order = []
 
@@ -87,13 +96,17 @@ def _plan(armature, joint_of_bone):
         x.joint = joint_of_bone.get(b.name)
         x.targets = []  # (joint, rest vector from this bone's head)
         if x.joint is not None:
-            stack = list(b.children)
+            # The next joints below: heads of driven bones, and end sites at the tails of
+            # this bone or of the undriven bones on the way.
+            stack = [b]
             while stack:
                 c = stack.pop(0)
-                if c.name in joint_of_bone:
+                if c is not b and c.name in joint_of_bone:
                     x.targets.append((joint_of_bone[c.name], c.head_local - b.head_local))
-                else:
-                    stack.extend(c.children)
+                    continue
+                if c.name in tail_joint_of_bone:
+                    x.targets.append((tail_joint_of_bone[c.name], c.tail_local - b.head_local))
+                stack.extend(c.children)
         plan.append(x)
     return plan
 
@@ -111,10 +124,12 @@ def leg_length(points):
     return ((points["left_knee"] - points["left_hip"]).length + (points["left_foot"] - points["left_knee"]).length)
 
 
-def retarget(armature, joints, frames, joint_of_bone, frame_start=1, action_name="sketch2mocap"):
+def retarget(armature, joints, frames, joint_of_bone, tail_joint_of_bone=None, frame_start=1,
+             action_name="sketch2mocap"):
     """Keys an action on `armature`: `frames` are lists of 63 numbers (21 joints, y up, metres) in
-    the order of `joints`. Returns the action."""
-    plan = _plan(armature, joint_of_bone)
+    the order of `joints`; `joint_of_bone` names the joint at each driven bone's head,
+    `tail_joint_of_bone` the end sites at bone tails. Returns the action."""
+    plan = _plan(armature, joint_of_bone, tail_joint_of_bone or {})
     index = {j: i for i, j in enumerate(joints)}
     bone_of_joint = {j: b for b, j in joint_of_bone.items()}
     rest_points = {j: armature.data.bones[b].head_local for j, b in bone_of_joint.items()}

@@ -142,7 +142,7 @@ out["preview"] = {"clip": pv["clip"], "first": pv["first"], "last": pv["last"], 
                   "status": state.status}
 
 # 6. Apply onto a Mixamo-named armature: T-pose, its own proportions (not ours), turned
-# and moved, bones with rolls as an FBX import has them.
+# and moved, bones with rolls as an FBX import has them; then onto CMU and our namings.
 M = "mixamorig:"
 bones = {  # name: (parent, head, tail)
     "Hips": (None, (0, 0, 0.95), (0, 0, 1.05)),
@@ -167,33 +167,81 @@ for name in list(bones):
         parent, h, t = bones[name]
         parent = parent.replace("Left", "Right")
         bones[name.replace("Left", "Right")] = (parent, (-h[0], h[1], h[2]), (-t[0], t[1], t[2]))
-arm_data = bpy.data.armatures.new("Mixamo")
-arm = bpy.data.objects.new("Mixamo", arm_data)
-scene.collection.objects.link(arm)
-arm.location = (2.0, 1.0, 0.0)
-arm.rotation_euler = Euler((0, 0, math.radians(30)))
-bpy.context.view_layer.objects.active = arm
-arm.select_set(True)
-bpy.ops.object.mode_set(mode='EDIT')
-for i, (name, (parent, h, t)) in enumerate(bones.items()):
-    eb = arm_data.edit_bones.new(M + name)
-    eb.head, eb.tail, eb.roll = h, t, 0.3 * i
-for name, (parent, h, t) in bones.items():
-    if parent:
-        arm_data.edit_bones[M + name].parent = arm_data.edit_bones[M + parent]
-bpy.ops.object.mode_set(mode='OBJECT')
-rest_before = {b.name: list(b.head_local) + list(b.tail_local) for b in arm_data.bones}
+
+
+def build_armature(name, bones, prefix="", location=(0, 0, 0), turn=0.0):
+    data = bpy.data.armatures.new(name)
+    obj = bpy.data.objects.new(name, data)
+    scene.collection.objects.link(obj)
+    obj.location = location
+    obj.rotation_euler = Euler((0, 0, math.radians(turn)))
+    bpy.context.view_layer.objects.active = obj
+    for o in scene.objects:
+        o.select_set(o == obj)
+    bpy.ops.object.mode_set(mode='EDIT')
+    for i, (bone, (parent, h, t)) in enumerate(bones.items()):
+        eb = data.edit_bones.new(prefix + bone)
+        eb.head, eb.tail, eb.roll = h, t, 0.3 * i
+    for bone, (parent, h, t) in bones.items():
+        if parent:
+            data.edit_bones[prefix + bone].parent = data.edit_bones[prefix + parent]
+    bpy.ops.object.mode_set(mode='OBJECT')
+    return obj
+
+
+def apply_and_record(obj, prefix=""):
+    """Apply onto `obj` (selected, active); its rest pose before and after, the action, and
+    every frame's bone heads and tails in world space."""
+    bpy.context.view_layer.objects.active = obj
+    for o in scene.objects:
+        o.select_set(o == obj)
+    rest = {b.name: list(b.head_local) + list(b.tail_local) for b in obj.data.bones}
+    res = run(lambda: bpy.ops.sketch2mocap.apply())
+    act = obj.animation_data.action if obj.animation_data else None
+    rec = {"apply": res, "action": act.name if act else None,
+           "frame_range": list(act.frame_range) if act else None,
+           "rest_kept": rest == {b.name: list(b.head_local) + list(b.tail_local) for b in obj.data.bones},
+           "matrix_world": [list(r) for r in obj.matrix_world], "frames": []}
+    if act:
+        for f in range(int(act.frame_range[0]), int(act.frame_range[1]) + 1):
+            scene.frame_set(f)
+            heads = {b.name[len(prefix):]: list(obj.matrix_world @ b.head) for b in obj.pose.bones}
+            heads.update({b.name[len(prefix):] + "@tail": list(obj.matrix_world @ b.tail) for b in obj.pose.bones})
+            rec["frames"].append(heads)
+    return rec
+
+
+mixamo = build_armature("Mixamo", bones, M, location=(2.0, 1.0, 0.0), turn=30)
 out["timeline"] = {"fps": scene.render.fps, "ranges": sketch2mocap._chosen_ranges(state)}
-out["apply_mixamo"] = run(lambda: bpy.ops.sketch2mocap.apply())
-act = arm.animation_data.action if arm.animation_data else None
-out["mixamo"] = {"action": act.name if act else None,
-                 "frame_range": list(act.frame_range) if act else None,
-                 "rest_kept": rest_before == {b.name: list(b.head_local) + list(b.tail_local) for b in arm_data.bones},
-                 "matrix_world": [list(r) for r in arm.matrix_world], "frames": []}
-if act:
-    for f in range(int(act.frame_range[0]), int(act.frame_range[1]) + 1):
-        scene.frame_set(f)
-        out["mixamo"]["frames"].append({b.name[len(M):]: list(arm.matrix_world @ b.head) for b in arm.pose.bones})
+out["mixamo"] = apply_and_record(mixamo, M)
+out["apply_mixamo"] = out["mixamo"]["apply"]
+
+# The CMU BVH naming (cgspeed's conversions) as Blender's BVH importer makes it: the end
+# site Head_End is the Head bone's tail, not a bone.
+cmu = {  # name: (parent, head, tail)
+    "Hips": (None, (0, 0, 1.0), (0, 0, 1.1)),
+    "LowerBack": ("Hips", (0, 0, 1.0), (0, 0, 1.12)),
+    "Spine": ("LowerBack", (0, 0, 1.12), (0, 0, 1.25)),
+    "Spine1": ("Spine", (0, 0, 1.25), (0, 0, 1.45)),
+    "Neck": ("Spine1", (0, 0, 1.45), (0, 0, 1.52)),
+    "Neck1": ("Neck", (0, 0, 1.52), (0, 0, 1.58)),
+    "Head": ("Neck1", (0, 0, 1.58), (0, 0, 1.80)),
+    "LHipJoint": ("Hips", (0, 0, 1.0), (0.1, 0, 0.95)),
+    "LeftUpLeg": ("LHipJoint", (0.1, 0, 0.95), (0.1, 0, 0.52)),
+    "LeftLeg": ("LeftUpLeg", (0.1, 0, 0.52), (0.1, 0, 0.09)),
+    "LeftFoot": ("LeftLeg", (0.1, 0, 0.09), (0.1, -0.13, 0.02)),
+    "LeftShoulder": ("Spine1", (0, 0, 1.45), (0.18, 0, 1.43)),
+    "LeftArm": ("LeftShoulder", (0.18, 0, 1.43), (0.46, 0, 1.43)),
+    "LeftForeArm": ("LeftArm", (0.46, 0, 1.43), (0.72, 0, 1.43)),
+    "LeftHand": ("LeftForeArm", (0.72, 0, 1.43), (0.80, 0, 1.43)),
+    "LeftFingerBase": ("LeftHand", (0.80, 0, 1.43), (0.84, 0, 1.43)),
+}
+for name in list(cmu):
+    if name.startswith(("Left", "LHip")):
+        parent, h, t = cmu[name]
+        parent = parent.replace("Left", "Right").replace("LHip", "RHip")
+        cmu[name.replace("Left", "Right").replace("LHip", "RHip")] = (parent, (-h[0], h[1], h[2]), (-t[0], t[1], t[2]))
+out["cmu"] = apply_and_record(build_armature("CMU", cmu, location=(-2.0, 0.5, 0.0), turn=-45))
 
 # 7. An armature whose bones follow no map: an error that says so.
 other_data = bpy.data.armatures.new("Odd")
@@ -216,6 +264,9 @@ out["apply_new"] = run(lambda: bpy.ops.sketch2mocap.apply())
 new = [o for o in scene.objects if o not in before and o.type == 'ARMATURE']
 out["new"] = {"armatures": len(new), "bones": len(new[0].data.bones) if new else 0,
               "frame_range": list(new[0].animation_data.action.frame_range) if new else None}
+# 9. That armature selected: retargeted with our own names.
+if new:
+    out["ours"] = apply_and_record(new[0])
 
 json.dump(out, open(out_path, "w"))
 print("S2M_ADDON_CHECK done")
