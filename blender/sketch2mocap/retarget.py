@@ -1,7 +1,8 @@
 """Joint positions of a blended animation onto an armature of another naming, keeping its rest pose.
 
 A name map (the server's /api/name_maps: Mixamo, CMU's BVH conversions, our own BVH)
-says which bone's head each standard joint is. A bone that is a joint ("driven") is
+says which bone's head each standard joint is; an end site it names ("Head_End"), which
+Blender's BVH importer makes no bone of, is the tail of the bone it ends. A bone that is a joint ("driven") is
 turned so that the armature's next joints below it point where the animation's do:
 one such joint (a limb) by the least rotation from where its parent carries it, keeping
 the twist it inherits; several (the hips: spine and both legs; the chest: neck and both
