@@ -17,6 +17,12 @@ inline std::filesystem::path corpus() {
   return std::filesystem::path(S2M_SOURCE_DIR) / "data" / "sample";
 }
 
+// Whether corpus() is ../shared/mocap (not the data/sample fallback).
+inline bool corpus_is_shared() {
+  std::error_code ec;
+  return std::filesystem::is_directory(std::filesystem::path(S2M_SHARED_MOCAP) / "cmu", ec);
+}
+
 // `dir` indexed with `options` (files that fail are left out, as `index` does).
 inline core::Database index_folder(const std::filesystem::path& dir, const indexer::IndexOptions& options) {
   std::vector<indexer::Rejected> rejected;

@@ -8,11 +8,14 @@
 
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
+#include <functional>
 
 #include "engine/cpu/cpu_matcher.h"
 #include "engine/eval.h"
 #include "engine/reference_matcher.h"
+#include "engine/scored.h"
 #include "engine/vulkan/vulkan_matcher.h"
 #include "bench/corpus.h"
 #include "indexer/collection.h"
@@ -38,32 +41,80 @@ std::vector<engine::Sketch2D> queries(int n) {
   return out;
 }
 
-void run(benchmark::State& state, const engine::Matcher& m, engine::Cost cost) {
+// CPU time of the whole process (every thread), milliseconds: on a shared machine it
+// shows the work a query costs when the wall clock also holds other people's load.
+double process_cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
+}
+
+using MatchFn = std::function<engine::MatchResults(const engine::Sketch2D&, int, const engine::MatchOptions&)>;
+
+void run_fn(benchmark::State& state, const MatchFn& match, const std::string& label, engine::Cost cost,
+            const engine::Matcher* cpu = nullptr) {
   const auto qs = queries(8);
   engine::MatchOptions opt;
   opt.cost = cost;
   size_t i = 0;
-  double ms = 0;
+  double ms = 0, cpu_ms = 0, searched = 0;
   for (auto _ : state) {
     const auto start = std::chrono::steady_clock::now();
-    const engine::MatchResults r = m.match(qs[i++ % qs.size()], 10, opt);
+    const double cpu_start = process_cpu_ms();
+    const engine::MatchResults r = match(qs[i++ % qs.size()], 10, opt);
     benchmark::DoNotOptimize(r.snapshot.data());
+    cpu_ms += process_cpu_ms() - cpu_start;
     ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    if (cpu) searched += static_cast<double>(engine::cpu_last_searched(*cpu));
   }
   const double n = static_cast<double>(database().snapshots.size());
   state.counters["snapshots"] = n;
   state.counters["snapshots/s"] = benchmark::Counter(n * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["ms/query"] = benchmark::Counter(ms, benchmark::Counter::kAvgIterations);
-  state.SetLabel(m.name());
+  state.counters["cpu_ms/query"] = benchmark::Counter(cpu_ms, benchmark::Counter::kAvgIterations);
+  if (cpu) state.counters["searched"] = benchmark::Counter(searched / n, benchmark::Counter::kAvgIterations);
+  state.SetLabel(label);
+}
+
+void run(benchmark::State& state, const engine::Matcher& m, engine::Cost cost) {
+  run_fn(
+      state, [&](const engine::Sketch2D& s, int k, const engine::MatchOptions& o) { return m.match(s, k, o); }, m.name(),
+      cost, &m);
 }
 
 void BM_Reference(benchmark::State& state) {
   static const auto m = engine::make_reference_matcher(database().snapshots, database().motion.clips.size());
   run(state, *m, static_cast<engine::Cost>(state.range(0)));
 }
-void BM_Cpu(benchmark::State& state) {
+const engine::Matcher& cpu_matcher() {
   static const auto m = engine::make_cpu_matcher(database().snapshots, database().motion.clips.size());
-  run(state, *m, static_cast<engine::Cost>(state.range(0)));
+  return *m;
+}
+// match(): for the default cost, bounds first and the full camera search only where a
+// bound reaches the k-th best ("searched" is the share of snapshots searched in full).
+void BM_Cpu(benchmark::State& state) { run(state, cpu_matcher(), static_cast<engine::Cost>(state.range(0))); }
+void exhaustive(benchmark::State& state, engine::Cost cost) {
+  const engine::Matcher& m = cpu_matcher();
+  const size_t clips = database().motion.clips.size();
+  run_fn(
+      state,
+      [&](const engine::Sketch2D& s, int k, const engine::MatchOptions& o) {
+        return engine::select_top_k(m.score_all(s, o), database().snapshots, clips, k, o.per_clip);
+      },
+      m.name() + " exhaustive", cost);
+}
+// Every snapshot searched in full (score_all, then the top k): what match() did before
+// the bounds, and still the pass several key poses use.
+void BM_CpuExhaustive(benchmark::State& state) { exhaustive(state, static_cast<engine::Cost>(state.range(0))); }
+// The case: every frame of ../shared/mocap (about 155k snapshots), both ways.
+void BM_CpuCorpus(benchmark::State& state) {
+  if (!bench::corpus_is_shared()) {
+    state.SkipWithError("skipped: ../shared/mocap is absent (set S2M_SHARED_MOCAP at configure time); this case "
+                        "needs its 155k snapshots");
+    return;
+  }
+  if (state.range(0)) run(state, cpu_matcher(), engine::Cost::kPoints);
+  else exhaustive(state, engine::Cost::kPoints);
 }
 
 std::unique_ptr<engine::Matcher>& vulkan() {
@@ -97,6 +148,9 @@ constexpr int kPoints = static_cast<int>(engine::Cost::kPoints);
 constexpr int kAngle = static_cast<int>(engine::Cost::kAngle);
 BENCHMARK(BM_Reference)->Arg(kPoints)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 BENCHMARK(BM_Cpu)->Arg(kPoints)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_CpuExhaustive)->Arg(kPoints)->Unit(benchmark::kMillisecond)->UseRealTime();
+// Arg 1: match() with bounds; 0: exhaustive. Default cost.
+BENCHMARK(BM_CpuCorpus)->ArgName("pruned")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Vulkan)->Arg(kPoints)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_CpuSetup)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_VulkanUpload)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);

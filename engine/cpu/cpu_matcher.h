@@ -12,4 +12,8 @@ namespace s2m::engine {
 // `threads` = 0 uses every core.
 std::unique_ptr<Matcher> make_cpu_matcher(const core::SnapshotDb& db, size_t clip_count, int threads = 0);
 
+// For a matcher make_cpu_matcher made: how many snapshots its last match() searched in
+// full (the default cost skips those whose bound cannot reach the top k); else 0.
+size_t cpu_last_searched(const Matcher& m);
+
 }  // namespace s2m::engine

@@ -18,6 +18,9 @@ struct Block {
   float x[kBones][kLanes], y[kBones][kLanes], z[kBones][kLanes];
 };
 
+// The snapshots of `db` as blocks: bone vectors, padding lanes repeating the last snapshot.
+std::vector<Block> make_blocks(const core::SnapshotDb& db);
+
 // One iteration of the camera search, with the trigonometry of its grid precomputed.
 struct GridTrig {
   float dyaw[5], cdy[5], sdy[5];        // iterations >= 1: offsets from the centre and their cos/sin
@@ -40,10 +43,29 @@ using ScoreBlocks = void (*)(const Block* blocks, size_t count, const PreparedSk
 void score_blocks_avx2(const Block*, size_t, const PreparedSketch&, const std::vector<GridTrig>&, BlockResult*);
 void score_blocks_generic(const Block*, size_t, const PreparedSketch&, const std::vector<GridTrig>&, BlockResult*);
 
+// An upper bound, per lane, on the default cost's score (kPoints) under every camera
+// the search could try, over the four labellings: what match() prunes with. With the
+// drawn points F (unit size) and the snapshot's centred points X (scatter M = X X^T,
+// A and B the correlations of X with the drawn x and y), any camera's rows ex, ey give
+//   N = ex.A + ey.B  and  D = ex^T M ex + ey^T M ey,
+// and by Cauchy-Schwarz in the M inner product, with ex horizontal (ex_y = 0),
+//   N / sqrt(D) <= sqrt(A_xz^T M_xz^-1 A_xz + B^T M^-1 B).
+// It needs only the moments, not the 500 cameras of the search (kernel_impl.inc).
+// Lanes whose scatter is too close to singular to invert get +infinity (never pruned).
+struct BlockBound {
+  float bound[kLanes];
+};
+using BoundBlocks = void (*)(const Block* blocks, size_t count, const PreparedSketch& sketch, BlockBound* out);
+
+void bound_blocks_avx2(const Block*, size_t, const PreparedSketch&, BlockBound*);
+void bound_blocks_generic(const Block*, size_t, const PreparedSketch&, BlockBound*);
+
 // The kernel's atan2 for y >= 0 (|error| < 1e-6 rad), exposed for tests.
 float atan2_nonneg(float y, float x);
 
 // The widest kernel this processor runs, and its name ("avx2" or "generic").
 ScoreBlocks best_kernel(const char** name = nullptr);
+// The bound of the same width as best_kernel().
+BoundBlocks best_bound();
 
 }  // namespace s2m::engine::cpu

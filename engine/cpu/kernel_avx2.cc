@@ -4,4 +4,5 @@
 #include "engine/cpu/kernel.h"
 
 #define S2M_KERNEL_NAME score_blocks_avx2
+#define S2M_BOUND_NAME bound_blocks_avx2
 #include "engine/cpu/kernel_impl.inc"

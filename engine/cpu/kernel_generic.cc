@@ -4,6 +4,7 @@
 #include "engine/cpu/kernel.h"
 
 #define S2M_KERNEL_NAME score_blocks_generic
+#define S2M_BOUND_NAME bound_blocks_generic
 #include "engine/cpu/kernel_impl.inc"
 
 namespace s2m::engine::cpu {
@@ -42,6 +43,13 @@ ScoreBlocks best_kernel(const char** name) {
 #endif
   if (name) *name = "generic";
   return score_blocks_generic;
+}
+
+BoundBlocks best_bound() {
+#if defined(__x86_64__) || defined(__i386__)
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return bound_blocks_avx2;
+#endif
+  return bound_blocks_generic;
 }
 
 }  // namespace s2m::engine::cpu

@@ -110,30 +110,46 @@ void chain_points(const Block& blk, Points& p) {
   }
 }
 
-void points_cost(const Points& pts, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids,
-                 Lanes& best, Lanes& yaw, Lanes& pitch) {
-  Lanes ax = {}, az = {}, bx = {}, by = {}, bz = {};
-  Lanes mxx = {}, mxy = {}, mxz = {}, myy = {}, myz = {}, mzz = {};
+// The moments of the closed form for one labelling (see the top of this file), with the
+// scatter already centred.
+struct Moments {
+  Lanes ax, az, bx, by, bz;
+  Lanes mxx, mxy, mxz, myy, myz, mzz;
+};
+
+inline void points_moments(const Points& pts, const PreparedSketch& p, int combo, Moments& m) {
   Lanes cx = {}, cy_ = {}, cz = {};
+  for (int l = 0; l < kLanes; ++l) {
+    m.ax[l] = m.az[l] = m.bx[l] = m.by[l] = m.bz[l] = 0;
+    m.mxx[l] = m.mxy[l] = m.mxz[l] = m.myy[l] = m.myz[l] = m.mzz[l] = 0;
+  }
   for (int b = 0; b < kBones; ++b) {
     const float w = p.weight[combo][b];
     if (w <= 0) continue;
     const float dx = w * p.dir[combo][b].x, dy = w * p.dir[combo][b].y;
     for (int l = 0; l < kLanes; ++l) {
       const float x = pts.x[b][l], y = pts.y[b][l], z = pts.z[b][l];
-      ax[l] += dx * x, az[l] += dx * z;
-      bx[l] += dy * x, by[l] += dy * y, bz[l] += dy * z;
-      mxx[l] += w * x * x, mxy[l] += w * x * y, mxz[l] += w * x * z;
-      myy[l] += w * y * y, myz[l] += w * y * z, mzz[l] += w * z * z;
+      m.ax[l] += dx * x, m.az[l] += dx * z;
+      m.bx[l] += dy * x, m.by[l] += dy * y, m.bz[l] += dy * z;
+      m.mxx[l] += w * x * x, m.mxy[l] += w * x * y, m.mxz[l] += w * x * z;
+      m.myy[l] += w * y * y, m.myz[l] += w * y * z, m.mzz[l] += w * z * z;
       cx[l] += w * x, cy_[l] += w * y, cz[l] += w * z;
     }
   }
   // Subtract W c c^T = (sum w P)(sum w P)^T / W.
   const float inv_w = 1.0f / p.weight_sum[combo];
   for (int l = 0; l < kLanes; ++l) {
-    mxx[l] -= cx[l] * cx[l] * inv_w, mxy[l] -= cx[l] * cy_[l] * inv_w, mxz[l] -= cx[l] * cz[l] * inv_w;
-    myy[l] -= cy_[l] * cy_[l] * inv_w, myz[l] -= cy_[l] * cz[l] * inv_w, mzz[l] -= cz[l] * cz[l] * inv_w;
+    m.mxx[l] -= cx[l] * cx[l] * inv_w, m.mxy[l] -= cx[l] * cy_[l] * inv_w, m.mxz[l] -= cx[l] * cz[l] * inv_w;
+    m.myy[l] -= cy_[l] * cy_[l] * inv_w, m.myz[l] -= cy_[l] * cz[l] * inv_w, m.mzz[l] -= cz[l] * cz[l] * inv_w;
   }
+}
+
+void points_cost(const Points& pts, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids,
+                 Lanes& best, Lanes& yaw, Lanes& pitch) {
+  Moments m;
+  points_moments(pts, p, combo, m);
+  const Lanes &ax = m.ax, &az = m.az, &bx = m.bx, &by = m.by, &bz = m.bz;
+  const Lanes &mxx = m.mxx, &mxy = m.mxy, &mxz = m.mxz, &myy = m.myy, &myz = m.myz, &mzz = m.mzz;
   // Yaw terms, refreshed at the first pitch of each yaw.
   Lanes na, nb, e, q;
   search(grids, best, yaw, pitch, [&](const YawRow& yr, const PitchRow& pr, int i, int j, Lanes& out) {
@@ -231,6 +247,41 @@ void S2M_KERNEL_NAME(const Block* blocks, size_t count, const PreparedSketch& sk
           r.score[l] = best[l], r.yaw[l] = yaw[l], r.pitch[l] = pitch[l];
           r.combo[l] = static_cast<uint8_t>(combo);
         }
+      }
+    }
+  }
+}
+
+// The bound of kernel.h's BlockBound, in double from the kernel's own float moments, so
+// that it bounds what the search computes from them.
+void S2M_BOUND_NAME(const Block* blocks, size_t count, const PreparedSketch& sketch, BlockBound* out) {
+  Points points;
+  Moments m;
+  for (size_t k = 0; k < count; ++k) {
+    float* bound = out[k].bound;
+    for (int l = 0; l < kLanes; ++l) bound[l] = -INFINITY;
+    chain_points(blocks[k], points);
+    for (int combo = 0; combo < 4; ++combo) {
+      points_moments(points, sketch, combo, m);
+      for (int l = 0; l < kLanes; ++l) {
+        const double mxx = m.mxx[l], mxy = m.mxy[l], mxz = m.mxz[l], myy = m.myy[l], myz = m.myz[l], mzz = m.mzz[l];
+        const double ax = m.ax[l], az = m.az[l], bx = m.bx[l], by = m.by[l], bz = m.bz[l];
+        // ex = (cy, 0, sy): the x-z block of M alone.
+        const double dxz = mxx * mzz - mxz * mxz;
+        const double alpha = (mzz * ax * ax - 2 * mxz * ax * az + mxx * az * az) / dxz;
+        // ey free: B^T M^-1 B by cofactors.
+        const double c00 = myy * mzz - myz * myz, c01 = mxz * myz - mxy * mzz, c02 = mxy * myz - myy * mxz;
+        const double c11 = dxz, c12 = mxy * mxz - mxx * myz, c22 = mxx * myy - mxy * mxy;
+        const double det = mxx * c00 + mxy * c01 + mxz * c02;
+        const double beta =
+            (c00 * bx * bx + c11 * by * by + c22 * bz * bz + 2 * (c01 * bx * by + c02 * bx * bz + c12 * by * bz)) / det;
+        // Positive definite (leading minors in the order x, z, y), and far enough from
+        // singular that the inverse means something; else no bound.
+        const double tr = mxx + myy + mzz;
+        const bool ok = mxx > 0 && dxz > 1e-9 * tr * tr && det > 1e-9 * tr * tr * tr;
+        const double q = alpha + beta;
+        const float b = ok ? static_cast<float>(std::sqrt(q > 0 ? q : 0.0)) : INFINITY;
+        bound[l] = b > bound[l] ? b : bound[l];
       }
     }
   }
