@@ -6,6 +6,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -14,6 +15,7 @@
 
 #include "engine/cpu/cpu_matcher.h"
 #include "engine/eval.h"
+#include "engine/query.h"
 #include "engine/reference_matcher.h"
 #include "engine/scored.h"
 #include "engine/vulkan/vulkan_matcher.h"
@@ -51,9 +53,20 @@ double process_cpu_ms() {
 
 using MatchFn = std::function<engine::MatchResults(const engine::Sketch2D&, int, const engine::MatchOptions&)>;
 
+// The key poses of data/sketches (drawn by hand, unlike the jittered snapshots of queries()).
+std::vector<engine::Sketch2D> example_sketches() {
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : fs::directory_iterator(fs::path(S2M_SOURCE_DIR) / "data" / "sketches")) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  std::vector<engine::Sketch2D> out;
+  for (const auto& f : files)
+    for (const engine::KeyPose& pose : engine::read_query(f.string()).poses) out.push_back(pose.skeleton);
+  return out;
+}
+
 void run_fn(benchmark::State& state, const MatchFn& match, const std::string& label, engine::Cost cost,
-            const engine::Matcher* cpu = nullptr) {
-  const auto qs = queries(8);
+            const engine::Matcher* cpu = nullptr, bool drawn = false) {
+  const auto qs = drawn ? example_sketches() : queries(8);
   engine::MatchOptions opt;
   opt.cost = cost;
   size_t i = 0;
@@ -76,10 +89,10 @@ void run_fn(benchmark::State& state, const MatchFn& match, const std::string& la
   state.SetLabel(label);
 }
 
-void run(benchmark::State& state, const engine::Matcher& m, engine::Cost cost) {
+void run(benchmark::State& state, const engine::Matcher& m, engine::Cost cost, bool drawn = false) {
   run_fn(
       state, [&](const engine::Sketch2D& s, int k, const engine::MatchOptions& o) { return m.match(s, k, o); }, m.name(),
-      cost, &m);
+      cost, &m, drawn);
 }
 
 void BM_Reference(benchmark::State& state) {
@@ -93,7 +106,7 @@ const engine::Matcher& cpu_matcher() {
 // match(): for the default cost, bounds first and the full camera search only where a
 // bound reaches the k-th best ("searched" is the share of snapshots searched in full).
 void BM_Cpu(benchmark::State& state) { run(state, cpu_matcher(), static_cast<engine::Cost>(state.range(0))); }
-void exhaustive(benchmark::State& state, engine::Cost cost) {
+void exhaustive(benchmark::State& state, engine::Cost cost, bool drawn = false) {
   const engine::Matcher& m = cpu_matcher();
   const size_t clips = database().motion.clips.size();
   run_fn(
@@ -101,20 +114,22 @@ void exhaustive(benchmark::State& state, engine::Cost cost) {
       [&](const engine::Sketch2D& s, int k, const engine::MatchOptions& o) {
         return engine::select_top_k(m.score_all(s, o), database().snapshots, clips, k, o.per_clip);
       },
-      m.name() + " exhaustive", cost);
+      m.name() + " exhaustive", cost, nullptr, drawn);
 }
 // Every snapshot searched in full (score_all, then the top k): what match() did before
 // the bounds, and still the pass several key poses use.
 void BM_CpuExhaustive(benchmark::State& state) { exhaustive(state, static_cast<engine::Cost>(state.range(0))); }
-// The case: every frame of ../shared/mocap (about 155k snapshots), both ways.
+// The case: every frame of ../shared/mocap (about 155k snapshots), both ways;
+// range(1) 0: the jittered snapshots of queries(), 1: the hand-drawn data/sketches.
 void BM_CpuCorpus(benchmark::State& state) {
   if (!bench::corpus_is_shared()) {
     state.SkipWithError("skipped: ../shared/mocap is absent (set S2M_SHARED_MOCAP at configure time); this case "
                         "needs its 155k snapshots");
     return;
   }
-  if (state.range(0)) run(state, cpu_matcher(), engine::Cost::kPoints);
-  else exhaustive(state, engine::Cost::kPoints);
+  const bool drawn = state.range(1) != 0;
+  if (state.range(0)) run(state, cpu_matcher(), engine::Cost::kPoints, drawn);
+  else exhaustive(state, engine::Cost::kPoints, drawn);
 }
 
 std::unique_ptr<engine::Matcher>& vulkan() {
@@ -149,8 +164,8 @@ constexpr int kAngle = static_cast<int>(engine::Cost::kAngle);
 BENCHMARK(BM_Reference)->Arg(kPoints)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 BENCHMARK(BM_Cpu)->Arg(kPoints)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_CpuExhaustive)->Arg(kPoints)->Unit(benchmark::kMillisecond)->UseRealTime();
-// Arg 1: match() with bounds; 0: exhaustive. Default cost.
-BENCHMARK(BM_CpuCorpus)->ArgName("pruned")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+// pruned 1: match() with bounds, 0: exhaustive; drawn 1: data/sketches. Default cost.
+BENCHMARK(BM_CpuCorpus)->ArgNames({"pruned", "drawn"})->ArgsProduct({{0, 1}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_Vulkan)->Arg(kPoints)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_CpuSetup)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_VulkanUpload)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);

@@ -27,6 +27,8 @@ constexpr float kBoundMargin = 1e-4f;
 template <typename Fn>
 void parallel(size_t threads, size_t n, const Fn& fn) {
   threads = std::min(threads, std::max<size_t>(n, 1));
+  // A thread is worth starting for at least a few blocks' work (about 15 us each).
+  if (n < 16) threads = 1;
   auto work = [&](size_t t) { fn(t, n * t / threads, n * (t + 1) / threads); };
   std::vector<std::thread> pool;
   for (size_t t = 1; t < threads; ++t) pool.emplace_back(work, t);
@@ -61,7 +63,10 @@ class CpuMatcher final : public Matcher {
       for (size_t b = begin; b < end; b += 64) {
         const size_t m = std::min<size_t>(64, end - b);
         bound_(blocks_.data() + b, m, prepared, bb);
-        for (size_t i = 0; i < m; ++i) block_bound[b + i] = *std::max_element(bb[i].bound, bb[i].bound + kLanes);
+        for (size_t i = 0; i < m; ++i) {
+          const float x = *std::max_element(bb[i].bound, bb[i].bound + kLanes);
+          block_bound[b + i] = std::isnan(x) ? INFINITY : x;  // no bound: searched, and the sort stays ordered
+        }
       }
     });
     std::vector<int32_t> order(nb);
@@ -82,23 +87,25 @@ class CpuMatcher final : public Matcher {
         }
       });
     };
-    // Seed: the best-bounded blocks, doubling until they hold k clips (or k snapshots).
+    // Best bound first, in rounds of doubling size; after each round the k-th best score
+    // found so far rises, and the search stops at the first block whose bound falls
+    // below it (every later block's bound is lower still).
+    std::sort(order.begin(), order.end(), higher);
     float threshold = -INFINITY;
-    size_t seeded = 0;
-    for (size_t want = std::min<size_t>(nb, 8); seeded < nb; want = std::min(nb, want * 2)) {
-      std::partial_sort(order.begin() + static_cast<std::ptrdiff_t>(seeded), order.begin() + static_cast<std::ptrdiff_t>(want),
-                        order.end(), higher);
-      search_blocks(order.data() + seeded, want - seeded);
-      seeded = want;
+    size_t pos = 0;
+    for (size_t chunk = 8; pos < nb; chunk *= 2) {
+      size_t end = std::min(nb, pos + chunk);
+      // Cut the round where the bounds drop below the threshold already known.
+      const size_t stop = static_cast<size_t>(
+          std::partition_point(order.begin() + static_cast<std::ptrdiff_t>(pos), order.begin() + static_cast<std::ptrdiff_t>(end),
+                               [&](int32_t b) { return !(block_bound[static_cast<size_t>(b)] < threshold - kBoundMargin); }) -
+          order.begin());
+      search_blocks(order.data() + pos, stop - pos);
+      pos = stop;
+      if (stop < end) break;
       threshold = kth_score(results, done, k, options.per_clip);
-      if (threshold > -INFINITY) break;
     }
-    // The rest: only blocks whose bound reaches the k-th best score found.
-    std::vector<int32_t> rest;
-    for (size_t i = seeded; i < nb; ++i)
-      if (!(block_bound[static_cast<size_t>(order[i])] < threshold - kBoundMargin)) rest.push_back(order[i]);
-    search_blocks(rest.data(), rest.size());
-    last_searched_ = std::min(n, (seeded + rest.size()) * kLanes);
+    last_searched_ = std::min(n, pos * kLanes);
 
     ScoredSnapshots out;
     out.resize(n);

@@ -252,35 +252,97 @@ void S2M_KERNEL_NAME(const Block* blocks, size_t count, const PreparedSketch& sk
   }
 }
 
-// The bound of kernel.h's BlockBound, in double from the kernel's own float moments, so
+// The parts of points_moments the bound needs, apart: the scatter depends on the
+// weights alone, so the four labellings share it whenever they weight alike.
+inline void scatter_moments(const Points& pts, const PreparedSketch& p, int combo, Moments& m) {
+  Lanes cx = {}, cy_ = {}, cz = {};
+  for (int l = 0; l < kLanes; ++l) m.mxx[l] = m.mxy[l] = m.mxz[l] = m.myy[l] = m.myz[l] = m.mzz[l] = 0;
+  for (int b = 0; b < kBones; ++b) {
+    const float w = p.weight[combo][b];
+    if (w <= 0) continue;
+    for (int l = 0; l < kLanes; ++l) {
+      const float x = pts.x[b][l], y = pts.y[b][l], z = pts.z[b][l];
+      m.mxx[l] += w * x * x, m.mxy[l] += w * x * y, m.mxz[l] += w * x * z;
+      m.myy[l] += w * y * y, m.myz[l] += w * y * z, m.mzz[l] += w * z * z;
+      cx[l] += w * x, cy_[l] += w * y, cz[l] += w * z;
+    }
+  }
+  const float inv_w = 1.0f / p.weight_sum[combo];
+  for (int l = 0; l < kLanes; ++l) {
+    m.mxx[l] -= cx[l] * cx[l] * inv_w, m.mxy[l] -= cx[l] * cy_[l] * inv_w, m.mxz[l] -= cx[l] * cz[l] * inv_w;
+    m.myy[l] -= cy_[l] * cy_[l] * inv_w, m.myz[l] -= cy_[l] * cz[l] * inv_w, m.mzz[l] -= cz[l] * cz[l] * inv_w;
+  }
+}
+
+inline void correlation_moments(const Points& pts, const PreparedSketch& p, int combo, Moments& m) {
+  for (int l = 0; l < kLanes; ++l) m.ax[l] = m.az[l] = m.bx[l] = m.by[l] = m.bz[l] = 0;
+  for (int b = 0; b < kBones; ++b) {
+    const float w = p.weight[combo][b];
+    if (w <= 0) continue;
+    const float dx = w * p.dir[combo][b].x, dy = w * p.dir[combo][b].y;
+    for (int l = 0; l < kLanes; ++l) {
+      const float x = pts.x[b][l], y = pts.y[b][l], z = pts.z[b][l];
+      m.ax[l] += dx * x, m.az[l] += dx * z;
+      m.bx[l] += dy * x, m.by[l] += dy * y, m.bz[l] += dy * z;
+    }
+  }
+}
+
+// The inverses the bound takes: of the x-z block of M (ex = (cy, 0, sy) is horizontal)
+// and of M itself (ey is free), per lane, in double; +infinity where M is not safely
+// positive definite.
+struct Inverses {
+  double xz00[kLanes], xz02[kLanes], xz22[kLanes];
+  double i00[kLanes], i01[kLanes], i02[kLanes], i11[kLanes], i12[kLanes], i22[kLanes];
+  float fallback[kLanes];  // 0, or +infinity where no bound is known
+};
+
+inline void invert_scatter(const Moments& m, Inverses& v) {
+  for (int l = 0; l < kLanes; ++l) {
+    const double mxx = m.mxx[l], mxy = m.mxy[l], mxz = m.mxz[l], myy = m.myy[l], myz = m.myz[l], mzz = m.mzz[l];
+    const double dxz = mxx * mzz - mxz * mxz;
+    const double c00 = myy * mzz - myz * myz, c01 = mxz * myz - mxy * mzz, c02 = mxy * myz - myy * mxz;
+    const double c12 = mxy * mxz - mxx * myz, c22 = mxx * myy - mxy * mxy;
+    const double det = mxx * c00 + mxy * c01 + mxz * c02;
+    // Positive definite (leading minors in the order x, z, y), and far enough from
+    // singular that the inverse means something.
+    const double tr = mxx + myy + mzz;
+    const bool ok = mxx > 0 && dxz > 1e-9 * tr * tr && det > 1e-9 * tr * tr * tr;
+    const double r = ok ? 1.0 / dxz : 0.0, s = ok ? 1.0 / det : 0.0;
+    v.xz00[l] = mzz * r, v.xz02[l] = -mxz * r, v.xz22[l] = mxx * r;
+    v.i00[l] = c00 * s, v.i01[l] = c01 * s, v.i02[l] = c02 * s;
+    v.i11[l] = dxz * s, v.i12[l] = c12 * s, v.i22[l] = c22 * s;
+    v.fallback[l] = ok ? 0.0f : INFINITY;
+  }
+}
+
+// The bound of kernel.h's BlockBound, in double from the kernel's float moments, so
 // that it bounds what the search computes from them.
 void S2M_BOUND_NAME(const Block* blocks, size_t count, const PreparedSketch& sketch, BlockBound* out) {
+  bool same_weights = true;
+  for (int combo = 1; combo < 4; ++combo)
+    for (int b = 0; b < kBones; ++b) same_weights = same_weights && sketch.weight[combo][b] == sketch.weight[0][b];
   Points points;
   Moments m;
+  Inverses inv;
   for (size_t k = 0; k < count; ++k) {
     float* bound = out[k].bound;
     for (int l = 0; l < kLanes; ++l) bound[l] = -INFINITY;
     chain_points(blocks[k], points);
     for (int combo = 0; combo < 4; ++combo) {
-      points_moments(points, sketch, combo, m);
+      if (combo == 0 || !same_weights) {
+        scatter_moments(points, sketch, combo, m);
+        invert_scatter(m, inv);
+      }
+      correlation_moments(points, sketch, combo, m);
       for (int l = 0; l < kLanes; ++l) {
-        const double mxx = m.mxx[l], mxy = m.mxy[l], mxz = m.mxz[l], myy = m.myy[l], myz = m.myz[l], mzz = m.mzz[l];
         const double ax = m.ax[l], az = m.az[l], bx = m.bx[l], by = m.by[l], bz = m.bz[l];
-        // ex = (cy, 0, sy): the x-z block of M alone.
-        const double dxz = mxx * mzz - mxz * mxz;
-        const double alpha = (mzz * ax * ax - 2 * mxz * ax * az + mxx * az * az) / dxz;
-        // ey free: B^T M^-1 B by cofactors.
-        const double c00 = myy * mzz - myz * myz, c01 = mxz * myz - mxy * mzz, c02 = mxy * myz - myy * mxz;
-        const double c11 = dxz, c12 = mxy * mxz - mxx * myz, c22 = mxx * myy - mxy * mxy;
-        const double det = mxx * c00 + mxy * c01 + mxz * c02;
-        const double beta =
-            (c00 * bx * bx + c11 * by * by + c22 * bz * bz + 2 * (c01 * bx * by + c02 * bx * bz + c12 * by * bz)) / det;
-        // Positive definite (leading minors in the order x, z, y), and far enough from
-        // singular that the inverse means something; else no bound.
-        const double tr = mxx + myy + mzz;
-        const bool ok = mxx > 0 && dxz > 1e-9 * tr * tr && det > 1e-9 * tr * tr * tr;
+        const double alpha = inv.xz00[l] * ax * ax + 2 * inv.xz02[l] * ax * az + inv.xz22[l] * az * az;
+        const double beta = inv.i00[l] * bx * bx + inv.i11[l] * by * by + inv.i22[l] * bz * bz +
+                            2 * (inv.i01[l] * bx * by + inv.i02[l] * bx * bz + inv.i12[l] * by * bz);
         const double q = alpha + beta;
-        const float b = ok ? static_cast<float>(std::sqrt(q > 0 ? q : 0.0)) : INFINITY;
+        float b = static_cast<float>(std::sqrt(q > 0 ? q : 0.0));
+        b = b > inv.fallback[l] ? b : inv.fallback[l];
         bound[l] = b > bound[l] ? b : bound[l];
       }
     }
