@@ -56,7 +56,8 @@ using MatchFn = std::function<engine::MatchResults(const engine::Sketch2D&, int,
 // The key poses of data/sketches (drawn by hand, unlike the jittered snapshots of queries()).
 std::vector<engine::Sketch2D> example_sketches() {
   std::vector<std::filesystem::path> files;
-  for (const auto& e : fs::directory_iterator(fs::path(S2M_SOURCE_DIR) / "data" / "sketches")) files.push_back(e.path());
+  for (const auto& e : fs::directory_iterator(fs::path(S2M_SOURCE_DIR) / "data" / "sketches"))
+    files.push_back(e.path());
   std::sort(files.begin(), files.end());
   std::vector<engine::Sketch2D> out;
   for (const auto& f : files)
@@ -91,8 +92,8 @@ void run_fn(benchmark::State& state, const MatchFn& match, const std::string& la
 
 void run(benchmark::State& state, const engine::Matcher& m, engine::Cost cost, bool drawn = false) {
   run_fn(
-      state, [&](const engine::Sketch2D& s, int k, const engine::MatchOptions& o) { return m.match(s, k, o); }, m.name(),
-      cost, &m, drawn);
+      state, [&](const engine::Sketch2D& s, int k, const engine::MatchOptions& o) { return m.match(s, k, o); },
+      m.name(), cost, &m, drawn);
 }
 
 void BM_Reference(benchmark::State& state) {
@@ -123,13 +124,17 @@ void BM_CpuExhaustive(benchmark::State& state) { exhaustive(state, static_cast<e
 // range(1) 0: the jittered snapshots of queries(), 1: the hand-drawn data/sketches.
 void BM_CpuCorpus(benchmark::State& state) {
   if (!bench::corpus_is_shared()) {
-    state.SkipWithError("skipped: ../shared/mocap is absent (set S2M_SHARED_MOCAP at configure time); this case "
-                        "needs its 155k snapshots");
+    state.SkipWithError(
+        "skipped: ../shared/mocap is absent (set S2M_SHARED_MOCAP at configure time); this case "
+        "needs its 155k snapshots");
     return;
   }
   const bool drawn = state.range(1) != 0;
-  if (state.range(0)) run(state, cpu_matcher(), engine::Cost::kPoints, drawn);
-  else exhaustive(state, engine::Cost::kPoints, drawn);
+  if (state.range(0) != 0) {
+    run(state, cpu_matcher(), engine::Cost::kPoints, drawn);
+  } else {
+    exhaustive(state, engine::Cost::kPoints, drawn);
+  }
 }
 
 std::unique_ptr<engine::Matcher>& vulkan() {
@@ -165,7 +170,11 @@ BENCHMARK(BM_Reference)->Arg(kPoints)->Unit(benchmark::kMillisecond)->UseRealTim
 BENCHMARK(BM_Cpu)->Arg(kPoints)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_CpuExhaustive)->Arg(kPoints)->Unit(benchmark::kMillisecond)->UseRealTime();
 // pruned 1: match() with bounds, 0: exhaustive; drawn 1: data/sketches. Default cost.
-BENCHMARK(BM_CpuCorpus)->ArgNames({"pruned", "drawn"})->ArgsProduct({{0, 1}, {0, 1}})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_CpuCorpus)
+    ->ArgNames({"pruned", "drawn"})
+    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_Vulkan)->Arg(kPoints)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_CpuSetup)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_VulkanUpload)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);

@@ -53,7 +53,8 @@ int expect_pruned_equals_exhaustive(const core::Database& db, const std::vector<
     for (bool per_clip : {true, false}) {
       opt.per_clip = per_clip;
       for (int k : ks) {
-        SCOPED_TRACE("sketch " + std::to_string(q) + " per_clip " + std::to_string(per_clip) + " k " + std::to_string(k));
+        SCOPED_TRACE("sketch " + std::to_string(q) + " per_clip " + std::to_string(per_clip) + " k " +
+                     std::to_string(k));
         const MatchResults want = select_top_k(all, db.snapshots, db.motion.clips.size(), k, per_clip);
         const MatchResults got = cpu->match(sketches[q], k, opt);
         pruned += cpu_last_searched(*cpu) < db.snapshots.size();
@@ -102,14 +103,16 @@ TEST(CpuPruningTest, SameTopKAsExhaustiveOnSeededData) {
   const core::Database other = testing::make_synthetic_database(seed + 7, 4, 10);
   std::vector<Sketch2D> foreign;
   for (int q = 0; q < 3; ++q) foreign.push_back(make_eval_query(other.snapshots, seed, q, 0.02, 0.04, 0.1).sketch);
-  const int pruned = expect_pruned_equals_exhaustive(db, sketches_for(db.snapshots, seed, 4, foreign), {1, 10, 30, 4000});
+  const int pruned =
+      expect_pruned_equals_exhaustive(db, sketches_for(db.snapshots, seed, 4, foreign), {1, 10, 30, 4000});
   // The comparison means something only if the bounds did skip snapshots.
   EXPECT_GT(pruned, 0) << "no query skipped a single snapshot";
 }
 
 TEST(CpuPruningTest, SameTopKAsExhaustiveOnTheSample) {
   const core::Database& db = testing::sample_database();
-  const int pruned = expect_pruned_equals_exhaustive(db, sketches_for(db.snapshots, 11, 4, example_sketches()), {1, 10});
+  const int pruned =
+      expect_pruned_equals_exhaustive(db, sketches_for(db.snapshots, 11, 4, example_sketches()), {1, 10});
   EXPECT_GT(pruned, 0) << "no query skipped a single snapshot";
 }
 

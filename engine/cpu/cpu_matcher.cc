@@ -94,12 +94,13 @@ class CpuMatcher final : public Matcher {
     float threshold = -INFINITY;
     size_t pos = 0;
     for (size_t chunk = 8; pos < nb; chunk *= 2) {
-      size_t end = std::min(nb, pos + chunk);
+      const size_t end = std::min(nb, pos + chunk);
       // Cut the round where the bounds drop below the threshold already known.
-      const size_t stop = static_cast<size_t>(
-          std::partition_point(order.begin() + static_cast<std::ptrdiff_t>(pos), order.begin() + static_cast<std::ptrdiff_t>(end),
-                               [&](int32_t b) { return !(block_bound[static_cast<size_t>(b)] < threshold - kBoundMargin); }) -
-          order.begin());
+      const auto reaches = [&](int32_t b) { return !(block_bound[static_cast<size_t>(b)] < threshold - kBoundMargin); };
+      const auto first = order.begin() + static_cast<std::ptrdiff_t>(pos);
+      const size_t stop =
+          pos + static_cast<size_t>(
+                    std::partition_point(first, first + static_cast<std::ptrdiff_t>(end - pos), reaches) - first);
       search_blocks(order.data() + pos, stop - pos);
       pos = stop;
       if (stop < end) break;
@@ -164,7 +165,8 @@ class CpuMatcher final : public Matcher {
   // The k-th best score among the searched blocks' snapshots (per clip: of the clips'
   // best), or -infinity when fewer than k are there. Every searched score is final, so
   // the exhaustive k-th best is at least this.
-  float kth_score(const std::vector<BlockResult>& results, const std::vector<uint8_t>& done, int k, bool per_clip) const {
+  float kth_score(const std::vector<BlockResult>& results, const std::vector<uint8_t>& done, int k,
+                  bool per_clip) const {
     std::vector<float> scores;
     if (per_clip) {
       std::vector<float> best(clip_count_, -INFINITY);
