@@ -1,7 +1,9 @@
 #pragma once
 // The CPU backend: every core, snapshots in blocks of 16 laid out so the compiler
 // vectorises across snapshots (AVX2 where the processor has it, chosen at run time).
-// For the default cost the camera search needs no per-bone work: see kernel_impl.inc.
+// For the default cost the camera search needs no per-bone work: see kernel_impl.inc;
+// and match() searches only the snapshots whose upper bound (kernel.h, BlockBound) can
+// reach the k-th best score, returning exactly the exhaustive top k.
 
 #include <memory>
 
