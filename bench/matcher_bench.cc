@@ -6,13 +6,18 @@
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
+#include <functional>
 
 #include "engine/cpu/cpu_matcher.h"
 #include "engine/eval.h"
+#include "engine/query.h"
 #include "engine/reference_matcher.h"
+#include "engine/scored.h"
 #include "engine/vulkan/vulkan_matcher.h"
 #include "bench/corpus.h"
 #include "indexer/collection.h"
@@ -38,32 +43,98 @@ std::vector<engine::Sketch2D> queries(int n) {
   return out;
 }
 
-void run(benchmark::State& state, const engine::Matcher& m, engine::Cost cost) {
-  const auto qs = queries(8);
+// CPU time of the whole process (every thread), milliseconds: on a shared machine it
+// shows the work a query costs when the wall clock also holds other people's load.
+double process_cpu_ms() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) * 1e-6;
+}
+
+using MatchFn = std::function<engine::MatchResults(const engine::Sketch2D&, int, const engine::MatchOptions&)>;
+
+// The key poses of data/sketches (drawn by hand, unlike the jittered snapshots of queries()).
+std::vector<engine::Sketch2D> example_sketches() {
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : fs::directory_iterator(fs::path(S2M_SOURCE_DIR) / "data" / "sketches"))
+    files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  std::vector<engine::Sketch2D> out;
+  for (const auto& f : files)
+    for (const engine::KeyPose& pose : engine::read_query(f.string()).poses) out.push_back(pose.skeleton);
+  return out;
+}
+
+void run_fn(benchmark::State& state, const MatchFn& match, const std::string& label, engine::Cost cost,
+            const engine::Matcher* cpu = nullptr, bool drawn = false) {
+  const auto qs = drawn ? example_sketches() : queries(8);
   engine::MatchOptions opt;
   opt.cost = cost;
   size_t i = 0;
-  double ms = 0;
+  double ms = 0, cpu_ms = 0, searched = 0;
   for (auto _ : state) {
     const auto start = std::chrono::steady_clock::now();
-    const engine::MatchResults r = m.match(qs[i++ % qs.size()], 10, opt);
+    const double cpu_start = process_cpu_ms();
+    const engine::MatchResults r = match(qs[i++ % qs.size()], 10, opt);
     benchmark::DoNotOptimize(r.snapshot.data());
+    cpu_ms += process_cpu_ms() - cpu_start;
     ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    if (cpu) searched += static_cast<double>(engine::cpu_last_searched(*cpu));
   }
   const double n = static_cast<double>(database().snapshots.size());
   state.counters["snapshots"] = n;
   state.counters["snapshots/s"] = benchmark::Counter(n * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["ms/query"] = benchmark::Counter(ms, benchmark::Counter::kAvgIterations);
-  state.SetLabel(m.name());
+  state.counters["cpu_ms/query"] = benchmark::Counter(cpu_ms, benchmark::Counter::kAvgIterations);
+  if (cpu) state.counters["searched"] = benchmark::Counter(searched / n, benchmark::Counter::kAvgIterations);
+  state.SetLabel(label);
+}
+
+void run(benchmark::State& state, const engine::Matcher& m, engine::Cost cost, bool drawn = false) {
+  run_fn(
+      state, [&](const engine::Sketch2D& s, int k, const engine::MatchOptions& o) { return m.match(s, k, o); },
+      m.name(), cost, &m, drawn);
 }
 
 void BM_Reference(benchmark::State& state) {
   static const auto m = engine::make_reference_matcher(database().snapshots, database().motion.clips.size());
   run(state, *m, static_cast<engine::Cost>(state.range(0)));
 }
-void BM_Cpu(benchmark::State& state) {
+const engine::Matcher& cpu_matcher() {
   static const auto m = engine::make_cpu_matcher(database().snapshots, database().motion.clips.size());
-  run(state, *m, static_cast<engine::Cost>(state.range(0)));
+  return *m;
+}
+// match(): for the default cost, bounds first and the full camera search only where a
+// bound reaches the k-th best ("searched" is the share of snapshots searched in full).
+void BM_Cpu(benchmark::State& state) { run(state, cpu_matcher(), static_cast<engine::Cost>(state.range(0))); }
+void exhaustive(benchmark::State& state, engine::Cost cost, bool drawn = false) {
+  const engine::Matcher& m = cpu_matcher();
+  const size_t clips = database().motion.clips.size();
+  run_fn(
+      state,
+      [&](const engine::Sketch2D& s, int k, const engine::MatchOptions& o) {
+        return engine::select_top_k(m.score_all(s, o), database().snapshots, clips, k, o.per_clip);
+      },
+      m.name() + " exhaustive", cost, nullptr, drawn);
+}
+// Every snapshot searched in full (score_all, then the top k): what match() did before
+// the bounds, and still the pass several key poses use.
+void BM_CpuExhaustive(benchmark::State& state) { exhaustive(state, static_cast<engine::Cost>(state.range(0))); }
+// The case: every frame of ../shared/mocap (about 155k snapshots), both ways;
+// range(1) 0: the jittered snapshots of queries(), 1: the hand-drawn data/sketches.
+void BM_CpuCorpus(benchmark::State& state) {
+  if (!bench::corpus_is_shared()) {
+    state.SkipWithError(
+        "skipped: ../shared/mocap is absent (set S2M_SHARED_MOCAP at configure time); this case "
+        "needs its 155k snapshots");
+    return;
+  }
+  const bool drawn = state.range(1) != 0;
+  if (state.range(0) != 0) {
+    run(state, cpu_matcher(), engine::Cost::kPoints, drawn);
+  } else {
+    exhaustive(state, engine::Cost::kPoints, drawn);
+  }
 }
 
 std::unique_ptr<engine::Matcher>& vulkan() {
@@ -97,6 +168,13 @@ constexpr int kPoints = static_cast<int>(engine::Cost::kPoints);
 constexpr int kAngle = static_cast<int>(engine::Cost::kAngle);
 BENCHMARK(BM_Reference)->Arg(kPoints)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(2);
 BENCHMARK(BM_Cpu)->Arg(kPoints)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_CpuExhaustive)->Arg(kPoints)->Unit(benchmark::kMillisecond)->UseRealTime();
+// pruned 1: match() with bounds, 0: exhaustive; drawn 1: data/sketches. Default cost.
+BENCHMARK(BM_CpuCorpus)
+    ->ArgNames({"pruned", "drawn"})
+    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_Vulkan)->Arg(kPoints)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_CpuSetup)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_VulkanUpload)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
