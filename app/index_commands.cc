@@ -87,6 +87,7 @@ int run_index(const IndexArgs& a) {
   if (tty) std::fprintf(stderr, "\n");
   rejected.insert(rejected.end(), r.rejected.begin(), r.rejected.end());
   for (const indexer::Rejected& x : rejected) std::fprintf(stderr, "rejected %s\n", x.reason.c_str());
+  for (const auto& [how, n] : r.maps) std::printf("name map: %s: %d clips\n", how.c_str(), n);
 
   const size_t clips = r.database.motion.clips.size();
   std::printf("indexed %zu clips, %lld frames, %zu snapshots in %.2f s (%.0f frames/s, %d jobs); rejected %zu files\n",
@@ -176,7 +177,7 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
   IndexArgs& ia = *ia_ptr;
   CLI::App* index = app.add_subcommand(
       "index", "Read ASF/AMC and BVH files into one database (motion sequences and snapshots)");
-  index->add_option("paths", ia.paths, "Motion files (.amc, .bvh) and folders, searched recursively")->required();
+  index->add_option("paths", ia.paths, "Motion files (.amc, .bvh, .fbx, .gltf, .glb, .dae) and folders, searched recursively")->required();
   index->add_option("-o,--output", ia.output, "Database file to write")->required();
   index->add_option("--resample", ia.resample, "Snapshot resampling: time (Algorithm 1) or angle (Algorithm 2)")
       ->check(CLI::IsMember({"time", "angle"}))

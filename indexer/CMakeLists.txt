@@ -4,10 +4,13 @@ add_library(s2m_indexer
   asf_amc.cc
   bvh.cc
   name_map.cc
+  auto_map.cc
+  assimp_reader.cc
   builder.cc
   resample.cc
   collection.cc
 )
-target_link_libraries(s2m_indexer PUBLIC s2m_core Threads::Threads)
+find_package(assimp REQUIRED)  # Debian's libassimp-dev: FBX, glTF, Collada
+target_link_libraries(s2m_indexer PUBLIC s2m_core Threads::Threads PRIVATE assimp::assimp)
 # Forward kinematics takes sines and cosines of every channel of every frame.
 target_compile_options(s2m_indexer PRIVATE -O3 -fno-math-errno)

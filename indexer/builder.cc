@@ -51,7 +51,9 @@ std::array<glm::vec3, kJoints> StandardClip::pose(int frame) const {
 }
 
 StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options) {
-  const auto [map, resolved] = choose_name_map(raw.skeleton, options.user_map, raw.source);
+  const ChosenMap chosen = choose_name_map(raw.skeleton, options.user_map, raw.source);
+  const NameMap* map = &chosen.map;
+  const ResolvedMap& resolved = chosen.resolved;
   if (raw.frame_count <= 0) throw core::InputError(raw.source, "the clip has no frames");
   if (static_cast<int64_t>(raw.values.size()) != static_cast<int64_t>(raw.frame_count) * raw.skeleton.channel_count)
     throw core::InputError(raw.source, "frame values do not match the skeleton's channel count");
@@ -70,7 +72,8 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
 
   // ASF files state their unit; BVH files do not, so they get a scale here.
   double scale = 1.0;
-  const bool is_bvh = !raw.skeleton.joints.empty() && !raw.skeleton.joints[0].carried_by_own_rotation;
+  const bool is_bvh = !raw.skeleton.joints.empty() && !raw.skeleton.joints[0].carried_by_own_rotation &&
+                      !raw.skeleton.units_known;
   if (is_bvh) {
     float lo = rest_pose[0].position.y, hi = lo;
     for (const PointPose& p : rest_pose) {
@@ -87,6 +90,7 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
   out.info.fps = raw.fps;
   out.info.frame_count = raw.frame_count;
   out.map_name = map->name;
+  out.map_how = chosen.how;
   std::array<glm::mat3, kJoints> rest_inverse;
   for (int j = 0; j < kJoints; ++j) {
     rest_inverse[j] = glm::transpose(rest_pose[j].carrier);

@@ -23,6 +23,7 @@ struct BuildOptions {
 struct StandardClip {
   core::ClipInfo info;  // name, source, fps, frame_count (ranges are set when added to a database)
   std::string map_name;
+  std::string map_how;  // ChosenMap::how: which map was chosen or built, and from what
   std::array<glm::vec3, core::kJoints> rest_offsets{};  // metres, bone vectors in the rest pose
   std::vector<glm::quat> rotations;       // [frame * kJoints + joint], as in core::MotionDb
   std::vector<glm::vec3> root_positions;  // [frame], metres

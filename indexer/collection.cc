@@ -46,14 +46,14 @@ std::vector<MotionFile> find_motion_files(const std::vector<fs::path>& paths, co
         if (ec) break;
         if (!it->is_regular_file(ec)) continue;
         const std::string ext = extension(it->path());
-        if (ext == ".amc" || ext == ".bvh") found.push_back(it->path());
+        if (ext == ".amc" || ext == ".bvh" || is_assimp_extension(ext)) found.push_back(it->path());
       }
     } else if (fs::is_regular_file(p, ec)) {
       const std::string ext = extension(p);
-      if (ext == ".amc" || ext == ".bvh") {
+      if (ext == ".amc" || ext == ".bvh" || is_assimp_extension(ext)) {
         found.push_back(p);
       } else if (ext != ".asf") {
-        rejected.push_back({p.string(), p.string() + ": not a motion file (expected .amc or .bvh)"});
+        rejected.push_back({p.string(), p.string() + ": not a motion file (expected .amc, .bvh, .fbx, .gltf, .glb or .dae)"});
       }
     } else {
       rejected.push_back({p.string(), p.string() + ": no such file or folder"});
@@ -63,7 +63,7 @@ std::vector<MotionFile> find_motion_files(const std::vector<fs::path>& paths, co
   found.erase(std::unique(found.begin(), found.end()), found.end());
   std::vector<MotionFile> out;
   for (const fs::path& f : found) {
-    if (extension(f) == ".bvh") {
+    if (extension(f) == ".bvh" || is_assimp_extension(extension(f))) {
       out.push_back({f, {}});
       continue;
     }
@@ -125,6 +125,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
     StandardClip clip;
     std::vector<int> kept;
     std::string error;
+    std::vector<Slot> more;  // the file's further clips (an FBX's other takes), in file order
   };
   std::vector<Slot> slots(files.size());
 
@@ -157,13 +158,23 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
       int64_t frames = 0;
       try {
         RawClip raw;
-        if (mf.skeleton.empty()) {
+        if (is_assimp_extension(extension(mf.motion))) {
+          std::vector<RawClip> takes = read_assimp(mf.motion);
+          for (size_t t = 1; t < takes.size(); ++t) {
+            Slot& more = slot.more.emplace_back();
+            frames += takes[t].frame_count;
+            more.clip = build_standard_clip(takes[t], options.build);
+            more.kept = resample(more.clip, options.resample);
+            more.ok = true;
+          }
+          raw = std::move(takes[0]);
+        } else if (mf.skeleton.empty()) {
           raw = read_bvh(mf.motion);
         } else {
           auto sk = skeleton_for(mf.skeleton);
           raw = read_amc(mf.motion, *sk, mf.skeleton.string(), options.amc_fps);
         }
-        frames = raw.frame_count;
+        frames += raw.frame_count;
         slot.clip = build_standard_clip(raw, options.build);
         slot.kept = resample(slot.clip, options.resample);
         slot.ok = true;
@@ -192,9 +203,16 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
   std::set<std::string> used_names;
   DescriptionFinder finder;
   // Reserve the final sizes: growing 50 MB arrays by doubling costs more than the rest.
+  // Every clip in file order, with the file it came from.
+  std::vector<std::pair<Slot*, size_t>> order;
+  for (size_t i = 0; i < files.size(); ++i) {
+    order.push_back({&slots[i], i});
+    if (slots[i].ok)
+      for (Slot& m : slots[i].more) order.push_back({&m, i});
+  }
   size_t frames = 0, snapshots = 0, clips = 0;
-  for (const Slot& slot : slots)
-    if (slot.ok) frames += slot.clip.rotations.size() / core::kJoints, snapshots += slot.kept.size(), ++clips;
+  for (const auto& [slotp, i] : order)
+    if (slotp->ok) frames += slotp->clip.rotations.size() / core::kJoints, snapshots += slotp->kept.size(), ++clips;
   db.motion.clips.reserve(clips);
   db.motion.rest_offsets.reserve(clips * core::kJoints);
   db.motion.mean_pose.reserve(clips * core::kJoints);
@@ -204,13 +222,14 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
   db.snapshots.clip.reserve(snapshots);
   db.snapshots.frame.reserve(snapshots);
   db.snapshots.time.reserve(snapshots);
-  for (size_t i = 0; i < files.size(); ++i) {
-    Slot& slot = slots[i];
+  for (const auto& [slotp, i] : order) {
+    Slot& slot = *slotp;
     if (!slot.ok) {
       result.rejected.push_back({files[i].motion.string(), slot.error});
       continue;
     }
     StandardClip& c = slot.clip;
+    ++result.maps[c.map_how];
     const int32_t clip_index = static_cast<int32_t>(db.motion.clips.size());
     core::ClipInfo info = c.info;
     const std::string source_name = info.name;

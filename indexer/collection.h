@@ -52,6 +52,7 @@ struct IndexResult {
   std::vector<Rejected> rejected;
   int64_t frames_read = 0;
   double seconds = 0;  // wall time of reading, converting and resampling
+  std::map<std::string, int> maps;  // how each clip's name map was found (ChosenMap::how) -> clips
 };
 
 // Expands files and folders (recursively) into motion files, pairing each AMC with the

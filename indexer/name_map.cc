@@ -159,8 +159,7 @@ std::optional<ResolvedMap> resolve(const NameMap& map, const RawSkeleton& skelet
   return r;
 }
 
-std::pair<const NameMap*, ResolvedMap> choose_name_map(const RawSkeleton& skeleton, const NameMap* user,
-                                                       const std::string& file) {
+ChosenMap choose_name_map(const RawSkeleton& skeleton, const NameMap* user, const std::string& file) {
   std::vector<std::string> best_missing;
   const NameMap* best = nullptr;
   auto consider = [&](const NameMap& m) -> std::optional<ResolvedMap> {
@@ -172,17 +171,20 @@ std::pair<const NameMap*, ResolvedMap> choose_name_map(const RawSkeleton& skelet
     }
     return r;
   };
+  std::string why_not;
   if (user) {
-    if (auto r = consider(*user)) return {user, *r};
+    if (auto r = consider(*user)) return {*user, *r, "map " + user->name + " (--map)", false};
   } else {
     for (const NameMap& m : builtin_name_maps())
-      if (auto r = consider(m)) return {&m, *r};
+      if (auto r = consider(m)) return {m, *r, "builtin map " + m.name, false};
+    if (auto built = build_name_map(skeleton, &why_not)) return std::move(*built);
   }
   std::string list;
   for (size_t i = 0; i < best_missing.size() && i < 6; ++i) list += (i ? ", " : "") + best_missing[i];
   if (best_missing.size() > 6) list += ", ...";
   throw core::InputError(file, "no name map fits this skeleton: the closest, " + best->name + ", needs " + list +
-                                   (user ? "" : "; pass --map FILE with your own naming"));
+                                   (user ? "" : "; no map could be built from its hierarchy either (" + why_not +
+                                                    "); pass --map FILE with your own naming"));
 }
 
 }  // namespace s2m::indexer

@@ -55,9 +55,34 @@ using ResolvedMap = std::array<ResolvedPoint, core::kJoints>;
 // Resolves `map` on `skeleton`, or returns nullopt and lists the missing names.
 std::optional<ResolvedMap> resolve(const NameMap& map, const RawSkeleton& skeleton, std::vector<std::string>* missing);
 
-// The first builtin map that resolves on `skeleton`, or `user` when given. Throws
-// InputError naming `file` and the closest map's missing names when none fits.
-std::pair<const NameMap*, ResolvedMap> choose_name_map(const RawSkeleton& skeleton, const NameMap* user,
-                                                       const std::string& file);
+// The map a skeleton is converted with, and how it was found.
+struct ChosenMap {
+  NameMap map;          // a copy of the user's or builtin map, or the one built for this skeleton
+  ResolvedMap resolved;
+  std::string how;      // "map FILE (--map)", "builtin map mixamo", "built from ... " (what decided each part)
+  bool built = false;   // made by build_name_map
+};
+
+// `user` when given (it must fit: --map wins), else the first builtin map that resolves on
+// `skeleton`, else one built from its names and hierarchy (build_name_map). Throws
+// InputError naming `file`, the closest map's missing names and why no map could be built.
+ChosenMap choose_name_map(const RawSkeleton& skeleton, const NameMap* user, const std::string& file);
+
+// Builds a map for a humanoid skeleton without a builtin map. The hierarchy of the rest
+// pose (every channel zero, y up) finds the hips (a joint with two chains going down and
+// one going up), the chest (the first joint up the spine with chains going left and
+// right) and the neck (the chest's chain going up). On each leg and arm chain the joints
+// are placed by name when the names tell (upleg/upperleg/thigh, leg/lowerleg/calf/knee,
+// foot/ankle; arm/upperarm/shoulder, forearm/lowerarm/elbow, hand/wrist), else by bone
+// lengths (the two longest consecutive bones are the thigh and shin, the upper arm and
+// forearm). Sides come from side markers in the names (Left/Right, _L/_R, l_/r_, .L/.R,
+// a leading l/r glued to a part: "lfemur"), else from the rest pose (+x is the left).
+// Returns nullopt and sets `why_not` when the skeleton is not recognisably a humanoid.
+std::optional<ChosenMap> build_name_map(const RawSkeleton& skeleton, std::string* why_not);
+
+// The side a joint's name marks: -1 none, 0 left, 1 right; `part` gets the name without
+// the side marker, the namespace and separators, lower case ("mixamorig:LeftUpLeg" ->
+// 0, "upleg"; "Shoulder_L" -> 0, "shoulder"; "thigh.R" -> 1, "thigh").
+int name_side(const std::string& name, std::string* part);
 
 }  // namespace s2m::indexer

@@ -50,6 +50,7 @@ struct RawSkeleton {
   int channel_count = 0;         // values per frame, all joints together
   double metres_per_unit = 1.0;  // ASF: 0.0254 / :units length (CMU: 0.0254 / 0.45)
   bool degrees = true;           // angles of `axis`, channels and limits
+  bool units_known = false;      // metres_per_unit is the file's own (FBX, glTF): the builder guesses no BVH unit
 
   // Index of the joint with this name, or -1.
   int find(const std::string& name) const;

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "indexer/raw_clip.h"
 
@@ -25,5 +26,13 @@ RawClip read_amc(const std::filesystem::path& path, const RawSkeleton& skeleton,
 // metres_per_unit is left at 1 and set by the builder.
 RawClip parse_bvh(std::string_view text, const std::string& file);
 RawClip read_bvh(const std::filesystem::path& path);
+
+// FBX, glTF (.gltf, .glb) and Collada (.dae) through assimp: each animation (take)
+// becomes a clip named after the file ("<stem>_<take>" when there are several), on the
+// skeleton the animations move, in metres with y up (the file's unit and axes applied).
+// Throws InputError when the file has no animation (saying when it has meshes) or its
+// animations move no node.
+std::vector<RawClip> read_assimp(const std::filesystem::path& path);
+bool is_assimp_extension(const std::string& ext);  // ".fbx", ".gltf", ".glb", ".dae", any case
 
 }  // namespace s2m::indexer

@@ -83,7 +83,7 @@ TEST(CmuTest, StandardSkeletonReplaysTheSourceAndKeepsBoneLengths) {
   const StandardClip clip = build_standard_clip(raw, {});
   EXPECT_EQ(clip.map_name, "cmu-asf");
   ASSERT_EQ(clip.info.frame_count, 517);
-  const auto [map, resolved] = choose_name_map(raw.skeleton, nullptr, raw.source);
+  const ResolvedMap resolved = choose_name_map(raw.skeleton, nullptr, raw.source).resolved;
   std::vector<glm::vec3> pos;
   std::vector<glm::mat3> car;
   double worst_replay = 0, worst_length = 0;
