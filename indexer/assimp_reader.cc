@@ -10,9 +10,9 @@
 // UpAxis, FrontAxis, CoordAxis in the scene's metadata) are folded into the root joint
 // and metres_per_unit, so positions come out in metres with y up.
 
-#include <assimp/Importer.hpp>
 #include <assimp/config.h>
 #include <assimp/scene.h>
+#include <assimp/Importer.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -68,8 +68,10 @@ int key_before(const Key* keys, unsigned n, double t) {
   int lo = 0, hi = static_cast<int>(n) - 1;
   while (lo < hi) {
     const int mid = (lo + hi + 1) / 2;
-    if (keys[mid].mTime <= t) lo = mid;
-    else hi = mid - 1;
+    if (keys[mid].mTime <= t)
+      lo = mid;
+    else
+      hi = mid - 1;
   }
   return lo;
 }
@@ -119,8 +121,8 @@ std::vector<RawClip> read_assimp(const std::filesystem::path& path) {
   const aiScene* scene = importer.ReadFile(file, 0);
   if (!scene || !scene->mRootNode) {
     const std::string why = importer.GetErrorString();
-    throw core::InputError(file, "not a readable FBX/glTF/Collada file (assimp: " + (why.empty() ? "no scene" : why) +
-                                     ")");
+    throw core::InputError(file,
+                           "not a readable FBX/glTF/Collada file (assimp: " + (why.empty() ? "no scene" : why) + ")");
   }
   if (scene->mNumAnimations == 0) {
     if (scene->mNumMeshes > 0)
@@ -264,8 +266,7 @@ std::vector<RawClip> read_assimp(const std::filesystem::path& path) {
       times(ch->mPositionKeys, ch->mNumPositionKeys);
       times(ch->mRotationKeys, ch->mNumRotationKeys);
     }
-    if (!std::isfinite(t0))
-      throw core::InputError(file, "animation \"" + take + "\" has no position or rotation keys");
+    if (!std::isfinite(t0)) throw core::InputError(file, "animation \"" + take + "\" has no position or rotation keys");
     const double tps = anim->mTicksPerSecond > 0 ? anim->mTicksPerSecond : 25.0;
     if (!std::isfinite(step)) step = tps / 30.0;  // a single pose: one frame
     RawClip clip;
@@ -301,8 +302,10 @@ std::vector<RawClip> read_assimp(const std::filesystem::path& path) {
         for (int c = 0; c < 3; ++c) v[c] = d[c], v[3 + c] = e[c];
         for (int c = 0; c < 6; ++c)
           if (!std::isfinite(v[c]))
-            throw core::InputError(file, "animation \"" + take + "\": node " + j.name + " has a value that is not "
-                                         "finite at frame " + std::to_string(f + 1));
+            throw core::InputError(file, "animation \"" + take + "\": node " + j.name +
+                                             " has a value that is not "
+                                             "finite at frame " +
+                                             std::to_string(f + 1));
       }
     }
     clips.push_back(std::move(clip));

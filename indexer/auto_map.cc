@@ -21,10 +21,10 @@ using core::kJoints;
 // Parts a leading "l"/"r" may be glued to ("lfemur", "RHipJoint", "rhand").
 bool is_part_word(const std::string& w) {
   static const std::set<std::string> kParts = {
-      "hip",     "hipjoint", "femur",    "tibia",    "foot",     "toes",     "toe",      "clavicle", "humerus",
-      "radius",  "wrist",    "hand",     "fingers",  "thumb",    "upleg",    "leg",      "arm",      "forearm",
-      "shoulder", "knee",    "ankle",    "elbow",    "collar",   "thigh",    "calf",     "shin",     "upperarm",
-      "lowerarm", "upperleg", "lowerleg", "uparm",   "loarm",    "toebase",  "fingerbase", "handthumb"};
+      "hip",      "hipjoint", "femur",    "tibia",   "foot",   "toes",    "toe",        "clavicle", "humerus",
+      "radius",   "wrist",    "hand",     "fingers", "thumb",  "upleg",   "leg",        "arm",      "forearm",
+      "shoulder", "knee",     "ankle",    "elbow",   "collar", "thigh",   "calf",       "shin",     "upperarm",
+      "lowerarm", "upperleg", "lowerleg", "uparm",   "loarm",  "toebase", "fingerbase", "handthumb"};
   return kParts.count(w) > 0;
 }
 
@@ -43,10 +43,12 @@ std::string without_digits(const std::string& s) {
 
 // Names of the joints a limb is placed by (ChosenMap::how says when they decided).
 const std::set<std::string> kThigh = {"upleg", "upperleg", "thigh", "femur", "hip", "legupper", "uleg"};
-const std::set<std::string> kKnee = {"leg", "lowerleg", "loleg", "calf", "shin", "knee", "tibia", "leglower", "lleg", "lowleg"};
+const std::set<std::string> kKnee = {"leg",  "lowerleg", "loleg",    "calf", "shin",
+                                     "knee", "tibia",    "leglower", "lleg", "lowleg"};
 const std::set<std::string> kFoot = {"foot", "ankle"};
 const std::set<std::string> kUpperArm = {"arm", "upperarm", "uparm", "humerus", "shoulder", "armupper"};
-const std::set<std::string> kForearm = {"forearm", "lowerarm", "loarm", "elbow", "radius", "armlower", "ulna", "lowarm"};
+const std::set<std::string> kForearm = {"forearm", "lowerarm", "loarm", "elbow",
+                                        "radius",  "armlower", "ulna",  "lowarm"};
 const std::set<std::string> kWrist = {"hand", "wrist"};
 
 struct Builder {
@@ -59,10 +61,10 @@ struct Builder {
   std::string how;
 
   explicit Builder(const RawSkeleton& s) : sk(s) {
-    RawClip rest;
+    RawClip rest;  // no frames: position channels that replace an OFFSET take it
     rest.skeleton = sk;
+    rest.values = rest_values(rest);
     rest.frame_count = 1;
-    rest.values.assign(static_cast<size_t>(sk.channel_count), 0.0f);
     std::vector<glm::mat3> car;
     raw_forward_kinematics(rest, 0, pos, car);
     const size_t n = sk.joints.size();
@@ -101,8 +103,8 @@ struct Builder {
   std::vector<int> distinct(const std::vector<int>& c) const {
     std::vector<int> out;
     for (int j : c)
-      if (out.empty() || glm::distance(pos[static_cast<size_t>(j)], pos[static_cast<size_t>(out.back())]) >
-                             1e-3f * height)
+      if (out.empty() ||
+          glm::distance(pos[static_cast<size_t>(j)], pos[static_cast<size_t>(out.back())]) > 1e-3f * height)
         out.push_back(j);
     return out;
   }
@@ -235,14 +237,16 @@ std::optional<ChosenMap> build_name_map(const RawSkeleton& sk, std::string* why_
     }
     if (down.size() >= 2 && up >= 0) {
       hips = static_cast<int>(j), spine = up;
-      std::sort(down.begin(), down.end(),
-                [&](int a, int c) { return b.sub_min[static_cast<size_t>(a)].y < b.sub_min[static_cast<size_t>(c)].y; });
+      std::sort(down.begin(), down.end(), [&](int a, int c) {
+        return b.sub_min[static_cast<size_t>(a)].y < b.sub_min[static_cast<size_t>(c)].y;
+      });
       legs = {down[0], down[1]};
     }
   }
   if (hips < 0)
-    return fail("no joint has two chains going down and one going up in the rest pose, as hips do (is the rest pose "
-                "a figure standing with y up?)");
+    return fail(
+        "no joint has two chains going down and one going up in the rest pose, as hips do (is the rest pose "
+        "a figure standing with y up?)");
 
   // Chest: up the spine, the first joint with two chains reaching far out horizontally in
   // opposite directions (arms). Only "up" is assumed (y): the figure may face anywhere.
@@ -293,7 +297,8 @@ std::optional<ChosenMap> build_name_map(const RawSkeleton& sk, std::string* why_
       if (next < 0 || b.sub_max[static_cast<size_t>(k)].y > b.sub_max[static_cast<size_t>(next)].y) next = k;
     c = next;
   }
-  if (chest < 0) return fail("no joint up the spine from " + b.quoted(hips) + " has chains going left and right (arms)");
+  if (chest < 0)
+    return fail("no joint up the spine from " + b.quoted(hips) + " has chains going left and right (arms)");
   int neck = -1;
   for (int k : kids(chest))
     if (k != arm[0] && k != arm[1] && b.sub_max[static_cast<size_t>(k)].y > P(chest).y + 0.02f * h &&
@@ -304,8 +309,8 @@ std::optional<ChosenMap> build_name_map(const RawSkeleton& sk, std::string* why_
   // Main chains: legs to their lowest point, arms to their farthest, the neck to its top.
   std::vector<int> leg_chain[2], arm_chain[2];
   for (int i = 0; i < 2; ++i) {
-    leg_chain[i] = b.distinct(
-        b.chain(legs[static_cast<size_t>(i)], [&](int k) { return -b.sub_min[static_cast<size_t>(k)].y; }));
+    leg_chain[i] =
+        b.distinct(b.chain(legs[static_cast<size_t>(i)], [&](int k) { return -b.sub_min[static_cast<size_t>(k)].y; }));
     arm_chain[i] = b.distinct(b.chain(arm[i], [&](int k) { return reach(k, arm_dir[i]); }));
   }
   const std::vector<int> neck_chain =
@@ -361,8 +366,8 @@ std::optional<ChosenMap> build_name_map(const RawSkeleton& sk, std::string* why_
     set(s ? core::kRightHip : core::kLeftHip, p[0]);
     set(s ? core::kRightKnee : core::kLeftKnee, p[1]);
     set(s ? core::kRightFoot : core::kLeftFoot, p[2]);
-    legs_by = by_name ? "by name (" + b.name(p[0]) + ", " + b.name(p[1]) + ", " + b.name(p[2]) + ")"
-                      : "by bone lengths";
+    legs_by =
+        by_name ? "by name (" + b.name(p[0]) + ", " + b.name(p[1]) + ", " + b.name(p[2]) + ")" : "by bone lengths";
     if (!b.place_limb(arm_chain[s], kUpperArm, kForearm, kWrist, 1, p, by_name))
       return fail("the " + std::string(s ? "right" : "left") + " arm from " + b.quoted(arm_chain[s][0]) +
                   " needs a shoulder, elbow, wrist and a hand beyond the wrist");
@@ -372,8 +377,8 @@ std::optional<ChosenMap> build_name_map(const RawSkeleton& sk, std::string* why_
     set(s ? core::kRightElbow : core::kLeftElbow, p[1]);
     set(s ? core::kRightHandDummy : core::kLeftHandDummy, p[2]);
     set(s ? core::kRightHand : core::kLeftHand, hand);
-    arms_by = by_name ? "by name (" + b.name(p[0]) + ", " + b.name(p[1]) + ", " + b.name(p[2]) + ")"
-                      : "by bone lengths";
+    arms_by =
+        by_name ? "by name (" + b.name(p[0]) + ", " + b.name(p[1]) + ", " + b.name(p[2]) + ")" : "by bone lengths";
   }
 
   // Spine: pelvis at the hips, the collar at the neck's base, the two spine joints between.

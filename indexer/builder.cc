@@ -58,11 +58,11 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
   if (static_cast<int64_t>(raw.values.size()) != static_cast<int64_t>(raw.frame_count) * raw.skeleton.channel_count)
     throw core::InputError(raw.source, "frame values do not match the skeleton's channel count");
 
-  // The rest pose: every channel zero.
+  // The rest pose: every channel zero (BVH position channels: the first frame's, rest_values).
   RawClip rest;
   rest.skeleton = raw.skeleton;
   rest.frame_count = 1;
-  rest.values.assign(static_cast<size_t>(raw.skeleton.channel_count), 0.0f);
+  rest.values = rest_values(raw);
   std::vector<glm::vec3> pos;
   std::vector<glm::mat3> car;
   raw_forward_kinematics(rest, 0, pos, car);

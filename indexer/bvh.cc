@@ -380,33 +380,11 @@ void read_frames(LineCursor& cur, RawClip& clip, int frame_count, int frames_lin
 
 // Position channels on a joint are its translation from the parent in place of its
 // OFFSET, as Blender's importer reads them (io_anim_bvh: the bone's location is the
-// channels minus the rest head), on the root and on any other joint; an axis without a
-// channel is 0 then. The raw model adds translations to the offset, so such a joint's
-// offset becomes its first frame's translation and its values the change from there:
-// every frame lands where Blender puts it, and the rest pose (every channel 0) has the
-// bone lengths the motion has (exports that write 6 channels on every joint often
-// write OFFSETs that are not the bones' lengths).
-void use_positions_as_blender_does(RawClip& clip) {
-  if (clip.frame_count <= 0) return;
-  const size_t n = static_cast<size_t>(clip.skeleton.channel_count);
-  for (RawJoint& j : clip.skeleton.joints) {
+// channels minus the rest head), on the root and on any other joint.
+void use_positions_as_blender_does(RawSkeleton& sk) {
+  for (RawJoint& j : sk.joints) {
     const auto& slot = j.translation_slot;
-    if (slot[0] < 0 && slot[1] < 0 && slot[2] < 0) continue;
-    for (int a = 0; a < 3; ++a) {
-      if (slot[a] < 0) {
-        j.offset[a] = 0.0f;
-        continue;
-      }
-      const size_t c = static_cast<size_t>(j.first_channel + slot[a]);
-      j.offset[a] = clip.values[c];
-      for (size_t f = 0; f < static_cast<size_t>(clip.frame_count); ++f) {
-        float& v = clip.values[f * n + c];
-        v -= j.offset[a];
-        if (!std::isfinite(v))
-          throw core::InputError(clip.source, "frame " + std::to_string(f) + ": a position channel of " + j.name +
-                                                  " changes by more than a float holds");
-      }
-    }
+    j.translation_replaces_offset = slot[0] >= 0 || slot[1] >= 0 || slot[2] >= 0;
   }
 }
 
@@ -430,7 +408,7 @@ RawClip parse_bvh(std::string_view text, const std::string& file) {
   // stands at the first frame line.
   LineCursor& cur = in.cursor();
   read_frames(cur, clip, clip.frame_count, frames_line, text.size());
-  use_positions_as_blender_does(clip);
+  use_positions_as_blender_does(clip.skeleton);
   return clip;
 }
 

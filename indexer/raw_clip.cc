@@ -26,6 +26,21 @@ bool is_identity(const glm::mat3& m) { return m == glm::mat3(1.0f); }
 
 }  // namespace
 
+std::vector<float> rest_values(const RawClip& clip) {
+  const RawSkeleton& sk = clip.skeleton;
+  std::vector<float> v(static_cast<size_t>(sk.channel_count), 0.0f);
+  const bool has_frame = clip.frame_count > 0 && clip.values.size() >= v.size();
+  for (const RawJoint& j : sk.joints) {
+    if (!j.translation_replaces_offset) continue;
+    for (int a = 0; a < 3; ++a) {
+      if (j.translation_slot[a] < 0) continue;
+      const size_t c = static_cast<size_t>(j.first_channel + j.translation_slot[a]);
+      v[c] = has_frame ? clip.values[c] : j.offset[a];
+    }
+  }
+  return v;
+}
+
 void raw_forward_kinematics(const RawClip& clip, int frame, std::vector<glm::vec3>& positions,
                             std::vector<glm::mat3>& carriers) {
   const RawSkeleton& sk = clip.skeleton;
@@ -48,7 +63,7 @@ void raw_forward_kinematics(const RawClip& clip, int frame, std::vector<glm::vec
       if (!is_identity(j.pre)) local = j.pre * local;
       if (!is_identity(j.post)) local = local * j.post;
     }
-    glm::vec3 offset = j.offset;
+    glm::vec3 offset = j.translation_replaces_offset ? glm::vec3(0.0f) : j.offset;
     if (j.length_slot >= 0) {
       const float len = glm::length(offset);
       if (len > 0) offset *= (len + v[j.length_slot]) / len;

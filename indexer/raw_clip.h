@@ -7,7 +7,8 @@
 //   local rotation  L_i = pre_i * M_i * post_i, with M_i composed from the joint's
 //                   rotation channels (see `rotations`)
 //   world rotation  R_i = R_parent * L_i
-//   position        p_i = p_parent + C_i * (offset_i + T_i)
+//   position        p_i = p_parent + C_i * (offset_i + T_i), or C_i * T_i when the
+//                   translation replaces the offset (BVH position channels)
 // where T_i is the joint's translation channels and C_i, the rotation that carries
 // the joint's point, is R_i itself for an ASF bone (its point is the bone's end,
 // moved by its own rotation) and R_parent for a BVH joint (its point is the joint's
@@ -43,6 +44,9 @@ struct RawJoint {
   std::vector<RawRotation> rotations;
   std::array<int, 3> translation_slot{-1, -1, -1};  // slot of tx, ty, tz among the channels, or -1
   int length_slot = -1;        // ASF `l`: added to the bone length along `offset`
+  // BVH: the position channels are the translation from the parent in place of the
+  // OFFSET (as Blender reads them; an axis without a channel is 0), not added to it.
+  bool translation_replaces_offset = false;
 };
 
 struct RawSkeleton {
@@ -67,6 +71,12 @@ struct RawClip {
   // in degrees or radians as skeleton.degrees says).
   std::vector<float> values;
 };
+
+// The channel values of the rest pose: every channel 0, but position channels that
+// replace an OFFSET take the first frame's values (the bone lengths the motion has;
+// exports with 6 channels on every joint often write OFFSETs that are not), or the
+// OFFSET when there is no frame.
+std::vector<float> rest_values(const RawClip& clip);
 
 // World positions (metres, y up) and the carrying rotations C_i of every raw joint for
 // one frame; `positions` and `carriers` are resized to the joint count.

@@ -193,21 +193,22 @@ TEST(BvhTest, QuirkyFilePosesThroughForwardKinematics) {
   std::vector<glm::vec3> p;
   std::vector<glm::mat3> carriers;
 
-  // Frame 0: hips translated by (1, 2, 3) and turned 90 degrees about y (x goes to -z).
+  // Frame 0: hips at (1, 2, 3) (position channels replace the OFFSET (0.5, 0, 0), as in
+  // Blender) and turned 90 degrees about y (x goes to -z).
   raw_forward_kinematics(clip, 0, p, carriers);
   ASSERT_EQ(p.size(), 4u);
-  expect_vec(p[0], {1.5f, 2.0f, 3.0f});
-  expect_vec(p[1], {1.5f, 2.0f, 2.0f});
-  expect_vec(p[2], {1.5f, 2.0f, 1.0f});
-  expect_vec(p[3], {1.5f, 1.0f, 2.5f});  // Leg: offset (0, -1, 0) plus its own x translation 0.5
+  expect_vec(p[0], {1.0f, 2.0f, 3.0f});
+  expect_vec(p[1], {1.0f, 2.0f, 2.0f});
+  expect_vec(p[2], {1.0f, 2.0f, 1.0f});
+  expect_vec(p[3], {1.0f, 2.0f, 2.5f});  // Leg: its translation (0.5, 0, 0) in place of its OFFSET (0, -1, 0)
 
   // Frame 1: the spine's "Xrotation Yrotation Zrotation" = (90, 90, 0) means Rx(90) * Ry(90),
   // which takes the end site's offset (1, 0, 0) to (0, 1, 0); Ry(90) * Rx(90) would give (0, 0, -1).
   raw_forward_kinematics(clip, 1, p, carriers);
-  expect_vec(p[0], {0.5f, 0.0f, 0.0f});
-  expect_vec(p[1], {1.5f, 0.0f, 0.0f});
-  expect_vec(p[2], {1.5f, 1.0f, 0.0f});
-  expect_vec(p[3], {0.501f, 1.0f, 0.0f});
+  expect_vec(p[0], {0.0f, 0.0f, 0.0f});
+  expect_vec(p[1], {1.0f, 0.0f, 0.0f});
+  expect_vec(p[2], {1.0f, 1.0f, 0.0f});
+  expect_vec(p[3], {0.001f, 2.0f, 0.0f});
 }
 
 TEST(BvhTest, ValuesMayWrapAcrossLines) {

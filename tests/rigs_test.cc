@@ -43,7 +43,7 @@ struct J {
 // The names a rig uses for each part; "" leaves the part out. Index 0 is the left side.
 struct Names {
   std::string convention;
-  std::string root;                // a joint at the floor above the hips ("joint_Root", Unreal's "root")
+  std::string root;  // a joint at the floor above the hips ("joint_Root", Unreal's "root")
   std::string hips;
   std::vector<std::string> spine;  // from the hips up to the chest (the last)
   std::vector<std::string> neck;   // from the chest up to the head's base (the last)
@@ -414,11 +414,21 @@ TEST(AutoMapTest, SideMarkersAndPartsAreReadFromNames) {
     const char* part;
   };
   const Case cases[] = {
-      {"mixamorig:LeftUpLeg", 0, "upleg"}, {"RightForeArm", 1, "forearm"}, {"Shoulder_L", 0, "shoulder"},
-      {"LowerLeg_R", 1, "lowerleg"},       {"l_hip", 0, "hip"},            {"r_wrist", 1, "wrist"},
-      {"thigh.L", 0, "thigh"},             {"upper_arm.R", 1, "upperarm"}, {"calf_l", 0, "calf"},
-      {"lfemur", 0, "femur"},              {"RHipJoint", 1, "hipjoint"},   {"Hips", -1, "hips"},
-      {"root", -1, "root"},                {"lowerback", -1, "lowerback"}, {"L5", -1, "l5"},
+      {"mixamorig:LeftUpLeg", 0, "upleg"},
+      {"RightForeArm", 1, "forearm"},
+      {"Shoulder_L", 0, "shoulder"},
+      {"LowerLeg_R", 1, "lowerleg"},
+      {"l_hip", 0, "hip"},
+      {"r_wrist", 1, "wrist"},
+      {"thigh.L", 0, "thigh"},
+      {"upper_arm.R", 1, "upperarm"},
+      {"calf_l", 0, "calf"},
+      {"lfemur", 0, "femur"},
+      {"RHipJoint", 1, "hipjoint"},
+      {"Hips", -1, "hips"},
+      {"root", -1, "root"},
+      {"lowerback", -1, "lowerback"},
+      {"L5", -1, "l5"},
       {"mixamorigSpine1", -1, "spine1"},
   };
   for (const Case& c : cases) {
@@ -495,7 +505,8 @@ TEST(BvhPositionChannelsTest, ReplaceTheOffsetOnEveryJoint) {
   // The knee's OFFSET says 10 down, its channels 30 down and 4 forward: Blender puts it
   // 30 down and 4 forward of the hips (and the hips where their channels say, not OFFSET + channels).
   const RawClip clip = parse_bvh(
-      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 50 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 50 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation "
+      "Yrotation\n"
       " JOINT Knee\n {\n  OFFSET 0 -10 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
       "  End Site\n  {\n   OFFSET 0 -5 0\n  }\n }\n JOINT Tail\n {\n  OFFSET 1 2 3\n  CHANNELS 2 Yposition Zrotation\n"
       "  End Site\n  {\n   OFFSET 0 -5 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.5\n"
@@ -512,13 +523,17 @@ TEST(BvhPositionChannelsTest, ReplaceTheOffsetOnEveryJoint) {
   // The hips turned 90 degrees about y carry the knee's translation round: (0, -30, 4) -> (4, -30, 0).
   raw_forward_kinematics(clip, 1, pos, car);
   EXPECT_LT(glm::distance(pos[1], glm::vec3(5, 60, 3)), 1e-4);
-  // The rest pose (every channel 0) has the first frame's translations, not the OFFSETs:
-  // the bone lengths the motion has.
+  // The rest pose has the first frame's translations, not the OFFSETs: the bone lengths
+  // the motion has.
   RawClip rest = clip;
-  std::fill(rest.values.begin(), rest.values.end(), 0.0f);
+  rest.values = rest_values(clip);
+  rest.frame_count = 1;
   raw_forward_kinematics(rest, 0, pos, car);
   EXPECT_LT(glm::distance(pos[1], glm::vec3(1, 60, 7)), 1e-5);
   EXPECT_LT(glm::distance(pos[3], glm::vec3(1, 97, 3)), 1e-5);
+  // The file's values are kept as they are.
+  EXPECT_EQ(clip.values[1], 90.0f);
+  EXPECT_EQ(clip.values[7], -30.0f);
 }
 
 // ---- FBX, glTF and Collada through assimp -----------------------------------------
@@ -659,9 +674,9 @@ bpy.ops.mesh.primitive_cube_add()
 bpy.ops.export_scene.fbx(filepath=mesh)
 print('S2M_BLENDER ' + json.dumps(out))
 )";
-  const nlohmann::json r = run_blender(
-      dir, script, "'" + (dir / "unity.bvh").string() + "' '" + (dir / "unity.fbx").string() + "' '" +
-                       (dir / "cube.fbx").string() + "'");
+  const nlohmann::json r = run_blender(dir, script,
+                                       "'" + (dir / "unity.bvh").string() + "' '" + (dir / "unity.fbx").string() +
+                                           "' '" + (dir / "cube.fbx").string() + "'");
   ASSERT_FALSE(r.is_null());
 
   // Our reader puts every joint where Blender does (Blender turns y up into z up:
