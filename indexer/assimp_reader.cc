@@ -127,7 +127,8 @@ std::vector<RawClip> read_assimp(const std::filesystem::path& path) {
   if (scene->mNumAnimations == 0) {
     if (scene->mNumMeshes > 0)
       throw core::InputError(file, "it has " + std::to_string(scene->mNumMeshes) +
-                                       " meshes but no animation: there is no motion to index");
+                                       (scene->mNumMeshes == 1 ? " mesh" : " meshes") +
+                                       " but no animation: there is no motion to index");
     throw core::InputError(file, "it has no animation: there is no motion to index");
   }
 

@@ -595,7 +595,7 @@ TEST(AssimpReaderTest, FilesWithoutMotionOrFigureAreRejectedWithTheReason) {
   };
   const std::string mesh = message(fixture("mesh_only.gltf"));
   EXPECT_NE(mesh.find("mesh_only.gltf"), std::string::npos) << mesh;
-  EXPECT_NE(mesh.find("1 meshes but no animation"), std::string::npos) << mesh;
+  EXPECT_NE(mesh.find("it has 1 mesh but no animation"), std::string::npos) << mesh;
   const std::string tail = message(fixture("not_humanoid.gltf"));
   EXPECT_NE(tail.find("not_humanoid.gltf"), std::string::npos) << tail;
   EXPECT_NE(tail.find("no name map fits"), std::string::npos) << tail;
@@ -736,7 +736,7 @@ print('S2M_BLENDER ' + json.dumps(out))
     read_assimp(dir / "cube.fbx");
     FAIL() << "a cube without animation was read";
   } catch (const core::InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("meshes but no animation"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("mesh but no animation"), std::string::npos) << e.what();
   }
 }
 
