@@ -53,7 +53,8 @@ std::vector<MotionFile> find_motion_files(const std::vector<fs::path>& paths, co
       if (ext == ".amc" || ext == ".bvh" || is_assimp_extension(ext)) {
         found.push_back(p);
       } else if (ext != ".asf") {
-        rejected.push_back({p.string(), p.string() + ": not a motion file (expected .amc, .bvh, .fbx, .gltf, .glb or .dae)"});
+        rejected.push_back(
+            {p.string(), p.string() + ": not a motion file (expected .amc, .bvh, .fbx, .gltf, .glb or .dae)"});
       }
     } else {
       rejected.push_back({p.string(), p.string() + ": no such file or folder"});
@@ -202,7 +203,6 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
   db.generator = "sketch2mocap 0.1.0";
   std::set<std::string> used_names;
   DescriptionFinder finder;
-  // Reserve the final sizes: growing 50 MB arrays by doubling costs more than the rest.
   // Every clip in file order, with the file it came from.
   std::vector<std::pair<Slot*, size_t>> order;
   for (size_t i = 0; i < files.size(); ++i) {
@@ -210,6 +210,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
     if (slots[i].ok)
       for (Slot& m : slots[i].more) order.push_back({&m, i});
   }
+  // Reserve the final sizes: growing 50 MB arrays by doubling costs more than the rest.
   size_t frames = 0, snapshots = 0, clips = 0;
   for (const auto& [slotp, i] : order)
     if (slotp->ok) frames += slotp->clip.rotations.size() / core::kJoints, snapshots += slotp->kept.size(), ++clips;
