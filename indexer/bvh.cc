@@ -378,6 +378,16 @@ void read_frames(LineCursor& cur, RawClip& clip, int frame_count, int frames_lin
   }
 }
 
+// Position channels on a joint are its translation from the parent in place of its
+// OFFSET, as Blender's importer reads them (io_anim_bvh: the bone's location is the
+// channels minus the rest head), on the root and on any other joint.
+void use_positions_as_blender_does(RawSkeleton& sk) {
+  for (RawJoint& j : sk.joints) {
+    const auto& slot = j.translation_slot;
+    j.translation_replaces_offset = slot[0] >= 0 || slot[1] >= 0 || slot[2] >= 0;
+  }
+}
+
 }  // namespace
 
 RawClip parse_bvh(std::string_view text, const std::string& file) {
@@ -398,6 +408,7 @@ RawClip parse_bvh(std::string_view text, const std::string& file) {
   // stands at the first frame line.
   LineCursor& cur = in.cursor();
   read_frames(cur, clip, clip.frame_count, frames_line, text.size());
+  use_positions_as_blender_does(clip.skeleton);
   return clip;
 }
 
