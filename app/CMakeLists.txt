@@ -13,7 +13,7 @@ add_library(s2m_app STATIC
   timeline_io.cc
   viewer_commands.cc
 )
-target_link_libraries(s2m_app PUBLIC s2m_indexer s2m_engine s2m_viewer CLI11::CLI11 PkgConfig::HTTPLIB)
+target_link_libraries(s2m_app PUBLIC s2m_indexer s2m_engine s2m_image_strokes s2m_viewer CLI11::CLI11 PkgConfig::HTTPLIB)
 add_executable(sketch2mocap main.cc)
 target_link_libraries(sketch2mocap PRIVATE s2m_app)
 

@@ -5,12 +5,15 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 
 #include "app/commands.h"
 #include "app/matching.h"
 #include "app/result_json.h"
 #include "core/database.h"
+#include "core/error.h"
+#include "engine/image_strokes.h"
 #include "engine/query.h"
 #include "engine/search.h"
 
@@ -20,8 +23,18 @@ namespace {
 
 using nlohmann::json;
 
+void write_image_debug(const std::string& path, const cv::Mat& image) {
+  bool ok = false;
+  try {
+    ok = cv::imwrite(path, image);
+  } catch (const cv::Exception&) {
+  }
+  if (!ok) throw core::InputError(path, "--image-debug: cannot write this image (a .png in a folder that exists)");
+}
+
 struct QueryArgs {
   std::string database, sketch;
+  std::string image, image_debug;  // --image: a drawing on paper instead of a sketch JSON
   int top = 10;
   bool json = false, all_snapshots = false;
   engine::SearchRequest request;
@@ -100,8 +113,43 @@ void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const e
   }
 }
 
+// The query of `--image`: the strokes traced from the drawing (engine/image_strokes.h),
+// drawn over it into --image-debug when asked, before the stroke reader can fail, so a
+// user sees what was read either way.
+engine::Query read_image_query(const QueryArgs& a) {
+  const cv::Mat image = engine::read_image(a.image);
+  const engine::ImageStrokes traced = engine::trace_strokes(image, a.image);
+  engine::Query query;
+  try {
+    query = engine::image_query(traced, a.image);
+  } catch (const core::InputError&) {
+    if (!a.image_debug.empty()) {
+      // The strokes as traced, all in the spine's colour: no part was given to them.
+      engine::Query raw;
+      raw.width = traced.width, raw.height = traced.height;
+      raw.poses.resize(1);
+      for (const auto& s : traced.strokes) raw.poses[0].strokes.push_back({engine::Part::kSpine, false, s});
+      write_image_debug(a.image_debug, engine::draw_reading(image, raw));
+    }
+    throw;
+  }
+  if (!a.image_debug.empty()) write_image_debug(a.image_debug, engine::draw_reading(image, query));
+  if (!a.json) {
+    std::printf("%s: %d x %d pixels, lines %.1f pixels wide, %zu strokes:", a.image.c_str(), traced.width,
+                traced.height, traced.line_width, query.poses[0].strokes.size());
+    for (const engine::Stroke& s : query.poses[0].strokes)
+      std::printf(" %s (%zu points)", engine::to_string(s.part), s.points.size());
+    std::printf("\n");
+  }
+  return query;
+}
+
 int run_query(QueryArgs& a) {
-  const engine::Query query = engine::read_query(a.sketch);
+  if (a.image.empty() == a.sketch.empty())
+    throw core::UsageError("query", "give a sketch JSON or --image DRAWING, one of them");
+  if (!a.image_debug.empty() && a.image.empty()) throw core::UsageError("query", "--image-debug needs --image");
+  if (a.sketch.empty()) a.sketch = a.image;  // what the tables and JSON call the query
+  const engine::Query query = a.image.empty() ? engine::read_query(a.sketch) : read_image_query(a);
   const core::Database db = core::read_database(a.database);
   const engine::Searcher searcher(db, searcher_options(a.engine, a.top), stderr_notes(a.json));
   a.request.top = a.top;
@@ -144,7 +192,13 @@ void add_query_command(CLI::App& app, std::vector<Command>& out) {
   auto qa = std::make_shared<QueryArgs>();
   CLI::App* query = app.add_subcommand("query", "Find the clips whose poses look like a sketch");
   query->add_option("database", qa->database, "Database file written by `index`")->required();
-  query->add_option("sketch", qa->sketch, "Query JSON (strokes or joints per pose; see README)")->required();
+  query->add_option("sketch", qa->sketch, "Query JSON (strokes or joints per pose; see README)");
+  query->add_option("--image", qa->image,
+                    "A drawing on paper instead of the JSON: a photo or scan of a stick figure (PNG, JPEG, ...), "
+                    "read into strokes whose parts are recognised from the figure (README: Drawing on paper)");
+  query->add_option("--image-debug", qa->image_debug,
+                    "With --image: write the strokes read (coloured by part) and the joints over the drawing to "
+                    "this PNG");
   query->add_option("-k,--top", qa->top, "How many results")->check(CLI::Range(1, 100000))->capture_default_str();
   query->add_flag("--all-snapshots", qa->all_snapshots, "List every snapshot, not only the best one of each clip");
   query->add_flag("--json", qa->json, "Print JSON instead of a table");

@@ -29,3 +29,9 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|i.86")
 endif()
 # The Vulkan backend (engine/vulkan) is the only code that includes Vulkan headers.
 include(vulkan/vulkan.cmake)
+# A drawing on paper read into strokes (image_strokes.h): its own library, so the
+# programs that do not read images do not link OpenCV's image codecs and contrib.
+find_package(OpenCV REQUIRED core imgproc imgcodecs ximgproc)
+add_library(s2m_image_strokes image_strokes.cc)
+target_link_libraries(s2m_image_strokes PUBLIC s2m_engine opencv_core opencv_imgproc opencv_imgcodecs opencv_ximgproc)
+target_include_directories(s2m_image_strokes SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

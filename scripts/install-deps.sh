@@ -9,6 +9,7 @@ packages=(
   libvulkan-dev mesa-vulkan-drivers vulkan-tools vulkan-validationlayers
   glslang-tools spirv-tools
   libglm-dev libflann-dev libopencv-dev libgif-dev zlib1g-dev
+  libopencv-contrib-dev   # opencv2/ximgproc.hpp: thinning, for query --image (engine/image_strokes.h)
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libcpp-httplib-dev
   chromium   # the sketch pad's browser test (tests/e2e)

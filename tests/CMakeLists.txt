@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # Every *_test.cc here is one part of the one test program.
 file(GLOB S2M_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
-add_executable(s2m_tests ${S2M_TEST_SOURCES} test_util.cc synthetic.cc hand_drawn.cc)
+add_executable(s2m_tests ${S2M_TEST_SOURCES} test_util.cc synthetic.cc hand_drawn.cc pencil.cc)
 target_link_libraries(s2m_tests PRIVATE s2m_app s2m_fuzz GTest::gtest GTest::gtest_main)
 target_compile_definitions(s2m_tests PRIVATE
   S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"

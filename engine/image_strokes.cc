@@ -1,0 +1,629 @@
+#include "engine/image_strokes.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <fstream>
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+#include <numeric>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/ximgproc.hpp>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace s2m::engine {
+
+namespace {
+
+using core::InputError;
+
+std::string fmt(double v, int digits = 0) {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(digits);
+  s << v;
+  return s.str();
+}
+
+float length(const std::vector<glm::vec2>& p) {
+  float l = 0;
+  for (size_t i = 1; i < p.size(); ++i) l += glm::distance(p[i - 1], p[i]);
+  return l;
+}
+
+// ---- The skeleton as a graph ----
+
+struct Edge {
+  int a = -1, b = -1;           // nodes at the first and last point; -1, -1: a ring without nodes
+  std::vector<glm::vec2> pts;   // working pixels, from a to b
+  bool alive = true;
+};
+
+struct Graph {
+  std::vector<glm::vec2> nodes;
+  std::vector<Edge> edges;
+
+  std::vector<int> degrees() const {
+    std::vector<int> d(nodes.size(), 0);
+    for (const Edge& e : edges)
+      if (e.alive && e.a >= 0) ++d[e.a], ++d[e.b];
+    return d;
+  }
+  // The alive edge ends at node n: (edge, true when the edge starts there).
+  std::vector<std::pair<int, bool>> ends_at(int n) const {
+    std::vector<std::pair<int, bool>> out;
+    for (size_t i = 0; i < edges.size(); ++i) {
+      if (!edges[i].alive) continue;
+      if (edges[i].a == n) out.push_back({static_cast<int>(i), true});
+      if (edges[i].b == n) out.push_back({static_cast<int>(i), false});
+    }
+    return out;
+  }
+};
+
+// The one-pixel skeleton (0 or non-zero, a zero border) as nodes and edges. Pixels are
+// m-adjacent: 4-neighbours, and diagonal neighbours that share no 4-neighbour with them,
+// so a staircase has two neighbours per pixel and is not read as junctions.
+Graph trace_graph(const cv::Mat& skel) {
+  const int w = skel.cols, h = skel.rows;
+  auto on = [&](int x, int y) { return x >= 0 && y >= 0 && x < w && y < h && skel.at<uchar>(y, x) != 0; };
+  std::vector<cv::Point> px;
+  cv::Mat_<int> id(h, w, -1);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      if (on(x, y)) id(y, x) = static_cast<int>(px.size()), px.push_back({x, y});
+  auto neighbours = [&](int i) {
+    std::vector<int> out;
+    const cv::Point p = px[i];
+    static const int orth[4][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}};
+    static const int diag[4][2] = {{1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
+    for (const auto& d : orth)
+      if (on(p.x + d[0], p.y + d[1])) out.push_back(id(p.y + d[1], p.x + d[0]));
+    for (const auto& d : diag)
+      if (on(p.x + d[0], p.y + d[1]) && !on(p.x + d[0], p.y) && !on(p.x, p.y + d[1]))
+        out.push_back(id(p.y + d[1], p.x + d[0]));
+    return out;
+  };
+  const int n = static_cast<int>(px.size());
+  std::vector<std::vector<int>> nb(n);
+  for (int i = 0; i < n; ++i) nb[i] = neighbours(i);
+
+  // Nodes: end points on their own, touching junction pixels as one.
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  for (int i = 0; i < n; ++i)
+    if (nb[i].size() >= 3)
+      for (int j : nb[i])
+        if (nb[j].size() >= 3) parent[find(i)] = find(j);
+  Graph g;
+  std::vector<int> node_of(n, -1), root_node(n, -1);
+  std::vector<int> cluster_size;
+  for (int i = 0; i < n; ++i) {
+    if (nb[i].size() == 2 || nb[i].empty()) continue;
+    const int r = find(i);
+    if (root_node[r] < 0) {
+      root_node[r] = static_cast<int>(g.nodes.size());
+      g.nodes.push_back(glm::vec2(0));
+      cluster_size.push_back(0);
+    }
+    node_of[i] = root_node[r];
+    g.nodes[node_of[i]] += glm::vec2(px[i].x, px[i].y);
+    ++cluster_size[node_of[i]];
+  }
+  for (size_t k = 0; k < g.nodes.size(); ++k) g.nodes[k] /= static_cast<float>(cluster_size[k]);
+
+  auto pt = [&](int i) { return glm::vec2(px[i].x, px[i].y); };
+  std::vector<bool> visited(n, false);
+  for (int p = 0; p < n; ++p) {
+    if (node_of[p] < 0) continue;
+    for (int q : nb[p]) {
+      if (node_of[q] >= 0) {
+        // Two nodes side by side: touching junction pixels are one node, so one of them
+        // is an end point with this as its only neighbour: one edge, added once.
+        if (node_of[q] != node_of[p] && p < q) g.edges.push_back({node_of[p], node_of[q], {pt(p), pt(q)}});
+        continue;
+      }
+      if (visited[q]) continue;
+      Edge e{node_of[p], -1, {pt(p), pt(q)}};
+      visited[q] = true;
+      int prev = p, cur = q;
+      while (node_of[cur] < 0) {
+        int next = -1;
+        for (int c : nb[cur])
+          if (c != prev) next = c;
+        if (next < 0 || (node_of[next] < 0 && visited[next])) break;  // cannot happen on a thinned line
+        visited[next] = true;
+        e.pts.push_back(pt(next));
+        prev = cur, cur = next;
+      }
+      if (node_of[cur] < 0) continue;
+      e.b = node_of[cur];
+      g.edges.push_back(std::move(e));
+    }
+  }
+  // Rings: every pixel has two neighbours, so no node was found on them.
+  for (int s = 0; s < n; ++s) {
+    if (node_of[s] >= 0 || visited[s] || nb[s].size() != 2) continue;
+    Edge e{-1, -1, {pt(s)}};
+    visited[s] = true;
+    int prev = s, cur = nb[s][0];
+    while (cur != s && !visited[cur]) {
+      visited[cur] = true;
+      e.pts.push_back(pt(cur));
+      const int next = nb[cur][0] == prev ? nb[cur][1] : nb[cur][0];
+      prev = cur, cur = next;
+    }
+    e.pts.push_back(pt(s));
+    if (e.pts.size() >= 4) g.edges.push_back(std::move(e));
+  }
+  return g;
+}
+
+// The direction an edge leaves its end (start or not), measured over `reach` pixels of it.
+glm::vec2 leaving(const Edge& e, bool start, float reach) {
+  const auto& p = e.pts;
+  const size_t n = p.size();
+  const glm::vec2 from = start ? p[0] : p[n - 1];
+  reach = std::min(reach, 0.3f * length(p));
+  glm::vec2 to = start ? p[n - 1] : p[0];
+  float walked = 0;
+  for (size_t k = 1; k < n; ++k) {
+    const glm::vec2 a = start ? p[k - 1] : p[n - k], b = start ? p[k] : p[n - 1 - k];
+    walked += glm::distance(a, b);
+    if (walked >= reach) {
+      to = b;
+      break;
+    }
+  }
+  const glm::vec2 d = to - from;
+  return glm::length(d) > 0 ? d / glm::length(d) : glm::vec2(0);
+}
+
+// The points of edge e oriented so that they end at (end_here) or start from its node n.
+std::vector<glm::vec2> oriented(const Edge& e, bool starts_at_node, bool want_start) {
+  std::vector<glm::vec2> p = e.pts;
+  if (starts_at_node != want_start) std::reverse(p.begin(), p.end());
+  return p;
+}
+
+// Joins edges i and j at their ends there (i's end `i_start`, j's `j_start`) into one.
+void join(Graph& g, int i, bool i_start, int j, bool j_start) {
+  Edge& ei = g.edges[i];
+  Edge& ej = g.edges[j];
+  std::vector<glm::vec2> pts = oriented(ei, i_start, false);  // ends at the joint
+  const std::vector<glm::vec2> rest = oriented(ej, j_start, true);
+  pts.insert(pts.end(), rest.begin(), rest.end());
+  const int a = i_start ? ei.b : ei.a, b = j_start ? ej.b : ej.a;
+  ei.alive = ej.alive = false;
+  g.edges.push_back({a, b, std::move(pts)});
+}
+
+struct Cleaning {
+  float spur = 0, gap = 0, reach = 0;
+};
+
+// One pass of step 4 of the header; true when something changed.
+bool clean_once(Graph& g, const Cleaning& c) {
+  std::vector<int> deg = g.degrees();
+  // Spurs, shortest first, each while its junction still has three edges.
+  std::vector<int> order;
+  for (size_t i = 0; i < g.edges.size(); ++i)
+    if (g.edges[i].alive && g.edges[i].a >= 0 && g.edges[i].a != g.edges[i].b) order.push_back(static_cast<int>(i));
+  std::sort(order.begin(), order.end(),
+            [&](int x, int y) { return length(g.edges[x].pts) < length(g.edges[y].pts); });
+  // A loop shorter than two spurs is a hole between lines drawn over each other, no head.
+  for (Edge& e : g.edges)
+    if (e.alive && e.a >= 0 && e.a == e.b && length(e.pts) < 2 * c.spur) {
+      e.alive = false;
+      return true;
+    }
+  for (int i : order) {
+    Edge& e = g.edges[i];
+    if (length(e.pts) >= c.spur) break;
+    const bool a_free = deg[e.a] == 1, b_free = deg[e.b] == 1;
+    if (a_free != b_free && deg[a_free ? e.b : e.a] >= 3) {
+      e.alive = false;
+      --deg[e.a], --deg[e.b];
+      return true;
+    }
+    if (deg[e.a] >= 2 && deg[e.b] >= 2) {  // contract: b becomes a, halfway between
+      e.alive = false;
+      const int keep = e.a, gone = e.b;
+      g.nodes[keep] = 0.5f * (g.nodes[keep] + g.nodes[gone]);
+      for (Edge& o : g.edges) {
+        if (!o.alive) continue;
+        if (o.a == gone) o.a = keep;
+        if (o.b == gone) o.b = keep;
+      }
+      return true;
+    }
+  }
+  // Gaps: two free ends facing each other, closest first, unless a third free end is as
+  // near (three strokes meeting at a gap: the stroke reader attaches them as they are).
+  std::vector<int> free_nodes;
+  for (size_t n = 0; n < g.nodes.size(); ++n)
+    if (deg[n] == 1) free_nodes.push_back(static_cast<int>(n));
+  float best = c.gap;
+  int bu = -1, bv = -1;
+  for (size_t x = 0; x < free_nodes.size(); ++x)
+    for (size_t y = x + 1; y < free_nodes.size(); ++y) {
+      const int u = free_nodes[x], v = free_nodes[y];
+      const float d = glm::distance(g.nodes[u], g.nodes[v]);
+      if (d >= best) continue;
+      const auto eu = g.ends_at(u)[0], ev = g.ends_at(v)[0];
+      const glm::vec2 across = d > 0 ? (g.nodes[v] - g.nodes[u]) / d : glm::vec2(0);
+      const glm::vec2 tu = -leaving(g.edges[eu.first], eu.second, c.reach);
+      const glm::vec2 tv = -leaving(g.edges[ev.first], ev.second, c.reach);
+      if (d > 0 && (glm::dot(tu, across) < std::cos(0.25f * 3.14159265f) ||
+                    glm::dot(tv, -across) < std::cos(0.25f * 3.14159265f)))
+        continue;
+      bool crowded = false;
+      const glm::vec2 mid = 0.5f * (g.nodes[u] + g.nodes[v]);
+      for (int o : free_nodes)
+        if (o != u && o != v && glm::distance(g.nodes[o], mid) < std::max(d, c.reach)) crowded = true;
+      if (crowded) continue;
+      best = d, bu = u, bv = v;
+    }
+  if (bu >= 0) {
+    const auto eu = g.ends_at(bu)[0], ev = g.ends_at(bv)[0];
+    if (eu.first == ev.first) {  // one stroke's two ends: a ring with a gap
+      Edge& e = g.edges[eu.first];
+      e.a = e.b = -1;
+      e.pts.push_back(e.pts.front());
+    } else {
+      join(g, eu.first, eu.second, ev.first, ev.second);
+    }
+    return true;
+  }
+  // A node with two edges: one stroke through it.
+  for (size_t n = 0; n < g.nodes.size(); ++n) {
+    if (deg[n] != 2) continue;
+    const auto ends = g.ends_at(static_cast<int>(n));
+    if (ends[0].first == ends[1].first) {  // a ring through this node only
+      Edge& e = g.edges[ends[0].first];
+      e.a = e.b = -1;
+      return true;
+    }
+    // Two strokes meeting at a corner (turning more than 60 degrees) stay two: a spine
+    // with one arm, or legs drawn over each other, ending there.
+    const float straight = -glm::dot(leaving(g.edges[ends[0].first], ends[0].second, c.reach),
+                                     leaving(g.edges[ends[1].first], ends[1].second, c.reach));
+    if (straight < 0.5f) continue;
+    join(g, ends[0].first, ends[0].second, ends[1].first, ends[1].second);
+    return true;
+  }
+  return false;
+}
+
+// Step 5's first fallback: the shortest edge to a free end from a junction of three or
+// more, if under kStub of the figure (a spine's top above the arms, a neck).
+bool remove_stub(Graph& g, float max_length, float reach) {
+  const std::vector<int> deg = g.degrees();
+  int best = -1;
+  float best_len = max_length;
+  for (size_t i = 0; i < g.edges.size(); ++i) {
+    const Edge& e = g.edges[i];
+    if (!e.alive || e.a < 0 || e.a == e.b) continue;
+    if (!((deg[e.a] == 1 && deg[e.b] >= 3) || (deg[e.b] == 1 && deg[e.a] >= 3))) continue;
+    if (length(e.pts) < best_len) best_len = length(e.pts), best = static_cast<int>(i);
+  }
+  if (best < 0) return false;
+  // Carried on by the edge that continues it within 30 degrees (the spine's top drawn
+  // on above the arms), else dropped.
+  const Edge& e = g.edges[best];
+  const int n = deg[e.a] == 1 ? e.b : e.a;
+  const bool e_start = e.a == n;
+  const glm::vec2 d = leaving(e, e_start, reach);
+  float straight = std::cos(30.0f * 3.14159265f / 180.0f);
+  int other = -1;
+  bool other_start = false;
+  for (const auto& [i, start] : g.ends_at(n)) {
+    if (i == best || g.edges[i].a == g.edges[i].b) continue;
+    const float s = -glm::dot(d, leaving(g.edges[i], start, reach));
+    if (s > straight) straight = s, other = i, other_start = start;
+  }
+  if (other < 0) g.edges[best].alive = false;
+  else join(g, best, e_start, other, other_start);
+  return true;
+}
+
+// Step 5's second fallback: the straightest pair of edges through one junction becomes one
+// stroke; false when no pair is within 30 degrees of straight.
+bool merge_straightest(Graph& g, float reach, float short_edge) {
+  const std::vector<int> deg = g.degrees();
+  float best = std::cos(30.0f * 3.14159265f / 180.0f);
+  int bi = -1, bj = -1;
+  bool bis = false, bjs = false, with_short = false;
+  for (size_t n = 0; n < g.nodes.size(); ++n) {
+    if (deg[n] < 3) continue;
+    const auto ends = g.ends_at(static_cast<int>(n));
+    for (size_t x = 0; x < ends.size(); ++x)
+      for (size_t y = x + 1; y < ends.size(); ++y) {
+        if (ends[x].first == ends[y].first) continue;  // a loop's two ends
+        const float straight = -glm::dot(leaving(g.edges[ends[x].first], ends[x].second, reach),
+                                         leaving(g.edges[ends[y].first], ends[y].second, reach));
+        // A pair with a short edge (a neck between the arms and a head touching the
+        // spine) goes first: the spine carried on through it.
+        const bool has_short = std::min(length(g.edges[ends[x].first].pts), length(g.edges[ends[y].first].pts)) <
+                               short_edge;
+        if (straight < std::cos(30.0f * 3.14159265f / 180.0f) || (with_short && !has_short)) continue;
+        if (straight > best || (has_short && !with_short))
+          best = straight, bi = ends[x].first, bj = ends[y].first, bis = ends[x].second, bjs = ends[y].second,
+          with_short = has_short;
+      }
+  }
+  if (bi < 0) return false;
+  join(g, bi, bis, bj, bjs);
+  return true;
+}
+
+// Where a stroke leaves another at a shallow angle (within 40 degrees), the two were
+// drawn over each other before the fork and the thinned fork lies below where the
+// stroke began (an arm leaving the spine): the stroke is carried back along the other,
+// up to `max_length`, as far as the other goes.
+void restore_forks(std::vector<std::vector<glm::vec2>>& strokes, float near, float skip_ends, float max_length,
+                   float reach) {
+  const std::vector<std::vector<glm::vec2>> before = strokes;
+  for (size_t si = 0; si < strokes.size(); ++si) {
+    std::vector<glm::vec2>& s = strokes[si];
+    if (s.size() < 3 || s.front() == s.back()) continue;  // closed strokes stay
+    for (bool at_start : {true, false}) {
+      const glm::vec2 p = at_start ? s.front() : s.back();
+      const Edge e{0, 0, s};
+      const glm::vec2 ds = leaving(e, at_start, reach);
+      for (size_t ti = 0; ti < before.size(); ++ti) {
+        const std::vector<glm::vec2>& t = before[ti];
+        if (ti == si || t.size() < 3 || t.front() == t.back()) continue;
+        size_t k = 0;
+        float d = 1e30f;
+        for (size_t i = 0; i < t.size(); ++i)
+          if (glm::distance(t[i], p) < d) d = glm::distance(t[i], p), k = i;
+        if (d > near) continue;
+        const float from_start = length({t.begin(), t.begin() + static_cast<long>(k) + 1});
+        const float to_end = length({t.begin() + static_cast<long>(k), t.end()});
+        if (from_start < skip_ends || to_end < skip_ends) continue;
+        const size_t lo = k >= 3 ? k - 3 : 0, hi = std::min(t.size() - 1, k + 3);
+        glm::vec2 dt = t[hi] - t[lo];
+        if (glm::length(dt) <= 0) continue;
+        dt /= glm::length(dt);
+        const float c = glm::dot(ds, dt);
+        if (std::abs(c) < std::cos(40.0f * 3.14159265f / 180.0f)) continue;
+        // s leaves along +dt: it came from t's lower indices (and the other way round).
+        std::vector<glm::vec2> back;  // from the fork outwards, away from s
+        float walked = 0;
+        for (long i = static_cast<long>(k); i >= 0 && i < static_cast<long>(t.size()); i += c > 0 ? -1 : 1) {
+          if (!back.empty()) walked += glm::distance(back.back(), t[static_cast<size_t>(i)]);
+          if (walked > max_length) break;
+          back.push_back(t[static_cast<size_t>(i)]);
+        }
+        if (back.size() < 2) continue;
+        if (at_start) {
+          std::reverse(back.begin(), back.end());
+          s.insert(s.begin(), back.begin(), back.end() - 1);
+        } else {
+          s.insert(s.end(), back.begin() + 1, back.end());
+        }
+        break;
+      }
+    }
+  }
+}
+
+// Points every `step` pixels along p (its ends kept), scaled by `s`.
+std::vector<glm::vec2> thin_out(const std::vector<glm::vec2>& p, float step, float s) {
+  std::vector<glm::vec2> out{p.front() * s};
+  float since = 0;
+  for (size_t k = 1; k + 1 < p.size(); ++k) {
+    since += glm::distance(p[k - 1], p[k]);
+    if (since >= step) out.push_back(p[k] * s), since = 0;
+  }
+  out.push_back(p.back() * s);
+  return out;
+}
+
+}  // namespace
+
+cv::Mat decode_image(const std::string& bytes, const std::string& where) {
+  if (bytes.empty()) throw InputError(where, "the image is empty (0 bytes)");
+  cv::Mat img;
+  try {
+    const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data()));
+    img = cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
+  } catch (const cv::Exception& e) {
+    throw InputError(where, std::string("not a readable image: ") + e.what());
+  }
+  if (img.empty())
+    throw InputError(where, "not an image OpenCV can read (PNG, JPEG, BMP, TIFF, WebP, PNM), or a damaged one");
+  if (std::min(img.cols, img.rows) < kMinImageSide || std::max(img.cols, img.rows) > kMaxImageSide)
+    throw InputError(where, "the image is " + std::to_string(img.cols) + " x " + std::to_string(img.rows) +
+                                " pixels; each side must be " + std::to_string(kMinImageSide) + " to " +
+                                std::to_string(kMaxImageSide));
+  return img;
+}
+
+cv::Mat read_image(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "cannot open the image");
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  if (in.bad()) throw InputError(path, "cannot read the image");
+  return decode_image(bytes.str(), path);
+}
+
+ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
+  assert(image.depth() == CV_8U && (image.channels() == 1 || image.channels() == 3));
+  cv::Mat grey;
+  if (image.channels() == 3) cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  else grey = image;
+  const int long_side = std::max(grey.cols, grey.rows);
+  const double scale = long_side > kWorkSize ? static_cast<double>(kWorkSize) / long_side : 1.0;
+  cv::Mat work;
+  if (scale < 1) cv::resize(grey, work, cv::Size(), scale, scale, cv::INTER_AREA);
+  else work = grey.clone();
+  const int side = std::max(work.cols, work.rows);
+
+  // 1. Ink: darker than its neighbourhood by more than the paper's noise.
+  cv::Mat smooth, local;
+  cv::GaussianBlur(work, smooth, cv::Size(3, 3), 0);
+  const int block = std::max(15, side / 12) | 1;
+  cv::blur(smooth, local, cv::Size(block, block), cv::Point(-1, -1), cv::BORDER_REPLICATE);
+  cv::Mat diff;
+  cv::absdiff(smooth, local, diff);
+  std::vector<uchar> d(diff.begin<uchar>(), diff.end<uchar>());
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  const double noise = 1.4826 * d[d.size() / 2];
+  const double offset = std::clamp(4.0 * noise, 8.0, 40.0);
+  cv::Mat ink;
+  cv::adaptiveThreshold(smooth, ink, 255, cv::ADAPTIVE_THRESH_MEAN_C, cv::THRESH_BINARY_INV, block, offset);
+  // Specks.
+  cv::Mat labels, stats, centroids;
+  const int count = cv::connectedComponentsWithStats(ink, labels, stats, centroids, 8, CV_32S);
+  const int min_area = std::max(6, (side / 250) * (side / 250));
+  std::vector<uchar> keep(count, 0);
+  for (int k = 1; k < count; ++k) keep[k] = stats.at<int>(k, cv::CC_STAT_AREA) >= min_area;
+  for (int y = 0; y < ink.rows; ++y)
+    for (int x = 0; x < ink.cols; ++x) ink.at<uchar>(y, x) = keep[labels.at<int>(y, x)] ? 255 : 0;
+
+  const int ink_pixels = cv::countNonZero(ink);
+  if (ink_pixels == 0)
+    throw InputError(where, "no ink found: the page is empty, or its lines are too faint (no line darker than the "
+                            "paper around it by " + fmt(offset) + " grey levels)");
+  const double share = static_cast<double>(ink_pixels) / (static_cast<double>(ink.cols) * ink.rows);
+  if (share > kMaxInkShare)
+    throw InputError(where, "ink covers " + fmt(100 * share) + "% of the image (at most " + fmt(100 * kMaxInkShare) +
+                                "%): not a line drawing on light paper (a photograph, a filled shape, light lines "
+                                "on a dark ground?)");
+  const cv::Rect box = cv::boundingRect(ink);
+  const double figure = std::max(box.width, box.height);
+  if (figure < 0.05 * side)
+    throw InputError(where, "the ink is only " + fmt(figure / scale) + " pixels across, " + fmt(100 * figure / side) +
+                                "% of the image: draw the figure larger (at least 5%)");
+
+  // 2. Thinning; the line width is the ink's area over its centre line's length.
+  cv::Mat skel;
+  cv::ximgproc::thinning(ink, skel, cv::ximgproc::THINNING_ZHANGSUEN);
+  double line_width = static_cast<double>(ink_pixels) / std::max(1, cv::countNonZero(skel));
+  if (line_width > kMaxLineWidth * figure)
+    throw InputError(where, "the ink is one blob, not lines: " + fmt(line_width / scale) + " pixels thick on a figure " +
+                                fmt(figure / scale) + " pixels across (lines must be under " +
+                                fmt(100 * kMaxLineWidth) + "% of the figure's size)");
+  // Gaps narrower than the line: closed, then thinned again.
+  const int close = std::max(3, static_cast<int>(std::lround(line_width)) | 1);
+  cv::morphologyEx(ink, ink, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(close, close)));
+  // Holes smaller than a spur's square (between lines drawn close together) are ink: a
+  // head's inside is many times larger.
+  {
+    std::vector<std::vector<cv::Point>> contours;
+    std::vector<cv::Vec4i> tree;
+    cv::findContours(ink, contours, tree, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
+    const double max_hole = std::pow(std::max(kSpur * figure, 3.0 * line_width), 2);
+    for (size_t k = 0; k < contours.size(); ++k)
+      if (tree[k][3] >= 0 && cv::contourArea(contours[k]) < max_hole)
+        cv::drawContours(ink, contours, static_cast<int>(k), cv::Scalar(255), cv::FILLED);
+  }
+  cv::copyMakeBorder(ink, ink, 1, 1, 1, 1, cv::BORDER_CONSTANT, 0);
+  cv::ximgproc::thinning(ink, skel, cv::ximgproc::THINNING_ZHANGSUEN);
+
+  // 3-4. The graph, cleaned.
+  Graph g = trace_graph(skel);
+  constexpr size_t kMaxPieces = 400;
+  if (g.edges.size() > kMaxPieces)
+    throw InputError(where, "the ink is not a stick figure: its centre lines have " + std::to_string(g.edges.size()) +
+                                " pieces between junctions (text, hatching or a photograph?)");
+  Cleaning c;
+  c.spur = static_cast<float>(std::max(kSpur * figure, 3.0 * line_width));
+  c.gap = static_cast<float>(kGap * figure);
+  c.reach = static_cast<float>(std::max(4.0 * line_width, 0.05 * figure));
+  while (clean_once(g, c)) {
+  }
+  auto alive = [&] {
+    return std::count_if(g.edges.begin(), g.edges.end(), [](const Edge& e) { return e.alive; });
+  };
+  // 5. Too many for a figure: continue the straightest through their junctions.
+  while (alive() > kMaxImageStrokes &&
+         (remove_stub(g, static_cast<float>(kStub * figure), c.reach) || merge_straightest(g, c.reach, static_cast<float>(kStub * figure)))) {
+    while (clean_once(g, c)) {
+    }
+  }
+
+  ImageStrokes out;
+  out.width = image.cols;
+  out.height = image.rows;
+  out.line_width = line_width / scale;
+  std::vector<std::vector<glm::vec2>> lines;
+  for (Edge& e : g.edges)
+    if (e.alive && length(e.pts) >= c.spur) lines.push_back(e.pts);
+  restore_forks(lines, static_cast<float>(2 * line_width + 2), c.spur, static_cast<float>(kStub * figure), c.reach);
+  // Back to the image's pixels (the border added before thinning taken off).
+  for (auto& l : lines) {
+    for (glm::vec2& p : l) p -= glm::vec2(1);
+    out.strokes.push_back(thin_out(l, 2.0f, static_cast<float>(1 / scale)));
+  }
+  if (out.strokes.empty())
+    throw InputError(where, "no lines found: the ink is only specks and short marks (" + std::to_string(ink_pixels) +
+                                " pixels of ink)");
+  if (out.strokes.size() > kMaxImageStrokes)
+    throw InputError(where, std::to_string(out.strokes.size()) + " strokes traced, more than a stick figure's " +
+                                std::to_string(kMaxImageStrokes) +
+                                " (spine, head, two arms, two legs): are there other drawings, text or shading on "
+                                "the page? (--image-debug shows what was read)");
+  return out;
+}
+
+Query image_query(const ImageStrokes& traced, const std::string& where) {
+  nlohmann::json strokes = nlohmann::json::array();
+  for (const auto& s : traced.strokes) {
+    nlohmann::json pts = nlohmann::json::array();
+    for (const glm::vec2& p : s) pts.push_back({p.x, p.y});
+    strokes.push_back({{"points", pts}});
+  }
+  const nlohmann::json j = {
+      {"width", traced.width}, {"height", traced.height}, {"poses", {{{"strokes", strokes}}}}};
+  try {
+    return parse_query(j, where);
+  } catch (const InputError& e) {
+    throw InputError(where, "the " + std::to_string(traced.strokes.size()) +
+                                " strokes traced do not make a stick figure: " + e.message());
+  }
+}
+
+cv::Mat draw_reading(const cv::Mat& image, const Query& query) {
+  cv::Mat out;
+  if (image.channels() == 1) cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
+  else out = image.clone();
+  out = out * 0.45 + cv::Scalar(140, 140, 140);  // faded, so the strokes stand out
+  const double s = std::max(out.cols, out.rows) / 800.0;
+  const int thick = std::max(2, static_cast<int>(std::lround(3 * s)));
+  // BGR per part: spine, head, left arm, right arm, left leg, right leg.
+  const cv::Scalar colours[] = {{200, 90, 20}, {160, 40, 160}, {30, 30, 220}, {20, 140, 250}, {40, 160, 40},
+                                {150, 150, 0}};
+  if (query.poses.empty()) return out;
+  const KeyPose& pose = query.poses[0];
+  for (const Stroke& st : pose.strokes) {
+    std::vector<cv::Point> pts;
+    for (const glm::vec2& p : st.points) pts.push_back({static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))});
+    const cv::Scalar col = colours[static_cast<int>(st.part)];
+    cv::polylines(out, pts, false, col, thick, cv::LINE_AA);
+    const cv::Point at = pts[pts.size() / 2] + cv::Point(thick * 2, -thick * 2);
+    cv::putText(out, to_string(st.part), at, cv::FONT_HERSHEY_SIMPLEX, 0.5 * s, col, std::max(1, thick / 2),
+                cv::LINE_AA);
+  }
+  // The skeleton's joints (Sketch2D has y up: the canvas's y negated).
+  for (int j = 0; j < core::kJoints; ++j) {
+    if (!pose.skeleton.present[j]) continue;
+    const glm::vec2 p = pose.skeleton.joints[j];
+    const cv::Point c(static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(-p.y)));
+    cv::circle(out, c, thick + 2, cv::Scalar(0, 0, 0), cv::FILLED, cv::LINE_AA);
+    cv::circle(out, c, thick, cv::Scalar(255, 255, 255), cv::FILLED, cv::LINE_AA);
+  }
+  return out;
+}
+
+}  // namespace s2m::engine

@@ -1,0 +1,90 @@
+#pragma once
+// A drawing on paper as a query: a photographed or scanned stick figure (or one drawn in
+// another program) read into strokes, which the stroke reader (query.h: read_parts) then
+// turns into parts by their geometry, as it does for the sketch pad's "any order" mode.
+//
+//   1. Ink: the image in grey, at most kWorkSize pixels on its long side; ink is what is
+//      darker than the mean of its neighbourhood (cv::adaptiveThreshold, a window of a
+//      twelfth of the long side) by more than 4 times the paper's own noise (its median
+//      absolute deviation from that mean), 8 to 40 grey levels, so uneven light
+//      and grainy paper stay paper. Specks under (long side / 250)^2 pixels are dropped,
+//      gaps narrower than the line are closed (a morphological closing).
+//   2. Thinning to one-pixel lines (cv::ximgproc::thinning, Zhang-Suen).
+//   3. The skeleton as a graph (m-adjacency, so a staircase is a path, not a junction):
+//      end points and junctions (touching junction pixels are one) are its nodes, the
+//      pixel chains between them its edges, a ring without nodes a closed edge.
+//   4. Cleaning, until nothing changes: spurs (an edge from a junction to a free end,
+//      shorter than kSpur of the figure's size or 3 line widths: thinning's whiskers,
+//      the stub of a spine above the arms) are removed; edges that short between two
+//      nodes that are no free ends are contracted (strokes meeting near, not at, one
+//      point); loops under two spurs long (holes between close lines) are removed; two free ends facing each other across a gap (at most
+//      kGap of the figure's size, both strokes pointing at the gap within 45 degrees)
+//      are joined; a node left with two edges joins them into one.
+//      A node with two edges turning by more than 60 degrees keeps them apart: two
+//      strokes meeting at a corner.
+//   5. Strokes are the edges (a loop through a junction, the head drawn touching the
+//      spine, is one closed stroke). Where there are more than a figure's six: the
+//      shortest edge from a junction to a free end, if under kStub of the figure (the
+//      spine's top drawn on above the arms), is one stroke with the edge there that
+//      continues it within 30 degrees, or dropped when none does; else the two edges at one
+//      junction that continue each other best (within 30 degrees of straight on: a
+//      spine crossed by the arms' line; pairs with an edge under kStub first) are one
+//      stroke; until six remain or neither
+//      applies.
+//   6. A stroke that forks from another at a shallow angle (within 40 degrees: an arm
+//      leaving the spine) was drawn over it before the fork, so the thinned fork lies
+//      below where it began: it is carried back along the other, up to kStub of the
+//      figure.
+// Lines drawn over each other cannot be told apart in an image: both arms drawn as one
+// line (a side view) read as one arm.
+// Every failure is a core::InputError naming the image and what was wrong with it: not
+// readable as an image, too small or too large, an empty page, ink covering the page or
+// drawn as one blob, more strokes than a figure has.
+
+#include <glm/vec2.hpp>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "engine/query.h"
+
+namespace s2m::engine {
+
+inline constexpr int kWorkSize = 1000;          // long side, pixels, the image is read at
+inline constexpr int kMinImageSide = 32;        // pixels, either side
+inline constexpr int kMaxImageSide = 12000;     // pixels, either side
+inline constexpr int kMaxImageStrokes = 6;      // spine, head, two arms, two legs
+inline constexpr double kSpur = 0.06;           // of the figure's size (its ink's larger extent)
+inline constexpr double kGap = 0.06;            // of the figure's size
+inline constexpr double kStub = 0.15;           // of the figure's size
+inline constexpr double kMaxInkShare = 0.25;    // of the image's area
+inline constexpr double kMaxLineWidth = 0.08;   // of the figure's size: wider is a blob
+
+// What was read from an image: its size and the strokes traced, in the image's pixels
+// (y down, as a canvas), each as a polyline; closed strokes end where they began.
+struct ImageStrokes {
+  int width = 0, height = 0;
+  std::vector<std::vector<glm::vec2>> strokes;
+  double line_width = 0;  // the ink's mean width, image pixels
+};
+
+// Reads an image file (anything OpenCV's imgcodecs reads: PNG, JPEG, BMP, TIFF, WebP)
+// or its bytes as grey levels. Throws core::InputError naming `where` for a file that
+// cannot be opened, is empty or is not an image, and for a side outside
+// kMinImageSide..kMaxImageSide.
+cv::Mat read_image(const std::string& path);
+cv::Mat decode_image(const std::string& bytes, const std::string& where);
+
+// Steps 1-5 above on an 8-bit grey or BGR image.
+ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where);
+
+// The traced strokes as a one-pose query of unnamed strokes (parse_query: read_parts
+// gives every stroke its part), the canvas the image. Throws core::InputError naming
+// `where` when the stroke reader cannot place a stroke, adding how many were traced.
+Query image_query(const ImageStrokes& traced, const std::string& where);
+
+// What was read, drawn over the image (faded): each stroke in its part's colour and
+// named, the extracted joints as dots. BGR, the image's size.
+cv::Mat draw_reading(const cv::Mat& image, const Query& query);
+
+}  // namespace s2m::engine

@@ -1,0 +1,237 @@
+// A drawing on paper as a query (engine/image_strokes.h): the sketches of data/sketches
+// drawn in pencil on paper at test time (tests/pencil.h) read back into strokes must
+// find the clips the JSON finds; bad images get a message saying what is wrong.
+// bench/image_bench.cc measures the agreement over hundreds of drawings.
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <glm/geometric.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+#include "core/error.h"
+#include "core/skeleton.h"
+#include "engine/image_strokes.h"
+#include "engine/search.h"
+#include "tests/pencil.h"
+#include "tests/test_util.h"
+
+namespace s2m::engine {
+namespace {
+
+using testing::draw_pencil;
+using testing::pencil_style;
+using testing::SketchFigure;
+
+const std::vector<SketchFigure>& figures() {
+  static const std::vector<SketchFigure> f = testing::sketch_figures(std::string(S2M_SOURCE_DIR) + "/data/sketches");
+  return f;
+}
+
+const Searcher& searcher() {
+  static const Searcher s(testing::sample_database(), [] {
+    SearcherOptions o;
+    o.backend = Backend::kCpu;
+    return o;
+  }());
+  return s;
+}
+
+int top_clip(const Query& q) {
+  SearchRequest r;
+  r.top = 3;
+  const SearchResult res = searcher().search(q, r);
+  return res.poses.at(0).hits.at(0).clip;
+}
+
+std::string message_of(const cv::Mat& image) {
+  try {
+    image_query(trace_strokes(image, "drawing.png"), "drawing.png");
+  } catch (const core::InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+// The sample indexed by the binary, once, for the command-line tests.
+const std::filesystem::path& sample_db() {
+  static testing::TempDir dir;
+  static const std::filesystem::path db = [] {
+    const std::filesystem::path p = dir / "sample.s2m";
+    const auto r = testing::run_app("index " + q(std::string(S2M_SOURCE_DIR) + "/data/sample") + " -o " + q(p) + " -q");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return p;
+  }();
+  return db;
+}
+
+cv::Mat paper(int w, int h, uint32_t seed) {
+  cv::Mat page(h, w, CV_32F);
+  cv::setRNGSeed(static_cast<int>(seed));
+  cv::randn(page, 220, 6);
+  cv::Mat out;
+  page.convertTo(out, CV_8U);
+  return out;
+}
+
+TEST(ImageQueryTest, SketchesDrawnInPencilFindTheJsonQuerysTopClip) {
+  ASSERT_GE(figures().size(), 3u);
+  int drawings = 0, same = 0;
+  for (const SketchFigure& fig : figures()) {
+    // squat is a side view: both arms and both legs drawn over each other, which no
+    // image can tell apart (engine/image_strokes.h); bench/image_bench.cc counts it.
+    if (fig.name == "squat") continue;
+    const int want = top_clip(fig.query);
+    for (uint32_t seed : {1u, 3u, 4u}) {
+      SCOPED_TRACE(fig.name + ", pencil seed " + std::to_string(seed));
+      const testing::PencilStyle style = pencil_style(seed);
+      const cv::Mat image = draw_pencil(fig.strokes, fig.query.width, fig.query.height, style);
+      const ImageStrokes traced = trace_strokes(image, fig.name);
+      EXPECT_EQ(traced.width, image.cols);
+      EXPECT_EQ(traced.height, image.rows);
+      // The ink's width includes the blur's fringe the threshold takes for ink.
+      EXPECT_GT(traced.line_width, 0.7 * style.width);
+      EXPECT_LT(traced.line_width, 2.5 * style.width + 1);
+      ++drawings;
+      // The figure's strokes, each read as one, and the stroke reader places them all.
+      if (traced.strokes.size() != fig.strokes.size()) continue;
+      Query q;
+      try {
+        q = image_query(traced, fig.name);
+      } catch (const core::InputError& e) {
+        // Counted as a miss; what the reader says must name the drawing.
+        EXPECT_NE(std::string(e.what()).find(fig.name + ": the 6 strokes traced do not make a stick figure: "),
+                  std::string::npos);
+        continue;
+      }
+      ASSERT_EQ(q.poses.size(), 1u);
+      const bool agree = top_clip(q) == want;
+      same += agree;
+      if (!agree) continue;
+      // The joints lie where the JSON's are (the image's pixels are canvas units * scale),
+      // sides aside: the image has no drawing order to take left and right from. Within
+      // an eighth of the figure (about 300 units tall): the arms and the spine drawn over
+      // each other near the collar read as one line there.
+      const Sketch2D& a = q.poses[0].skeleton;
+      const Sketch2D& b = fig.query.poses[0].skeleton;
+      for (int j : {core::kPelvis, core::kCollar, core::kHead}) {
+        ASSERT_TRUE(a.present[j] && b.present[j]);
+        EXPECT_LT(glm::distance(a.joints[j] / static_cast<float>(style.scale), b.joints[j]), 40.0f)
+            << core::kJointName[j];
+      }
+    }
+  }
+  std::printf("the JSON query's top clip found by %d of %d pencil drawings\n", same, drawings);
+  // 4 of these 6 when this test was written (seed 3 of both walks misreads the neck);
+  // bench/image_bench.cc measures the agreement over hundreds of drawings (README).
+  EXPECT_GE(same, 4);
+}
+
+TEST(ImageQueryTest, AnEmptyPageSaysNoInk) {
+  EXPECT_NE(message_of(paper(640, 480, 3)).find("drawing.png: no ink found: the page is empty"), std::string::npos)
+      << message_of(paper(640, 480, 3));
+  // Uneven light alone (a photo's shading) is no ink either.
+  cv::Mat shaded = paper(640, 480, 4);
+  for (int y = 0; y < shaded.rows; ++y)
+    for (int x = 0; x < shaded.cols; ++x) shaded.at<uchar>(y, x) = cv::saturate_cast<uchar>(shaded.at<uchar>(y, x) * (1 - 0.4 * x / 640.0));
+  EXPECT_NE(message_of(shaded).find("no ink found"), std::string::npos) << message_of(shaded);
+}
+
+TEST(ImageQueryTest, OneBlobIsNotLines) {
+  cv::Mat page = paper(640, 480, 5);
+  cv::circle(page, {320, 240}, 60, cv::Scalar(40), cv::FILLED);
+  const std::string m = message_of(page);
+  EXPECT_NE(m.find("the ink is one blob, not lines"), std::string::npos) << m;
+}
+
+TEST(ImageQueryTest, InkCoveringThePageIsNotALineDrawing) {
+  // A photograph of a pattern, not of lines: dark and light squares everywhere.
+  cv::Mat page = paper(640, 480, 6);
+  for (int y = 0; y < page.rows; ++y)
+    for (int x = 0; x < page.cols; ++x)
+      if ((x / 16 + y / 16) % 2) page.at<uchar>(y, x) = 60;
+  const std::string m = message_of(page);
+  EXPECT_NE(m.find("% of the image (at most 25%): not a line drawing"), std::string::npos) << m;
+}
+
+TEST(ImageQueryTest, TooManyStrokesAreCountedAndNamed) {
+  const SketchFigure& fig = figures().back();
+  cv::Mat page = draw_pencil(fig.strokes, fig.query.width, fig.query.height, pencil_style(7));
+  // Writing beside the figure: four separate short lines.
+  for (int k = 0; k < 4; ++k) cv::line(page, {40 + 30 * k, 40}, {60 + 30 * k, 110}, cv::Scalar(60), 3);
+  const std::string m = message_of(page);
+  EXPECT_NE(m.find(" strokes traced, more than a stick figure's 6 (spine, head, two arms, two legs)"),
+            std::string::npos)
+      << m;
+}
+
+TEST(ImageQueryTest, StrokesThatMakeNoFigureAreReportedByTheStrokeReader) {
+  // Two loops: the reader has no place for a second head.
+  cv::Mat page = paper(640, 480, 8);
+  cv::circle(page, {200, 240}, 50, cv::Scalar(50), 3);
+  cv::circle(page, {440, 240}, 50, cv::Scalar(50), 3);
+  const std::string m = message_of(page);
+  EXPECT_NE(m.find("drawing.png: the 2 strokes traced do not make a stick figure: "), std::string::npos) << m;
+}
+
+TEST(ImageQueryTest, UnreadableFilesSayWhy) {
+  testing::TempDir dir;
+  auto message = [](const std::string& path) {
+    try {
+      read_image(path);
+    } catch (const core::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  EXPECT_NE(message((dir / "missing.png").string()).find("missing.png: cannot open the image"), std::string::npos);
+  testing::write_text(dir / "empty.png", "");
+  EXPECT_NE(message((dir / "empty.png").string()).find("empty.png: the image is empty (0 bytes)"), std::string::npos);
+  testing::write_text(dir / "text.png", "{\"width\": 800, \"height\": 600}\n");
+  EXPECT_NE(message((dir / "text.png").string()).find("text.png: not an image OpenCV can read"), std::string::npos);
+  // A PNG cut short.
+  std::vector<uchar> png;
+  cv::imencode(".png", paper(200, 200, 9), png);
+  testing::write_text(dir / "cut.png", std::string(png.begin(), png.begin() + png.size() / 3));
+  EXPECT_NE(message((dir / "cut.png").string()).find("cut.png: not an image OpenCV can read"), std::string::npos)
+      << message((dir / "cut.png").string());
+  cv::imwrite((dir / "tiny.png").string(), paper(20, 300, 10));
+  EXPECT_NE(message((dir / "tiny.png").string()).find("tiny.png: the image is 20 x 300 pixels; each side must be 32 to"),
+            std::string::npos);
+}
+
+// The command line: --image reads, --image-debug draws what was read, bad images exit 1.
+TEST(ImageQueryTest, QueryCommandReadsADrawing) {
+  testing::TempDir dir;
+  const SketchFigure& fig = figures().back();
+  cv::imwrite((dir / "drawing.png").string(), draw_pencil(fig.strokes, fig.query.width, fig.query.height, pencil_style(11)));
+  const std::string db = q(sample_db());
+  const auto ok = testing::run_app("query " + db + " --image " + (dir / "drawing.png").string() + " --image-debug " +
+                                   (dir / "read.png").string() + " --backend cpu --top 3");
+  ASSERT_EQ(ok.exit_code, 0) << ok.output;
+  EXPECT_NE(ok.output.find("6 strokes: "), std::string::npos) << ok.output;
+  EXPECT_NE(ok.output.find("rank"), std::string::npos) << ok.output;
+  const cv::Mat debug = cv::imread((dir / "read.png").string());
+  ASSERT_FALSE(debug.empty());
+  EXPECT_EQ(debug.cols, cv::imread((dir / "drawing.png").string()).cols);
+
+  cv::imwrite((dir / "blank.png").string(), paper(300, 300, 12));
+  const auto blank = testing::run_app("query " + db + " --image " + (dir / "blank.png").string());
+  EXPECT_EQ(blank.exit_code, 1) << blank.output;
+  EXPECT_NE(blank.output.find("blank.png: no ink found"), std::string::npos) << blank.output;
+
+  const auto both = testing::run_app("query " + db + " " + S2M_SOURCE_DIR + "/data/sketches/walk.json --image " +
+                                     (dir / "drawing.png").string());
+  EXPECT_EQ(both.exit_code, 2) << both.output;
+  EXPECT_NE(both.output.find("give a sketch JSON or --image DRAWING, one of them"), std::string::npos) << both.output;
+}
+
+}  // namespace
+}  // namespace s2m::engine
