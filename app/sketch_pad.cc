@@ -1,6 +1,8 @@
 #include "app/sketch_pad.h"
 
 #include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -10,6 +12,7 @@
 #include "app/timeline_io.h"
 #include "core/error.h"
 #include "core/json_text.h"
+#include "engine/image_strokes.h"
 #include "viewer/blend.h"
 #include "viewer/bvh_export.h"
 #include "viewer/timeline.h"
@@ -95,17 +98,19 @@ SketchPad::SketchPad(core::Database db, const std::string& database_name, const 
 
 void SketchPad::install(httplib::Server& svr) const {
   svr.Post("/api/query", guarded([this](const auto& q, auto& r) { query(q, r); }));
+  svr.Post("/api/query-image", guarded([this](const auto& q, auto& r) { query_image(q, r); }));
   svr.Post("/api/blend", guarded([this](const auto& q, auto& r) { blend(q, r); }));
   svr.Get("/api/clip", guarded([this](const auto& q, auto& r) { clip(q, r); }));
   svr.Get("/api/database",
           guarded([this](const auto&, auto& r) { r.set_content(database_json_, "application/json"); }));
   svr.Get("/api/skeleton",
           guarded([this](const auto&, auto& r) { r.set_content(skeleton_json_, "application/json"); }));
-  for (const char* path : {"/api/query", "/api/blend"})
+  for (const char* path : {"/api/query", "/api/blend", "/api/query-image"})
     svr.Get(path, guarded([](const auto&, auto&) -> void { throw HttpError(405, "use POST with a JSON body"); }));
   svr.Get("/api/.*", guarded([](const auto& q, auto&) -> void {
             throw HttpError(
-                404, "no such API endpoint: " + q.path + " (query, clip, blend, database, skeleton: see the README)");
+                404, "no such API endpoint: " + q.path +
+                         " (query, query-image, clip, blend, database, skeleton: see the README)");
           }));
   svr.Get("/.*", guarded([this](const auto& q, auto& r) { page(q, r); }));
 
@@ -132,6 +137,43 @@ void SketchPad::query(const httplib::Request& req, httplib::Response& res) const
   const QueryRequest q = parse_query_request(parse_body(req, "query"));
   const engine::SearchResult result = searcher_.search(q.query, q.request);
   send_json(res, search_json(searcher_, q.query, q.request, result, true));
+}
+
+// The body is the image file itself; the answer is /api/query's for the strokes read,
+// with "image": {"width", "height", "line_width", "strokes": [{"part", "points"}]} in the
+// image's pixels (y down), so the page can draw them over the image.
+void SketchPad::query_image(const httplib::Request& req, httplib::Response& res) const {
+  if (req.body.empty()) throw HttpError(400, "the request has no body; send the image file (PNG or JPEG)");
+  engine::SearchRequest request;
+  if (req.has_param("top")) {
+    const std::string t = req.get_param_value("top");
+    char* end = nullptr;
+    const long top = std::strtol(t.c_str(), &end, 10);
+    if (t.empty() || *end != '\0' || top < 1 || top > kMaxTop)
+      throw HttpError(400, "?top= must be a whole number from 1 to " + std::to_string(kMaxTop) + ", found \"" + t + "\"");
+    request.top = static_cast<int>(top);
+  }
+  if (req.has_param("text")) {
+    request.text = req.get_param_value("text");
+    if (request.text.size() > kMaxTextBytes)
+      throw HttpError(400, "?text= may hold at most " + std::to_string(kMaxTextBytes) + " bytes");
+  }
+  const cv::Mat image = engine::decode_image(req.body, "image");
+  const engine::ImageStrokes traced = engine::trace_strokes(image, "image");
+  const engine::Query query = engine::image_query(traced, "image");
+  const engine::SearchResult result = searcher_.search(query, request);
+  json out = search_json(searcher_, query, request, result, true);
+  json strokes = json::array();
+  for (const engine::Stroke& st : query.poses[0].strokes) {
+    json pts = json::array();
+    for (const glm::vec2& p : st.points) pts.push_back({std::round(p.x * 10) / 10, std::round(p.y * 10) / 10});
+    strokes.push_back({{"part", engine::to_string(st.part)}, {"points", pts}});
+  }
+  out["image"] = {{"width", traced.width},
+                  {"height", traced.height},
+                  {"line_width", traced.line_width},
+                  {"strokes", strokes}};
+  send_json(res, out);
 }
 
 void SketchPad::clip(const httplib::Request& req, httplib::Response& res) const {

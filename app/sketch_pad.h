@@ -7,6 +7,9 @@
 //   POST /api/query         sketch JSON as for `query` -> ranked results per key pose, and
 //                           one combined ranking for several key poses or curves
 //                           (engine/search.h; the answer's format is app/result_json.h)
+//   POST /api/query-image?top=K&text=WORDS   a drawing on paper (the image file's bytes,
+//                           PNG or JPEG) -> the strokes read from it (engine/image_strokes.h)
+//                           and the one-pose answer of /api/query for them
 //   GET  /api/clip?name=N   a clip's frames as standard-skeleton joint positions, 30 fps
 //   POST /api/blend         a timeline of clip ranges -> the merged animation as BVH
 //   GET  /api/database      the clips and the request limits
@@ -46,6 +49,7 @@ class SketchPad {
 
  private:
   void query(const httplib::Request& req, httplib::Response& res) const;
+  void query_image(const httplib::Request& req, httplib::Response& res) const;
   void clip(const httplib::Request& req, httplib::Response& res) const;
   void blend(const httplib::Request& req, httplib::Response& res) const;
   void page(const httplib::Request& req, httplib::Response& res) const;

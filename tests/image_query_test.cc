@@ -11,9 +11,14 @@
 #include <glm/geometric.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <algorithm>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <thread>
 #include <vector>
 
+#include "app/server_api.h"
+#include "app/sketch_pad.h"
 #include "core/error.h"
 #include "core/skeleton.h"
 #include "engine/image_strokes.h"
@@ -235,3 +240,71 @@ TEST(ImageQueryTest, QueryCommandReadsADrawing) {
 
 }  // namespace
 }  // namespace s2m::engine
+
+namespace s2m::app {
+namespace {
+
+// POST /api/query-image on the sketch pad's own routes (app/sketch_pad.h), served on a
+// loopback port in this process.
+TEST(ImageQueryRouteTest, AnswersTheStrokesReadAndTheQueryOfThem) {
+  EngineArgs engine;
+  engine.backend = "cpu";
+  const SketchPad pad(testing::sample_database(), "sample", engine);
+  httplib::Server svr;
+  pad.install(svr);
+  const int port = svr.bind_to_any_port("127.0.0.1");
+  ASSERT_GT(port, 0);
+  std::thread serving([&] { svr.listen_after_bind(); });
+  httplib::Client c("127.0.0.1", port);
+
+  const auto& figs = engine::figures();
+  const auto& fig = figs.back();
+  std::vector<uchar> png;
+  cv::imencode(".png", testing::draw_pencil(fig.strokes, fig.query.width, fig.query.height, testing::pencil_style(1)),
+               png);
+  auto r = c.Post("/api/query-image?top=3", std::string(png.begin(), png.end()), "image/png");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  const nlohmann::json j = nlohmann::json::parse(r->body);
+  ASSERT_EQ(j["poses"].size(), 1u);
+  EXPECT_EQ(j["poses"][0]["results"].size(), 3u);
+  EXPECT_EQ(j["poses"][0]["results"][0]["clip"], testing::sample_database().motion.clips[static_cast<size_t>(engine::top_clip(fig.query))].name);
+  ASSERT_EQ(j["image"]["strokes"].size(), 6u);
+  EXPECT_EQ(j["image"]["width"], static_cast<int>(std::lround(fig.query.width * testing::pencil_style(1).scale)));
+  std::vector<std::string> parts;
+  for (const auto& s : j["image"]["strokes"]) {
+    parts.push_back(s["part"]);
+    EXPECT_GE(s["points"].size(), 2u);
+  }
+  std::sort(parts.begin(), parts.end());
+  EXPECT_EQ(parts, (std::vector<std::string>{"head", "left_arm", "left_leg", "right_arm", "right_leg", "spine"}));
+
+  // Bad uploads: 400 with what was wrong.
+  r = c.Post("/api/query-image", "", "image/png");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400);
+  EXPECT_NE(r->body.find("the request has no body; send the image file"), std::string::npos) << r->body;
+  r = c.Post("/api/query-image", "not an image", "image/png");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400);
+  EXPECT_NE(r->body.find("image: not an image OpenCV can read"), std::string::npos) << r->body;
+  std::vector<uchar> blank;
+  cv::imencode(".png", engine::paper(300, 200, 2), blank);
+  r = c.Post("/api/query-image", std::string(blank.begin(), blank.end()), "image/png");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400);
+  EXPECT_NE(r->body.find("image: no ink found"), std::string::npos) << r->body;
+  r = c.Post("/api/query-image?top=0", std::string(png.begin(), png.end()), "image/png");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400);
+  EXPECT_NE(r->body.find("?top= must be a whole number from 1 to 100"), std::string::npos) << r->body;
+  r = c.Get("/api/query-image");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 405);
+
+  svr.stop();
+  serving.join();
+}
+
+}  // namespace
+}  // namespace s2m::app
