@@ -221,7 +221,13 @@ function renderSketch() {
   ctx.clearRect(0, 0, W, H);
   ctx.fillStyle = '#e5e7eb';
   for (let x = 25; x < W; x += 50) for (let y = 25; y < H; y += 50) ctx.fillRect(x - 1, y - 1, 2, 2);
-  if (p.items.length === 0 && !state.drawing) drawGuide(ctx);
+  if (p.backdrop) {  // a drawing on paper this pose was read from, faded under its strokes
+    ctx.save();
+    ctx.globalAlpha = 0.35;
+    ctx.drawImage(p.backdrop.image, p.backdrop.x, p.backdrop.y, p.backdrop.w, p.backdrop.h);
+    ctx.restore();
+  }
+  if (p.items.length === 0 && !state.drawing && !p.backdrop) drawGuide(ctx);
   if (state.hover && state.hover.overlay && state.hover.pose === state.active)
     drawFigure(ctx, state.hover.overlay, { alpha: 0.55, width: 4 });
   drawStrokes(ctx, p);
@@ -398,7 +404,52 @@ let filterTimer = null;
 $('text-filter').oninput = () => { clearTimeout(filterTimer); filterTimer = setTimeout(runQuery, 250); };
 $('result-count').onchange = () => runQuery();
 $('free-order').onchange = () => runQuery();
-$('clear').onclick = () => { pose().items = []; state.nextSlot = null; renderAll(); runQuery(); };
+$('clear').onclick = () => { pose().items = []; pose().backdrop = null; state.nextSlot = null; renderAll(); runQuery(); };
+
+// ---- a drawing on paper (POST /api/query-image) --------------------------------------
+
+// The image is sent at most 1000 pixels on its long side (what the server reads it at),
+// as PNG, under the request limit; the strokes read come back in its pixels and are put
+// on the canvas, fitted and centred, as if drawn in any order.
+const SLOT_OF_PART = { spine: 0, head: 1, left_arm: 2, right_arm: 3, left_leg: 4, right_leg: 5 };
+async function readDrawing(file) {
+  const bitmap = await createImageBitmap(file);
+  const k = Math.min(1, 1000 / Math.max(bitmap.width, bitmap.height));
+  const c = document.createElement('canvas');
+  c.width = Math.round(bitmap.width * k);
+  c.height = Math.round(bitmap.height * k);
+  c.getContext('2d').drawImage(bitmap, 0, 0, c.width, c.height);
+  const png = await new Promise((resolve) => c.toBlob(resolve, 'image/png'));
+  const params = new URLSearchParams({ top: String(resultCount()) });
+  const text = $('text-filter').value.trim();
+  if (text) params.set('text', text);
+  $('query-status').textContent = 'reading the drawing…';
+  let answer;
+  try {
+    answer = await api(`/api/query-image?${params}`, { method: 'POST', headers: { 'Content-Type': 'image/png' }, body: png });
+  } catch (e) {
+    $('query-status').textContent = '';
+    flash(`The drawing could not be read: ${escapeHtml(e.message)}`);
+    return;
+  }
+  const im = answer.image, s = 0.95 * Math.min(W / im.width, H / im.height);
+  const ox = (W - s * im.width) / 2, oy = (H - s * im.height) / 2;
+  const p = pose();
+  p.items = im.strokes.map((st) => ({
+    kind: 'stroke', slot: SLOT_OF_PART[st.part], part: st.part,
+    points: st.points.map(([x, y]) => [Math.round((ox + s * x) * 10) / 10, Math.round((oy + s * y) * 10) / 10]),
+  }));
+  p.backdrop = { image: c, x: ox, y: oy, w: s * im.width, h: s * im.height };
+  $('free-order').checked = true;
+  state.nextSlot = null;
+  renderAll();
+  runQuery();
+}
+$('image-file').onchange = (ev) => {
+  const file = ev.target.files && ev.target.files[0];
+  ev.target.value = '';
+  if (file) readDrawing(file);
+};
 $('tool-pose').onclick = () => setTool('pose');
 $('tool-curve').onclick = () => setTool('curve');
 $('curve-joint').onchange = $('curve-kind').onchange = () => renderParts();
