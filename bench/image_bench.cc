@@ -47,7 +47,8 @@ std::vector<int> top_clips(const engine::Query& q, int k) {
   engine::SearchRequest r;
   r.top = k;
   std::vector<int> out;
-  for (const auto& h : searcher().search(q, r).poses.at(0).hits) out.push_back(h.clip);
+  const engine::SearchResult result = searcher().search(q, r);
+  for (const auto& h : result.poses.at(0).hits) out.push_back(h.clip);
   return out;
 }
 
