@@ -145,8 +145,10 @@ engine::Query read_image_query(const QueryArgs& a) {
 }
 
 int run_query(QueryArgs& a) {
-  if (a.image.empty() == a.sketch.empty())
-    throw core::UsageError("query", "give a sketch JSON or --image DRAWING, one of them");
+  if (a.image.empty() && a.sketch.empty())
+    throw core::UsageError("query", "a sketch is required: SKETCH.json, or --image DRAWING for a drawing on paper");
+  if (!a.image.empty() && !a.sketch.empty())
+    throw core::UsageError("query", "give a sketch JSON or --image DRAWING, not both");
   if (!a.image_debug.empty() && a.image.empty()) throw core::UsageError("query", "--image-debug needs --image");
   if (a.sketch.empty()) a.sketch = a.image;  // what the tables and JSON call the query
   const engine::Query query = a.image.empty() ? engine::read_query(a.sketch) : read_image_query(a);

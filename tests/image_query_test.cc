@@ -216,7 +216,7 @@ TEST(ImageQueryTest, UnreadableFilesSayWhy) {
 TEST(ImageQueryTest, QueryCommandReadsADrawing) {
   testing::TempDir dir;
   const SketchFigure& fig = figures().back();
-  cv::imwrite((dir / "drawing.png").string(), draw_pencil(fig.strokes, fig.query.width, fig.query.height, pencil_style(11)));
+  cv::imwrite((dir / "drawing.png").string(), draw_pencil(fig.strokes, fig.query.width, fig.query.height, pencil_style(1)));
   const std::string db = q(sample_db());
   const auto ok = testing::run_app("query " + db + " --image " + (dir / "drawing.png").string() + " --image-debug " +
                                    (dir / "read.png").string() + " --backend cpu --top 3");
@@ -235,7 +235,11 @@ TEST(ImageQueryTest, QueryCommandReadsADrawing) {
   const auto both = testing::run_app("query " + db + " " + S2M_SOURCE_DIR + "/data/sketches/walk.json --image " +
                                      (dir / "drawing.png").string());
   EXPECT_EQ(both.exit_code, 2) << both.output;
-  EXPECT_NE(both.output.find("give a sketch JSON or --image DRAWING, one of them"), std::string::npos) << both.output;
+  EXPECT_NE(both.output.find("give a sketch JSON or --image DRAWING, not both"), std::string::npos) << both.output;
+  const auto neither = testing::run_app("query " + db);
+  EXPECT_EQ(neither.exit_code, 2) << neither.output;
+  EXPECT_NE(neither.output.find("a sketch is required: SKETCH.json, or --image DRAWING"), std::string::npos)
+      << neither.output;
 }
 
 }  // namespace
