@@ -217,7 +217,8 @@ glm::vec2 parse_point(const nlohmann::json& v, const std::string& where) {
     throw InputError(where, "must be a point [x, y] of two numbers, found " + v.dump());
   // Read as doubles: a number beyond a float's range would not convert.
   const double x = v[0].get<double>(), y = v[1].get<double>();
-  if (!(std::abs(x) <= FLT_MAX && std::abs(y) <= FLT_MAX))
+  if (!std::isfinite(x) || !std::isfinite(y)) throw InputError(where, "is not a finite point: " + v.dump());
+  if (std::abs(x) > FLT_MAX || std::abs(y) > FLT_MAX)
     throw InputError(where, "a coordinate does not fit a float (at most about 3.4e38): " + v.dump());
   return glm::vec2(static_cast<float>(x), static_cast<float>(y));
 }

@@ -7,6 +7,7 @@
 #   scripts/fuzz.sh --list                      the targets, with what each reads
 #   scripts/fuzz.sh TARGET SECONDS [FLAGS...]   fuzz TARGET for SECONDS (libFuzzer FLAGS after)
 #   scripts/fuzz.sh all SECONDS                 every target in turn, SECONDS each
+#   scripts/fuzz.sh --coverage TARGET           edges of each of our source files its corpus reaches
 #
 # Seeds are generated from data/sample and data/sketches (build-fuzz/seeds/TARGET); the
 # corpus grows in build-fuzz/corpus/TARGET and is kept between runs; a crashing input is
@@ -20,7 +21,7 @@ root=$PWD
 build=$root/build-fuzz
 
 usage() {
-  echo "usage: scripts/fuzz.sh --list | TARGET SECONDS [libFuzzer flags...] | all SECONDS" >&2
+  echo "usage: scripts/fuzz.sh --list | TARGET SECONDS [libFuzzer flags...] | all SECONDS | --coverage TARGET" >&2
   exit 2
 }
 [ $# -ge 1 ] || usage
@@ -41,6 +42,20 @@ if [ "$1" = "--list" ]; then
   exit 0
 fi
 [ $# -ge 2 ] || usage
+if [ "$1" = "--coverage" ]; then
+  # The corpus replayed once; libFuzzer's per-function edge counts summed per file. The
+  # edges include the sanitizers' checks, whose failure branches a correct program never
+  # takes, so the shares are lower bounds.
+  ASAN_OPTIONS=detect_leaks=0 "$build/fuzz/s2m_fuzz_$2" -runs=0 -print_coverage=1 "$build/corpus/$2" 2>&1 |
+    awk -v root="$root/" '/^(COVERED|UNCOVERED)_FUNC:/ {
+      split($5, e, "/"); file = $NF; sub(/:[0-9]+$/, "", file)
+      while (sub(/[^\/]+\/\.\.\//, "", file)) {}
+      if (index(file, root) != 1 || file ~ /\/fuzz\//) next
+      file = substr(file, length(root) + 1); hit[file] += e[1]; all[file] += e[2]
+    } END { for (f in all) if (hit[f] > 0) printf "%-28s %6d / %6d edges  %5.1f%%\n", f, hit[f], all[f], 100 * hit[f] / all[f] }' |
+    sort -k5 -rn
+  exit 0
+fi
 target=$1 seconds=$2
 shift 2
 if [ "$target" = "all" ]; then

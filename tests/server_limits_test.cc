@@ -22,6 +22,16 @@
 #include "tests/server_process.h"
 #include "tests/test_util.h"
 
+// The server of an AddressSanitizer build keeps freed memory in quarantine, so its RSS
+// says nothing about leaks there.
+#if defined(__SANITIZE_ADDRESS__)
+#define S2M_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define S2M_ASAN 1
+#endif
+#endif
+
 namespace s2m::testing {
 namespace {
 
@@ -290,8 +300,12 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
   std::printf("server RSS: %.1f MiB after %d requests, %.1f MiB after %d (%+.1f%%)\n", rss_100 / 1048576.0, kWarmup,
               rss_10000 / 1048576.0, kTotal, 100.0 * (static_cast<double>(rss_10000) / rss_100 - 1));
   EXPECT_LE(worst, 10 * median);
-  EXPECT_LE(static_cast<double>(rss_10000), 1.10 * static_cast<double>(rss_100));
   EXPECT_EQ(server.interrupt(), 0) << server.log();
+#ifdef S2M_ASAN
+  std::printf("memory not compared: AddressSanitizer's quarantine holds freed memory (the release build checks it)\n");
+#else
+  EXPECT_LE(static_cast<double>(rss_10000), 1.10 * static_cast<double>(rss_100));
+#endif
 }
 
 }  // namespace
