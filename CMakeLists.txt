@@ -30,6 +30,7 @@ if(S2M_FUZZ)
     message(FATAL_ERROR "S2M_FUZZ needs clang: configure with -DCMAKE_CXX_COMPILER=clang++")
   endif()
   add_compile_options(-fsanitize=fuzzer-no-link)
+  add_link_options(-fsanitize=fuzzer-no-link)  # the coverage callbacks, for programs without libFuzzer's main
 endif()
 # GLM: radians everywhere, no implicit degree APIs.
 add_compile_definitions(GLM_FORCE_RADIANS GLM_ENABLE_EXPERIMENTAL)

@@ -1,6 +1,7 @@
 #include "fuzz/targets.h"
 
 #include <httplib.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -100,8 +101,31 @@ std::string run_timeline(std::string_view in) {
   });
 }
 
+// The input as given (nearly every mutation breaks a section's CRC-32, which the reader
+// must notice), then with every checksum the section table points at recomputed, so that
+// mutations reach the sections' contents and the validation behind the checksums. The
+// layout is core/database.h's: a 16-byte header, then 24-byte entries {tag, crc, offset, size}.
 std::string run_database(std::string_view in) {
-  return outcome([&] { core::parse_database(std::span<const char>(in.data(), in.size()), "fuzz.s2m"); });
+  const std::string as_given =
+      outcome([&] { core::parse_database(std::span<const char>(in.data(), in.size()), "fuzz.s2m"); });
+  std::string fixed(in);
+  if (fixed.size() >= 16) {
+    uint32_t count;
+    std::memcpy(&count, fixed.data() + 12, 4);
+    for (uint64_t i = 0; i < count && 16 + 24 * (i + 1) <= fixed.size(); ++i) {
+      char* entry = fixed.data() + 16 + 24 * i;
+      uint64_t offset, size;
+      std::memcpy(&offset, entry + 8, 8);
+      std::memcpy(&size, entry + 16, 8);
+      if (offset > fixed.size() || size > fixed.size() - offset) continue;
+      const uint32_t crc = static_cast<uint32_t>(
+          crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(fixed.data() + offset), static_cast<uInt>(size)));
+      std::memcpy(entry + 4, &crc, 4);
+    }
+  }
+  const std::string checked =
+      outcome([&] { core::parse_database(std::span<const char>(fixed.data(), fixed.size()), "fuzz.s2m"); });
+  return fixed == in ? as_given : checked;
 }
 
 // ---- http ---------------------------------------------------------------------------
