@@ -18,10 +18,18 @@ std::string read_bytes(const std::filesystem::path& path) {
 }
 
 std::string first_frames(std::string_view amc, int frames) {
-  // Frames start at a line holding only their number; cut before frame `frames + 1`.
-  const std::string stop = "\n" + std::to_string(frames + 1) + "\n";
-  const size_t at = amc.find(stop);
-  return std::string(at == std::string_view::npos ? amc : amc.substr(0, at + 1));
+  // Frames start at a line holding only their number (some sample files end lines with
+  // CR LF); cut before frame `frames + 1`.
+  const std::string stop = std::to_string(frames + 1);
+  for (size_t start = 0; start < amc.size();) {
+    size_t end = amc.find('\n', start);
+    if (end == std::string_view::npos) end = amc.size();
+    std::string_view line = amc.substr(start, end - start);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    if (line == stop) return std::string(amc.substr(0, start));
+    start = end + 1;
+  }
+  return std::string(amc);
 }
 
 const indexer::RawSkeleton& sample_skeleton() {
