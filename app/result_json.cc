@@ -58,8 +58,19 @@ json pose_json(const core::Database& db, const engine::Query& query, const engin
     if (with_projections) add_projection(r, h.projection);
     results.push_back(std::move(r));
   }
-  json out = {{"pose", p}, {"milliseconds", ranking.milliseconds}, {"results", results}};
-  if (with_projections) out["sketch"] = sketch_json(query.poses[p].skeleton);
+  const engine::Coverage cov = engine::coverage(query.poses[p].skeleton);
+  json out = {{"pose", p},
+              {"milliseconds", ranking.milliseconds},
+              {"figure", {{"drawn", cov.drawn}, {"compared", cov.compared}, {"share", cov.share()}, {"parts", cov.parts}}},
+              {"results", results}};
+  if (with_projections) {
+    out["sketch"] = sketch_json(query.poses[p].skeleton);
+    // The part each stroke became, in drawing order: what the reader made of the drawing.
+    json strokes = json::array();
+    for (const engine::Stroke& s : query.poses[p].strokes)
+      strokes.push_back({{"part", engine::to_string(s.part)}, {"given", s.part_given}});
+    out["strokes"] = strokes;
+  }
   return out;
 }
 

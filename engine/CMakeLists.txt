@@ -5,9 +5,15 @@ add_library(s2m_engine
   reference_matcher.cc
   backends.cc
   eval.cc
+  eval_protocol.cc
+  eval_measure.cc
+  pose_floor.cc
+  draw_model.cc
+  action_labels.cc
   curve.cc
   combine.cc
   search.cc
+  hubness.cc
   cpu/cpu_matcher.cc
   cpu/cpu_curve_matcher.cc
   cpu/kernel_generic.cc

@@ -14,19 +14,7 @@
 namespace s2m::engine {
 namespace {
 
-const core::Database& sample() {
-  static const core::Database db = [] {
-    indexer::IndexOptions opt;
-    opt.jobs = 2;
-    opt.descriptions = indexer::read_descriptions(testing::source_dir() / "data" / "sample" / "descriptions.txt");
-    std::vector<indexer::Rejected> rejected;
-    const auto files = indexer::find_motion_files({testing::source_dir() / "data" / "sample"}, opt, rejected);
-    indexer::IndexResult r = indexer::index_files(files, opt, {});
-    EXPECT_TRUE(r.rejected.empty());
-    return std::move(r.database);
-  }();
-  return db;
-}
+const core::Database& sample() { return testing::sample_database(); }
 
 SearcherOptions cpu_options() {
   SearcherOptions o;
@@ -141,6 +129,23 @@ TEST(SearchTest, AutoFallsBackToTheCpuPastTheGpuResultLimit) {
   EXPECT_NE(note.find("at most 1024 results"), std::string::npos) << note;
   o.backend = Backend::kVulkan;
   EXPECT_THROW(Searcher(sample(), o), std::runtime_error);
+}
+
+TEST(SearchTest, CoverageSaysHowMuchOfTheFigureWasDrawn) {
+  Sketch2D spine;
+  for (int j : {core::kPelvis, core::kLowerSpine, core::kUpperSpine, core::kCollar}) spine.present[j] = true;
+  const Coverage c = coverage(spine);
+  EXPECT_EQ(c.drawn, 4);
+  EXPECT_EQ(c.compared, 19);
+  EXPECT_EQ(c.parts, std::vector<std::string>{"spine"});
+  spine.present[core::kRightHand] = true;
+  spine.present[core::kRightHandDummy] = true;  // never compared
+  const Coverage d = coverage(spine);
+  EXPECT_EQ(d.drawn, 5);
+  EXPECT_EQ(d.parts, (std::vector<std::string>{"spine", "right_arm"}));
+  const Coverage full = coverage(exact_query(0).poses[0].skeleton);
+  EXPECT_EQ(full.drawn, full.compared);
+  EXPECT_DOUBLE_EQ(full.share(), 1.0);
 }
 
 }  // namespace
