@@ -23,6 +23,16 @@
 #include "tests/server_process.h"
 #include "tests/test_util.h"
 
+// The server of an AddressSanitizer build keeps freed memory in quarantine, so its RSS
+// says nothing about leaks there.
+#if defined(__SANITIZE_ADDRESS__)
+#define S2M_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define S2M_ASAN 1
+#endif
+#endif
+
 namespace s2m::testing {
 namespace {
 
@@ -295,8 +305,12 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
   // quiet machine (S2M_CHECK_LATENCY=1), as the README's figures were.
   if (const char* check = std::getenv("S2M_CHECK_LATENCY"); check && std::string(check) == "1")
     EXPECT_LE(worst, 10 * median);
-  EXPECT_LE(static_cast<double>(rss_10000), 1.10 * static_cast<double>(rss_100));
   EXPECT_EQ(server.interrupt(), 0) << server.log();
+#ifdef S2M_ASAN
+  std::printf("memory not compared: AddressSanitizer's quarantine holds freed memory (the release build checks it)\n");
+#else
+  EXPECT_LE(static_cast<double>(rss_10000), 1.10 * static_cast<double>(rss_100));
+#endif
 }
 
 }  // namespace
