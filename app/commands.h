@@ -14,7 +14,7 @@ struct Command {
   std::function<int()> run;
 };
 
-void add_index_commands(CLI::App& app, std::vector<Command>& out);   // index, info
+void add_index_commands(CLI::App& app, std::vector<Command>& out);   // index, info, augment
 void add_query_command(CLI::App& app, std::vector<Command>& out);    // query
 void add_eval_command(CLI::App& app, std::vector<Command>& out);     // eval
 void add_serve_command(CLI::App& app, std::vector<Command>& out);    // serve

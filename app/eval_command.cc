@@ -117,7 +117,8 @@ int run_eval(const EvalArgs& a) {
           "--leave-out, --input strokes or --poses characteristic");
   }
   const core::Database db = core::read_database(a.database);
-  const auto matcher = open_matcher(db, a.engine, a.json, engine::kSuccessRanks.back());
+  const auto matcher =
+      open_matcher(db, a.engine, a.json, engine::kSuccessRanks.back(), open_ann(a.engine, a.database, db.snapshots));
   std::unique_ptr<engine::JointTracks> tracks;
   std::unique_ptr<engine::CurveMatcher> curves;
   if (opt.curve_joint >= 0) {

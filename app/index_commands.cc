@@ -11,6 +11,8 @@
 
 #include "app/commands.h"
 #include "core/database.h"
+#include "engine/ann.h"
+#include "indexer/augment.h"
 #include "indexer/collection.h"
 #include "indexer/name_map.h"
 
@@ -20,6 +22,56 @@ namespace s2m::app {
 
 namespace {
 
+
+// --ann and its parameters, shared by `index` and `augment`.
+struct AnnArgs {
+  bool build = false;
+  std::string algorithm = "kdtree";
+  int yaws = 8, pitches = 2;
+  int trees = 4, branching = 32;
+  float run_metres = 0.03f;
+  int max_run = 16;
+};
+
+void add_ann_flags(CLI::App* cmd, AnnArgs& a) {
+  cmd->add_flag("--ann", a.build,
+                "Also build the FLANN candidate index <output>.ann (query/serve/eval --ann): descriptors of every "
+                "snapshot's projection under --ann-yaws x --ann-pitches cameras");
+  cmd->add_option("--ann-algorithm", a.algorithm, "kdtree (randomised kd-tree forest) or kmeans (hierarchical k-means)")
+      ->check(CLI::IsMember({"kdtree", "kmeans"}))
+      ->capture_default_str();
+  cmd->add_option("--ann-yaws", a.yaws, "ANN cameras around the vertical axis")->check(CLI::Range(1, 72))->capture_default_str();
+  cmd->add_option("--ann-pitches", a.pitches, "ANN camera pitches between 0 and 40 degrees")
+      ->check(CLI::Range(1, 9))
+      ->capture_default_str();
+  cmd->add_option("--ann-run", a.run_metres,
+                  "Consecutive snapshots of a clip within this many metres of the first (every joint) share one "
+                  "descriptor, at most --ann-max-run of them")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd->add_option("--ann-max-run", a.max_run, "Longest run of snapshots sharing a descriptor (1: none share)")
+      ->check(CLI::Range(1, 4096))
+      ->capture_default_str();
+  cmd->add_option("--ann-trees", a.trees, "kd-trees in the forest")->check(CLI::Range(1, 64))->capture_default_str();
+  cmd->add_option("--ann-branching", a.branching, "k-means branching factor")->check(CLI::Range(2, 4096))->capture_default_str();
+}
+
+void write_ann(const core::Database& db, const std::string& database, const AnnArgs& a) {
+  if (!a.build) return;
+  engine::AnnParams p;
+  p.algorithm = a.algorithm == "kmeans" ? engine::AnnAlgorithm::kKMeans : engine::AnnAlgorithm::kKdForest;
+  p.yaws = a.yaws, p.pitches = a.pitches, p.trees = a.trees, p.branching = a.branching;
+  p.run_metres = a.run_metres, p.max_run = a.max_run;
+  const auto start = std::chrono::steady_clock::now();
+  const engine::AnnIndex index = engine::AnnIndex::build(db.snapshots, p);
+  const fs::path path = engine::ann_path(database);
+  index.save(path);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::error_code ec;
+  std::printf("built the ANN index (%s, %zu runs of %zu snapshots x %d views = %zu descriptors, %.0f MB in memory) in %.2f s; wrote %s (%.1f MB)\n",
+              engine::to_string(p.algorithm), index.runs(), db.snapshots.size(), p.views(), index.runs() * static_cast<size_t>(p.views()),
+              index.memory_bytes() / 1e6, secs, path.c_str(), fs::file_size(path, ec) / 1e6);
+}
 
 struct IndexArgs {
   std::vector<std::string> paths;
@@ -36,6 +88,7 @@ struct IndexArgs {
   int jobs = 0;
   bool strict = false;
   bool quiet = false;
+  AnnArgs ann;
 };
 
 void print_progress(const indexer::Progress& p, std::chrono::steady_clock::time_point start) {
@@ -103,6 +156,26 @@ int run_index(const IndexArgs& a) {
   }
   core::write_database(r.database, a.output);
   std::printf("wrote %s\n", a.output.c_str());
+  write_ann(r.database, a.output, a.ann);
+  return 0;
+}
+
+struct AugmentArgs {
+  std::string input, output;
+  indexer::AugmentOptions options;
+  AnnArgs ann;
+};
+
+int run_augment(const AugmentArgs& a) {
+  const core::Database base = core::read_database(a.input);
+  const indexer::AugmentResult r = indexer::augment(base, a.options, a.input);
+  std::printf("augmented %zu clips x %d: %zu clips, %lld frames, %zu snapshots in %.2f s (%.0f frames/s)\n",
+              base.motion.clips.size(), a.options.factor, r.database.motion.clips.size(),
+              static_cast<long long>(r.frames), r.database.snapshots.size(), r.seconds,
+              r.seconds > 0 ? r.frames / r.seconds : 0.0);
+  core::write_database(r.database, a.output);
+  std::printf("wrote %s\n", a.output.c_str());
+  write_ann(r.database, a.output, a.ann);
   return 0;
 }
 
@@ -213,7 +286,26 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
   index->add_flag("--strict", ia.strict, "Fail, writing nothing, when any file is rejected");
   index->add_flag("-q,--quiet", ia.quiet, "No progress bar");
 
+  add_ann_flags(index, ia.ann);
   out.push_back({index, [ia_ptr] { return run_index(*ia_ptr); }});
+
+  auto aa = std::make_shared<AugmentArgs>();
+  CLI::App* augment = app.add_subcommand(
+      "augment",
+      "A synthetic scale corpus: every clip of DB copied --factor times (mirrored, time-warped, on other subjects' "
+      "bones, with joint noise) and resampled; for measuring cost, memory and ANN recall, not accuracy");
+  augment->add_option("database", aa->input, "Database file written by `index`")->required();
+  augment->add_option("-o,--output", aa->output, "Database file to write")->required();
+  augment->add_option("--factor", aa->options.factor, "Copies of each clip, the original included")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  augment->add_option("--noise", aa->options.noise_degrees, "Per-joint rotation noise of the copies, degrees (s.d.)")
+      ->check(CLI::Range(0.0, 30.0))
+      ->capture_default_str();
+  augment->add_option("--seed", aa->options.seed, "Seed of the copies' choices and noise")->capture_default_str();
+  augment->add_option("-j,--jobs", aa->options.jobs, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  add_ann_flags(augment, aa->ann);
+  out.push_back({augment, [aa] { return run_augment(*aa); }});
   struct InfoArgs {
     std::string path;
     bool json = false, clips = false;

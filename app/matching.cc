@@ -30,6 +30,24 @@ void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost) {
       ->delimiter(',')
       ->expected(2)
       ->capture_default_str();
+  cmd->add_flag("--ann", e.ann,
+                "Candidates from the database's FLANN index (<database>.ann, built by index --ann), rescored by the "
+                "exact camera search: faster on large databases, may miss a few of the exhaustive results");
+  cmd->add_option("--ann-index", e.ann_index, "ANN index file to use instead of <database>.ann (implies --ann)");
+  cmd->add_option("--ann-neighbours", e.ann_search.neighbours, "ANN: nearest descriptors fetched per labelling")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  cmd->add_option("--ann-checks", e.ann_search.checks, "ANN: index leaves visited per labelling (precision)")
+      ->check(CLI::Range(1, 100000000))
+      ->capture_default_str();
+}
+
+std::shared_ptr<const engine::AnnIndex> open_ann(const EngineArgs& e, const std::string& database_path,
+                                                 const core::SnapshotDb& db) {
+  if (!e.ann && e.ann_index.empty()) return nullptr;
+  if (e.ann_index.empty() && database_path.empty()) throw std::invalid_argument("--ann needs the database's path");
+  const std::string file = e.ann_index.empty() ? engine::ann_path(database_path).string() : e.ann_index;
+  return std::make_shared<const engine::AnnIndex>(engine::AnnIndex::load(file, db));
 }
 
 engine::CameraSearch camera_search(const EngineArgs& e) {
@@ -50,6 +68,7 @@ engine::SearcherOptions searcher_options(const EngineArgs& e, int max_results) {
   if (!engine::parse_cost(e.cost, o.cost)) throw std::invalid_argument("--cost " + e.cost);
   o.search = camera_search(e);
   o.max_results = max_results;
+  o.ann_search = e.ann_search;
   return o;
 }
 
@@ -59,11 +78,12 @@ engine::NoteSink stderr_notes(bool quiet) {
 }
 
 std::unique_ptr<engine::Matcher> open_matcher(const core::Database& db, const EngineArgs& e, bool quiet,
-                                              int max_results) {
+                                              int max_results, std::shared_ptr<const engine::AnnIndex> ann) {
   const engine::SearcherOptions o = searcher_options(e, max_results);
   std::string note;
   auto m = engine::make_matcher(db.snapshots, db.motion, o.backend, &note, max_results);
   if (!note.empty()) stderr_notes(quiet)(note);
+  if (ann) m = engine::make_ann_matcher(db.snapshots, db.motion.clips.size(), std::move(ann), e.ann_search, std::move(m));
   return m;
 }
 

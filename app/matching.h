@@ -21,10 +21,18 @@ struct EngineArgs {
   int iterations = 5;
   float shrink = 3.0f;
   std::vector<float> pitch_range = {-10.0f, 55.0f};  // degrees
+  bool ann = false;        // --ann: candidates from the database's ANN index
+  std::string ann_index;   // --ann-index FILE (implies --ann); else "<database>.ann"
+  engine::AnnSearch ann_search;
 };
 
 // --backend, --cost (when `with_cost`), --iterations, --shrink, --pitch-range.
 void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost);
+
+// The ANN index the flags ask for (null without --ann), read and checked against `db`
+// (the database read from `database_path`); throws InputError as AnnIndex::load does.
+std::shared_ptr<const engine::AnnIndex> open_ann(const EngineArgs& e, const std::string& database_path,
+                                                 const core::SnapshotDb& db);
 
 // The camera search the flags ask for (radians); throws std::invalid_argument for a bad pitch range.
 engine::CameraSearch camera_search(const EngineArgs& e);
@@ -36,9 +44,10 @@ engine::SearcherOptions searcher_options(const EngineArgs& e, int max_results);
 // stderr unless `quiet`.
 engine::NoteSink stderr_notes(bool quiet);
 
-// The matcher the flags ask for, able to return `max_results` results.
+// The matcher the flags ask for, able to return `max_results` results (behind the ANN
+// candidate stage when `ann` is given).
 std::unique_ptr<engine::Matcher> open_matcher(const core::Database& db, const EngineArgs& e, bool quiet,
-                                              int max_results);
+                                              int max_results, std::shared_ptr<const engine::AnnIndex> ann = nullptr);
 
 // The curve matcher the flags ask for (the pose matcher's backend), notes as above.
 std::unique_ptr<engine::CurveMatcher> open_curve_matcher(const engine::JointTracks& tracks, const EngineArgs& e,

@@ -103,7 +103,9 @@ void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const e
 int run_query(QueryArgs& a) {
   const engine::Query query = engine::read_query(a.sketch);
   const core::Database db = core::read_database(a.database);
-  const engine::Searcher searcher(db, searcher_options(a.engine, a.top), stderr_notes(a.json));
+  engine::SearcherOptions options = searcher_options(a.engine, a.top);
+  options.ann = open_ann(a.engine, a.database, db.snapshots);
+  const engine::Searcher searcher(db, options, stderr_notes(a.json));
   a.request.top = a.top;
   a.request.all_snapshots = a.all_snapshots;
   const bool combined = query.poses.size() > 1 || !query.curves.empty();

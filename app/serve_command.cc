@@ -52,7 +52,9 @@ int run_serve(const ServeArgs& a) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   signal(SIGPIPE, SIG_IGN);  // a client that hangs up mid-answer must not end the server
 
-  const SketchPad pad(core::read_database(a.database), fs::path(a.database).filename().string(), a.engine, a.web_dir);
+  EngineArgs engine = a.engine;
+  if (engine.ann && engine.ann_index.empty()) engine.ann_index = engine::ann_path(a.database).string();
+  const SketchPad pad(core::read_database(a.database), fs::path(a.database).filename().string(), engine, a.web_dir);
   httplib::Server svr;
   const size_t threads = static_cast<size_t>(a.threads);
   svr.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };

@@ -23,3 +23,6 @@ add_executable(s2m_bench_request request_bench.cc)
 target_link_libraries(s2m_bench_request PRIVATE s2m_app benchmark::benchmark)
 target_compile_definitions(s2m_bench_request PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
                                                      S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(s2m_bench_scale scale_bench.cc)
+target_link_libraries(s2m_bench_scale PRIVATE s2m_engine benchmark::benchmark)

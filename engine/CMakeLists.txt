@@ -14,12 +14,16 @@ add_library(s2m_engine
   combine.cc
   search.cc
   hubness.cc
+  ann.cc
   cpu/cpu_matcher.cc
   cpu/cpu_curve_matcher.cc
   cpu/kernel_generic.cc
   cpu/kernel_avx2.cc
 )
 target_link_libraries(s2m_engine PUBLIC s2m_core Threads::Threads)
+# FLANN (the ANN candidate stage, ann.cc) is header-only for C++; its serialisation uses LZ4.
+pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
+target_link_libraries(s2m_engine PRIVATE PkgConfig::LZ4 ZLIB::ZLIB)
 # The hot loops divide and take square roots across lanes under a select; errno and
 # floating-point traps would stop them vectorising.
 target_compile_options(s2m_engine PRIVATE -O3 -fno-math-errno -fno-trapping-math)

@@ -134,6 +134,9 @@ Searcher::Searcher(const core::Database& db, const SearcherOptions& options, Not
   std::string message;
   matcher_ = make_matcher(db.snapshots, db.motion, options.backend, &message, options.max_results);
   if (!message.empty() && note_) note_(message);
+  // The candidate hook: ANN candidates rescored by the exact search, the backend behind them.
+  if (options.ann)
+    matcher_ = make_ann_matcher(db.snapshots, db.motion.clips.size(), options.ann, options.ann_search, std::move(matcher_));
 }
 
 Searcher::~Searcher() = default;

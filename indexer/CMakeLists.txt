@@ -7,6 +7,7 @@ add_library(s2m_indexer
   builder.cc
   resample.cc
   collection.cc
+  augment.cc
 )
 target_link_libraries(s2m_indexer PUBLIC s2m_core Threads::Threads)
 # Forward kinematics takes sines and cosines of every channel of every frame.
