@@ -92,9 +92,9 @@ class AnnIndex {
 std::filesystem::path ann_path(const std::filesystem::path& database);
 
 // A matcher that scores only the ANN candidates, with the exact camera search of the
-// CPU backend, and falls back to `exhaustive` for sketches the index cannot describe
-// . score_all() gives every non-candidate score 0. `db` and the
-// fallback's database must outlive it.
+// CPU backend, and falls back to `exhaustive` for sketches the index cannot describe.
+// score_all() (several key poses, text filters) gives every non-candidate score 0.
+// `db` and the fallback's database must outlive it.
 std::unique_ptr<Matcher> make_ann_matcher(const core::SnapshotDb& db, size_t clip_count,
                                           std::shared_ptr<const AnnIndex> index,
                                           const AnnSearch& search, std::unique_ptr<Matcher> exhaustive);

@@ -16,9 +16,9 @@
 #include <vector>
 
 #include "core/database.h"
+#include "engine/ann.h"
 #include "engine/combine.h"
 #include "engine/curve.h"
-#include "engine/ann.h"
 #include "engine/curve_matcher.h"
 #include "engine/matcher.h"
 #include "engine/query.h"
@@ -30,8 +30,8 @@ struct SearcherOptions {
   Cost cost = Cost::kPoints;
   CameraSearch search;
   int max_results = 10;  // the most results a request will ask for (the Vulkan backend has a limit)
-  // When set, one-pose matching takes its candidates from this ANN index (engine/ann.h)
-  // and rescores them exactly; `backend` still serves sketches the index cannot describe.
+  // When set, pose matching takes its candidates from this ANN index (engine/ann.h) and
+  // rescores them exactly; `backend` still serves sketches the index cannot describe.
   std::shared_ptr<const AnnIndex> ann;
   AnnSearch ann_search;
 };
