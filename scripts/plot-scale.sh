@@ -8,6 +8,7 @@ command -v gnuplot > /dev/null || { echo "error: gnuplot is not installed (apt-g
 gnuplot <<GP
 set terminal pngcairo size 800,520 font ",11"
 set output "$here/docs/scale.png"
+set datafile missing "?"
 set logscale xy
 set grid
 set key top left
