@@ -79,7 +79,7 @@ class AnnIndex {
 
   const AnnParams& params() const;
   size_t snapshots() const;
-  size_t memory_bytes() const;  // descriptors and FLANN's structures
+  size_t memory_bytes() const;  // descriptors and FLANN's structures (FLANN counts its own in an int: wrong past 2 GB)
   size_t runs() const;          // indexed runs (each views() descriptors)
 
  private:
