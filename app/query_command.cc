@@ -153,7 +153,9 @@ int run_query(QueryArgs& a) {
   if (a.sketch.empty()) a.sketch = a.image;  // what the tables and JSON call the query
   const engine::Query query = a.image.empty() ? engine::read_query(a.sketch) : read_image_query(a);
   const core::Database db = core::read_database(a.database);
-  const engine::Searcher searcher(db, searcher_options(a.engine, a.top), stderr_notes(a.json));
+  engine::SearcherOptions options = searcher_options(a.engine, a.top);
+  options.ann = open_ann(a.engine, a.database, db.snapshots);
+  const engine::Searcher searcher(db, options, stderr_notes(a.json));
   a.request.top = a.top;
   a.request.all_snapshots = a.all_snapshots;
   const bool combined = query.poses.size() > 1 || !query.curves.empty();

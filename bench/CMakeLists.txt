@@ -30,3 +30,5 @@ add_executable(s2m_bench_image image_bench.cc ${CMAKE_SOURCE_DIR}/tests/pencil.c
 target_link_libraries(s2m_bench_image PRIVATE s2m_indexer s2m_image_strokes benchmark::benchmark)
 target_compile_definitions(s2m_bench_image PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
                                                    S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_executable(s2m_bench_scale scale_bench.cc)
+target_link_libraries(s2m_bench_scale PRIVATE s2m_engine benchmark::benchmark)

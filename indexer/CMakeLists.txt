@@ -9,6 +9,7 @@ add_library(s2m_indexer
   builder.cc
   resample.cc
   collection.cc
+  augment.cc
 )
 find_package(assimp REQUIRED)  # Debian's libassimp-dev: FBX, glTF, Collada
 target_link_libraries(s2m_indexer PUBLIC s2m_core Threads::Threads PRIVATE assimp::assimp)

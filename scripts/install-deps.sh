@@ -15,6 +15,7 @@ packages=(
   chromium   # the sketch pad's browser test (tests/e2e)
   blender    # the BVH export's import test (tests/viewer_test.cc, BvhExportTest.ImportsIntoBlender)
   libassimp-dev  # FBX, glTF and Collada input (indexer/assimp_reader.cc)
+  liblz4-dev # FLANN serialises its index with LZ4 (engine/ann.cc links it)
 )
 # Extra packages a script needs on top (scripts/fuzz.sh: clang and its runtimes).
 packages+=("$@")
