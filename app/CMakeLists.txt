@@ -8,6 +8,7 @@ add_library(s2m_app STATIC
   query_command.cc
   result_json.cc
   serve_command.cc
+  shards.cc
   server_api.cc
   sketch_pad.cc
   timeline_io.cc
@@ -16,6 +17,9 @@ add_library(s2m_app STATIC
 target_link_libraries(s2m_app PUBLIC s2m_indexer s2m_engine s2m_viewer CLI11::CLI11 PkgConfig::HTTPLIB)
 add_executable(sketch2mocap main.cc)
 target_link_libraries(sketch2mocap PRIVATE s2m_app)
+# libs2m_render.so, loaded by `render`, resolves its core and viewer symbols here.
+set_target_properties(sketch2mocap PROPERTIES ENABLE_EXPORTS ON)
+add_dependencies(sketch2mocap s2m_render)
 
 # The sketch pad's page: every file of web/ embedded in the binary (app/web_resources.h),
 # so `serve` needs no files on disk.

@@ -108,7 +108,9 @@ int run_index(const IndexArgs& a) {
 
 
 int run_info(const std::string& path, bool json, bool clips_table) {
-  const core::Database db = core::read_database(path);
+  // The clip table and the snapshot index only: info reads no pose (the other sections
+  // are mapped, not read, and not checked).
+  const core::Database db = core::open_database(path, core::Sections::kIndex);
   const auto sizes = core::section_sizes(db);
   uint64_t snapshot_bytes = 0;
   for (const auto& s : sizes)

@@ -10,6 +10,7 @@
 #include "app/commands.h"
 #include "app/matching.h"
 #include "app/result_json.h"
+#include "app/shards.h"
 #include "core/database.h"
 #include "engine/query.h"
 #include "engine/search.h"
@@ -21,18 +22,30 @@ namespace {
 using nlohmann::json;
 
 struct QueryArgs {
-  std::string database, sketch;
+  std::vector<std::string> databases;
+  std::string sketch;
   int top = 10;
   bool json = false, all_snapshots = false;
   engine::SearchRequest request;
   EngineArgs engine;
 };
 
-void print_pose_table(const QueryArgs& a, const engine::Searcher& s, const json& out) {
-  const core::Database& db = s.database();
+// A result's clip; with several files "FILE_INDEX:CLIP" (the files numbered from 0 as
+// given), since two files may hold clips of the same name.
+std::string clip_label(const json& x) {
+  const std::string name = x["clip"].get<std::string>();
+  return x.contains("database_index") ? std::to_string(x["database_index"].get<int>()) + ":" + name : name;
+}
+
+// What was searched, for the tables' headings: all files together.
+struct Searched {
+  size_t snapshots = 0, clips = 0;
+};
+
+void print_pose_table(const QueryArgs& a, const engine::Searcher& s, const Searched& db, const json& out) {
   for (const json& pose : out["poses"]) {
     std::printf("pose %d of %s: %zu snapshots of %zu clips, %s backend, %s cost, %.1f ms\n", pose["pose"].get<int>(),
-                a.sketch.c_str(), db.snapshots.size(), db.motion.clips.size(), s.matcher().name().c_str(),
+                a.sketch.c_str(), db.snapshots, db.clips, s.matcher().name().c_str(),
                 engine::to_string(s.options().cost), pose["milliseconds"].get<double>());
     const json& fig = pose["figure"];
     if (fig["drawn"] != fig["compared"])
@@ -43,19 +56,19 @@ void print_pose_table(const QueryArgs& a, const engine::Searcher& s, const json&
     for (const json& x : pose["results"]) {
       const std::string swapped = std::string(x["arms_swapped"] ? "arms " : "") + (x["legs_swapped"] ? "legs" : "");
       std::printf("  %4d  %-14s %6d %6.2fs %6.3f %6.1f %6.1f  %-10s %s\n", x["rank"].get<int>(),
-                  x["clip"].get<std::string>().c_str(), x["frame"].get<int>(), x["time"].get<double>(),
+                  clip_label(x).c_str(), x["frame"].get<int>(), x["time"].get<double>(),
                   x["score"].get<double>(), x["yaw"].get<double>(), x["pitch"].get<double>(),
                   swapped.empty() ? "-" : swapped.c_str(), x["description"].get<std::string>().c_str());
     }
   }
 }
 
-void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const engine::Query& query, const json& out) {
-  const core::Database& db = s.database();
+void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const Searched& db, const engine::Query& query,
+                          const json& out) {
   const bool any_curve = !query.curves.empty();
   std::printf("query %s: %zu key pose%s, %zu curve%s; %zu snapshots of %zu clips, %s backend, %s cost",
               a.sketch.c_str(), query.poses.size(), query.poses.size() == 1 ? "" : "s", query.curves.size(),
-              query.curves.size() == 1 ? "" : "s", db.snapshots.size(), db.motion.clips.size(),
+              query.curves.size() == 1 ? "" : "s", db.snapshots, db.clips,
               s.matcher().name().c_str(), engine::to_string(s.options().cost));
   if (!out["curve_backend"].is_null()) std::printf(", curves on %s", out["curve_backend"].get<std::string>().c_str());
   std::printf(", %.1f ms\n", out["milliseconds"].get<double>());
@@ -80,7 +93,7 @@ void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const e
     std::printf("  %-24s", ("curve " + std::to_string(c) + " score joint span").c_str());
   std::printf("  description\n");
   for (const json& x : out["results"]) {
-    std::printf("  %4d  %-14s %6.3f %6.3f ", x["rank"].get<int>(), x["clip"].get<std::string>().c_str(),
+    std::printf("  %4d  %-14s %6.3f %6.3f ", x["rank"].get<int>(), clip_label(x).c_str(),
                 x["score"].get<double>(), x["pose_score"].get<double>());
     if (any_curve) std::printf("%6.3f", x["curve_score"].get<double>());
     else std::printf("%6s", "-");
@@ -102,8 +115,6 @@ void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const e
 
 int run_query(QueryArgs& a) {
   const engine::Query query = engine::read_query(a.sketch);
-  const core::Database db = core::read_database(a.database);
-  const engine::Searcher searcher(db, searcher_options(a.engine, a.top), stderr_notes(a.json));
   a.request.top = a.top;
   a.request.all_snapshots = a.all_snapshots;
   const bool combined = query.poses.size() > 1 || !query.curves.empty();
@@ -111,18 +122,36 @@ int run_query(QueryArgs& a) {
     throw std::invalid_argument("--all-snapshots lists one key pose's snapshots; this query has " +
                                 std::to_string(query.poses.size()) + " key poses and " +
                                 std::to_string(query.curves.size()) + " curves");
-  const engine::SearchResult result = searcher.search(query, a.request);
+  // Each file on its own, one after the other: only one is searched (its matcher's
+  // copy of the snapshots held) at a time. A query reads the snapshots; the motion
+  // sections are mapped and checked only if curves need them.
+  std::vector<json> answers;
+  Searched searched;
+  std::string backend;
+  std::unique_ptr<core::Database> last_db;
+  std::unique_ptr<engine::Searcher> last;
+  for (const std::string& path : a.databases) {
+    last.reset();
+    last_db = std::make_unique<core::Database>(core::open_database(path, core::Sections::kSnapshots));
+    last = std::make_unique<engine::Searcher>(*last_db, searcher_options(a.engine, a.top), stderr_notes(a.json));
+    const engine::SearchResult result = last->search(query, a.request);
+    last_db->check_file();
+    searched.snapshots += last_db->snapshots.size();
+    searched.clips += last_db->motion.clips.size();
+    answers.push_back(search_json(*last, query, a.request, result, false));
+  }
+  json merged = merge_search_json(answers, a.databases, a.top);
   if (!a.request.text.empty() && !a.json)
-    std::printf("clips described by \"%s\": %d of %zu\n", a.request.text.c_str(), result.clips_searched,
-                db.motion.clips.size());
-  json out = {{"database", a.database}, {"sketch", a.sketch}};
-  out.update(search_json(searcher, query, a.request, result, false));
+    std::printf("clips described by \"%s\": %d of %zu\n", a.request.text.c_str(), merged["clips_searched"].get<int>(),
+                searched.clips);
+  json out = {{"database", a.databases.size() == 1 ? json(a.databases[0]) : json(a.databases)}, {"sketch", a.sketch}};
+  out.update(merged);
   if (a.json) {
     std::cout << out.dump(2) << "\n";
     return 0;
   }
-  if (combined) print_combined_table(a, searcher, query, out);
-  else print_pose_table(a, searcher, out);
+  if (combined) print_combined_table(a, *last, searched, query, out);
+  else print_pose_table(a, *last, searched, out);
   return 0;
 }
 
@@ -143,7 +172,11 @@ void add_curve_weight_flags(CLI::App* cmd, double& weight, double& window) {
 void add_query_command(CLI::App& app, std::vector<Command>& out) {
   auto qa = std::make_shared<QueryArgs>();
   CLI::App* query = app.add_subcommand("query", "Find the clips whose poses look like a sketch");
-  query->add_option("database", qa->database, "Database file written by `index`")->required();
+  query
+      ->add_option("database", qa->databases,
+                   "Database files written by `index`: several are searched as one collection, their best results "
+                   "merged (each result names its file)")
+      ->required();
   query->add_option("sketch", qa->sketch, "Query JSON (strokes or joints per pose; see README)")->required();
   query->add_option("-k,--top", qa->top, "How many results")->check(CLI::Range(1, 100000))->capture_default_str();
   query->add_flag("--all-snapshots", qa->all_snapshots, "List every snapshot, not only the best one of each clip");

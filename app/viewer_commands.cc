@@ -16,6 +16,7 @@
 #include "viewer/blend.h"
 #include "viewer/bvh_export.h"
 #include "viewer/render.h"
+#include "viewer/render_library.h"
 #include "viewer/timeline.h"
 
 namespace fs = std::filesystem;
@@ -262,13 +263,13 @@ int run_render(const RenderArgs& a) {
   int n = 0;
   const char* what = "";
   if (video) {
-    n = viewer::render_video(anim, a.output, opt), what = "frames";
+    n = viewer::render_functions().video(anim, a.output, opt), what = "frames";
   } else if (gif) {
-    n = viewer::render_gif(anim, a.output, opt), what = "frames";
+    n = viewer::render_functions().gif(anim, a.output, opt), what = "frames";
   } else if (a.sheet) {
-    n = viewer::render_reference_sheet(anim, a.output, opt, a.frames), what = "key frames on a reference sheet";
+    n = viewer::render_functions().reference_sheet(anim, a.output, opt, a.frames), what = "key frames on a reference sheet";
   } else {
-    n = viewer::render_contact_sheet(anim, a.output, opt, a.frames), what = "key frames on a contact sheet";
+    n = viewer::render_functions().contact_sheet(anim, a.output, opt, a.frames), what = "key frames on a contact sheet";
   }
   std::printf("wrote %s: %d %s, %dx%d, camera yaw %.1f pitch %.1f degrees%s\n", a.output.c_str(), n, what, size.width,
               size.height, opt.yaw * 180 / M_PI, opt.pitch * 180 / M_PI, camera && !a.yaw && !a.pitch ? " (the query's)" : "");

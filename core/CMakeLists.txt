@@ -3,7 +3,8 @@ add_library(s2m_core
   skeleton.cc
   pose.cc
   database.cc
+  mapped_file.cc
   json_text.cc
 )
 target_include_directories(s2m_core PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(s2m_core PUBLIC glm::glm nlohmann_json::nlohmann_json PRIVATE ZLIB::ZLIB)
+target_link_libraries(s2m_core PUBLIC glm::glm nlohmann_json::nlohmann_json)

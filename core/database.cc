@@ -3,7 +3,8 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <unistd.h>
-#include <zlib.h>
+#define XXH_INLINE_ALL  // header-only: no library to load at start-up
+#include <xxhash.h>
 
 #include <cerrno>
 
@@ -17,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/mapped_file.h"
 
 namespace s2m::core {
 
@@ -26,7 +28,10 @@ namespace {
 
 constexpr char kMagic[8] = {'S', '2', 'M', 'O', 'C', 'A', 'P', '\0'};
 constexpr size_t kHeaderBytes = 16;
-constexpr size_t kEntryBytes = 24;
+constexpr size_t kEntryBytes = 32;
+constexpr uint64_t kAlignment = 4096;  // sections start on a page: views of them touch only their own pages
+
+uint64_t align_up(uint64_t v) { return (v + kAlignment - 1) / kAlignment * kAlignment; }
 
 // A section as written: its payload is the concatenation of `parts`, which point into
 // the database (or into `owned`), so writing copies nothing.
@@ -45,6 +50,10 @@ template <typename T>
 std::span<const char> bytes_of(const std::vector<T>& v) {
   return {reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T)};
 }
+template <typename T>
+std::span<const char> bytes_of(const Column<T>& v) {
+  return {reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T)};
+}
 
 template <typename T>
 void append(std::vector<char>& out, const T& value) {
@@ -57,22 +66,14 @@ void append(std::vector<char>& out, const T& value) {
 static_assert(sizeof(glm::vec3) == 12 && sizeof(glm::quat) == 16);
 static_assert(offsetof(glm::quat, x) == 0 && offsetof(glm::quat, w) == 12, "GLM quaternions must be stored x, y, z, w");
 
-uint32_t crc_of(uint32_t crc, const char* data, size_t size) {
-  // zlib takes uInt lengths; feed large sections in chunks.
-  while (size > 0) {
-    const uInt chunk = static_cast<uInt>(std::min<size_t>(size, 1u << 30));
-    crc = static_cast<uint32_t>(crc32(crc, reinterpret_cast<const Bytef*>(data), chunk));
-    data += chunk;
-    size -= chunk;
-  }
-  return crc;
+uint64_t hash_of(const Section& s) {
+  XXH3_state_t state;
+  XXH3_64bits_reset(&state);
+  for (const auto& p : s.parts) XXH3_64bits_update(&state, p.data(), p.size());
+  return XXH3_64bits_digest(&state);
 }
 
-uint32_t crc_of(const Section& s) {
-  uint32_t crc = static_cast<uint32_t>(crc32(0L, Z_NULL, 0));
-  for (const auto& p : s.parts) crc = crc_of(crc, p.data(), p.size());
-  return crc;
-}
+uint64_t hash_of(const char* data, size_t size) { return XXH3_64bits(data, size); }
 
 nlohmann::json meta_json(const Database& db) {
   nlohmann::json clips = nlohmann::json::array();
@@ -124,7 +125,26 @@ bool unit(const glm::quat& q) {
 
 const char* to_string(ResampleMethod m) { return m == ResampleMethod::kTime ? "time" : "angle"; }
 
-void validate(const Database& db, const std::string& file) {
+namespace {
+
+// The checks of one array's values, run when the array is first used.
+void check_positions(std::span<const float> p, const std::string& file) {
+  for (size_t i = 0; i < p.size(); ++i)
+    if (!std::isfinite(p[i]))
+      throw InputError(file, "snapshot " + std::to_string(i / (kJoints * 3)) + " has a joint position that is not finite");
+}
+void check_finite(std::span<const glm::vec3> v, const std::string& file, const std::string& what) {
+  for (size_t i = 0; i < v.size(); ++i)
+    if (!finite(v[i])) throw InputError(file, what + " " + std::to_string(i) + " is not finite");
+}
+void check_unit(std::span<const glm::quat> v, const std::string& file, const std::string& what) {
+  for (size_t i = 0; i < v.size(); ++i)
+    if (!unit(v[i])) throw InputError(file, what + " " + std::to_string(i) + " is not a unit quaternion");
+}
+
+// Array sizes, clip ranges and the snapshot index: everything but the float arrays'
+// values, so it reads no element of a view.
+void validate_structure(const Database& db, const std::string& file) {
   const MotionDb& m = db.motion;
   const size_t clips = m.clips.size();
   const int64_t frames = m.total_frames();
@@ -175,22 +195,29 @@ void validate(const Database& db, const std::string& file) {
            ", which has " + std::to_string(ci.frame_count));
     if (!std::isfinite(s.time[i])) fail("snapshot " + std::to_string(i) + " has a time that is not finite");
   }
-  for (size_t i = 0; i < s.positions.size(); ++i)
-    if (!std::isfinite(s.positions[i])) fail("snapshot " + std::to_string(i / (kJoints * 3)) + " has a joint position that is not finite");
-  for (size_t i = 0; i < m.rest_offsets.size(); ++i)
-    if (!finite(m.rest_offsets[i])) fail("rest offset " + std::to_string(i) + " is not finite");
-  for (size_t i = 0; i < m.root_positions.size(); ++i)
-    if (!finite(m.root_positions[i])) fail("root position of frame " + std::to_string(i) + " is not finite");
-  for (size_t i = 0; i < m.rotations.size(); ++i)
-    if (!unit(m.rotations[i])) fail("rotation " + std::to_string(i) + " is not a unit quaternion");
-  for (size_t i = 0; i < m.mean_pose.size(); ++i)
-    if (!unit(m.mean_pose[i])) fail("mean pose rotation " + std::to_string(i) + " is not a unit quaternion");
+}
+
+}  // namespace
+
+void validate(const Database& db, const std::string& file) {
+  validate_structure(db, file);
+  check_positions(db.snapshots.positions, file);
+  check_finite(db.motion.rest_offsets, file, "rest offset");
+  check_finite(db.motion.root_positions, file, "root position of frame");
+  check_unit(db.motion.rotations, file, "rotation");
+  check_unit(db.motion.mean_pose, file, "mean pose rotation");
 }
 
 std::vector<SectionSize> section_sizes(const Database& db) {
-  std::vector<SectionSize> out;
-  for (const Section& s : build_sections(db)) out.push_back({s.tag, s.size()});
-  return out;
+  const size_t n = db.snapshots.size();
+  const std::string meta = meta_json(db).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  return {{"META", meta.size()},
+          {"REST", db.motion.rest_offsets.size() * sizeof(glm::vec3)},
+          {"ROTS", db.motion.rotations.size() * sizeof(glm::quat)},
+          {"ROOT", db.motion.root_positions.size() * sizeof(glm::vec3)},
+          {"MEAN", db.motion.mean_pose.size() * sizeof(glm::quat)},
+          {"SPOS", db.snapshots.positions.size() * sizeof(float)},
+          {"SIDX", n * 12}};
 }
 
 namespace {
@@ -235,22 +262,31 @@ void write_database(const Database& db, const std::filesystem::path& path) {
   header.insert(header.end(), kMagic, kMagic + 8);
   append(header, kDatabaseVersion);
   append(header, static_cast<uint32_t>(sections.size()));
-  uint64_t offset = kHeaderBytes + kEntryBytes * sections.size();
+  uint64_t offset = align_up(kHeaderBytes + kEntryBytes * sections.size() + 8);
+  std::vector<uint64_t> offsets;
   for (const Section& s : sections) {
     header.insert(header.end(), s.tag.begin(), s.tag.end());
-    append(header, crc_of(s));
+    append(header, uint32_t{0});
     append(header, offset);
     append(header, s.size());
-    offset += s.size();
+    append(header, hash_of(s));
+    offsets.push_back(offset);
+    offset = align_up(offset + s.size());
   }
+  append(header, hash_of(header.data(), header.size()));
+  const std::vector<char> zeros(kAlignment, 0);
   const std::filesystem::path tmp = temporary_name(path, ::getpid());
   {
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (fd < 0)
       throw InputError(path.string(), "cannot open " + tmp.string() + " for writing: " + std::strerror(errno));
     bool ok = write_all(fd, header);
-    for (const Section& s : sections)
-      for (const auto& p : s.parts) ok = ok && write_all(fd, p);
+    uint64_t at = header.size();
+    for (size_t i = 0; i < sections.size(); ++i) {
+      ok = ok && write_all(fd, std::span<const char>(zeros.data(), offsets[i] - at));
+      for (const auto& p : sections[i].parts) ok = ok && write_all(fd, p);
+      at = offsets[i] + sections[i].size();
+    }
     // On the disk before the rename makes it the database: a crash of the machine, not
     // only of the program, leaves the old file or the whole new one.
     ok = ok && ::fsync(fd) == 0;
@@ -274,9 +310,9 @@ void write_database(const Database& db, const std::filesystem::path& path) {
 namespace {
 
 struct SectionView {
-  const char* data = nullptr;
+  uint64_t offset = 0;
   uint64_t size = 0;
-  bool found = false;
+  uint64_t hash = 0;
 };
 
 template <typename T>
@@ -286,25 +322,46 @@ T read_at(std::span<const char> buf, size_t offset) {
   return v;
 }
 
-// Arrays lie on disk as in memory (see the static_asserts above): one copy each.
+// What a reader holds on to: the mapping (or the bytes copied from memory) the views
+// point into.
+struct Backing {
+  std::span<const char> bytes;
+  std::shared_ptr<const MappedFile> file;        // mapped
+  std::shared_ptr<const std::vector<char>> copy;  // read from memory
+};
+
+// Hashes a section and checks that the file still holds it: the first time its bytes
+// are read, the pages come from the file, and a truncation since it was opened is
+// caught here (by size, or by the SIGBUS handler's zero pages).
+void check_section(const Backing& b, const std::string& file, const std::string& tag, const SectionView& v) {
+  auto truncated = [&] {
+    return InputError(file, "the file was truncated or changed while in use (section " + tag +
+                                "); open it again (`sketch2mocap index` replaces a database without changing "
+                                "the old file)");
+  };
+  if (b.file && b.file->current_size() < b.bytes.size()) throw truncated();
+  const uint64_t h = hash_of(b.bytes.data() + v.offset, v.size);
+  if (b.file && b.file->damaged()) throw truncated();
+  if (h != v.hash) throw InputError(file, "corrupted: checksum of section " + tag + " does not match");
+}
+
+// A view of section `tag` as an array of T, checked by `content` after its hash, at
+// once when `now`, else on first use.
 template <typename T>
-std::vector<T> read_array(const SectionView& s) {
-  std::vector<T> out(s.size / sizeof(T));
-  std::memcpy(out.data(), s.data, out.size() * sizeof(T));
-  return out;
+Column<T> view_of(const Backing& b, const std::string& file, const char* tag, const SectionView& v, bool now,
+                  std::function<void(std::span<const T>)> content) {
+  const T* data = reinterpret_cast<const T*>(b.bytes.data() + v.offset);
+  const size_t n = v.size / sizeof(T);
+  auto check = std::make_shared<LazyCheck>([b, file, tag = std::string(tag), v, data, n, content] {
+    check_section(b, file, tag, v);
+    content(std::span<const T>(data, n));
+  });
+  if (now) check->ensure();
+  return Column<T>::view(data, n, std::move(check));
 }
 
-}  // namespace
-
-Database read_database(const std::filesystem::path& path) {
-  const std::string file = path.string();
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(file, "cannot open the database (does the file exist?)");
-  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  return parse_database(bytes, file);
-}
-
-Database parse_database(std::span<const char> buf, const std::string& file) {
+Database parse(const Backing& b, const std::string& file, Sections check_now) {
+  const std::span<const char> buf = b.bytes;
   if (buf.size() < kHeaderBytes)
     throw InputError(file, "truncated: " + std::to_string(buf.size()) + " bytes, shorter than the header");
   if (std::memcmp(buf.data(), kMagic, 8) != 0) throw InputError(file, "not a sketch2mocap database (wrong magic tag)");
@@ -314,22 +371,34 @@ Database parse_database(std::span<const char> buf, const std::string& file) {
                                std::to_string(kDatabaseVersion) + "); rebuild it with `sketch2mocap index`");
   const uint32_t count = read_at<uint32_t>(buf, 12);
   if (count > 64) throw InputError(file, "corrupted header: " + std::to_string(count) + " sections");
-  if (buf.size() < kHeaderBytes + kEntryBytes * count)
-    throw InputError(file, "truncated: the section table needs " + std::to_string(kHeaderBytes + kEntryBytes * count) +
+  const size_t table_end = kHeaderBytes + kEntryBytes * count;
+  if (buf.size() < table_end + 8)
+    throw InputError(file, "truncated: the section table needs " + std::to_string(table_end + 8) +
                                " bytes, the file has " + std::to_string(buf.size()));
+  if (hash_of(buf.data(), table_end) != read_at<uint64_t>(buf, table_end))
+    throw InputError(file, "corrupted: checksum of the section table does not match");
   std::map<std::string, SectionView> sections;
+  std::vector<std::pair<uint64_t, uint64_t>> ranges = {{0, table_end + 8}};
   for (uint32_t i = 0; i < count; ++i) {
     const size_t e = kHeaderBytes + kEntryBytes * i;
     const std::string tag(buf.data() + e, 4);
-    const uint32_t crc = read_at<uint32_t>(buf, e + 4);
-    const uint64_t offset = read_at<uint64_t>(buf, e + 8);
-    const uint64_t size = read_at<uint64_t>(buf, e + 16);
-    if (offset > buf.size() || size > buf.size() - offset)
-      throw InputError(file, "truncated: section " + tag + " needs bytes " + std::to_string(offset) + ".." +
-                                 std::to_string(offset + size) + ", the file has " + std::to_string(buf.size()));
-    if (crc_of(static_cast<uint32_t>(crc32(0L, Z_NULL, 0)), buf.data() + offset, size) != crc)
-      throw InputError(file, "corrupted: checksum of section " + tag + " does not match");
-    sections[tag] = {buf.data() + offset, size, true};
+    SectionView v{read_at<uint64_t>(buf, e + 8), read_at<uint64_t>(buf, e + 16), read_at<uint64_t>(buf, e + 24)};
+    if (read_at<uint32_t>(buf, e + 4) != 0 || v.offset % kAlignment != 0 || sections.count(tag))
+      throw InputError(file, "corrupted header: section " + std::to_string(i) + " (" + tag + ")");
+    if (v.offset > buf.size() || v.size > buf.size() - v.offset)
+      throw InputError(file, "truncated: section " + tag + " needs bytes " + std::to_string(v.offset) + ".." +
+                                 std::to_string(v.offset + v.size) + ", the file has " + std::to_string(buf.size()));
+    sections[tag] = v;
+    ranges.push_back({v.offset, v.offset + v.size});
+  }
+  // Every byte outside the table and the sections is a zero: a flipped byte anywhere in
+  // the file is found.
+  std::sort(ranges.begin(), ranges.end());
+  for (size_t i = 0; i < ranges.size(); ++i) {
+    const uint64_t gap_end = i + 1 < ranges.size() ? ranges[i + 1].first : buf.size();
+    if (gap_end < ranges[i].second) throw InputError(file, "corrupted header: sections overlap");
+    for (uint64_t p = ranges[i].second; p < gap_end; ++p)
+      if (buf[p] != 0) throw InputError(file, "corrupted: byte " + std::to_string(p) + " between sections is not zero");
   }
   auto need = [&](const char* tag, uint64_t record) -> const SectionView& {
     auto it = sections.find(tag);
@@ -341,10 +410,12 @@ Database parse_database(std::span<const char> buf, const std::string& file) {
   };
 
   Database db;
+  db.file = b.file;
   const SectionView& meta_s = need("META", 1);
+  check_section(b, file, "META", meta_s);
   nlohmann::json meta;
   try {
-    meta = nlohmann::json::parse(meta_s.data, meta_s.data + meta_s.size);
+    meta = nlohmann::json::parse(buf.data() + meta_s.offset, buf.data() + meta_s.offset + meta_s.size);
     db.generator = meta.at("generator").get<std::string>();
     const auto& r = meta.at("resample");
     const std::string method = r.at("method").get<std::string>();
@@ -353,7 +424,9 @@ Database parse_database(std::span<const char> buf, const std::string& file) {
     db.params.snapshot_rate = r.at("snapshot_rate").get<double>();
     db.params.angle_threshold = r.at("angle_threshold").get<double>();
     db.params.time_threshold = r.at("time_threshold").get<double>();
-    for (const auto& c : meta.at("clips")) {
+    const auto& clips = meta.at("clips");
+    db.motion.clips.reserve(clips.size());
+    for (const auto& c : clips) {
       ClipInfo ci;
       ci.name = c.at("name").get<std::string>();
       ci.source = c.at("source").get<std::string>();
@@ -368,21 +441,56 @@ Database parse_database(std::span<const char> buf, const std::string& file) {
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file, std::string("META section: ") + e.what());
   }
-  db.motion.rest_offsets = read_array<glm::vec3>(need("REST", 12));
-  db.motion.rotations = read_array<glm::quat>(need("ROTS", 16));
-  db.motion.root_positions = read_array<glm::vec3>(need("ROOT", 12));
-  db.motion.mean_pose = read_array<glm::quat>(need("MEAN", 16));
-  db.snapshots.positions = read_array<float>(need("SPOS", kJoints * 3 * 4));
+  // SIDX is copied: indices used to address other arrays must not change under us.
   const SectionView& idx = need("SIDX", 12);
+  check_section(b, file, "SIDX", idx);
   const size_t n = idx.size / 12;
+  const char* ip = buf.data() + idx.offset;
   db.snapshots.clip.resize(n);
   db.snapshots.frame.resize(n);
   db.snapshots.time.resize(n);
-  std::memcpy(db.snapshots.clip.data(), idx.data, n * 4);
-  std::memcpy(db.snapshots.frame.data(), idx.data + n * 4, n * 4);
-  std::memcpy(db.snapshots.time.data(), idx.data + n * 8, n * 4);
-  validate(db, file);
+  std::memcpy(db.snapshots.clip.data(), ip, n * 4);
+  std::memcpy(db.snapshots.frame.data(), ip + n * 4, n * 4);
+  std::memcpy(db.snapshots.time.data(), ip + n * 8, n * 4);
+
+  const bool snapshots_now = (static_cast<unsigned>(check_now) & static_cast<unsigned>(Sections::kSnapshots)) != 0;
+  const bool motion_now = check_now == Sections::kAll;
+  db.snapshots.positions = view_of<float>(b, file, "SPOS", need("SPOS", kJoints * 3 * 4), snapshots_now,
+                                          [file](std::span<const float> p) { check_positions(p, file); });
+  db.motion.rest_offsets = view_of<glm::vec3>(b, file, "REST", need("REST", 12), motion_now,
+                                              [file](std::span<const glm::vec3> v) { check_finite(v, file, "rest offset"); });
+  db.motion.rotations = view_of<glm::quat>(b, file, "ROTS", need("ROTS", 16), motion_now,
+                                           [file](std::span<const glm::quat> v) { check_unit(v, file, "rotation"); });
+  db.motion.root_positions =
+      view_of<glm::vec3>(b, file, "ROOT", need("ROOT", 12), motion_now,
+                         [file](std::span<const glm::vec3> v) { check_finite(v, file, "root position of frame"); });
+  db.motion.mean_pose = view_of<glm::quat>(b, file, "MEAN", need("MEAN", 16), motion_now,
+                                           [file](std::span<const glm::quat> v) { check_unit(v, file, "mean pose rotation"); });
+  validate_structure(db, file);
   return db;
+}
+
+}  // namespace
+
+void Database::check_file() const {
+  if (file && (file->damaged() || file->current_size() < file->bytes().size()))
+    throw InputError(file->name(), "the file was truncated or changed while in use; open it again");
+}
+
+Database open_database(const std::filesystem::path& path, Sections check_now) {
+  Backing b;
+  b.file = MappedFile::open(path);
+  b.bytes = b.file->bytes();
+  return parse(b, path.string(), check_now);
+}
+
+Database read_database(const std::filesystem::path& path) { return open_database(path, Sections::kAll); }
+
+Database parse_database(std::span<const char> bytes, const std::string& file) {
+  Backing b;
+  b.copy = std::make_shared<const std::vector<char>>(bytes.begin(), bytes.end());
+  b.bytes = std::span<const char>(b.copy->data(), b.copy->size());
+  return parse(b, file, Sections::kAll);
 }
 
 int find_clip(const core::MotionDb& db, const std::string& name, const std::string& origin) {

@@ -3,23 +3,38 @@
 // motion sequence database (clips ready to replay and blend) and the snapshot
 // database (resampled key poses as flat arrays, ready to upload to a GPU).
 //
-// File layout (little endian):
+// File layout (little endian), version 2:
 //   "S2MOCAP\0"            8-byte magic tag
 //   u32 version            kDatabaseVersion; any other number is rejected
 //   u32 section_count
-//   section table          section_count x { char tag[4]; u32 crc32; u64 offset; u64 size }
-//   section payloads
+//   section table          section_count x { char tag[4]; u32 zero; u64 offset; u64 size; u64 xxh3 }
+//   u64 table hash         XXH3-64 of every byte before it
+//   zero bytes             up to the first section
+//   section payloads       each at an offset that is a multiple of 4096, zero bytes between
 // Sections: META (JSON: parameters, clip table), REST, ROTS, ROOT, MEAN (motion
 // database), SPOS, SIDX (snapshot database), each a flat array of float32 or int32
 // as described at the fields below (vec3 as x, y, z; quaternions as x, y, z, w).
-// Every payload carries a CRC-32 (zlib's).
+// Every payload carries its XXH3-64 hash (xxHash; version 1 had zlib's CRC-32, which
+// took 3.5 times as long to check: README "Scale: opening and start-up").
+//
+// Reading maps the file (core/mapped_file.h): the float arrays are views of the mapping,
+// not copies, each checked (hash, then finite values and unit quaternions) when it is
+// first used, or at once for the sections a command asks for. META and SIDX are small
+// and are always checked and copied when the file is opened.
 
+#include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
+#include <initializer_list>
+#include <memory>
+#include <mutex>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/error.h"
@@ -27,7 +42,113 @@
 
 namespace s2m::core {
 
-inline constexpr uint32_t kDatabaseVersion = 1;
+inline constexpr uint32_t kDatabaseVersion = 2;
+
+class MappedFile;
+
+// Runs a check once, the first time `ensure` is called; until it has passed, every
+// call runs it again (and throws what it throws).
+class LazyCheck {
+ public:
+  explicit LazyCheck(std::function<void()> check) : check_(std::move(check)) {}
+  void ensure() {
+    if (done_.load(std::memory_order_acquire)) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (done_.load(std::memory_order_relaxed)) return;
+    check_();
+    done_.store(true, std::memory_order_release);
+  }
+  bool done() const { return done_.load(std::memory_order_acquire); }
+
+ private:
+  std::function<void()> check_;
+  std::mutex mutex_;
+  std::atomic<bool> done_{false};
+};
+
+// An array that either owns its elements (as a std::vector, when built by the indexer
+// or a test) or is a read-only view of a section of a mapped database file, checked on
+// first access to its elements (size() does not count). Any non-const access to a view
+// first copies it into owned memory, so views are never written.
+template <typename T>
+class Column {
+ public:
+  using value_type = T;
+  using const_iterator = const T*;
+  using iterator = T*;
+  using size_type = size_t;
+
+  Column() = default;
+  Column(std::initializer_list<T> v) : own_(v) {}
+  Column(std::vector<T> v) : own_(std::move(v)) {}  // NOLINT: implicit, as a vector
+  static Column view(const T* data, size_t n, std::shared_ptr<LazyCheck> check) {
+    Column c;
+    c.view_ = data;
+    c.n_ = n;
+    c.check_ = std::move(check);
+    return c;
+  }
+
+  bool is_view() const { return check_ != nullptr; }
+  size_t size() const { return check_ ? n_ : own_.size(); }
+  bool empty() const { return size() == 0; }
+  const T* data() const {
+    if (!check_) return own_.data();
+    check_->ensure();
+    return view_;
+  }
+  const T& operator[](size_t i) const { return data()[i]; }
+  const T* begin() const { return data(); }
+  const T* end() const { return data() + size(); }
+  const T& front() const { return data()[0]; }
+  const T& back() const { return data()[size() - 1]; }
+  operator std::span<const T>() const { return {data(), size()}; }  // NOLINT: implicit, as a vector
+  std::span<const T> span() const { return {data(), size()}; }
+  std::vector<T> to_vector() const { return std::vector<T>(begin(), end()); }
+
+  // Owned access; a view is copied first.
+  T* data() { return detach().data(); }
+  T& operator[](size_t i) { return detach()[i]; }
+  T* begin() { return detach().data(); }
+  T* end() { return detach().data() + own_.size(); }
+  T& back() { return detach().back(); }
+  void pop_back() { detach().pop_back(); }
+  void push_back(const T& v) { detach().push_back(v); }
+  template <typename... A>
+  T& emplace_back(A&&... a) {
+    return detach().emplace_back(std::forward<A>(a)...);
+  }
+  void reserve(size_t n) { detach().reserve(n); }
+  void resize(size_t n) { detach().resize(n); }
+  void resize(size_t n, const T& v) { detach().resize(n, v); }
+  void assign(size_t n, const T& v) { detach().assign(n, v); }
+  void clear() { *this = Column(); }
+  template <typename It>
+  void insert(const T* pos, It first, It last) {
+    const size_t at = static_cast<size_t>(pos - data());
+    detach().insert(own_.begin() + static_cast<std::ptrdiff_t>(at), first, last);
+  }
+  void insert(const T* pos, std::initializer_list<T> v) { insert(pos, v.begin(), v.end()); }
+
+  friend bool operator==(const Column& a, const Column& b) { return std::equal(a.begin(), a.end(), b.begin(), b.end()); }
+  friend bool operator==(const Column& a, const std::vector<T>& b) { return std::equal(a.begin(), a.end(), b.begin(), b.end()); }
+
+ private:
+  std::vector<T>& detach() {
+    if (check_) {
+      const T* p = data();
+      own_.assign(p, p + n_);
+      check_.reset();
+      view_ = nullptr;
+      n_ = 0;
+    }
+    return own_;
+  }
+  std::vector<T> own_;
+  const T* view_ = nullptr;
+  size_t n_ = 0;
+  std::shared_ptr<LazyCheck> check_;  // non-null for a view; keeps the mapping alive
+};
 
 enum class ResampleMethod { kTime, kAngle };
 
@@ -59,15 +180,15 @@ struct MotionDb {
   std::vector<ClipInfo> clips;
   // [clip * kJoints + joint], metres, y up: bone vector from the parent joint in the
   // clip's rest pose. The pelvis entry is zero.
-  std::vector<glm::vec3> rest_offsets;
+  Column<glm::vec3> rest_offsets;
   // [(clip.first_frame + frame) * kJoints + joint]: rotation of the joint's bone relative
   // to its parent's bone; for the pelvis, its world rotation. Unit quaternions.
-  std::vector<glm::quat> rotations;
+  Column<glm::quat> rotations;
   // [clip.first_frame + frame], metres, world, y up: position of the pelvis.
-  std::vector<glm::vec3> root_positions;
+  Column<glm::vec3> root_positions;
   // [clip * kJoints + joint]: per-joint quaternion average of `rotations` over the clip,
   // offered as a performance-guided bind pose (Pena 2011).
-  std::vector<glm::quat> mean_pose;
+  Column<glm::quat> mean_pose;
 
   int64_t total_frames() const { return static_cast<int64_t>(root_positions.size()); }
 };
@@ -75,7 +196,7 @@ struct MotionDb {
 struct SnapshotDb {
   // [(snapshot * kJoints + joint) * 3 + axis], metres, y up, pelvis at the origin,
   // the clip's world heading kept (cameras are searched around the vertical axis).
-  std::vector<float> positions;
+  Column<float> positions;
   std::vector<int32_t> clip;   // [snapshot]: index into MotionDb::clips
   std::vector<int32_t> frame;  // [snapshot]: frame of the clip
   std::vector<float> time;     // [snapshot]: seconds from the clip's start
@@ -104,9 +225,26 @@ struct Database {
   std::string generator;  // program and version that wrote the file
   MotionDb motion;
   SnapshotDb snapshots;
+  // The mapped file the views point into (held by the views too); null when the
+  // database was built in memory.
+  std::shared_ptr<const MappedFile> file;
+
+  // Throws InputError when the mapped file was truncated or damaged while in use, so a
+  // long-running command can say so instead of answering from zeros. Does nothing for
+  // a database built in memory.
+  void check_file() const;
+};
+
+// Which sections `open_database` checks when it opens the file; the others are checked
+// when first used (META and SIDX always at once).
+enum class Sections : unsigned {
+  kIndex = 0,      // META, SIDX: clips, parameters, which clip and frame each snapshot is
+  kSnapshots = 1,  // + SPOS: what a query searches
+  kAll = 3,        // + REST, ROTS, ROOT, MEAN: the motion database (blend, render, curves)
 };
 
 // Checks the invariants a reader relies on (array sizes, clip ranges, finite values).
+// Reads every element (of a view too).
 // Throws InputError naming `file` and the field at fault.
 void validate(const Database& db, const std::string& file);
 
@@ -116,14 +254,19 @@ void validate(const Database& db, const std::string& file);
 // InputError when the file cannot be written.
 void write_database(const Database& db, const std::filesystem::path& path);
 
-// Reads and validates a database. Throws InputError for a missing file, a wrong magic
-// tag, an unknown version (naming the number found), a truncated file or a section
-// whose checksum does not match.
+// Maps and validates a database, checking the sections `check_now` names at once and
+// the others on first use. Throws InputError for a missing file, a wrong magic tag, an
+// unknown version (naming the number found), a truncated file, a section whose hash
+// does not match or whose values are not valid (a checked-late section throws the same
+// from the first access to its elements).
+Database open_database(const std::filesystem::path& path, Sections check_now = Sections::kAll);
+// open_database(path, Sections::kAll).
 Database read_database(const std::filesystem::path& path);
-// The same from the file's bytes in memory; `file` names it in messages.
+// The same from the file's bytes in memory (copied first); `file` names it in messages.
 Database parse_database(std::span<const char> bytes, const std::string& file);
 
-// Size in bytes of each section as it would be written, for `info`.
+// Size in bytes of each section's payload as it would be written, for `info` (reads
+// no array element).
 struct SectionSize {
   std::string tag;
   uint64_t bytes;

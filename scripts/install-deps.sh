@@ -13,6 +13,7 @@ packages=(
   nlohmann-json3-dev libcli11-dev libcpp-httplib-dev
   chromium   # the sketch pad's browser test (tests/e2e)
   blender    # the BVH export's import test (tests/viewer_test.cc, BvhExportTest.ImportsIntoBlender)
+  libxxhash-dev  # the database's section checksums (XXH3, header-only use)
 )
 # Extra packages a script needs on top (scripts/fuzz.sh: clang and its runtimes).
 packages+=("$@")

@@ -2,11 +2,17 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstring>
 #include <fstream>
 #include <random>
 
+#define XXH_INLINE_ALL
+#include <xxhash.h>
+
 #include "core/database.h"
 #include "core/error.h"
+#include "core/mapped_file.h"
 #include "tests/test_util.h"
 
 namespace s2m::core {
@@ -142,21 +148,217 @@ TEST(DatabaseTest, RejectsTruncatedFileAtEveryLength) {
   }
 }
 
-TEST(DatabaseTest, RejectsAFlippedByteInAnySection) {
+// Where each section lies in a file (the section table, core/database.h).
+struct Placed {
+  std::string tag;
+  size_t offset, size;
+};
+std::vector<Placed> section_table(const std::string& bytes) {
+  uint32_t count;
+  std::memcpy(&count, bytes.data() + 12, 4);
+  std::vector<Placed> out;
+  for (uint32_t i = 0; i < count; ++i) {
+    const char* e = bytes.data() + 16 + 32 * i;
+    uint64_t offset, size;
+    std::memcpy(&offset, e + 8, 8);
+    std::memcpy(&size, e + 16, 8);
+    out.push_back({std::string(e, 4), offset, size});
+  }
+  return out;
+}
+
+// Touches every element of every array, as a command using all of them would.
+void touch_all(const Database& db) {
+  float sum = 0;
+  for (float x : db.snapshots.positions) sum += x;
+  for (const glm::vec3& v : db.motion.rest_offsets) sum += v.x;
+  for (const glm::quat& q : db.motion.rotations) sum += q.w;
+  for (const glm::vec3& v : db.motion.root_positions) sum += v.y;
+  for (const glm::quat& q : db.motion.mean_pose) sum += q.x;
+  EXPECT_TRUE(std::isfinite(sum) || !std::isfinite(sum));  // the reads are the point
+}
+
+TEST(DatabaseTest, RejectsAFlippedByteAnywhere) {
   testing::TempDir dir;
   write_database(make_database(3), dir / "a.s2m");
   const std::string bytes = slurp(dir / "a.s2m");
   std::mt19937 rng(3);
-  // Past the header and the section table (16 + 7 * 24 bytes).
-  std::uniform_int_distribution<size_t> pos(16 + 7 * 24, bytes.size() - 1);
-  for (int trial = 0; trial < 40; ++trial) {
+  std::uniform_int_distribution<size_t> pos(0, bytes.size() - 1);
+  for (int trial = 0; trial < 60; ++trial) {
     std::string bad = bytes;
     const size_t at = pos(rng);
     bad[at] = static_cast<char>(bad[at] ^ 0x10);
     testing::write_text(dir / "f.s2m", bad);
     const std::string err = read_error(dir / "f.s2m");
-    EXPECT_NE(err.find("checksum of section"), std::string::npos) << "byte " << at << ": " << err;
+    EXPECT_TRUE(err.find("corrupted") != std::string::npos || err.find("not a sketch2mocap") != std::string::npos ||
+                err.find("unsupported database version") != std::string::npos)
+        << "byte " << at << ": " << err;
   }
+}
+
+// Reading one section checks that section: a flipped byte in each is found by the
+// first access to it, whichever sections were checked when the file was opened, and
+// a damaged section a command does not use does not stop it.
+TEST(DatabaseTest, AFlippedByteInEachSectionIsFoundWhenThatSectionIsRead) {
+  testing::TempDir dir;
+  write_database(make_database(5), dir / "a.s2m");
+  const std::string bytes = slurp(dir / "a.s2m");
+  const std::vector<Placed> table = section_table(bytes);
+  ASSERT_EQ(table.size(), 7u);
+  for (const Placed& p : table) {
+    std::string bad = bytes;
+    bad[p.offset + p.size / 2] = static_cast<char>(bad[p.offset + p.size / 2] ^ 0x01);
+    testing::write_text(dir / "f.s2m", bad);
+    const std::string expected = "checksum of section " + p.tag + " does not match";
+    if (p.tag == "META" || p.tag == "SIDX") {  // checked when the file is opened
+      try {
+        open_database(dir / "f.s2m", Sections::kIndex);
+        ADD_FAILURE() << p.tag << ": no error";
+      } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+      }
+      continue;
+    }
+    const Database db = open_database(dir / "f.s2m", Sections::kIndex);
+    const auto read_section = [&]() -> float {
+      if (p.tag == "SPOS") return db.snapshots.positions[0];
+      if (p.tag == "REST") return db.motion.rest_offsets[0].x;
+      if (p.tag == "ROTS") return db.motion.rotations[0].w;
+      if (p.tag == "ROOT") return db.motion.root_positions[0].y;
+      return db.motion.mean_pose[0].z;
+    };
+    try {
+      read_section();
+      ADD_FAILURE() << p.tag << ": no error";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("f.s2m"), std::string::npos) << e.what();
+    }
+    // The other sections read fine.
+    if (p.tag != "SPOS") {
+      EXPECT_NO_THROW(db.snapshots.positions[0]) << p.tag;
+    }
+    if (p.tag != "ROTS") {
+      EXPECT_NO_THROW(db.motion.rotations[0]) << p.tag;
+    }
+    // Asked for at open, the damaged section fails the open.
+    const Sections now = p.tag == "SPOS" ? Sections::kSnapshots : Sections::kAll;
+    EXPECT_THROW(open_database(dir / "f.s2m", now), InputError) << p.tag;
+  }
+}
+
+// A value that hashes right but is not valid (a non-unit quaternion written by another
+// program) is found on first use too, naming the entry.
+TEST(DatabaseTest, ValuesOfALateSectionAreCheckedOnFirstUse) {
+  testing::TempDir dir;
+  Database db = make_database(6);
+  write_database(db, dir / "a.s2m");
+  std::string bytes = slurp(dir / "a.s2m");
+  const std::vector<Placed> table = section_table(bytes);
+  const uint32_t count = static_cast<uint32_t>(table.size());
+  for (uint32_t i = 0; i < count; ++i) {
+    const Placed& p = table[i];
+    if (p.tag != "ROTS") continue;
+    const float two = 2.0f;
+    std::memcpy(bytes.data() + p.offset + 3 * 16 + 12, &two, 4);  // w of rotation 3
+    // Hashed again, as a writer that does not check values would.
+    const uint64_t h = XXH3_64bits(bytes.data() + p.offset, p.size);
+    std::memcpy(bytes.data() + 16 + 32 * i + 24, &h, 8);
+  }
+  const uint64_t table_hash = XXH3_64bits(bytes.data(), 16 + 32 * count);
+  std::memcpy(bytes.data() + 16 + 32 * count, &table_hash, 8);
+  testing::write_text(dir / "b.s2m", bytes);
+  const Database back = open_database(dir / "b.s2m", Sections::kSnapshots);
+  EXPECT_NO_THROW(back.snapshots.positions[0]);
+  try {
+    back.motion.rotations[0];
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("rotation 3 is not a unit quaternion"), std::string::npos) << e.what();
+  }
+}
+
+TEST(DatabaseTest, ViewsPointIntoTheMappedFile) {
+  testing::TempDir dir;
+  write_database(make_database(7), dir / "a.s2m");
+  const Database db = open_database(dir / "a.s2m", Sections::kIndex);
+  ASSERT_NE(db.file, nullptr);
+  EXPECT_TRUE(db.snapshots.positions.is_view());
+  EXPECT_TRUE(db.motion.rotations.is_view());
+  const char* begin = db.file->bytes().data();
+  const char* end = begin + db.file->bytes().size();
+  const char* p = reinterpret_cast<const char*>(db.motion.rotations.data());
+  EXPECT_TRUE(p >= begin && p < end);
+  EXPECT_EQ(reinterpret_cast<uintptr_t>(p) % 4096, 0u);
+  // A copy shares the view; a write to a copy copies it first and leaves the file alone.
+  Database copy = db;
+  copy.snapshots.positions[0] = 42.0f;
+  EXPECT_FALSE(copy.snapshots.positions.is_view());
+  EXPECT_NE(db.snapshots.positions[0], 42.0f);
+  EXPECT_EQ(db.snapshots.positions.size(), copy.snapshots.positions.size());
+}
+
+// The file truncated under a mapping: a section read for the first time after it says
+// so; one read before (whose pages are gone now) reads zeros instead of raising SIGBUS,
+// and check_file() says the file changed.
+TEST(DatabaseTest, ATruncatedMappedFileIsAnErrorNotACrash) {
+  testing::TempDir dir;
+  write_database(make_database(8), dir / "a.s2m");
+  const auto size = std::filesystem::file_size(dir / "a.s2m");
+  {
+    const Database db = open_database(dir / "a.s2m", Sections::kIndex);
+    std::filesystem::resize_file(dir / "a.s2m", size / 3);
+    try {
+      db.motion.mean_pose[0];
+      ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("truncated or changed while in use"), std::string::npos) << e.what();
+    }
+    EXPECT_THROW(db.check_file(), InputError);
+  }
+  write_database(make_database(8), dir / "a.s2m");
+  {
+    const Database db = open_database(dir / "a.s2m", Sections::kAll);
+    EXPECT_NO_THROW(db.check_file());
+    std::filesystem::resize_file(dir / "a.s2m", 100);
+    touch_all(db);  // pages past the end: SIGBUS, answered with zeros
+    EXPECT_TRUE(db.file->damaged());
+    EXPECT_THROW(db.check_file(), InputError);
+  }
+  // A later mapping of a healthy file is not damaged.
+  write_database(make_database(8), dir / "a.s2m");
+  const Database db = open_database(dir / "a.s2m", Sections::kAll);
+  touch_all(db);
+  EXPECT_FALSE(db.file->damaged());
+}
+
+// Another program rewriting the file in place (not by rename, as `index` does): the
+// first read of a section after the change finds it by its hash.
+TEST(DatabaseTest, AFileChangedInPlaceWhileMappedIsAnErrorNotACrash) {
+  testing::TempDir dir;
+  write_database(make_database(9), dir / "a.s2m");
+  const std::string bytes = slurp(dir / "a.s2m");
+  const Database db = open_database(dir / "a.s2m", Sections::kIndex);
+  {
+    std::string other = bytes;
+    for (const Placed& p : section_table(bytes))
+      for (size_t i = 0; i < p.size; ++i) other[p.offset + i] = static_cast<char>(0x7f);
+    std::fstream f(dir / "a.s2m", std::ios::in | std::ios::out | std::ios::binary);
+    f.write(other.data(), static_cast<std::streamsize>(other.size()));
+  }
+  EXPECT_THROW(db.snapshots.positions[0], InputError);
+  EXPECT_THROW(db.motion.rotations[0], InputError);
+}
+
+TEST(DatabaseTest, RefusesVersion1NamingIt) {
+  testing::TempDir dir;
+  write_database(make_database(1), dir / "a.s2m");
+  std::string bytes = slurp(dir / "a.s2m");
+  bytes[8] = 1;
+  testing::write_text(dir / "v1.s2m", bytes);
+  const std::string err = read_error(dir / "v1.s2m");
+  EXPECT_NE(err.find("unsupported database version 1 (this program reads version 2)"), std::string::npos) << err;
+  EXPECT_NE(err.find("rebuild it"), std::string::npos) << err;
 }
 
 TEST(DatabaseTest, ValidateNamesInconsistentArrays) {

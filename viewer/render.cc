@@ -15,6 +15,7 @@
 #include "core/camera.h"
 #include "core/error.h"
 #include "core/pose.h"
+#include "viewer/render_library.h"
 
 namespace s2m::viewer {
 
@@ -623,3 +624,9 @@ int render_reference_sheet(const Animation& animation, const std::filesystem::pa
 }
 
 }  // namespace s2m::viewer
+
+extern "C" const s2m::viewer::RenderFunctions* s2m_render_functions() {
+  static const s2m::viewer::RenderFunctions f{s2m::viewer::render_video, s2m::viewer::render_gif,
+                                              s2m::viewer::render_contact_sheet, s2m::viewer::render_reference_sheet};
+  return &f;
+}
