@@ -12,6 +12,7 @@
 #include "app/result_json.h"
 #include "app/shards.h"
 #include "core/database.h"
+#include "core/error.h"
 #include "engine/query.h"
 #include "engine/search.h"
 
@@ -114,6 +115,12 @@ void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const S
 }
 
 int run_query(QueryArgs& a) {
+  // CLI11 gives every positional to the first (a list): the sketch is the last.
+  if (a.sketch.empty() && a.databases.size() >= 2) {
+    a.sketch = a.databases.back();
+    a.databases.pop_back();
+  }
+  if (a.sketch.empty()) throw core::UsageError("query", "sketch is required: query DB... SKETCH.json");
   const engine::Query query = engine::read_query(a.sketch);
   a.request.top = a.top;
   a.request.all_snapshots = a.all_snapshots;
@@ -177,7 +184,7 @@ void add_query_command(CLI::App& app, std::vector<Command>& out) {
                    "Database files written by `index`: several are searched as one collection, their best results "
                    "merged (each result names its file)")
       ->required();
-  query->add_option("sketch", qa->sketch, "Query JSON (strokes or joints per pose; see README)")->required();
+  query->add_option("sketch", qa->sketch, "Query JSON (strokes or joints per pose; see README), after the databases");
   query->add_option("-k,--top", qa->top, "How many results")->check(CLI::Range(1, 100000))->capture_default_str();
   query->add_flag("--all-snapshots", qa->all_snapshots, "List every snapshot, not only the best one of each clip");
   query->add_flag("--json", qa->json, "Print JSON instead of a table");

@@ -11,6 +11,7 @@ target_compile_definitions(s2m_bench_matcher PRIVATE S2M_SHARED_MOCAP="${S2M_SHA
                                                      S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(s2m_bench_viewer viewer_bench.cc)
+find_package(OpenCV REQUIRED core imgproc)
 target_link_libraries(s2m_bench_viewer PRIVATE s2m_app benchmark::benchmark s2m_render opencv_core opencv_imgproc)
 set_target_properties(s2m_bench_viewer PROPERTIES ENABLE_EXPORTS ON)
 target_compile_definitions(s2m_bench_viewer PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}" S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -34,27 +34,42 @@ sketch="$root/data/sketches/walk.json"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
 
+# The CPU ms (user + system) between two outputs of the `times` builtin (its second line:
+# the children's user and system time, "0m1.234s 0m0.567s"). `times` itself must run in
+# this shell, not in a $(...) subshell, so it writes to files.
+cpu_between() {
+  awk 'FNR == 2 { n = split($0, f, /[ms ]+/); t = (f[1] * 60 + f[2] + f[3] * 60 + f[4]) * 1000;
+                  if (FILENAME == ARGV[1]) a = t; else b = t }
+       END { printf "%.3f", b - a }' "$1" "$2"
+}
+
 # time_runs LABEL CMD...: runs CMD `runs` times (output discarded, failure fatal) and
-# prints "LABEL median min max" in milliseconds; the median is left in $median_ms.
+# prints "LABEL wall-median wall-min wall-max cpu-median" in milliseconds, wall clock and
+# CPU time (user + system, all threads): on a shared machine the wall clock includes
+# waiting for a core, the CPU time does not. The wall median is left in $median_ms.
 median_ms=0
 time_runs() {
   local label="$1"; shift
-  local times=() start end
+  local walls=() cpus=() start end
   for ((i = 0; i < runs; ++i)); do
+    times > "$tmp/times0"
     start=$EPOCHREALTIME
     "$@" > /dev/null 2> "$tmp/stderr" || { echo "time-commands.sh: failed: $*" >&2; cat "$tmp/stderr" >&2; exit 1; }
     end=$EPOCHREALTIME
-    times+=("$(awk -v s="$start" -v e="$end" 'BEGIN { printf "%.3f", (e - s) * 1000 }')")
+    times > "$tmp/times1"
+    walls+=("$(awk -v s="$start" -v e="$end" 'BEGIN { printf "%.3f", (e - s) * 1000 }')")
+    cpus+=("$(cpu_between "$tmp/times0" "$tmp/times1")")
   done
-  local sorted
-  sorted="$(printf '%s\n' "${times[@]}" | sort -g)"
+  local sorted cpu
+  sorted="$(printf '%s\n' "${walls[@]}" | sort -g)"
+  cpu="$(printf '%s\n' "${cpus[@]}" | sort -g | sed -n "$(( (runs + 1) / 2 ))p")"
   median_ms="$(echo "$sorted" | sed -n "$(( (runs + 1) / 2 ))p")"
-  printf '%-44s %9.1f %9.1f %9.1f\n' "$label" "$median_ms" "$(echo "$sorted" | head -1)" "$(echo "$sorted" | tail -1)"
+  printf '%-44s %9.1f %9.1f %9.1f %9.1f\n' "$label" "$median_ms" "$(echo "$sorted" | head -1)" "$(echo "$sorted" | tail -1)" "$cpu"
 }
 
 echo "machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores; load before: $(cut -d' ' -f1-3 /proc/loadavg)"
 echo "program: $app; $runs runs each"
-printf '%-44s %9s %9s %9s\n' "command" "median ms" "min ms" "max ms"
+printf '%-44s %9s %9s %9s %9s\n' "command" "median ms" "min ms" "max ms" "CPU ms"
 if [[ -z "$db" ]]; then
   [[ -d "$mocap" ]] || { echo "time-commands.sh: no --db and no collection at $mocap" >&2; exit 1; }
   db="$tmp/all-frames.s2m"

@@ -6,6 +6,8 @@ file(GLOB S2M_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.
 add_executable(s2m_tests ${S2M_TEST_SOURCES} test_util.cc synthetic.cc hand_drawn.cc)
 target_link_libraries(s2m_tests PRIVATE s2m_app s2m_fuzz GTest::gtest GTest::gtest_main)
 # The renderers and the OpenCV the viewer tests read pictures and videos back with.
+find_package(OpenCV REQUIRED core imgproc imgcodecs videoio)
+find_package(GIF REQUIRED)
 target_link_libraries(s2m_tests PRIVATE s2m_render opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio GIF::GIF)
 set_target_properties(s2m_tests PROPERTIES ENABLE_EXPORTS ON)
 target_compile_definitions(s2m_tests PRIVATE
