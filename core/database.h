@@ -125,7 +125,7 @@ class Column {
   void clear() { *this = Column(); }
   template <typename It>
   void insert(const T* pos, It first, It last) {
-    const size_t at = static_cast<size_t>(pos - data());
+    const size_t at = static_cast<size_t>(pos - std::as_const(*this).data());  // before a view is copied
     detach().insert(own_.begin() + static_cast<std::ptrdiff_t>(at), first, last);
   }
   void insert(const T* pos, std::initializer_list<T> v) { insert(pos, v.begin(), v.end()); }
@@ -136,8 +136,8 @@ class Column {
  private:
   std::vector<T>& detach() {
     if (check_) {
-      const T* p = data();
-      own_.assign(p, p + n_);
+      check_->ensure();
+      own_.assign(view_, view_ + n_);
       check_.reset();
       view_ = nullptr;
       n_ = 0;

@@ -175,7 +175,8 @@ void touch_all(const Database& db) {
   for (const glm::quat& q : db.motion.rotations) sum += q.w;
   for (const glm::vec3& v : db.motion.root_positions) sum += v.y;
   for (const glm::quat& q : db.motion.mean_pose) sum += q.x;
-  EXPECT_TRUE(std::isfinite(sum) || !std::isfinite(sum));  // the reads are the point
+  static volatile float sink;
+  sink = sum;  // the reads are the point: kept, whatever the optimiser sees
 }
 
 TEST(DatabaseTest, RejectsAFlippedByteAnywhere) {
