@@ -59,15 +59,25 @@ TEST(CliTest, IndexFailsWhenNothingCanBeIndexed) {
   EXPECT_FALSE(std::filesystem::exists(dir / "o.s2m"));
 }
 
+// info reads the clip table and the snapshot index only: a flipped byte in the clip
+// table (META, the first section, at 4096) fails it; one in the rotations (the middle of
+// the file) does not, and fails the commands that read them.
 TEST(CliTest, InfoRejectsACorruptedDatabase) {
   TempDir dir;
   std::ifstream in(sample_db(), std::ios::binary);
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  bytes[bytes.size() / 2] ^= 0x40;
-  write_text(dir / "bad.s2m", bytes);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string meta = bytes, rots = bytes;
+  meta[4096 + 10] ^= 0x40;
+  rots[bytes.size() / 2] ^= 0x40;
+  write_text(dir / "bad.s2m", meta);
+  write_text(dir / "rots.s2m", rots);
   const CommandResult r = run_app("info " + q(dir / "bad.s2m"));
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.output.find("bad.s2m: corrupted: checksum of section"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("bad.s2m: corrupted: checksum of section META"), std::string::npos) << r.output;
+  EXPECT_EQ(run_app("info " + q(dir / "rots.s2m")).exit_code, 0);
+  const CommandResult b = run_app("blend " + q(dir / "rots.s2m") + " --clip walk:0-1 -o " + q(dir / "w.bvh"));
+  EXPECT_EQ(b.exit_code, 1) << b.output;
+  EXPECT_NE(b.output.find("rots.s2m: corrupted: checksum of section ROTS"), std::string::npos) << b.output;
 }
 
 TEST(CliTest, QueryFindsTheSampleWalk) {
