@@ -16,6 +16,7 @@ packages=(
   blender    # the BVH export's import test (tests/viewer_test.cc, BvhExportTest.ImportsIntoBlender)
   libassimp-dev  # FBX, glTF and Collada input (indexer/assimp_reader.cc)
   liblz4-dev # FLANN serialises its index with LZ4 (engine/ann.cc links it)
+  libxxhash-dev  # the database's section checksums (XXH3, header-only use)
 )
 # Extra packages a script needs on top (scripts/fuzz.sh: clang and its runtimes).
 packages+=("$@")
