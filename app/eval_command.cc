@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -37,6 +38,8 @@ struct EvalArgs {
   double hub_weight = 0;
   int hub_references = 128;
   std::string input = "joints";
+  std::string trace;  // CSV file of every query, empty: none
+  bool calibrate = false;
   std::vector<double> wobble = {0.01};
   engine::DrawOptions draw;
   std::vector<std::string> drop;
@@ -100,6 +103,8 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
   opt.subject_regex = a.subject_of;
   opt.hub_weight = a.hub_weight;
   opt.hub.references = a.hub_references;
+  opt.consensus.candidates = a.engine.consensus;
+  opt.consensus.margin = a.engine.consensus_margin;
   return opt;
 }
 
@@ -124,6 +129,29 @@ int run_eval(const EvalArgs& a) {
     tracks = std::make_unique<engine::JointTracks>(engine::build_joint_tracks(db.motion));
     curves = open_curve_matcher(*tracks, a.engine, a.json);
   }
+  std::ofstream trace_out;
+  if (!a.trace.empty()) {
+    trace_out.open(a.trace);
+    if (!trace_out) throw core::InputError(a.trace, "cannot write the trace");
+    trace_out << "row,query,clip,frame,readable,top1_deg,best8_deg,floor_deg,score,risk_deg\n";
+    opt.trace = [&](const engine::EvalTrace& t) {
+      trace_out << t.row << ',' << t.query << ',' << db.motion.clips[static_cast<size_t>(t.clip)].name << ','
+                << t.frame << ',' << t.readable << ',' << t.top1 << ',' << t.best8 << ',' << t.floor << ','
+                << t.score << ',' << t.risk << '\n';
+    };
+  }
+  std::vector<engine::CalibrationSample> calibration;
+  if (a.calibrate) {
+    if (!opt.leave_out.active() || opt.consensus.candidates <= 1 || opt.costs.size() != 1)
+      throw std::invalid_argument(
+          "--calibrate fits the error estimate on leave-out queries of one cost with consensus re-ranking: give "
+          "--leave-out (e.g. each), --cost points or angle, and no --consensus 0");
+    auto previous = opt.trace;
+    opt.trace = [&calibration, previous](const engine::EvalTrace& t) {
+      if (previous) previous(t);
+      if (t.readable && t.risk >= 0) calibration.push_back({t.risk, t.score, t.top1});
+    };
+  }
   const auto start = std::chrono::steady_clock::now();
   const std::vector<engine::EvalRow> rows =
       curves ? engine::evaluate(db, *matcher, *tracks, *curves, opt) : engine::evaluate(db, *matcher, opt);
@@ -137,6 +165,18 @@ int run_eval(const EvalArgs& a) {
   run.options = &opt;
   run.with_curve = opt.curve_joint >= 0 ? a.with_curve : "";
   run.leave_out = joined(a.leave_out);
+  if (a.calibrate) {
+    engine::ErrorModel model = engine::fit_error_model(calibration);
+    model.database_id = engine::database_fingerprint(db.snapshots);
+    model.fitted_on = "eval --leave-out " + run.leave_out + " --input " + a.input + " --seed " + std::to_string(a.seed) +
+                      ": " + std::to_string(calibration.size()) + " queries";
+    const std::string path = engine::calibration_path(a.database);
+    engine::write_error_model(path, model);
+    std::fprintf(stderr,
+                 "error model written to %s: %d queries; the estimate came within 5 degrees of the true error for "
+                 "%.1f%% of them (median miss %.1f degrees, 5-fold cross-validation)\n",
+                 path.c_str(), model.queries, 100 * model.within_5, model.median_abs);
+  }
   if (a.json)
     std::cout << eval_json(run, rows).dump(2) << "\n";
   else
@@ -234,10 +274,14 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
                    "poses); 0: off")
       ->check(CLI::Range(-2.0, 2.0))
       ->capture_default_str();
+  eval->add_flag("--calibrate", ea.calibrate,
+                 "Fit the estimate of a result's pose error on these (leave-out) queries and write it beside the "
+                 "database (DATABASE.calibration.json), where query and serve find it");
+  eval->add_option("--trace", ea.trace, "Write every query's pose errors, score and consensus risk to this CSV file");
   eval->add_option("--hub-references", ea.hub_references, "Reference drawings for --hub-weight")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();
-  add_engine_flags(eval, ea.engine, false);
+  add_engine_flags(eval, ea.engine, false, false);
   out.push_back({eval, [ea_ptr] { return run_eval(*ea_ptr); }});
 }
 

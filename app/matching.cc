@@ -6,7 +6,7 @@
 
 namespace s2m::app {
 
-void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost) {
+void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost, bool with_calibration) {
   cmd->add_option("--backend", e.backend,
                   "cpu (all cores), vulkan (compute shaders), auto (Vulkan if a device works, else the CPU) "
                   "or reference (the literal, single-threaded Algorithm 3)")
@@ -30,6 +30,19 @@ void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost) {
       ->delimiter(',')
       ->expected(2)
       ->capture_default_str();
+  cmd->add_option("--consensus", e.consensus,
+                  "Re-rank a key pose's first N results so the first is the pose the others agree with most "
+                  "(engine/consensus.h; 0: the matcher's order)")
+      ->check(CLI::Range(0, 32))
+      ->capture_default_str();
+  cmd->add_option("--consensus-margin", e.consensus_margin,
+                  "Only results scoring within this of the best are re-ranked by consensus")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  if (with_calibration)
+    cmd->add_option("--calibration", e.calibration,
+                    "Error model for the results' estimated pose error (written by `eval --calibrate`); default: "
+                    "DATABASE.calibration.json when it exists; none: no estimate");
 }
 
 engine::CameraSearch camera_search(const EngineArgs& e) {
@@ -44,8 +57,17 @@ engine::CameraSearch camera_search(const EngineArgs& e) {
   return s;
 }
 
-engine::SearcherOptions searcher_options(const EngineArgs& e, int max_results) {
+engine::SearcherOptions searcher_options(const EngineArgs& e, int max_results, const core::Database* db,
+                                         const std::string& database_path) {
   engine::SearcherOptions o;
+  o.consensus.candidates = e.consensus;
+  o.consensus.margin = e.consensus_margin;
+  if (db && e.calibration != "none" && !(e.calibration.empty() && database_path.empty())) {
+    const bool given = !e.calibration.empty();
+    const std::string path = given ? e.calibration : engine::calibration_path(database_path);
+    o.error_model = engine::read_error_model(path, engine::database_fingerprint(db->snapshots));
+    if (given && !o.error_model) throw core::InputError(path, "--calibration: no such file");
+  }
   if (!engine::parse_backend(e.backend, o.backend)) throw std::invalid_argument("--backend " + e.backend);
   if (!engine::parse_cost(e.cost, o.cost)) throw std::invalid_argument("--cost " + e.cost);
   o.search = camera_search(e);

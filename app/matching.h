@@ -21,16 +21,24 @@ struct EngineArgs {
   int iterations = 5;
   float shrink = 3.0f;
   std::vector<float> pitch_range = {-10.0f, 55.0f};  // degrees
+  int consensus = engine::ConsensusOptions{}.candidates;
+  double consensus_margin = engine::ConsensusOptions{}.margin;
+  std::string calibration;  // the error model's file; empty: DATABASE.calibration.json if it exists; "none": off
 };
 
-// --backend, --cost (when `with_cost`), --iterations, --shrink, --pitch-range.
-void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost);
+// --backend, --cost (when `with_cost`), --iterations, --shrink, --pitch-range, --consensus,
+// --calibration (when `with_calibration`).
+void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost, bool with_calibration = true);
 
 // The camera search the flags ask for (radians); throws std::invalid_argument for a bad pitch range.
 engine::CameraSearch camera_search(const EngineArgs& e);
 
-// Backend, cost and camera search from the flags, for requests of up to `max_results`.
-engine::SearcherOptions searcher_options(const EngineArgs& e, int max_results);
+// Backend, cost, camera search and consensus from the flags, for requests of up to
+// `max_results`; with `db`, also the error model of the database read from
+// `database_path` (--calibration), refused with core::InputError when it is another
+// database's.
+engine::SearcherOptions searcher_options(const EngineArgs& e, int max_results, const core::Database* db = nullptr,
+                                         const std::string& database_path = "");
 
 // Writes a backend's note ("no usable Vulkan device ..., using the CPU backend") to
 // stderr unless `quiet`.

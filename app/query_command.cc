@@ -38,13 +38,17 @@ void print_pose_table(const QueryArgs& a, const engine::Searcher& s, const json&
     if (fig["drawn"] != fig["compared"])
       std::printf("  matched on %d of the figure's %d points (%s): a partial sketch fits many poses\n",
                   fig["drawn"].get<int>(), fig["compared"].get<int>(), fig["parts"].dump().c_str());
-    std::printf("  %4s  %-14s %6s %7s %6s %6s %6s  %-10s %s\n", "rank", "clip", "frame", "time", "score", "yaw",
-                "pitch", "swapped", "description");
+    // "~error": the estimated pose error in degrees, when the database has an error model.
+    std::printf("  %4s  %-14s %6s %7s %6s %6s %6s %6s  %-10s %s\n", "rank", "clip", "frame", "time", "score",
+                "~error", "yaw", "pitch", "swapped", "description");
     for (const json& x : pose["results"]) {
       const std::string swapped = std::string(x["arms_swapped"] ? "arms " : "") + (x["legs_swapped"] ? "legs" : "");
-      std::printf("  %4d  %-14s %6d %6.2fs %6.3f %6.1f %6.1f  %-10s %s\n", x["rank"].get<int>(),
+      char estimate[16] = "-";
+      if (x["error_estimate_deg"].is_number())
+        std::snprintf(estimate, sizeof estimate, "%.0f deg", x["error_estimate_deg"].get<double>());
+      std::printf("  %4d  %-14s %6d %6.2fs %6.3f %6s %6.1f %6.1f  %-10s %s\n", x["rank"].get<int>(),
                   x["clip"].get<std::string>().c_str(), x["frame"].get<int>(), x["time"].get<double>(),
-                  x["score"].get<double>(), x["yaw"].get<double>(), x["pitch"].get<double>(),
+                  x["score"].get<double>(), estimate, x["yaw"].get<double>(), x["pitch"].get<double>(),
                   swapped.empty() ? "-" : swapped.c_str(), x["description"].get<std::string>().c_str());
     }
   }
@@ -103,7 +107,7 @@ void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const e
 int run_query(QueryArgs& a) {
   const engine::Query query = engine::read_query(a.sketch);
   const core::Database db = core::read_database(a.database);
-  const engine::Searcher searcher(db, searcher_options(a.engine, a.top), stderr_notes(a.json));
+  const engine::Searcher searcher(db, searcher_options(a.engine, a.top, &db, a.database), stderr_notes(a.json));
   a.request.top = a.top;
   a.request.all_snapshots = a.all_snapshots;
   const bool combined = query.poses.size() > 1 || !query.curves.empty();

@@ -54,6 +54,10 @@ json pose_json(const core::Database& db, const engine::Query& query, const engin
               {"frame", db.snapshots.frame[s]},
               {"time", db.snapshots.time[s]},
               {"score", h.score}};
+    // Degrees: the expected disagreement with the other results, and the estimated
+    // pose error when the database has an error model (engine/consensus.h).
+    if (h.risk >= 0) r["consensus_deg"] = h.risk;
+    r["error_estimate_deg"] = h.error_estimate >= 0 ? json(h.error_estimate) : json(nullptr);
     add_camera(r, h.yaw, h.pitch, h.swapped);
     if (with_projections) add_projection(r, h.projection);
     results.push_back(std::move(r));

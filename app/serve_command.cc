@@ -52,7 +52,12 @@ int run_serve(const ServeArgs& a) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   signal(SIGPIPE, SIG_IGN);  // a client that hangs up mid-answer must not end the server
 
-  const SketchPad pad(core::read_database(a.database), fs::path(a.database).filename().string(), a.engine, a.web_dir);
+  // The database's error model (eval --calibrate), when it has one.
+  EngineArgs engine_args = a.engine;
+  if (engine_args.calibration.empty() && fs::exists(engine::calibration_path(a.database)))
+    engine_args.calibration = engine::calibration_path(a.database);
+  const SketchPad pad(core::read_database(a.database), fs::path(a.database).filename().string(), engine_args,
+                      a.web_dir);
   httplib::Server svr;
   const size_t threads = static_cast<size_t>(a.threads);
   svr.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };

@@ -82,7 +82,7 @@ httplib::Server::Handler guarded(F f) {
 
 SketchPad::SketchPad(core::Database db, const std::string& database_name, const EngineArgs& engine,
                      const std::string& web_dir)
-    : db_(std::move(db)), searcher_(db_, searcher_options(engine, kMaxTop), stderr_notes(false)) {
+    : db_(std::move(db)), searcher_(db_, searcher_options(engine, kMaxTop, &db_), stderr_notes(false)) {
   if (!web_dir.empty()) {
     std::error_code ec;
     web_root_ = fs::canonical(web_dir, ec);

@@ -14,6 +14,7 @@ add_library(s2m_engine
   combine.cc
   search.cc
   hubness.cc
+  consensus.cc
   cpu/cpu_matcher.cc
   cpu/cpu_curve_matcher.cc
   cpu/kernel_generic.cc

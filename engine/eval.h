@@ -30,6 +30,7 @@
 #include "engine/curve.h"
 #include "engine/curve_matcher.h"
 #include "engine/draw_model.h"
+#include "engine/consensus.h"
 #include "engine/hubness.h"
 #include "engine/matcher.h"
 
@@ -60,6 +61,10 @@ struct EvalTrace {
   int32_t clip = -1, frame = 0;                 // the pose drawn: frame of clip
   bool readable = true;                         // false: the extractor or the matcher rejected the drawing
   std::vector<int32_t> results;                 // snapshots, best first (per clip), -1 padded
+  std::vector<float> scores;                    // their scores
+  const std::array<glm::vec3, core::kJoints>* truth = nullptr;  // the pose drawn, valid during the callback
+  double risk = -1;       // the first result's consensus risk, degrees (engine/consensus.h); -1: off
+  double score = 0;  // the first result's score (after the re-ranking)
   double top1 = 180, best8 = 180, floor = 180;  // pose errors, degrees
 };
 
@@ -84,6 +89,9 @@ struct EvalOptions {
   // snapshot's typical similarity over `hub.references` drawings of the searched clips
   // (> 0 suppresses hubs as CSLS does, < 0 favours typical poses); 0: off.
   double hub_weight = 0;
+  // Results re-ranked by consensus as the Searcher does (engine/consensus.h);
+  // candidates <= 1: the matcher's order.
+  ConsensusOptions consensus;
   HubnessOptions hub;
   std::function<void(const EvalTrace&)> trace;  // when set, called for every query of every row
   // --with-curve: each query also carries the trajectory of this standard joint from the

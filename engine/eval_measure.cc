@@ -136,6 +136,7 @@ void tally_query(Tally& tl, const core::SnapshotDb& snaps, const EvalProtocol& p
     return;
   }
   trace.results = r->snapshot;
+  trace.scores = r->score;
   if (!t.excluded) {
     int rank = kSuccessRanks.back() + 1;
     for (size_t k = 0; k < r->size() && rank > kSuccessRanks.back(); ++k)
@@ -193,10 +194,19 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
           std::optional<MatchResults> r;
           if (sketch) r = match_query(db, matcher, *sketch, mo, t, o, typical);
           EvalTrace trace;
+          if (r && r->size() > 0) {
+            if (o.consensus.candidates > 1) {
+              std::vector<double> risk;
+              apply_consensus(db.snapshots, *r, o.consensus, &risk);
+              trace.risk = risk.empty() ? -1 : risk[0];
+            }
+            trace.score = r->score[0];
+          }
           trace.row = rows.size() + l * o.costs.size() + c;
           trace.query = i;
           trace.clip = t.clip;
           trace.frame = t.frame;
+          trace.truth = &t.pose;
           tally_query(tally[l * o.costs.size() + c], db.snapshots, protocol, t, r, floor_error, trace);
           if (o.trace) o.trace(trace);
         }

@@ -175,11 +175,23 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
     // the clips a text filter leaves.
     const Sketch2D& sketch = query.poses[0].skeleton;
     const auto start = std::chrono::steady_clock::now();
-    const MatchResults r =
-        mask ? select_top_k(matcher_->score_all(sketch, mo), db_.snapshots, db_.motion.clips.size(), request.top,
-                            mo.per_clip, mask)
-             : matcher_->match(sketch, request.top, mo);
-    out.poses.push_back({hits_of(db_.snapshots, sketch, r), ms_since(start)});
+    // The best of each clip re-ranked by consensus (engine/consensus.h) over at least
+    // its candidates, then cut to `top`.
+    const bool consensus = mo.per_clip && options_.consensus.candidates > 1;
+    const int fetch = consensus ? std::max(request.top, options_.consensus.candidates) : request.top;
+    MatchResults r = mask ? select_top_k(matcher_->score_all(sketch, mo), db_.snapshots, db_.motion.clips.size(),
+                                         fetch, mo.per_clip, mask)
+                          : matcher_->match(sketch, fetch, mo);
+    std::vector<double> risk;
+    if (consensus) apply_consensus(db_.snapshots, r, options_.consensus, &risk);
+    r.resize(std::min(r.size(), static_cast<size_t>(request.top)));
+    std::vector<SnapshotHit> hits = hits_of(db_.snapshots, sketch, r);
+    for (size_t i = 0; i < hits.size() && i < risk.size(); ++i) {
+      hits[i].risk = risk[i];
+      if (options_.error_model && risk[i] >= 0)
+        hits[i].error_estimate = options_.error_model->estimate(risk[i], hits[i].score);
+    }
+    out.poses.push_back({std::move(hits), ms_since(start)});
     return out;
   }
   // Several poses or curves: each pose scored once, its own ranking selected from that

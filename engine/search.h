@@ -12,11 +12,13 @@
 #include <glm/vec2.hpp>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "core/database.h"
 #include "engine/combine.h"
+#include "engine/consensus.h"
 #include "engine/curve.h"
 #include "engine/curve_matcher.h"
 #include "engine/matcher.h"
@@ -29,6 +31,10 @@ struct SearcherOptions {
   Cost cost = Cost::kPoints;
   CameraSearch search;
   int max_results = 10;  // the most results a request will ask for (the Vulkan backend has a limit)
+  // One key pose's results re-ranked by consensus (engine/consensus.h); candidates <= 1: off.
+  ConsensusOptions consensus;
+  // Maps a result's risk and score to an estimate of its pose error; none: no estimate.
+  std::optional<ErrorModel> error_model;
 };
 
 struct SearchRequest {
@@ -64,6 +70,8 @@ struct SnapshotHit {
   float yaw = 0, pitch = 0;  // radians, yaw in [0, 2 pi)
   uint8_t swapped = 0;       // bit 0: arms swapped, bit 1: legs swapped
   Projection projection;
+  double risk = -1;            // consensus risk, degrees (engine/consensus.h); -1: not re-ranked
+  double error_estimate = -1;  // estimated pose error, degrees (SearcherOptions::error_model); -1: none
 };
 
 // A key pose matched on its own: its best `top` results, best first.

@@ -20,6 +20,7 @@ SearcherOptions cpu_options() {
   SearcherOptions o;
   o.backend = Backend::kCpu;
   o.max_results = 20;
+  o.consensus.candidates = 0;  // the matcher's own order; consensus_test.cc tests the re-ranking
   return o;
 }
 

@@ -1,0 +1,242 @@
+#include "engine/consensus.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <glm/geometric.hpp>
+#include <glm/mat3x3.hpp>
+#include <glm/vec3.hpp>
+#include <nlohmann/json.hpp>
+#include <cstring>
+#include <numeric>
+#include <sstream>
+#include <stdexcept>
+#include <system_error>
+
+#include "core/error.h"
+#include "core/json_text.h"
+#include "engine/pose_math.h"
+
+namespace s2m::engine {
+
+namespace {
+
+std::array<glm::vec3, kBones> bone_directions(const core::SnapshotDb& db, int32_t s, int combo) {
+  std::array<glm::vec3, kBones> d;
+  const size_t i = static_cast<size_t>(s);
+  for (int k = 0; k < kBones; ++k) {
+    const glm::vec3 v = db.joint(i, relabel(kBoneJoint[k], combo)) - db.joint(i, relabel(kBoneParent[k], combo));
+    const float len = glm::length(v);
+    d[k] = len > 0 ? v / len : glm::vec3(0);
+  }
+  return d;
+}
+
+}  // namespace
+
+double pose_distance(const core::SnapshotDb& db, int32_t a, int32_t b) {
+  const std::array<glm::vec3, kBones> u = bone_directions(db, a, 0);
+  double best = INFINITY;
+  for (int combo = 0; combo < 4; ++combo) {
+    const std::array<glm::vec3, kBones> v = bone_directions(db, b, combo);
+    // cos t_k(yaw) = a_k + b_k cos(yaw) + c_k sin(yaw) (engine/pose_floor.h); the sum is
+    // largest at yaw = atan2(sum c, sum b).
+    std::array<double, kBones> ak, bk, ck;
+    double sb = 0, sc = 0;
+    for (int k = 0; k < kBones; ++k) {
+      ak[k] = static_cast<double>(u[k].y) * v[k].y;
+      bk[k] = static_cast<double>(u[k].x) * v[k].x + static_cast<double>(u[k].z) * v[k].z;
+      ck[k] = static_cast<double>(u[k].x) * v[k].z - static_cast<double>(u[k].z) * v[k].x;
+      sb += bk[k];
+      sc += ck[k];
+    }
+    const double yaw = std::atan2(sc, sb), cy = std::cos(yaw), sy = std::sin(yaw);
+    double sum = 0;
+    for (int k = 0; k < kBones; ++k) sum += std::acos(std::clamp(ak[k] + bk[k] * cy + ck[k] * sy, -1.0, 1.0));
+    best = std::min(best, sum / kBones);
+  }
+  return best * 180 / M_PI;
+}
+
+ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int32_t>& snapshots,
+                               const std::vector<float>& scores, const ConsensusOptions& options) {
+  ConsensusOrder out;
+  out.order.resize(snapshots.size());
+  std::iota(out.order.begin(), out.order.end(), size_t{0});
+  out.risk.assign(snapshots.size(), -1.0);
+  size_t n = 0;
+  while (n < snapshots.size() && n < static_cast<size_t>(std::max(options.candidates, 0)) && snapshots[n] >= 0) ++n;
+  if (n < 2) return out;
+  std::vector<double> w(n), d(n * n, 0.0), risk(n, 0.0);
+  for (size_t k = 0; k < n; ++k) w[k] = std::exp((static_cast<double>(scores[k]) - scores[0]) / options.temperature);
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = i + 1; j < n; ++j) d[i * n + j] = d[j * n + i] = pose_distance(db, snapshots[i], snapshots[j]);
+  const double wsum = std::accumulate(w.begin(), w.end(), 0.0);
+  for (size_t r = 0; r < n; ++r) {
+    for (size_t k = 0; k < n; ++k) risk[r] += w[k] * d[r * n + k];
+    risk[r] /= wsum;
+  }
+  // Those within the margin (a prefix: scores are in descending order) by risk; stable,
+  // so that equal risks keep the matcher's order.
+  size_t close = 1;
+  while (close < n && scores[close] >= scores[0] - options.margin) ++close;
+  std::stable_sort(out.order.begin(), out.order.begin() + static_cast<std::ptrdiff_t>(close),
+                   [&](size_t x, size_t y) { return risk[x] < risk[y]; });
+  for (size_t i = 0; i < n; ++i) out.risk[i] = risk[out.order[i]];
+  return out;
+}
+
+double ErrorModel::estimate(double risk, double best_score) const {
+  const double fit = std::log(std::max(1e-6, 1.0 - best_score));
+  return std::exp(c0 + c_risk * risk + c_fit * fit);
+}
+
+namespace {
+
+// Least squares of log(error) on (1, risk, log(1 - score)) over `rows` of `samples`.
+ErrorModel least_squares(const std::vector<CalibrationSample>& samples, const std::vector<size_t>& rows) {
+  glm::dmat3 ata(0.0);
+  glm::dvec3 aty(0.0);
+  for (size_t r : rows) {
+    const CalibrationSample& s = samples[r];
+    const glm::dvec3 x(1.0, s.risk, std::log(std::max(1e-6, 1.0 - s.best_score)));
+    ata += glm::outerProduct(x, x);
+    aty += x * std::log(std::max(0.1, s.error));
+  }
+  if (std::abs(glm::determinant(ata)) < 1e-12)
+    throw std::invalid_argument("the calibration queries do not vary enough to fit an error model");
+  const glm::dvec3 c = glm::inverse(ata) * aty;
+  ErrorModel m;
+  m.c0 = c.x;
+  m.c_risk = c.y;
+  m.c_fit = c.z;
+  return m;
+}
+
+}  // namespace
+
+ErrorModel fit_error_model(const std::vector<CalibrationSample>& samples) {
+  constexpr size_t kFolds = 5;
+  if (samples.size() < 20)
+    throw std::invalid_argument("an error model needs at least 20 calibration queries, got " +
+                                std::to_string(samples.size()));
+  std::vector<double> miss;
+  int within = 0;
+  for (size_t f = 0; f < kFolds; ++f) {
+    std::vector<size_t> train, test;
+    for (size_t i = 0; i < samples.size(); ++i) (i % kFolds == f ? test : train).push_back(i);
+    const ErrorModel m = least_squares(samples, train);
+    for (size_t i : test) {
+      const double e = std::abs(m.estimate(samples[i].risk, samples[i].best_score) - samples[i].error);
+      miss.push_back(e);
+      within += e <= 5.0;
+    }
+  }
+  std::vector<size_t> all(samples.size());
+  std::iota(all.begin(), all.end(), size_t{0});
+  ErrorModel m = least_squares(samples, all);
+  m.queries = static_cast<int>(samples.size());
+  m.within_5 = static_cast<double>(within) / static_cast<double>(samples.size());
+  std::nth_element(miss.begin(), miss.begin() + static_cast<std::ptrdiff_t>(miss.size() / 2), miss.end());
+  m.median_abs = miss[miss.size() / 2];
+  return m;
+}
+
+uint64_t database_fingerprint(const core::SnapshotDb& db) {
+  // FNV-1a over the counts and about 4,096 positions spread over the whole array: it
+  // tells databases apart at no cost to start-up; it is not an integrity check (the
+  // database's own checksums are).
+  uint64_t h = 1469598103934665603ull;
+  auto mix = [&](uint64_t v) {
+    for (int i = 0; i < 8; ++i) h = (h ^ ((v >> (8 * i)) & 0xff)) * 1099511628211ull;
+  };
+  mix(db.size());
+  mix(db.positions.size());
+  const size_t step = std::max<size_t>(1, db.positions.size() / 4096);
+  for (size_t i = 0; i < db.positions.size(); i += step) {
+    uint32_t bits;
+    std::memcpy(&bits, &db.positions[i], sizeof bits);
+    mix(bits);
+    mix(static_cast<uint64_t>(db.clip[i / (core::kJoints * 3)]));
+  }
+  return h;
+}
+
+void apply_consensus(const core::SnapshotDb& db, MatchResults& r, const ConsensusOptions& options,
+                     std::vector<double>* risk) {
+  const ConsensusOrder o = consensus_order(db, r.snapshot, r.score, options);
+  auto permute = [&](auto& v) {
+    auto copy = v;
+    for (size_t i = 0; i < o.order.size() && i < v.size(); ++i) v[i] = copy[o.order[i]];
+  };
+  permute(r.snapshot);
+  permute(r.score);
+  permute(r.yaw);
+  permute(r.pitch);
+  permute(r.swapped);
+  if (risk) *risk = o.risk;
+}
+
+std::string calibration_path(const std::string& database) { return database + ".calibration.json"; }
+
+void write_error_model(const std::string& path, const ErrorModel& m) {
+  nlohmann::json j = {{"format", "sketch2mocap error model 1"},
+                      {"database_id", std::to_string(m.database_id)},
+                      {"c0", m.c0},
+                      {"c_risk", m.c_risk},
+                      {"c_fit", m.c_fit},
+                      {"queries", m.queries},
+                      {"within_5", m.within_5},
+                      {"median_abs", m.median_abs},
+                      {"fitted_on", m.fitted_on}};
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp);
+    out << j.dump(2) << "\n";
+    if (!out.flush()) throw core::InputError(path, "cannot write the error model");
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) throw core::InputError(path, "cannot rename " + tmp + " into place: " + ec.message());
+}
+
+std::optional<ErrorModel> read_error_model(const std::string& path, uint64_t database_id) {
+  std::ifstream in(path);
+  if (!in) {
+    if (!std::filesystem::exists(path)) return std::nullopt;
+    throw core::InputError(path, "cannot read the error model");
+  }
+  std::stringstream text;
+  text << in.rdbuf();
+  const nlohmann::json j = core::parse_json(text.str(), path);
+  auto field = [&](const char* name) -> const nlohmann::json& {
+    if (!j.is_object() || !j.contains(name)) throw core::InputError(path, std::string("missing field \"") + name + "\"");
+    return j.at(name);
+  };
+  auto number = [&](const char* name) {
+    const nlohmann::json& v = field(name);
+    if (!v.is_number() || !std::isfinite(v.get<double>()))
+      throw core::InputError(path, std::string("field \"") + name + "\" must be a finite number");
+    return v.get<double>();
+  };
+  if (field("format") != "sketch2mocap error model 1")
+    throw core::InputError(path, "field \"format\": not a sketch2mocap error model (expected \"sketch2mocap error model 1\")");
+  const nlohmann::json& id = field("database_id");
+  if (!id.is_string() || id.get<std::string>() != std::to_string(database_id))
+    throw core::InputError(path, "the error model was fitted on another database (field \"database_id\"); run "
+                                 "`sketch2mocap eval DATABASE --calibrate` again");
+  ErrorModel m;
+  m.database_id = database_id;
+  m.c0 = number("c0");
+  m.c_risk = number("c_risk");
+  m.c_fit = number("c_fit");
+  m.queries = static_cast<int>(number("queries"));
+  m.within_5 = number("within_5");
+  m.median_abs = number("median_abs");
+  if (j.contains("fitted_on") && j["fitted_on"].is_string()) m.fitted_on = j["fitted_on"].get<std::string>();
+  return m;
+}
+
+}  // namespace s2m::engine

@@ -1,0 +1,91 @@
+#pragma once
+// Re-ranking one key pose's results by consensus, and an estimate of a result's pose
+// error in degrees.
+//
+// A drawing fixes the 2D figure, not its depth: a limb drawn towards the camera and one
+// drawn away from it score alike, so the first result is often one of several poses the
+// drawing cannot tell apart, and not always the likeliest. The results near the top
+// are samples of what the drawing could be. Minimum Bayes risk picks, among the first
+// `candidates`, the result with the least expected 3D disagreement with the others,
+//     risk(r) = sum_k w_k d(r, k) / sum_k w_k,   w_k = exp((score_k - score_1) / T),
+// d being pose_distance (the pose error of engine/eval.h between two snapshots, with
+// its best turn in closed form). The pose most of the plausible readings agree with
+// is the safest answer: measured leave-one-subject-out on strokes, it lowers the first
+// result's median pose error by about 1.5 degrees (README, ablation table).
+//
+// The risk of the chosen result, and how well the best result fits, predict its true
+// pose error; ErrorModel maps them to degrees. It is fitted per database on that
+// database's own leave-out queries (`eval --calibrate`) and stored beside it.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/database.h"
+#include "engine/matcher.h"
+
+namespace s2m::engine {
+
+struct ConsensusOptions {
+  int candidates = 16;         // results compared; 0 or 1: off (results keep the matcher's order)
+  double temperature = 0.004;  // T, in score units (scores of close matches differ by 1e-3 to 1e-2)
+  // Only results within this of the best score are re-ranked (the rest keep their
+  // places after them): a match clearly better than the others stays first.
+  double margin = 0.0015;
+};
+
+// Mean angle in degrees between the compared bones' 3D directions of snapshots a and b,
+// b turned about the vertical by the turn that maximises the sum of the bones' cosines
+// (closed form), under the best of the four left/right labellings. An upper bound of
+// pose_error (engine/eval.h), within a fraction of a degree of it on similar poses.
+double pose_distance(const core::SnapshotDb& db, int32_t a, int32_t b);
+
+// Reorders the entries among the first `candidates` whose score is within `margin` of
+// the first's by ascending risk (the others follow in their order); returns the
+// permutation applied (order[i] = old index of new entry i) and each new entry's risk
+// in degrees (entries past `candidates` get -1). Entries with snapshot < 0 end the list.
+struct ConsensusOrder {
+  std::vector<size_t> order;
+  std::vector<double> risk;
+};
+ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int32_t>& snapshots,
+                               const std::vector<float>& scores, const ConsensusOptions& options);
+
+// consensus_order applied to a matcher's results (every parallel array permuted alike);
+// `risk`, when given, receives each result's risk (ConsensusOrder::risk).
+void apply_consensus(const core::SnapshotDb& db, MatchResults& results, const ConsensusOptions& options,
+                     std::vector<double>* risk = nullptr);
+
+// log(estimated error) = c0 + c_risk * risk + c_fit * log(1 - best score), least
+// squares over calibration queries (log, because errors spread more the larger they
+// are). `within_5` is the share of the calibration queries whose estimate came within 5
+// degrees of the true error, measured by 5-fold cross-validation.
+struct ErrorModel {
+  double c0 = 0, c_risk = 0, c_fit = 0;
+  int queries = 0;
+  double within_5 = 0, median_abs = 0;
+  std::string fitted_on;     // what it was fitted on (the eval settings), for people
+  uint64_t database_id = 0;  // the database it belongs to (database_fingerprint)
+  double estimate(double risk, double best_score) const;
+};
+
+// A sample of the calibration: the first result's features and its true pose error.
+struct CalibrationSample {
+  double risk = 0, best_score = 0, error = 0;
+};
+// Throws std::invalid_argument with fewer than 20 samples.
+ErrorModel fit_error_model(const std::vector<CalibrationSample>& samples);
+
+// Identifies a database's snapshots (count, clips and a hash of the positions): a
+// calibration is refused on another database.
+uint64_t database_fingerprint(const core::SnapshotDb& db);
+
+// The calibration file beside a database: `<database>.calibration.json`.
+std::string calibration_path(const std::string& database);
+void write_error_model(const std::string& path, const ErrorModel& model);
+// nullopt when the file does not exist; throws core::InputError naming the file and the
+// field when it is malformed, or when it belongs to another database.
+std::optional<ErrorModel> read_error_model(const std::string& path, uint64_t database_id);
+
+}  // namespace s2m::engine

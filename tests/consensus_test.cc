@@ -1,0 +1,177 @@
+// Consensus re-ranking and the error model (engine/consensus.h).
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "core/error.h"
+#include "engine/consensus.h"
+#include "engine/eval.h"
+#include "engine/search.h"
+#include "tests/test_util.h"
+
+namespace s2m::engine {
+namespace {
+
+const core::Database& sample() { return testing::sample_database(); }
+
+TEST(ConsensusTest, PoseDistanceIsZeroOnItselfAndBoundsThePoseErrorFromAbove) {
+  const core::SnapshotDb& db = sample().snapshots;
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int32_t> pick(0, static_cast<int32_t>(db.size()) - 1);
+  EXPECT_NEAR(pose_distance(db, 7, 7), 0.0, 0.05);  // acos near 1 in float
+  double worst_gap = 0;
+  for (int i = 0; i < 60; ++i) {
+    const int32_t a = pick(rng), b = pick(rng);
+    const double fast = pose_distance(db, a, b), exact = pose_error(db, a, b);
+    // pose_error searches the turn to 0.05 degrees in float; the closed form's turn is one of them.
+    EXPECT_GE(fast, exact - 0.05) << a << " " << b;
+    EXPECT_NEAR(pose_distance(db, b, a), fast, 0.5) << a << " " << b;
+    worst_gap = std::max(worst_gap, fast - exact);
+  }
+  // Within a few degrees: the turn that maximises the cosines is near the one that
+  // minimises the mean angle.
+  EXPECT_LT(worst_gap, 6.0);
+}
+
+TEST(ConsensusTest, TheResultTheOthersAgreeWithComesFirst) {
+  const core::SnapshotDb& db = sample().snapshots;
+  // A snapshot, the two nearest it, and the one farthest from it, all scored alike, the
+  // odd one first.
+  const int32_t b = 0;
+  std::vector<std::pair<double, int32_t>> by_distance;
+  for (int32_t s = 1; s < static_cast<int32_t>(db.size()); ++s) by_distance.push_back({pose_distance(db, b, s), s});
+  std::sort(by_distance.begin(), by_distance.end());
+  const int32_t odd = by_distance.back().second;
+  ASSERT_GT(by_distance.back().first, 3 * by_distance[1].first);
+  const std::vector<int32_t> snaps = {odd, b, by_distance[0].second, by_distance[1].second, -1};
+  const std::vector<float> scores = {0.99f, 0.99f, 0.99f, 0.99f, 0.f};
+  const ConsensusOrder o = consensus_order(db, snaps, scores, ConsensusOptions{});
+  ASSERT_EQ(o.order.size(), snaps.size());
+  EXPECT_NE(o.order[0], 0u);
+  EXPECT_EQ(o.order[3], 0u);  // the odd pose last
+  EXPECT_EQ(o.order[4], 4u);  // padding untouched
+  for (size_t i = 1; i < 4; ++i) EXPECT_LE(o.risk[i - 1], o.risk[i]);
+  EXPECT_EQ(o.risk[4], -1);
+
+  // A much better score outweighs agreement: the temperature decides how much.
+  const std::vector<float> sharp = {0.999f, 0.95f, 0.95f, 0.95f, 0.f};
+  EXPECT_EQ(consensus_order(db, snaps, sharp, ConsensusOptions{}).order[0], 0u);
+  // Off: the matcher's order.
+  ConsensusOptions off;
+  off.candidates = 0;
+  EXPECT_EQ(consensus_order(db, snaps, scores, off).order[0], 0u);
+
+  MatchResults r;
+  r.snapshot = snaps;
+  r.score = scores;
+  r.yaw = {0.1f, 0.2f, 0.3f, 0.4f, 0.f};
+  r.pitch = {1, 2, 3, 4, 0};
+  r.swapped = {0, 1, 2, 3, 0};
+  apply_consensus(db, r, ConsensusOptions{});
+  for (size_t i = 0; i < snaps.size(); ++i) {
+    EXPECT_EQ(r.snapshot[i], snaps[o.order[i]]);
+    EXPECT_EQ(r.swapped[i], static_cast<uint8_t>(o.order[i] == 4 ? 0 : o.order[i]));
+  }
+}
+
+TEST(ConsensusTest, TheErrorModelRecoversAKnownLawAndSaysHowWellItFits) {
+  std::vector<CalibrationSample> samples;
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> risk(2, 30), fit(0.9, 0.9999);
+  for (int i = 0; i < 200; ++i) {
+    CalibrationSample s;
+    s.risk = risk(rng);
+    s.best_score = fit(rng);
+    s.error = std::exp(1.5 + 0.04 * s.risk + 0.2 * std::log(1 - s.best_score));
+    samples.push_back(s);
+  }
+  const ErrorModel m = fit_error_model(samples);
+  EXPECT_NEAR(m.c0, 1.5, 1e-6);
+  EXPECT_NEAR(m.c_risk, 0.04, 1e-8);
+  EXPECT_NEAR(m.c_fit, 0.2, 1e-7);
+  EXPECT_EQ(m.queries, 200);
+  EXPECT_DOUBLE_EQ(m.within_5, 1.0);
+  EXPECT_NEAR(m.estimate(10, 0.99), std::exp(1.5 + 0.4 + 0.2 * std::log(0.01)), 1e-6);
+  // Noise the model cannot explain shows in its own figures.
+  std::normal_distribution<double> noise(0, 8);
+  for (CalibrationSample& s : samples) s.error = std::max(0.5, s.error + noise(rng));
+  EXPECT_LT(fit_error_model(samples).within_5, 0.8);
+  samples.resize(19);
+  EXPECT_THROW(fit_error_model(samples), std::invalid_argument);
+}
+
+TEST(ConsensusTest, AnErrorModelFileIsCheckedAgainstItsDatabase) {
+  testing::TempDir dir;
+  const std::string path = (dir / "db.s2m.calibration.json").string();
+  EXPECT_EQ(calibration_path((dir / "db.s2m").string()), path);
+  EXPECT_FALSE(read_error_model(path, 1).has_value());
+  const uint64_t id = database_fingerprint(sample().snapshots);
+  ErrorModel m;
+  m.c0 = 2.5;
+  m.c_risk = 0.03;
+  m.c_fit = 0.1;
+  m.queries = 400;
+  m.within_5 = 0.7;
+  m.median_abs = 3.2;
+  m.database_id = id;
+  m.fitted_on = "test";
+  write_error_model(path, m);
+  const std::optional<ErrorModel> back = read_error_model(path, id);
+  ASSERT_TRUE(back.has_value());
+  EXPECT_DOUBLE_EQ(back->c0, 2.5);
+  EXPECT_DOUBLE_EQ(back->c_risk, 0.03);
+  EXPECT_DOUBLE_EQ(back->c_fit, 0.1);
+  EXPECT_EQ(back->queries, 400);
+  EXPECT_EQ(back->fitted_on, "test");
+  auto message = [&](uint64_t with_id) {
+    try {
+      read_error_model(path, with_id);
+    } catch (const core::InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message(id + 1).find("another database"), std::string::npos) << message(id + 1);
+  testing::write_text(path, "{\"format\": \"sketch2mocap error model 1\", \"database_id\": \"" + std::to_string(id) +
+                                "\", \"c0\": \"x\"}");
+  EXPECT_NE(message(id).find("\"c0\""), std::string::npos) << message(id);
+  testing::write_text(path, "{\"format\": \"something else\"}");
+  EXPECT_NE(message(id).find("format"), std::string::npos) << message(id);
+  testing::write_text(path, "{ not json");
+  EXPECT_NE(message(id).find(path), std::string::npos) << message(id);
+}
+
+TEST(ConsensusTest, TheSearcherReRanksOnePoseAndEstimatesItsError) {
+  SearcherOptions o;
+  o.backend = Backend::kCpu;
+  o.max_results = 20;
+  ErrorModel m;
+  m.c0 = 2.0;
+  m.c_risk = 0.02;
+  m.c_fit = 0.1;
+  o.error_model = m;
+  const Searcher s(sample(), o);
+  Query q;
+  q.poses.push_back({});
+  q.poses[0].skeleton = make_eval_query(sample().snapshots, 11, 5, 0.03, -1, 0.1).sketch;
+  SearchRequest req;
+  req.top = 5;
+  const SearchResult r = s.search(q, req);
+  ASSERT_EQ(r.poses[0].hits.size(), 5u);
+  // The same as the matcher's first 16, re-ranked, cut to 5.
+  MatchResults want = s.matcher().match(q.poses[0].skeleton, 16, s.match_options(true));
+  std::vector<double> risk;
+  apply_consensus(sample().snapshots, want, o.consensus, &risk);
+  for (size_t i = 0; i < 5; ++i) {
+    const SnapshotHit& h = r.poses[0].hits[i];
+    EXPECT_EQ(h.snapshot, want.snapshot[i]);
+    EXPECT_DOUBLE_EQ(h.risk, risk[i]);
+    EXPECT_DOUBLE_EQ(h.error_estimate, m.estimate(risk[i], h.score));
+  }
+}
+
+}  // namespace
+}  // namespace s2m::engine
