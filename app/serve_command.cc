@@ -54,6 +54,9 @@ int run_serve(const ServeArgs& a) {
 
   EngineArgs engine = a.engine;
   if (engine.ann && engine.ann_index.empty()) engine.ann_index = engine::ann_path(a.database).string();
+  // The database's error model (eval --calibrate), when it has one.
+  if (engine.calibration.empty() && fs::exists(engine::calibration_path(a.database)))
+    engine.calibration = engine::calibration_path(a.database);
   const SketchPad pad(core::read_database(a.database), fs::path(a.database).filename().string(), engine, a.web_dir);
   httplib::Server svr;
   const size_t threads = static_cast<size_t>(a.threads);

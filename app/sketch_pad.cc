@@ -88,7 +88,7 @@ SketchPad::SketchPad(core::Database db, const std::string& database_name, const 
     : db_(std::move(db)),
       searcher_(db_,
                 [&] {
-                  engine::SearcherOptions o = searcher_options(engine, kMaxTop);
+                  engine::SearcherOptions o = searcher_options(engine, kMaxTop, &db_);
                   o.ann = open_ann(engine, "", db_.snapshots);  // serve sets engine.ann_index
                   return o;
                 }(),

@@ -15,6 +15,7 @@ add_library(s2m_engine
   search.cc
   hubness.cc
   ann.cc
+  consensus.cc
   cpu/cpu_matcher.cc
   cpu/cpu_curve_matcher.cc
   cpu/kernel_generic.cc
