@@ -47,6 +47,12 @@ const std::filesystem::path& sample_file() {
     const std::filesystem::path p = dir / "sample.s2m";
     const CommandResult r = run_app("index " + q(source_dir() / "data" / "sample") + " -o " + q(p) + " -q");
     EXPECT_EQ(r.exit_code, 0) << r.output;
+    // An error model beside it, so results carry an estimated pose error (engine/consensus.h).
+    const CommandResult c = run_app("eval " + q(p) +
+                                    " --leave-out each --input strokes --queries 40 --seed 1 --cost points "
+                                    "--backend cpu --calibrate");
+    EXPECT_EQ(c.exit_code, 0) << c.output;
+    EXPECT_TRUE(std::filesystem::exists(p.string() + ".calibration.json")) << c.output;
     return p;
   }();
   return db;
@@ -279,6 +285,9 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
     EXPECT_EQ(out["results"][i]["clip"], want[i]["clip"]);
     EXPECT_EQ(out["results"][i]["description"], want[i]["description"]);
     EXPECT_NEAR(out["results"][i]["score"].get<double>(), want[i]["score"].get<double>(), 1e-6);
+    // The estimated pose error as the server gave it (the database has an error model).
+    ASSERT_TRUE(want[i]["error_estimate_deg"].is_number()) << want[i];
+    EXPECT_NEAR(out["results"][i]["error"].get<double>(), want[i]["error_estimate_deg"].get<double>(), 1e-3);
   }
   ASSERT_FALSE(want.empty());
   EXPECT_EQ(want[0]["clip"], "walk");

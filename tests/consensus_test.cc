@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <random>
 
 #include "core/error.h"
@@ -171,6 +172,55 @@ TEST(ConsensusTest, TheSearcherReRanksOnePoseAndEstimatesItsError) {
     EXPECT_DOUBLE_EQ(h.risk, risk[i]);
     EXPECT_DOUBLE_EQ(h.error_estimate, m.estimate(risk[i], h.score));
   }
+}
+
+}  // namespace
+}  // namespace s2m::engine
+
+namespace s2m::engine {
+namespace {
+
+std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+TEST(ConsensusCliTest, EvalCalibratesAndQueryShowsTheEstimateOrSaysWhatIsWrong) {
+  testing::TempDir dir;
+  const std::filesystem::path db = dir / "s.s2m", other = dir / "other.s2m";
+  const std::string sample = quoted(testing::source_dir() / "data" / "sample");
+  const std::string walk = quoted(testing::source_dir() / "data" / "sketches" / "walk.json");
+  ASSERT_EQ(testing::run_app("index " + sample + " -o " + quoted(db) + " -q").exit_code, 0);
+  // Without a model: no estimate.
+  testing::CommandResult r = testing::run_app("query " + quoted(db) + " " + walk + " --backend cpu --json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("\"error_estimate_deg\": null"), std::string::npos) << r.output;
+  // Calibration needs leave-out queries.
+  r = testing::run_app("eval " + quoted(db) + " --queries 20 --calibrate");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("--leave-out"), std::string::npos) << r.output;
+  r = testing::run_app("eval " + quoted(db) +
+                       " --leave-out each --input strokes --queries 40 --seed 1 --cost points --backend cpu --calibrate");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("error model written to"), std::string::npos) << r.output;
+  r = testing::run_app("query " + quoted(db) + " " + walk + " --backend cpu");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("~error"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(" deg "), std::string::npos) << r.output;
+  // `none` turns it off; a missing file given by name, or another database's, is an error naming the file.
+  r = testing::run_app("query " + quoted(db) + " " + walk + " --backend cpu --json --calibration none");
+  EXPECT_NE(r.output.find("\"error_estimate_deg\": null"), std::string::npos) << r.output;
+  const std::filesystem::path missing = dir / "missing.json";
+  r = testing::run_app("query " + quoted(db) + " " + walk + " --calibration " + quoted(missing));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find(missing.string()), std::string::npos) << r.output;
+  // Another database: three of the sample's clips.
+  const std::filesystem::path part = dir / "part";
+  std::filesystem::create_directories(part);
+  for (const char* f : {"sample.asf", "walk.amc", "run.amc", "kick.amc"})
+    std::filesystem::copy_file(testing::source_dir() / "data" / "sample" / f, part / f);
+  ASSERT_EQ(testing::run_app("index " + quoted(part) + " -o " + quoted(other) + " -q").exit_code, 0);
+  r = testing::run_app("query " + quoted(other) + " " + walk + " --calibration " +
+                       quoted(db.string() + ".calibration.json"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("another database"), std::string::npos) << r.output;
 }
 
 }  // namespace

@@ -50,6 +50,9 @@ class S2M_Result(bpy.types.PropertyGroup):
     clip: StringProperty()
     description: StringProperty()
     score: FloatProperty()
+    # The server's estimate of the result's 3D pose error, degrees (error_estimate_deg);
+    # -1 when the database has no error model (README: Consensus and the estimated error).
+    error: FloatProperty(default=-1.0)
     time: FloatProperty(description="The matched pose's time in the clip, seconds")
     duration: FloatProperty()
     yaw: FloatProperty()
@@ -119,6 +122,8 @@ class S2M_OT_search(bpy.types.Operator):
             item = state.results.add()
             item.clip, item.description, item.score = r["clip"], r.get("description", ""), r["score"]
             item.time, item.yaw, item.pitch = r["time"], r["yaw"], r["pitch"]
+            estimate = r.get("error_estimate_deg")
+            item.error = estimate if isinstance(estimate, (int, float)) else -1.0
             item.duration = durations.get(r["clip"], r["time"])
         n = len(body["poses"][0]["strokes"])
         state.status = "%d strokes through %s: %d results from %s" % (n, seen, len(state.results), db["database"])
@@ -214,7 +219,7 @@ class S2M_UL_results(bpy.types.UIList):
         row = layout.row(align=True)
         row.prop(item, "use", text="")
         row.label(text=item.clip)
-        row.label(text="%.3f" % item.score)
+        row.label(text="%.3f" % item.score if item.error < 0 else "%.3f ~%.0f\u00b0" % (item.score, item.error))
 
 
 class S2M_PT_panel(bpy.types.Panel):
@@ -238,6 +243,8 @@ class S2M_PT_panel(bpy.types.Panel):
             r = state.results[state.active]
             box = col.box()
             box.label(text="%s at %.2f s, score %.3f" % (r.clip, r.time, r.score))
+            if r.error >= 0:
+                box.label(text="estimated pose error %.0f degrees" % r.error)
             box.label(text="camera yaw %.0f, pitch %.0f" % (r.yaw, r.pitch))
             for line in _wrap(r.description, 34):
                 box.label(text=line)

@@ -116,7 +116,7 @@ body, seen = sketch2mocap.strokes.sketch(bpy.context, 'CAMERA')
 body["top"] = state.top
 out["sent"] = body
 out["search"] = run(lambda: bpy.ops.sketch2mocap.search())
-out["results"] = [{"clip": r.clip, "description": r.description, "score": r.score, "time": r.time}
+out["results"] = [{"clip": r.clip, "description": r.description, "score": r.score, "time": r.time, "error": r.error}
                   for r in state.results]
 
 # A Grease Pencil object's strokes count too (in world space: its transform applies) when
