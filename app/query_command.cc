@@ -163,14 +163,16 @@ engine::Query read_image_query(const QueryArgs& a) {
 
 int run_query(QueryArgs& a) {
   // CLI11 gives every positional to the first (a list): the sketch is the last, unless
-  // the query is a drawing on paper (--image).
-  if (a.image.empty() && a.sketch.empty() && a.databases.size() >= 2) {
+  // the query is a drawing on paper (--image; a JSON file last is then a sketch too many).
+  const auto is_json = [](const std::string& f) { return f.size() > 5 && f.compare(f.size() - 5, 5, ".json") == 0; };
+  if (a.sketch.empty() && a.databases.size() >= 2 && (a.image.empty() || is_json(a.databases.back()))) {
     a.sketch = a.databases.back();
     a.databases.pop_back();
   }
   if (a.image.empty() && a.sketch.empty())
     throw core::UsageError("query",
-                           "a sketch is required: query DB... SKETCH.json, or --image DRAWING for a drawing on paper");
+                           "a sketch is required: SKETCH.json, or --image DRAWING for a drawing on paper (query "
+                           "DB... SKETCH.json)");
   if (!a.image.empty() && !a.sketch.empty())
     throw core::UsageError("query", "give a sketch JSON or --image DRAWING, not both");
   if (!a.image_debug.empty() && a.image.empty()) throw core::UsageError("query", "--image-debug needs --image");

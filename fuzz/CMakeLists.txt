@@ -2,7 +2,7 @@
 # to replay tests/fuzz_regressions/; with S2M_FUZZ (clang, scripts/fuzz.sh) also one
 # libFuzzer program per target, s2m_fuzz_<target>.
 add_library(s2m_fuzz STATIC targets.cc seeds.cc fixtures.cc)
-target_link_libraries(s2m_fuzz PUBLIC s2m_app PRIVATE ZLIB::ZLIB)
+target_link_libraries(s2m_fuzz PUBLIC s2m_app)
 target_compile_definitions(s2m_fuzz PRIVATE S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(s2m_fuzz_seeds make_seeds.cc)

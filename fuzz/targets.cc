@@ -1,7 +1,8 @@
 #include "fuzz/targets.h"
 
 #include <httplib.h>
-#include <zlib.h>
+#define XXH_INLINE_ALL  // header-only, as core/database.cc uses it
+#include <xxhash.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -101,10 +102,11 @@ std::string run_timeline(std::string_view in) {
   });
 }
 
-// The input as given (nearly every mutation breaks a section's CRC-32, which the reader
-// must notice), then with every checksum the section table points at recomputed, so that
-// mutations reach the sections' contents and the validation behind the checksums. The
-// layout is core/database.h's: a 16-byte header, then 24-byte entries {tag, crc, offset, size}.
+// The input as given (nearly every mutation breaks a section's hash, which the reader
+// must notice), then with every hash the section table holds recomputed, and the table's
+// own, so that mutations reach the sections' contents and the validation behind the
+// hashes. The layout is core/database.h's (version 2): a 16-byte header, 32-byte entries
+// {tag, zero, offset, size, xxh3}, then the XXH3-64 of every byte before it.
 std::string run_database(std::string_view in) {
   const std::string as_given =
       outcome([&] { core::parse_database(std::span<const char>(in.data(), in.size()), "fuzz.s2m"); });
@@ -112,15 +114,19 @@ std::string run_database(std::string_view in) {
   if (fixed.size() >= 16) {
     uint32_t count;
     std::memcpy(&count, fixed.data() + 12, 4);
-    for (uint64_t i = 0; i < count && 16 + 24 * (i + 1) <= fixed.size(); ++i) {
-      char* entry = fixed.data() + 16 + 24 * i;
+    const uint64_t table_end = 16 + 32 * static_cast<uint64_t>(count);
+    for (uint64_t i = 0; i < count && 16 + 32 * (i + 1) <= fixed.size(); ++i) {
+      char* entry = fixed.data() + 16 + 32 * i;
       uint64_t offset, size;
       std::memcpy(&offset, entry + 8, 8);
       std::memcpy(&size, entry + 16, 8);
       if (offset > fixed.size() || size > fixed.size() - offset) continue;
-      const uint32_t crc = static_cast<uint32_t>(
-          crc32(crc32(0L, Z_NULL, 0), reinterpret_cast<const Bytef*>(fixed.data() + offset), static_cast<uInt>(size)));
-      std::memcpy(entry + 4, &crc, 4);
+      const uint64_t hash = XXH3_64bits(fixed.data() + offset, size);
+      std::memcpy(entry + 24, &hash, 8);
+    }
+    if (table_end + 8 <= fixed.size()) {
+      const uint64_t hash = XXH3_64bits(fixed.data(), table_end);
+      std::memcpy(fixed.data() + table_end, &hash, 8);
     }
   }
   const std::string checked =

@@ -218,7 +218,7 @@ TEST(ConsensusCliTest, EvalCalibratesAndQueryShowsTheEstimateOrSaysWhatIsWrong) 
     std::filesystem::copy_file(testing::source_dir() / "data" / "sample" / f, part / f);
   ASSERT_EQ(testing::run_app("index " + quoted(part) + " -o " + quoted(other) + " -q").exit_code, 0);
   r = testing::run_app("query " + quoted(other) + " " + walk + " --calibration " +
-                       quoted(db.string() + ".calibration.json"));
+                       quoted(std::filesystem::path(db.string() + ".calibration.json")));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("another database"), std::string::npos) << r.output;
 }

@@ -28,6 +28,7 @@
 #include "engine/combine.h"
 #include "engine/curve.h"
 #include "engine/curve_matcher.h"
+#include "engine/consensus.h"
 #include "engine/matcher.h"
 #include "engine/pose_math.h"
 #include "engine/query.h"
@@ -73,7 +74,8 @@ json spine_only() {
 }
 
 // The same query answered by the engine in this process: the CPU backend with the
-// server's default options (10 results, best snapshot per clip).
+// server's default options (10 results, best snapshot per clip, the first 16 re-ranked
+// by consensus: engine/consensus.h).
 struct Expected {
   engine::MatchResults results;
   engine::Sketch2D sketch;
@@ -81,7 +83,11 @@ struct Expected {
 Expected direct(const core::Database& db, const json& query, int top = 10) {
   const engine::Query q = engine::parse_query(query, "query");
   const auto m = engine::make_matcher(db.snapshots, db.motion, engine::Backend::kCpu);
-  return {m->match(q.poses[0].skeleton, top, engine::MatchOptions{}), q.poses[0].skeleton};
+  const engine::ConsensusOptions consensus;
+  engine::MatchResults r = m->match(q.poses[0].skeleton, std::max(top, consensus.candidates), engine::MatchOptions{});
+  engine::apply_consensus(db.snapshots, r, consensus);
+  r.resize(std::min(r.size(), static_cast<size_t>(top)));
+  return {r, q.poses[0].skeleton};
 }
 
 // Every field that the engine decides, compared; "" when the answer agrees.
