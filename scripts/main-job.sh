@@ -9,6 +9,9 @@ out=build/out
 mkdir -p "$out"
 "$app" index data/sample -o "$out/sample.s2m"
 "$app" info "$out/sample.s2m" --clips
+# Fit the estimate of each result's pose error on the sample's own leave-out queries
+# (written beside it as sample.s2m.calibration.json; the tables then show "~error").
+"$app" eval "$out/sample.s2m" --leave-out each --input strokes --queries 40 --cost points --calibrate > /dev/null
 # A sketched walking pose against the sample: the walk clip should come first.
 "$app" query "$out/sample.s2m" data/sketches/walk.json --top 5
 # Two key poses, and a pose with the path its hand travels drawn beside it.
