@@ -444,9 +444,9 @@ TEST(StrokeReaderTest, DrawingsInTheGuidedOrderReadAsBefore) {
   }
   EXPECT_EQ(poses, 3);
   // squat.json names no part: every stroke was recognised.
-  for (const Stroke& s :
-       read_query((testing::source_dir() / "data" / "sketches" / "squat.json").string()).poses[0].strokes)
-    EXPECT_FALSE(s.part_given);
+  // (The query is kept: a range-for over a member of a temporary would read freed memory.)
+  const Query squat = read_query((testing::source_dir() / "data" / "sketches" / "squat.json").string());
+  for (const Stroke& s : squat.poses[0].strokes) EXPECT_FALSE(s.part_given);
 }
 
 std::string error_of(const json& q) {
