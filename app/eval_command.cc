@@ -14,6 +14,10 @@
 #include "app/eval_report.h"
 #include "app/matching.h"
 #include "core/database.h"
+#include <nlohmann/json.hpp>
+
+#include "engine/action_labels.h"
+#include "engine/consensus.h"
 #include "engine/curve.h"
 #include "engine/curve_matcher.h"
 #include "engine/eval.h"
@@ -39,7 +43,10 @@ struct EvalArgs {
   int hub_references = 128;
   std::string input = "joints";
   std::string trace;  // CSV file of every query, empty: none
+  std::string dump;   // JSON lines of every query's results for ranking research, empty: none
   bool calibrate = false;
+  bool ground = false;
+  double ground_weight = engine::kGroundWeight;
   std::vector<double> wobble = {0.01};
   engine::DrawOptions draw;
   std::vector<std::string> drop;
@@ -75,6 +82,8 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
       throw std::invalid_argument(f->get_name() + " applies to --input " +
                                   (opt.input == engine::EvalInput::kStrokes ? "joints" : "strokes"));
   opt.wobble = a.wobble;
+  opt.ground = a.ground;
+  opt.ground_weight = a.ground_weight;
   opt.draw = a.draw;
   for (const std::string& name : a.drop) {
     const std::optional<engine::Part> p = engine::parse_part(name);
@@ -139,6 +148,35 @@ int run_eval(const EvalArgs& a) {
       trace_out << t.row << ',' << t.query << ',' << db.motion.clips[static_cast<size_t>(t.clip)].name << ','
                 << t.frame << ',' << t.readable << ',' << t.top1 << ',' << t.best8 << ',' << t.floor << ','
                 << t.score << ',' << t.risk << '\n';
+    };
+  }
+  std::ofstream dump_out;
+  if (!a.dump.empty()) {
+    // For ranking research: every query's results in eval's order (the matcher's with
+    // --consensus 0), each with its true pose error and the pose distances between them,
+    // so that a re-ranking can be tried offline. The first line lists the clips' labels.
+    dump_out.open(a.dump);
+    if (!dump_out) throw core::InputError(a.dump, "cannot write the dump");
+    nlohmann::json labels = nlohmann::json::array();
+    for (const core::ClipInfo& c : db.motion.clips) labels.push_back(engine::action_label(c.description));
+    dump_out << nlohmann::json{{"labels", labels}, {"names", engine::action_labels()}}.dump() << '\n';
+    auto previous = opt.trace;
+    opt.trace = [&, previous](const engine::EvalTrace& t) {
+      if (previous) previous(t);
+      nlohmann::json j = {{"row", t.row}, {"query", t.query}, {"clip", t.clip}, {"frame", t.frame},
+                          {"floor", t.floor}, {"readable", t.readable}};
+      std::vector<int32_t> snaps;
+      for (int32_t s : t.results)
+        if (s >= 0) snaps.push_back(s);
+      nlohmann::json res = nlohmann::json::array(), dist = nlohmann::json::array();
+      for (size_t k = 0; k < snaps.size(); ++k) {
+        const double err = engine::pose_error(*t.truth, engine::snapshot_pose(db.snapshots, snaps[k]));
+        res.push_back({snaps[k], db.snapshots.clip[static_cast<size_t>(snaps[k])], t.scores[k], err});
+        for (size_t m = k + 1; m < snaps.size(); ++m) dist.push_back(engine::pose_distance(db.snapshots, snaps[k], snaps[m]));
+      }
+      j["results"] = res;
+      j["dist"] = dist;
+      dump_out << j.dump() << '\n';
     };
   }
   std::vector<engine::CalibrationSample> calibration;
@@ -257,6 +295,13 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
                                             "Strokes: share of limbs drawn from the hand or foot towards the body")
                                ->check(CLI::Range(0.0, 1.0))
                                ->capture_default_str());
+  ea.stroke_only.push_back(eval->add_flag(
+      "--ground", ea.ground,
+      "Each query also draws a ground line under the support foot, and the search uses it (engine/ground.h)"));
+  ea.stroke_only.push_back(eval->add_option("--ground-weight", ea.ground_weight,
+                                            "Weight of the ground line's term (engine/ground.h)")
+                               ->check(CLI::Range(0.0, 100.0))
+                               ->capture_default_str());
   ea.stroke_only.push_back(eval->add_flag("--limbs-from-trunk", ea.draw.limbs_from_trunk,
                                           "Strokes: arms start at the collar and legs at the pelvis (the extractor "
                                           "then reads the collar as the shoulder)"));
@@ -279,6 +324,9 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
                  "Fit the estimate of a result's pose error on these (leave-out) queries and write it beside the "
                  "database (DATABASE.calibration.json), where query and serve find it");
   eval->add_option("--trace", ea.trace, "Write every query's pose errors, score and consensus risk to this CSV file");
+  eval->add_option("--dump", ea.dump,
+                   "Write every query's results, their true pose errors and the pose distances between them to "
+                   "this JSON-lines file (ranking research)");
   eval->add_option("--hub-references", ea.hub_references, "Reference drawings for --hub-weight")
       ->check(CLI::Range(1, 100000))
       ->capture_default_str();

@@ -16,6 +16,7 @@ add_library(s2m_engine
   hubness.cc
   ann.cc
   consensus.cc
+  ground.cc
   cpu/cpu_matcher.cc
   cpu/cpu_curve_matcher.cc
   cpu/kernel_generic.cc

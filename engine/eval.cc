@@ -215,7 +215,7 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
         const EvalQuery q = make_eval_query(db.snapshots, options.seed, i, jitter, options.extremity_jitter,
                                             options.distort);
         Query query;
-        query.poses.push_back(KeyPose{.time = std::nullopt, .strokes = {}, .skeleton = q.sketch});
+        query.poses.push_back(KeyPose{.time = std::nullopt, .strokes = {}, .skeleton = q.sketch, .ground = std::nullopt});
         Curve curve;
         curve.joint = options.curve_joint;
         curve.points = make_eval_curve(db, tracks, q, options.seed, i, options.curve_joint, options.curve_duration, jitter);

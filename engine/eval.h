@@ -30,6 +30,7 @@
 #include "engine/curve.h"
 #include "engine/curve_matcher.h"
 #include "engine/draw_model.h"
+#include "engine/ground.h"
 #include "engine/consensus.h"
 #include "engine/hubness.h"
 #include "engine/matcher.h"
@@ -93,6 +94,10 @@ struct EvalOptions {
   // candidates <= 1: the matcher's order.
   ConsensusOptions consensus;
   HubnessOptions hub;
+  // Strokes only: each query also draws a ground line under the support foot
+  // (engine/ground.h; the model in eval_measure.cc draw_ground), and the search uses it.
+  bool ground = false;
+  double ground_weight = kGroundWeight;
   std::function<void(const EvalTrace&)> trace;  // when set, called for every query of every row
   // --with-curve: each query also carries the trajectory of this standard joint from the
   // query's own clip (make_eval_curve), and every row is run again with it; -1: none.

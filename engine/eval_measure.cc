@@ -5,11 +5,16 @@
 #include <cmath>
 #include <map>
 #include <optional>
+#include <random>
+
+#include <glm/geometric.hpp>
 
 #include "core/error.h"
 #include "engine/action_labels.h"
 #include "engine/eval.h"
 #include "engine/eval_protocol.h"
+#include "engine/ground.h"
+#include "engine/pose_math.h"
 #include "engine/pose_floor.h"
 #include "engine/scored.h"
 
@@ -62,23 +67,54 @@ void finish(Tally& t) {
   r.per_label = t.labels;
 }
 
+// A query as drawn: its 2D skeleton and, with EvalOptions::ground, its ground line.
+struct DrawnQuery {
+  Sketch2D sketch;
+  std::optional<GroundLine> ground;
+};
+
+// The ground line a person draws under figure `fig` of pose `t`: through the floor
+// under the support foot (the lower one in the world), placed as far below the drawn
+// foot as the foot's clearance over the floor projects (so it touches a standing foot
+// however the figure's proportions came out), then off by up to twice the wobble of
+// the figure's height and turned by up to 5 degrees, half a figure wide. Canvas units,
+// y up, as the extracted sketch.
+GroundLine draw_ground(const core::Database& db, const TestPose& t, const DrawnFigure& fig, double wobble,
+                       uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const float height = frame_pelvis_height(db, t.clip, t.frame);
+  const int foot = t.pose[core::kLeftFoot].y <= t.pose[core::kRightFoot].y ? core::kLeftFoot : core::kRightFoot;
+  const Camera cam = camera_axes(t.yaw, t.pitch);
+  const glm::vec3 floor_point(t.pose[foot].x, -height, t.pose[foot].z);
+  const float clearance = glm::dot(cam.ey, t.pose[foot]) - glm::dot(cam.ey, floor_point);  // screen metres
+  const glm::vec2 anchor(fig.drawn[foot].x, -fig.drawn[foot].y);                             // y up
+  const float y = anchor.y - clearance * fig.scale + static_cast<float>(2 * wobble * u(rng)) * fig.height;
+  const float tilt = static_cast<float>(u(rng) * 5.0 * M_PI / 180.0), half = 0.25f * fig.height;
+  const glm::vec2 along(std::cos(tilt), std::sin(tilt));
+  const glm::vec2 centre(anchor.x, y);
+  return {centre - half * along, centre + half * along};
+}
+
 // The 2D skeleton query `index` draws of pose `t` at noise `level`; nullopt when the
 // stroke extractor rejects the strokes. The same random numbers at every level.
-std::optional<Sketch2D> draw_query(const core::SnapshotDb& snaps, const EvalOptions& o, EvalPoses kind,
-                                   const TestPose& t, int index, double level) {
+std::optional<DrawnQuery> draw_query(const core::Database& db, const EvalOptions& o, EvalPoses kind, const TestPose& t,
+                                     int index, double level) {
   const uint64_t i = static_cast<uint64_t>(index), k = static_cast<uint64_t>(kind);
   if (o.input == EvalInput::kJoints && t.snapshot >= 0)
-    return make_eval_query(snaps, o.seed, index, level, o.extremity_jitter, o.distort).sketch;  // the method's test
+    return DrawnQuery{make_eval_query(db.snapshots, o.seed, index, level, o.extremity_jitter, o.distort).sketch, {}};
   if (o.input == EvalInput::kJoints) {
     std::mt19937_64 rng(eval_seed(o.seed, i, 100 + k));
-    return draw_joints(t.pose, t.yaw, t.pitch, level, o.extremity_jitter, o.distort, rng);
+    return DrawnQuery{draw_joints(t.pose, t.yaw, t.pitch, level, o.extremity_jitter, o.distort, rng), {}};
   }
   DrawOptions d = o.draw;
   d.wobble = level;
   d.distort = o.distort;
   const DrawnFigure fig = draw_figure(t.pose, t.yaw, t.pitch, d, eval_seed(o.seed, i, 200 + k));
   try {
-    return extract_skeleton(fig.strokes, "eval query " + std::to_string(index));
+    DrawnQuery q{extract_skeleton(fig.strokes, "eval query " + std::to_string(index)), {}};
+    if (o.ground) q.ground = draw_ground(db, t, fig, level, eval_seed(o.seed, i, 300 + k));
+    return q;
   } catch (const core::InputError&) {
     return std::nullopt;
   }
@@ -100,14 +136,17 @@ class TypicalCache {
   std::map<const std::vector<uint8_t>*, std::vector<float>> cache_;
 };
 
-std::optional<MatchResults> match_query(const core::Database& db, const Matcher& matcher, const Sketch2D& sketch,
+std::optional<MatchResults> match_query(const core::Database& db, const Matcher& matcher, const DrawnQuery& q,
                                         const MatchOptions& mo, const TestPose& t, const EvalOptions& o,
-                                        TypicalCache& typical) {
+                                        TypicalCache& typical, const std::vector<float>& heights) {
   const int top = kSuccessRanks.back();
+  const Sketch2D& sketch = q.sketch;
   try {
-    if (o.hub_weight != 0) {
+    if (o.hub_weight != 0 || q.ground) {
       ScoredSnapshots scored = matcher.score_all(sketch, mo);
-      suppress_hubs(scored, typical.get(db, matcher, mo, o.hub, t.excluded), static_cast<float>(o.hub_weight));
+      if (o.hub_weight != 0)
+        suppress_hubs(scored, typical.get(db, matcher, mo, o.hub, t.excluded), static_cast<float>(o.hub_weight));
+      if (q.ground) apply_ground(scored, db.snapshots, heights, sketch, *q.ground, o.ground_weight);
       return select_top_k(scored, db.snapshots, db.motion.clips.size(), top, true, t.excluded);
     }
     if (!t.excluded) return matcher.match(sketch, top, mo);
@@ -167,6 +206,7 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
   EvalProtocol protocol(db, o);
   const PoseFloor floor(db.snapshots);
   TypicalCache typical;
+  const std::vector<float> heights = o.ground ? pelvis_heights(db) : std::vector<float>{};
   const std::vector<double>& levels = o.input == EvalInput::kStrokes ? o.wobble : o.jitter;
   std::vector<EvalRow> rows;
   for (EvalPoses kind : o.poses) {
@@ -185,14 +225,14 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
       const TestPose t = protocol.pose(kind, i);
       const double floor_error = floor.floor(t.pose, t.excluded ? *t.excluded : std::vector<uint8_t>{}).error;
       for (size_t l = 0; l < levels.size(); ++l) {
-        const std::optional<Sketch2D> sketch = draw_query(db.snapshots, o, kind, t, i, levels[l]);
+        const std::optional<DrawnQuery> sketch = draw_query(db, o, kind, t, i, levels[l]);
         for (size_t c = 0; c < o.costs.size(); ++c) {
           MatchOptions mo;
           mo.cost = o.costs[c];
           mo.search = o.search;
           mo.per_clip = true;
           std::optional<MatchResults> r;
-          if (sketch) r = match_query(db, matcher, *sketch, mo, t, o, typical);
+          if (sketch) r = match_query(db, matcher, *sketch, mo, t, o, typical, heights);
           EvalTrace trace;
           if (r && r->size() > 0) {
             if (o.consensus.candidates > 1) {

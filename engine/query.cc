@@ -567,6 +567,18 @@ StrokeName parse_stroke_name(const nlohmann::json& v, const std::string& where) 
                               "\" (expected spine, head, arm, left_arm, right_arm, leg, left_leg or right_leg)");
 }
 
+// A ground line: [[x, y], [x, y]], canvas units, y down; stored y up, as the sketch.
+GroundLine parse_ground(const nlohmann::json& v, const std::string& where) {
+  if (!v.is_array() || v.size() != 2)
+    throw InputError(where, "must be a line of two points [[x, y], [x, y]], found " + v.dump());
+  const glm::vec2 a = parse_point(v[0], where + "[0]"), b = parse_point(v[1], where + "[1]");
+  const glm::vec2 d = b - a;
+  if (!(std::abs(d.x) > std::abs(d.y)))
+    throw InputError(where, "must run closer to horizontal than to vertical (it is drawn where the feet stand), found " +
+                                v.dump());
+  return {glm::vec2(a.x, -a.y), glm::vec2(b.x, -b.y)};
+}
+
 std::vector<Curve> parse_curves(const nlohmann::json& cj, const Query& q, const std::string& file) {
   if (!cj.is_array()) throw InputError(file, "\"curves\" must be an array of curves");
   std::vector<Curve> curves;
@@ -675,6 +687,7 @@ Query parse_query(const nlohmann::json& j, const std::string& file) {
       if (!pose.skeleton.present[core::kPelvis] || !pose.skeleton.present[core::kCollar])
         throw InputError(where, "\"joints\" needs at least \"pelvis\" and \"collar\"");
     }
+    if (pj.contains("ground") && !pj["ground"].is_null()) pose.ground = parse_ground(pj["ground"], where + ".ground");
     if (pose.time) {
       for (size_t e = 0; e < q.poses.size(); ++e)
         if (q.poses[e].time && *q.poses[e].time > *pose.time)

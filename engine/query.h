@@ -47,10 +47,17 @@ struct Stroke {
   std::vector<glm::vec2> points;  // canvas units, y down, as drawn
 };
 
+// A line drawn where the figure's feet stand (engine/ground.h): two points, sketch units,
+// y up, as Sketch2D.
+struct GroundLine {
+  glm::vec2 a{}, b{};
+};
+
 struct KeyPose {
   std::optional<double> time;   // desired time, seconds
   std::vector<Stroke> strokes;  // in drawing order, each with its final part; empty when given as joints
   Sketch2D skeleton;
+  std::optional<GroundLine> ground;  // "ground" of the query: none when not drawn
 };
 
 // A joint curve drawn beside a key pose (section 3.4.2): the path the joint travels

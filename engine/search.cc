@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "core/camera.h"
+#include "engine/ground.h"
 #include "engine/pose_math.h"
 #include "engine/scored.h"
 
@@ -149,6 +150,11 @@ MatchOptions Searcher::match_options(bool per_clip) const {
   return m;
 }
 
+const std::vector<float>& Searcher::heights() const {
+  if (heights_.empty()) heights_ = pelvis_heights(db_);
+  return heights_;
+}
+
 void Searcher::open_curves(bool trajectory) const {
   if (!tracks_) tracks_ = std::make_unique<JointTracks>(build_joint_tracks(db_.motion));
   if (trajectory && !curves_) {
@@ -182,9 +188,16 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
     // its candidates, then cut to `top`.
     const bool consensus = mo.per_clip && options_.consensus.candidates > 1;
     const int fetch = consensus ? std::max(request.top, options_.consensus.candidates) : request.top;
-    MatchResults r = mask ? select_top_k(matcher_->score_all(sketch, mo), db_.snapshots, db_.motion.clips.size(),
-                                         fetch, mo.per_clip, mask)
-                          : matcher_->match(sketch, fetch, mo);
+    // A ground line rescores every snapshot (engine/ground.h), so the selection is the CPU's.
+    const std::optional<GroundLine>& ground = query.poses[0].ground;
+    MatchResults r;
+    if (mask || ground) {
+      ScoredSnapshots scored = matcher_->score_all(sketch, mo);
+      if (ground) apply_ground(scored, db_.snapshots, heights(), sketch, *ground);
+      r = select_top_k(scored, db_.snapshots, db_.motion.clips.size(), fetch, mo.per_clip, mask);
+    } else {
+      r = matcher_->match(sketch, fetch, mo);
+    }
     std::vector<double> risk;
     if (consensus) apply_consensus(db_.snapshots, r, options_.consensus, &risk);
     r.resize(std::min(r.size(), static_cast<size_t>(request.top)));
@@ -204,6 +217,7 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
   for (const KeyPose& p : query.poses) {
     const auto pose_start = std::chrono::steady_clock::now();
     scored.push_back(matcher_->score_all(p.skeleton, mo));
+    if (p.ground) apply_ground(scored.back(), db_.snapshots, heights(), p.skeleton, *p.ground);
     const MatchResults r =
         select_top_k(scored.back(), db_.snapshots, db_.motion.clips.size(), request.top, true, mask);
     out.poses.push_back({hits_of(db_.snapshots, p.skeleton, r), ms_since(pose_start)});

@@ -121,6 +121,9 @@ class Searcher {
 
  private:
   void open_curves(bool trajectory) const;
+  // Each snapshot's pelvis height over its clip's floor, made on the first query with a
+  // ground line (engine/ground.h).
+  const std::vector<float>& heights() const;
 
   const core::Database& db_;
   SearcherOptions options_;
@@ -130,6 +133,7 @@ class Searcher {
   // Made on the first query with curves: the tracks hold every joint of every clip.
   mutable std::unique_ptr<JointTracks> tracks_;
   mutable std::unique_ptr<CurveMatcher> curves_;
+  mutable std::vector<float> heights_;
 };
 
 // How much of the figure a sketch gives the matcher: the compared points (the pelvis

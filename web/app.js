@@ -52,6 +52,9 @@ function newPose() { return { items: [], time: null, answer: null, error: null }
 const pose = () => state.poses[state.active];
 const strokesOf = (p) => p.items.filter((it) => it.kind === 'stroke');
 const curvesOf = (p) => p.items.filter((it) => it.kind === 'curve');
+// The ground line (engine/ground.h): at most one per pose, its drag's two ends.
+const groundOf = (p) => p.items.find((it) => it.kind === 'ground');
+const GROUND_COLOR = '#78716c';
 const hasSpine = (p) => strokesOf(p).some((s) => s.slot === 0);
 
 function freeSlot(p) {
@@ -158,12 +161,12 @@ function drawStrokes(ctx, p, scale = 1, { grey = false } = {}) {
   ctx.lineCap = 'round';
   ctx.lineJoin = 'round';
   for (const it of p.items) {
-    const color = grey ? '#9ca3af' : it.kind === 'curve' ? CURVE_COLOR : SLOTS[it.slot].color;
+    const color = grey ? '#9ca3af' : it.kind === 'curve' ? CURVE_COLOR : it.kind === 'ground' ? GROUND_COLOR : SLOTS[it.slot].color;
     ctx.strokeStyle = color;
     ctx.fillStyle = color;
-    ctx.lineWidth = (it.kind === 'curve' ? 2.5 : 4) * scale;
+    ctx.lineWidth = (it.kind === 'curve' ? 2.5 : it.kind === 'ground' ? 3 : 4) * scale;
     ctx.setLineDash(it.kind === 'curve' ? [8 * scale, 6 * scale] : []);
-    polyline(ctx, it.points);
+    polyline(ctx, it.kind === 'ground' ? [it.points[0], it.points[it.points.length - 1]] : it.points);
     if (it.kind === 'curve') {
       ctx.setLineDash([]);
       drawArrowHead(ctx, it.points, 12 * scale);
@@ -340,6 +343,7 @@ function setTool(tool) {
   state.tool = tool;
   $('tool-pose').classList.toggle('active', tool === 'pose');
   $('tool-curve').classList.toggle('active', tool === 'curve');
+  $('tool-ground').classList.toggle('active', tool === 'ground');
   $('curve-joint').hidden = $('curve-kind').hidden = tool !== 'curve';
   renderParts();
 }
@@ -347,7 +351,9 @@ function setTool(tool) {
 sketchCanvas.addEventListener('pointerdown', (ev) => {
   if (ev.button !== 0) return;
   const p = pose();
-  if (state.tool === 'curve') {
+  if (state.tool === 'ground') {
+    state.drawing = { kind: 'ground', points: [canvasPoint(sketchCanvas, ev)] };
+  } else if (state.tool === 'curve') {
     state.drawing = { kind: 'curve', joint: $('curve-joint').value, curveKind: $('curve-kind').value,
       points: [canvasPoint(sketchCanvas, ev)] };
   } else {
@@ -375,6 +381,16 @@ const endStroke = () => {
   if (d.kind === 'stroke' && d.slot !== 0 && !hasSpine(pose())) {
     flash('Draw the spine first.');
     return renderSketch();
+  }
+  if (d.kind === 'ground') {
+    // Its two ends make the line; the engine refuses one closer to vertical than horizontal.
+    const [a, b] = [d.points[0], d.points[d.points.length - 1]];
+    if (!(Math.abs(b[0] - a[0]) > Math.abs(b[1] - a[1]))) {
+      flash('Draw the ground line across, under the feet.');
+      return renderSketch();
+    }
+    d.points = [a, b];
+    pose().items = pose().items.filter((it) => it.kind !== 'ground');  // one per pose: the new one replaces it
   }
   pose().items.push(d);
   state.nextSlot = null;
@@ -452,6 +468,7 @@ $('image-file').onchange = (ev) => {
 };
 $('tool-pose').onclick = () => setTool('pose');
 $('tool-curve').onclick = () => setTool('curve');
+$('tool-ground').onclick = () => setTool('ground');
 $('curve-joint').onchange = $('curve-kind').onchange = () => renderParts();
 $('pose-time').onchange = (ev) => {
   const v = ev.target.value.trim();
@@ -483,6 +500,8 @@ function buildQuery() {
       : strokesOf(p).slice().sort((a, b) => a.slot - b.slot).map((s) => ({ part: s.part, points: s.points }));
     const entry = { strokes };
     if (p.time !== null) entry.time = p.time;
+    const ground = groundOf(p);
+    if (ground) entry.ground = ground.points;
     if (state.features.curves)
       for (const c of curvesOf(p)) {
         const curve = { kind: c.curveKind, pose: poses.length, points: c.points };
