@@ -221,6 +221,18 @@ async function main() {
     check((await listed()).length > 0, 'matches are listed for the pose and its curve');
     await page.click('#tool-pose');
   }
+  // A ground line under the walk's feet joins the query as "ground"; the walk stands on
+  // it, so it stays the best match.
+  const groundBodies = [];
+  const onRequest = (r) => { if (r.url().endsWith('/api/query') && r.method() === 'POST') groundBodies.push(r.postData()); };
+  page.on('request', onRequest);
+  await page.click('#tool-ground');
+  await draw([[300, 500], [400, 501], [500, 502]]);
+  page.off('request', onRequest);
+  const sentGround = groundBodies.map((b) => JSON.parse(b).poses[0].ground).filter(Boolean);
+  check(sentGround.length > 0 && sentGround[0].length === 2, 'the ground line is sent with the pose, as its two ends');
+  check((await listed())[0] === 'walk', 'the walk is still the best match on its ground line');
+  await page.click('#tool-pose');
   if (features.multi_pose === 'combined') {
     await page.click('#add-pose');
     for (const stroke of strokes) await draw(stroke.points);
