@@ -80,8 +80,9 @@ ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int
   }
   // Those within the margin (a prefix: scores are in descending order) by risk; stable,
   // so that equal risks keep the matcher's order.
+  const double margin = std::min(options.margin, options.relative_margin * (1.0 - static_cast<double>(scores[0])));
   size_t close = 1;
-  while (close < n && scores[close] >= scores[0] - options.margin) ++close;
+  while (close < n && scores[close] >= scores[0] - margin) ++close;
   std::stable_sort(out.order.begin(), out.order.begin() + static_cast<std::ptrdiff_t>(close),
                    [&](size_t x, size_t y) { return risk[x] < risk[y]; });
   for (size_t i = 0; i < n; ++i) out.risk[i] = risk[out.order[i]];

@@ -29,10 +29,13 @@ namespace s2m::engine {
 
 struct ConsensusOptions {
   int candidates = 16;         // results compared; 0 or 1: off (results keep the matcher's order)
-  double temperature = 0.004;  // T, in score units (scores of close matches differ by 1e-3 to 1e-2)
+  double temperature = 0.002;  // T, in score units (scores of close matches differ by 1e-3 to 1e-2; README, ablation)
   // Only results within this of the best score are re-ranked (the rest keep their
-  // places after them): a match clearly better than the others stays first.
+  // places after them): a match clearly better than the others stays first. The margin
+  // is at most relative_margin * (1 - best score), so that a near-exact fit (a drawing
+  // of a pose that is in the database, traced closely) keeps its place too.
   double margin = 0.0015;
+  double relative_margin = 0.25;
 };
 
 // Mean angle in degrees between the compared bones' 3D directions of snapshots a and b,
@@ -41,7 +44,7 @@ struct ConsensusOptions {
 // pose_error (engine/eval.h), within a fraction of a degree of it on similar poses.
 double pose_distance(const core::SnapshotDb& db, int32_t a, int32_t b);
 
-// Reorders the entries among the first `candidates` whose score is within `margin` of
+// Reorders the entries among the first `candidates` whose score is within the margin of
 // the first's by ascending risk (the others follow in their order); returns the
 // permutation applied (order[i] = old index of new entry i) and each new entry's risk
 // in degrees (entries past `candidates` get -1). Entries with snapshot < 0 end the list.

@@ -60,6 +60,13 @@ TEST(ConsensusTest, TheResultTheOthersAgreeWithComesFirst) {
   // A much better score outweighs agreement: the temperature decides how much.
   const std::vector<float> sharp = {0.999f, 0.95f, 0.95f, 0.95f, 0.f};
   EXPECT_EQ(consensus_order(db, snaps, sharp, ConsensusOptions{}).order[0], 0u);
+  // A near-exact fit keeps its place: the margin is at most a quarter of its misfit
+  // (here 0.25 * 0.0002), so the others, 0.0003 behind, are not re-ranked past it; the
+  // same gap behind a rougher fit (misfit 0.01) is within the margin.
+  const std::vector<float> exact = {0.9998f, 0.9995f, 0.9995f, 0.9995f, 0.f};
+  EXPECT_EQ(consensus_order(db, snaps, exact, ConsensusOptions{}).order[0], 0u);
+  const std::vector<float> rough = {0.9900f, 0.9897f, 0.9897f, 0.9897f, 0.f};
+  EXPECT_NE(consensus_order(db, snaps, rough, ConsensusOptions{}).order[0], 0u);
   // Off: the matcher's order.
   ConsensusOptions off;
   off.candidates = 0;
