@@ -143,11 +143,11 @@ int run_eval(const EvalArgs& a) {
   if (!a.trace.empty()) {
     trace_out.open(a.trace);
     if (!trace_out) throw core::InputError(a.trace, "cannot write the trace");
-    trace_out << "row,query,clip,frame,readable,top1_deg,best8_deg,floor_deg,score,risk_deg\n";
+    trace_out << "row,query,clip,frame,readable,top1_deg,best8_deg,floor_deg,score,risk_deg,spread_deg\n";
     opt.trace = [&](const engine::EvalTrace& t) {
       trace_out << t.row << ',' << t.query << ',' << db.motion.clips[static_cast<size_t>(t.clip)].name << ','
                 << t.frame << ',' << t.readable << ',' << t.top1 << ',' << t.best8 << ',' << t.floor << ','
-                << t.score << ',' << t.risk << '\n';
+                << t.score << ',' << t.risk << ',' << t.spread << '\n';
     };
   }
   std::ofstream dump_out;
@@ -188,7 +188,7 @@ int run_eval(const EvalArgs& a) {
     auto previous = opt.trace;
     opt.trace = [&calibration, previous](const engine::EvalTrace& t) {
       if (previous) previous(t);
-      if (t.readable && t.risk >= 0) calibration.push_back({t.risk, t.score, t.top1});
+      if (t.readable && t.spread >= 0) calibration.push_back({t.spread, t.score, t.top1});
     };
   }
   const auto start = std::chrono::steady_clock::now();

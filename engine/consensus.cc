@@ -61,23 +61,31 @@ double pose_distance(const core::SnapshotDb& db, int32_t a, int32_t b) {
 }
 
 ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int32_t>& snapshots,
-                               const std::vector<float>& scores, const ConsensusOptions& options) {
+                               const std::vector<float>& scores, const ConsensusOptions& options,
+                               double spread_temperature) {
   ConsensusOrder out;
   out.order.resize(snapshots.size());
   std::iota(out.order.begin(), out.order.end(), size_t{0});
   out.risk.assign(snapshots.size(), -1.0);
   size_t n = 0;
   while (n < snapshots.size() && n < static_cast<size_t>(std::max(options.candidates, 0)) && snapshots[n] >= 0) ++n;
+  if (spread_temperature > 0) out.spread.assign(snapshots.size(), -1.0);
   if (n < 2) return out;
-  std::vector<double> w(n), d(n * n, 0.0), risk(n, 0.0);
-  for (size_t k = 0; k < n; ++k) w[k] = std::exp((static_cast<double>(scores[k]) - scores[0]) / options.temperature);
+  std::vector<double> d(n * n, 0.0);
   for (size_t i = 0; i < n; ++i)
     for (size_t j = i + 1; j < n; ++j) d[i * n + j] = d[j * n + i] = pose_distance(db, snapshots[i], snapshots[j]);
-  const double wsum = std::accumulate(w.begin(), w.end(), 0.0);
-  for (size_t r = 0; r < n; ++r) {
-    for (size_t k = 0; k < n; ++k) risk[r] += w[k] * d[r * n + k];
-    risk[r] /= wsum;
-  }
+  // Each entry's expected distance to the others, weighted by exp((score - best) / t).
+  auto risks = [&](double t) {
+    std::vector<double> w(n), risk(n, 0.0);
+    for (size_t k = 0; k < n; ++k) w[k] = std::exp((static_cast<double>(scores[k]) - scores[0]) / t);
+    const double wsum = std::accumulate(w.begin(), w.end(), 0.0);
+    for (size_t r = 0; r < n; ++r) {
+      for (size_t k = 0; k < n; ++k) risk[r] += w[k] * d[r * n + k];
+      risk[r] /= wsum;
+    }
+    return risk;
+  };
+  const std::vector<double> risk = risks(options.temperature);
   // Those within the margin (a prefix: scores are in descending order) by risk; stable,
   // so that equal risks keep the matcher's order.
   const double margin = std::min(options.margin, options.relative_margin * (1.0 - static_cast<double>(scores[0])));
@@ -86,6 +94,11 @@ ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int
   std::stable_sort(out.order.begin(), out.order.begin() + static_cast<std::ptrdiff_t>(close),
                    [&](size_t x, size_t y) { return risk[x] < risk[y]; });
   for (size_t i = 0; i < n; ++i) out.risk[i] = risk[out.order[i]];
+  if (spread_temperature > 0) {
+    const std::vector<double> spread = risks(spread_temperature);
+    out.spread.assign(snapshots.size(), -1.0);
+    for (size_t i = 0; i < n; ++i) out.spread[i] = spread[out.order[i]];
+  }
   return out;
 }
 
@@ -166,8 +179,8 @@ uint64_t database_fingerprint(const core::SnapshotDb& db) {
 }
 
 void apply_consensus(const core::SnapshotDb& db, MatchResults& r, const ConsensusOptions& options,
-                     std::vector<double>* risk) {
-  const ConsensusOrder o = consensus_order(db, r.snapshot, r.score, options);
+                     std::vector<double>* risk, double spread_temperature, std::vector<double>* spread) {
+  const ConsensusOrder o = consensus_order(db, r.snapshot, r.score, options, spread_temperature);
   auto permute = [&](auto& v) {
     auto copy = v;
     for (size_t i = 0; i < o.order.size() && i < v.size(); ++i) v[i] = copy[o.order[i]];
@@ -178,12 +191,14 @@ void apply_consensus(const core::SnapshotDb& db, MatchResults& r, const Consensu
   permute(r.pitch);
   permute(r.swapped);
   if (risk) *risk = o.risk;
+  if (spread) *spread = o.spread;
 }
 
 std::string calibration_path(const std::string& database) { return database + ".calibration.json"; }
 
 void write_error_model(const std::string& path, const ErrorModel& m) {
-  nlohmann::json j = {{"format", "sketch2mocap error model 1"},
+  nlohmann::json j = {{"format", "sketch2mocap error model 2"},
+                      {"temperature", m.temperature},
                       {"database_id", std::to_string(m.database_id)},
                       {"c0", m.c0},
                       {"c_risk", m.c_risk},
@@ -222,8 +237,11 @@ std::optional<ErrorModel> read_error_model(const std::string& path, uint64_t dat
       throw core::InputError(path, std::string("field \"") + name + "\" must be a finite number");
     return v.get<double>();
   };
-  if (field("format") != "sketch2mocap error model 1")
-    throw core::InputError(path, "field \"format\": not a sketch2mocap error model (expected \"sketch2mocap error model 1\")");
+  // Format 1 read the risk under the ranking's temperature of its day, 0.004.
+  const nlohmann::json& format = field("format");
+  const bool first = format == "sketch2mocap error model 1";
+  if (!first && format != "sketch2mocap error model 2")
+    throw core::InputError(path, "field \"format\": not a sketch2mocap error model (expected \"sketch2mocap error model 2\")");
   const nlohmann::json& id = field("database_id");
   if (!id.is_string() || id.get<std::string>() != std::to_string(database_id))
     throw core::InputError(path, "the error model was fitted on another database (field \"database_id\"); run "
@@ -233,6 +251,8 @@ std::optional<ErrorModel> read_error_model(const std::string& path, uint64_t dat
   m.c0 = number("c0");
   m.c_risk = number("c_risk");
   m.c_fit = number("c_fit");
+  m.temperature = first ? 0.004 : number("temperature");
+  if (!(m.temperature > 0)) throw core::InputError(path, "field \"temperature\" must be positive");
   m.queries = static_cast<int>(number("queries"));
   m.within_5 = number("within_5");
   m.median_abs = number("median_abs");

@@ -14,7 +14,11 @@
 // result's median pose error by about 1.5 degrees (README, ablation table).
 //
 // The risk of the chosen result, and how well the best result fits, predict its true
-// pose error; ErrorModel maps them to degrees. It is fitted per database on that
+// pose error; ErrorModel maps them to degrees. The risk it reads is weighted with a
+// flatter temperature than the ranking's (kSpreadTemperature): how much all the
+// plausible readings disagree predicts the error better than how much the closest do
+// (README: within 5 degrees for 62% of leave-out queries at the ranking's 0.002, 69%
+// at 0.016). It is fitted per database on that
 // database's own leave-out queries (`eval --calibrate`) and stored beside it.
 
 #include <cstdint>
@@ -26,6 +30,8 @@
 #include "engine/matcher.h"
 
 namespace s2m::engine {
+
+inline constexpr double kSpreadTemperature = 0.016;  // the risk ErrorModel reads (format 2)
 
 struct ConsensusOptions {
   int candidates = 16;         // results compared; 0 or 1: off (results keep the matcher's order)
@@ -48,24 +54,30 @@ double pose_distance(const core::SnapshotDb& db, int32_t a, int32_t b);
 // the first's by ascending risk (the others follow in their order); returns the
 // permutation applied (order[i] = old index of new entry i) and each new entry's risk
 // in degrees (entries past `candidates` get -1). Entries with snapshot < 0 end the list.
+// With spread_temperature > 0, `spread` holds each new entry's risk under that
+// temperature instead of options.temperature (what ErrorModel reads); else it is empty.
 struct ConsensusOrder {
   std::vector<size_t> order;
   std::vector<double> risk;
+  std::vector<double> spread;
 };
 ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int32_t>& snapshots,
-                               const std::vector<float>& scores, const ConsensusOptions& options);
+                               const std::vector<float>& scores, const ConsensusOptions& options,
+                               double spread_temperature = 0);
 
 // consensus_order applied to a matcher's results (every parallel array permuted alike);
-// `risk`, when given, receives each result's risk (ConsensusOrder::risk).
+// `risk` and `spread`, when given, receive ConsensusOrder::risk and ::spread.
 void apply_consensus(const core::SnapshotDb& db, MatchResults& results, const ConsensusOptions& options,
-                     std::vector<double>* risk = nullptr);
+                     std::vector<double>* risk = nullptr, double spread_temperature = 0,
+                     std::vector<double>* spread = nullptr);
 
-// log(estimated error) = c0 + c_risk * risk + c_fit * log(1 - best score), least
-// squares over calibration queries (log, because errors spread more the larger they
+// log(estimated error) = c0 + c_risk * risk + c_fit * log(1 - best score), risk under
+// `temperature` (the spread); least squares over calibration queries (log, because errors spread more the larger they
 // are). `within_5` is the share of the calibration queries whose estimate came within 5
 // degrees of the true error, measured by 5-fold cross-validation.
 struct ErrorModel {
   double c0 = 0, c_risk = 0, c_fit = 0;
+  double temperature = kSpreadTemperature;  // of the risk it reads; 0.004 in files of format 1
   int queries = 0;
   double within_5 = 0, median_abs = 0;
   std::string fitted_on;     // what it was fitted on (the eval settings), for people
@@ -73,7 +85,8 @@ struct ErrorModel {
   double estimate(double risk, double best_score) const;
 };
 
-// A sample of the calibration: the first result's features and its true pose error.
+// A sample of the calibration: the first result's features (its risk under
+// kSpreadTemperature) and its true pose error.
 struct CalibrationSample {
   double risk = 0, best_score = 0, error = 0;
 };

@@ -65,6 +65,7 @@ struct EvalTrace {
   std::vector<float> scores;                    // their scores
   const std::array<glm::vec3, core::kJoints>* truth = nullptr;  // the pose drawn, valid during the callback
   double risk = -1;       // the first result's consensus risk, degrees (engine/consensus.h); -1: off
+  double spread = -1;     // the same under kSpreadTemperature, what the error model reads
   double score = 0;  // the first result's score (after the re-ranking)
   double top1 = 180, best8 = 180, floor = 180;  // pose errors, degrees
 };

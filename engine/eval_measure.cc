@@ -236,9 +236,10 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
           EvalTrace trace;
           if (r && r->size() > 0) {
             if (o.consensus.candidates > 1) {
-              std::vector<double> risk;
-              apply_consensus(db.snapshots, *r, o.consensus, &risk);
+              std::vector<double> risk, spread;
+              apply_consensus(db.snapshots, *r, o.consensus, &risk, kSpreadTemperature, &spread);
               trace.risk = risk.empty() ? -1 : risk[0];
+              trace.spread = spread.empty() ? -1 : spread[0];
             }
             trace.score = r->score[0];
           }

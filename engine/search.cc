@@ -198,14 +198,16 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
     } else {
       r = matcher_->match(sketch, fetch, mo);
     }
-    std::vector<double> risk;
-    if (consensus) apply_consensus(db_.snapshots, r, options_.consensus, &risk);
+    std::vector<double> risk, spread;
+    if (consensus)
+      apply_consensus(db_.snapshots, r, options_.consensus, &risk,
+                      options_.error_model ? options_.error_model->temperature : 0, &spread);
     r.resize(std::min(r.size(), static_cast<size_t>(request.top)));
     std::vector<SnapshotHit> hits = hits_of(db_.snapshots, sketch, r);
     for (size_t i = 0; i < hits.size() && i < risk.size(); ++i) {
       hits[i].risk = risk[i];
-      if (options_.error_model && risk[i] >= 0)
-        hits[i].error_estimate = options_.error_model->estimate(risk[i], hits[i].score);
+      if (options_.error_model && i < spread.size() && spread[i] >= 0)
+        hits[i].error_estimate = options_.error_model->estimate(spread[i], hits[i].score);
     }
     out.poses.push_back({std::move(hits), ms_since(start)});
     return out;

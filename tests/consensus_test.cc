@@ -134,6 +134,7 @@ TEST(ConsensusTest, AnErrorModelFileIsCheckedAgainstItsDatabase) {
   EXPECT_DOUBLE_EQ(back->c_fit, 0.1);
   EXPECT_EQ(back->queries, 400);
   EXPECT_EQ(back->fitted_on, "test");
+  EXPECT_DOUBLE_EQ(back->temperature, kSpreadTemperature);
   auto message = [&](uint64_t with_id) {
     try {
       read_error_model(path, with_id);
@@ -143,6 +144,15 @@ TEST(ConsensusTest, AnErrorModelFileIsCheckedAgainstItsDatabase) {
     return std::string("no error");
   };
   EXPECT_NE(message(id + 1).find("another database"), std::string::npos) << message(id + 1);
+  // A file of format 1 read its risk under the temperature of its day.
+  testing::write_text(path, "{\"format\": \"sketch2mocap error model 1\", \"database_id\": \"" + std::to_string(id) +
+                                "\", \"c0\": 2, \"c_risk\": 0.03, \"c_fit\": 0.1, \"queries\": 400, \"within_5\": 0.7, "
+                                "\"median_abs\": 3}");
+  EXPECT_DOUBLE_EQ(read_error_model(path, id)->temperature, 0.004);
+  testing::write_text(path, "{\"format\": \"sketch2mocap error model 2\", \"database_id\": \"" + std::to_string(id) +
+                                "\", \"c0\": 2, \"c_risk\": 0.03, \"c_fit\": 0.1, \"queries\": 400, \"within_5\": 0.7, "
+                                "\"median_abs\": 3}");
+  EXPECT_NE(message(id).find("\"temperature\""), std::string::npos) << message(id);
   testing::write_text(path, "{\"format\": \"sketch2mocap error model 1\", \"database_id\": \"" + std::to_string(id) +
                                 "\", \"c0\": \"x\"}");
   EXPECT_NE(message(id).find("\"c0\""), std::string::npos) << message(id);
@@ -171,14 +181,17 @@ TEST(ConsensusTest, TheSearcherReRanksOnePoseAndEstimatesItsError) {
   ASSERT_EQ(r.poses[0].hits.size(), 5u);
   // The same as the matcher's first 16, re-ranked, cut to 5.
   MatchResults want = s.matcher().match(q.poses[0].skeleton, 16, s.match_options(true));
-  std::vector<double> risk;
-  apply_consensus(sample().snapshots, want, o.consensus, &risk);
+  std::vector<double> risk, spread;
+  apply_consensus(sample().snapshots, want, o.consensus, &risk, m.temperature, &spread);
+  ASSERT_EQ(spread.size(), want.size());
   for (size_t i = 0; i < 5; ++i) {
     const SnapshotHit& h = r.poses[0].hits[i];
     EXPECT_EQ(h.snapshot, want.snapshot[i]);
     EXPECT_DOUBLE_EQ(h.risk, risk[i]);
-    EXPECT_DOUBLE_EQ(h.error_estimate, m.estimate(risk[i], h.score));
+    // The estimate reads the risk under the model's own, flatter temperature.
+    EXPECT_DOUBLE_EQ(h.error_estimate, m.estimate(spread[i], h.score));
   }
+  EXPECT_NE(spread[0], risk[0]);
 }
 
 }  // namespace

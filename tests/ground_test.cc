@@ -42,6 +42,12 @@ Drawn draw_snapshot(const core::Database& db, const std::vector<float>& heights,
   return d;
 }
 
+SearcherOptions cpu_options() {
+  SearcherOptions o;
+  o.backend = Backend::kCpu;
+  return o;
+}
+
 int32_t clip_named(const core::Database& db, const std::string& name) {
   for (size_t c = 0; c < db.motion.clips.size(); ++c)
     if (db.motion.clips[c].name == name) return static_cast<int32_t>(c);
@@ -85,9 +91,7 @@ TEST(GroundTest, TheDrawnLineAndTheSnapshotThroughItsCameraSayTheSameClearance) 
 TEST(GroundTest, OnlyPosesWhoseClearanceDisagreesLoseScore) {
   const core::Database& db = sample();
   const std::vector<float> h = pelvis_heights(db);
-  SearcherOptions so;
-  so.backend = Backend::kCpu;
-  const Searcher searcher(db, so);
+  const Searcher searcher(db, cpu_options());
   const MatchOptions mo = searcher.match_options(true);
   // The jump's highest snapshot: both feet well off the floor.
   const core::ClipInfo& jump = db.motion.clips[static_cast<size_t>(clip_named(db, "jump"))];
@@ -130,9 +134,7 @@ TEST(GroundTest, OnlyPosesWhoseClearanceDisagreesLoseScore) {
 TEST(GroundTest, AFigureDrawnAboveItsLineBringsAnAirbornePose) {
   const core::Database& db = sample();
   const std::vector<float> h = pelvis_heights(db);
-  SearcherOptions so;
-  so.backend = Backend::kCpu;
-  const Searcher searcher(db, so);
+  const Searcher searcher(db, cpu_options());
   // The jump's first snapshot: standing, before the counter-movement.
   const core::ClipInfo& jump = db.motion.clips[static_cast<size_t>(clip_named(db, "jump"))];
   const int32_t stand = jump.first_snapshot;
