@@ -17,6 +17,7 @@
 
 #include "core/error.h"
 #include "core/json_text.h"
+#include "engine/pose_floor.h"
 #include "engine/pose_math.h"
 
 namespace s2m::engine {
@@ -43,18 +44,16 @@ double pose_distance(const core::SnapshotDb& db, int32_t a, int32_t b) {
     const std::array<glm::vec3, kBones> v = bone_directions(db, b, combo);
     // cos t_k(yaw) = a_k + b_k cos(yaw) + c_k sin(yaw) (engine/pose_floor.h); the sum is
     // largest at yaw = atan2(sum c, sum b).
-    std::array<double, kBones> ak, bk, ck;
+    std::array<TurnCosine, kBones> t;
     double sb = 0, sc = 0;
     for (int k = 0; k < kBones; ++k) {
-      ak[k] = static_cast<double>(u[k].y) * v[k].y;
-      bk[k] = static_cast<double>(u[k].x) * v[k].x + static_cast<double>(u[k].z) * v[k].z;
-      ck[k] = static_cast<double>(u[k].x) * v[k].z - static_cast<double>(u[k].z) * v[k].x;
-      sb += bk[k];
-      sc += ck[k];
+      t[k] = turn_cosine(u[k], v[k]);
+      sb += t[k].b;
+      sc += t[k].c;
     }
     const double yaw = std::atan2(sc, sb), cy = std::cos(yaw), sy = std::sin(yaw);
     double sum = 0;
-    for (int k = 0; k < kBones; ++k) sum += std::acos(std::clamp(ak[k] + bk[k] * cy + ck[k] * sy, -1.0, 1.0));
+    for (int k = 0; k < kBones; ++k) sum += std::acos(std::clamp(t[k].a + t[k].b * cy + t[k].c * sy, -1.0, 1.0));
     best = std::min(best, sum / kBones);
   }
   return best * 180 / M_PI;

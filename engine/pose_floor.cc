@@ -96,10 +96,10 @@ FloorResult PoseFloor::floor(const Pose3D& truth, const std::vector<uint8_t>& ex
       const std::array<int, kBones>& map = relabel_[combo];
       double a = 0, b = 0, cc = 0, el = 0;
       for (int k = 0; k < kBones; ++k) {
-        const glm::vec3 w = v[map[k]];
-        a += static_cast<double>(u[k].y) * w.y;
-        b += static_cast<double>(u[k].x) * w.x + static_cast<double>(u[k].z) * w.z;
-        cc += static_cast<double>(u[k].x) * w.z - static_cast<double>(u[k].z) * w.x;
+        const TurnCosine t = turn_cosine(u[k], v[map[k]]);
+        a += t.a;
+        b += t.b;
+        cc += t.c;
         el += std::abs(u_elevation[k] - e[map[k]]);
       }
       const double cos_sum = a + std::sqrt(b * b + cc * cc);

@@ -25,6 +25,7 @@
 // difference, so the result equals the least pose_error over the searched snapshots.
 
 #include <cstdint>
+#include <glm/vec3.hpp>
 #include <vector>
 
 #include "core/database.h"
@@ -32,6 +33,16 @@
 #include "engine/pose_math.h"
 
 namespace s2m::engine {
+
+// The terms of cos t(yaw) = a + b cos(yaw) + c sin(yaw) for unit bones u (fixed) and v
+// (turned by yaw about the vertical), as above; shared with consensus's pose_distance.
+struct TurnCosine {
+  double a, b, c;
+};
+inline TurnCosine turn_cosine(const glm::vec3& u, const glm::vec3& v) {
+  return {static_cast<double>(u.y) * v.y, static_cast<double>(u.x) * v.x + static_cast<double>(u.z) * v.z,
+          static_cast<double>(u.x) * v.z - static_cast<double>(u.z) * v.x};
+}
 
 inline constexpr double kAngleBound = 0.6899;  // below min acos(x) / (2 - 2x) over [-1, 1) = 0.69003
 inline constexpr int kCoarseIntervals = 12;
