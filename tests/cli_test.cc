@@ -13,17 +13,7 @@ namespace {
 
 std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
 
-// The sample database, built once for the tests that need one.
-const std::filesystem::path& sample_db() {
-  static TempDir dir;
-  static const std::filesystem::path db = [] {
-    const std::filesystem::path p = dir / "sample.s2m";
-    const CommandResult r = run_app("index " + q(source_dir() / "data" / "sample") + " -o " + q(p) + " -q");
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    return p;
-  }();
-  return db;
-}
+const std::filesystem::path& sample_db() { return sample_database_file(); }
 
 TEST(CliTest, IndexAndInfoOnTheSample) {
   const CommandResult info = run_app("info " + q(sample_db()) + " --clips");

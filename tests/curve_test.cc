@@ -701,17 +701,7 @@ TEST_F(VulkanCurveTest, NoWindowsAndUnmatchableCurves) {
 
 std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
 
-const std::filesystem::path& sample_db() {
-  static testing::TempDir dir;
-  static const std::filesystem::path p = [] {
-    const std::filesystem::path out = dir / "sample.s2m";
-    const testing::CommandResult r =
-        testing::run_app("index " + q(testing::source_dir() / "data" / "sample") + " -o " + q(out) + " -q");
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    return out;
-  }();
-  return p;
-}
+const std::filesystem::path& sample_db() { return testing::sample_database_file(); }
 
 TEST(CurveCliTest, QueryWithAHandCurveShowsPoseCurveAndFinalScores) {
   const testing::CommandResult r =

@@ -11,16 +11,7 @@ namespace {
 
 std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
 
-const std::filesystem::path& sample_db() {
-  static TempDir dir;
-  static const std::filesystem::path db = [] {
-    const std::filesystem::path p = dir / "sample.s2m";
-    const CommandResult r = run_app("index " + q(source_dir() / "data" / "sample") + " -o " + q(p) + " -q");
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    return p;
-  }();
-  return db;
-}
+const std::filesystem::path& sample_db() { return sample_database_file(); }
 
 std::string sketch() { return q(source_dir() / "data" / "sketches" / "walk.json"); }
 

@@ -66,16 +66,7 @@ std::string message_of(const cv::Mat& image) {
 std::string q(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
 
 // The sample indexed by the binary, once, for the command-line tests.
-const std::filesystem::path& sample_db() {
-  static testing::TempDir dir;
-  static const std::filesystem::path db = [] {
-    const std::filesystem::path p = dir / "sample.s2m";
-    const auto r = testing::run_app("index " + q(std::string(S2M_SOURCE_DIR) + "/data/sample") + " -o " + q(p) + " -q");
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    return p;
-  }();
-  return db;
-}
+const std::filesystem::path& sample_db() { return testing::sample_database_file(); }
 
 cv::Mat paper(int w, int h, uint32_t seed) {
   cv::Mat page(h, w, CV_32F);

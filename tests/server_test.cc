@@ -53,17 +53,7 @@ std::string read_file(const std::filesystem::path& p) {
   return s.str();
 }
 
-const std::filesystem::path& sample_db() {
-  static TempDir dir;
-  static const std::filesystem::path db = [] {
-    const std::filesystem::path p = dir / "sample.s2m";
-    const CommandResult r =
-        run_app("index '" + (source_dir() / "data" / "sample").string() + "' -o '" + p.string() + "' -q");
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    return p;
-  }();
-  return db;
-}
+const std::filesystem::path& sample_db() { return sample_database_file(); }
 
 json sketch(const char* name) { return json::parse(read_file(source_dir() / "data" / "sketches" / name)); }
 

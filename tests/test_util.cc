@@ -58,6 +58,18 @@ CommandResult run_app_env(const std::string& env, const std::string& args) {
   return r;
 }
 
+const std::filesystem::path& sample_database_file() {
+  static TempDir dir;
+  static const std::filesystem::path db = [] {
+    const std::filesystem::path p = dir / "sample.s2m";
+    const CommandResult r =
+        run_app("index '" + (source_dir() / "data" / "sample").string() + "' -o '" + p.string() + "' -q");
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return p;
+  }();
+  return db;
+}
+
 const core::Database& sample_database() {
   static const core::Database db = [] {
     indexer::IndexOptions opt;

@@ -32,6 +32,10 @@ class TempDir {
 // data/sample indexed in-process once, with its descriptions (eight clips, each its own subject).
 const core::Database& sample_database();
 
+// data/sample indexed by the program (`sketch2mocap index`) into a temporary file, once
+// per test process: the database the command-line and server tests run on.
+const std::filesystem::path& sample_database_file();
+
 // Writes `text` to `path` byte for byte.
 void write_text(const std::filesystem::path& path, const std::string& text);
 
