@@ -20,6 +20,9 @@ target_link_libraries(sketch2mocap PRIVATE s2m_app)
 # libs2m_render.so, loaded by `render`, resolves its core and viewer symbols here.
 set_target_properties(sketch2mocap PROPERTIES ENABLE_EXPORTS ON)
 add_dependencies(sketch2mocap s2m_render)
+if(S2M_SANITIZE)
+  target_sources(sketch2mocap PRIVATE ${PROJECT_SOURCE_DIR}/cmake/sanitizer_keep_libraries.cc)
+endif()
 
 # The sketch pad's page: every file of web/ embedded in the binary (app/web_resources.h),
 # so `serve` needs no files on disk.

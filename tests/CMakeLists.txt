@@ -10,6 +10,9 @@ find_package(OpenCV REQUIRED core imgproc imgcodecs videoio)
 find_package(GIF REQUIRED)
 target_link_libraries(s2m_tests PRIVATE s2m_render opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio GIF::GIF)
 set_target_properties(s2m_tests PROPERTIES ENABLE_EXPORTS ON)
+if(S2M_SANITIZE)  # see cmake/sanitizer_keep_libraries.cc
+  target_sources(s2m_tests PRIVATE ${PROJECT_SOURCE_DIR}/cmake/sanitizer_keep_libraries.cc)
+endif()
 target_compile_definitions(s2m_tests PRIVATE
   S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
   S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
