@@ -12,7 +12,10 @@ using core::kJoints;
 std::vector<int> candidate_frames(const StandardClip& clip, double rate) {
   std::vector<int> frames;
   const int n = clip.info.frame_count;
-  const double step = clip.info.fps / rate;  // source frames per candidate
+  // Source frames per candidate; below one frame every frame is a candidate, and the
+  // loop steps by whole frames (a BVH's "Frame Time: 500000" made it turn 90 million
+  // times for 6 frames: found by fuzzing, tests/fuzz_regressions/bvh).
+  const double step = std::max(1.0, clip.info.fps / rate);
   for (int k = 0;; ++k) {
     const int f = static_cast<int>(std::lround(k * step));
     if (f >= n) break;

@@ -31,6 +31,10 @@ const std::map<std::string, std::string> kExpected = {
     // A key with a byte that is not UTF-8: the parser's message quotes it, and writing that
     // message as JSON threw inside the error handler, so the answer was a 500.
     {"http/invalid_utf8_quoted_in_an_error.http", "400 {\"error\":\"query: not valid JSON: "},
+    // "Frame Time: 500000.000" for 6 frames: the resampler stepped through 90 million
+    // candidate times below one frame apart (6 s under ASan; libFuzzer's 20 s timeout under
+    // load). Accepted, now at the cost of its 6 frames.
+    {"bvh/huge_frame_time.bvh", ""},
 };
 
 TEST(FuzzRegressionTest, EveryFoundInputIsHandled) {
