@@ -127,7 +127,9 @@ void apply_ground(ScoredSnapshots& scored, const core::SnapshotDb& db, const std
     const double p = predicted(db, joints, feet, heights[i], static_cast<int32_t>(i), scored.yaw[i], scored.pitch[i],
                                scored.combo[i]);
     if (!std::isfinite(p)) continue;
-    const double miss = std::max(0.0, std::abs(drawn - p) - kGroundTolerance);
+    // Clamped: a line drawn absurdly far away costs as much as one ten figure sizes off,
+    // and every score stays finite.
+    const double miss = std::clamp(std::abs(drawn - p) - kGroundTolerance, 0.0, 10.0);
     scored.score[i] -= static_cast<float>(weight * miss * miss);
   }
 }

@@ -129,6 +129,11 @@ TEST(GroundTest, OnlyPosesWhoseClearanceDisagreesLoseScore) {
   ScoredSnapshots grounded = plain;
   apply_ground(grounded, db.snapshots, h, d.sketch, standing.ground);
   EXPECT_LT(grounded.score[p], plain.score[p] - 0.01f);
+
+  // A line drawn absurdly far below: every score stays finite.
+  ScoredSnapshots far = plain;
+  apply_ground(far, db.snapshots, h, d.sketch, GroundLine{glm::vec2(-1.0f, -1e30f), glm::vec2(1.0f, -1e30f)});
+  for (float score : far.score) ASSERT_TRUE(std::isfinite(score));
 }
 
 TEST(GroundTest, AFigureDrawnAboveItsLineBringsAnAirbornePose) {
