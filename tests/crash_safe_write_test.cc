@@ -125,21 +125,23 @@ TEST(CrashSafeWriteTest, KilledIndexLeavesTheOldOrTheNewDatabaseWhole) {
       std::getenv("S2M_TEST_SEED") ? static_cast<unsigned>(std::atoi(std::getenv("S2M_TEST_SEED"))) : 20261215u;
   std::printf("seed %u (S2M_TEST_SEED)\n", seed);
   std::mt19937 rng(seed);
-  // How long the write takes here: from the temporary's appearance to its rename.
+  // How long the write takes here: from the temporary's appearance to its rename. The
+  // fastest of three runs, since polling under load only ever makes it look longer (a
+  // CI run measured 36 ms and then saw 14 of 16 kills land after the rename).
   int write_us = 0;
-  {
+  for (int run = 0; run < 3; ++run) {
     fs::copy_file(dir / "old.s2m", db, fs::copy_options::overwrite_existing);
     const pid_t pid = spawn_index(dir / "big", db);
     ASSERT_GT(pid, 0);
     const fs::path temporary = db.string() + ".tmp-" + std::to_string(pid);
     std::error_code ec;
     Clock::time_point appeared{};
-    int status = 0;
+    int status = 0, took_us = 0;
     while (waitpid(pid, &status, WNOHANG) == 0) {
       const bool there = fs::exists(temporary, ec);
       if (there && appeared == Clock::time_point{}) appeared = Clock::now();
       if (!there && appeared != Clock::time_point{}) {
-        write_us =
+        took_us =
             static_cast<int>(std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - appeared).count());
         break;
       }
@@ -147,15 +149,19 @@ TEST(CrashSafeWriteTest, KilledIndexLeavesTheOldOrTheNewDatabaseWhole) {
     }
     waitpid(pid, &status, 0);
     ASSERT_EQ(bytes_of(db), new_bytes);
+    if (took_us > 0 && (write_us == 0 || took_us < write_us)) write_us = took_us;
   }
   std::printf("the write took %d us\n", write_us);
-  // Kills anywhere in the first two seconds, and inside the write.
-  std::uniform_int_distribution<int> anywhere_us(0, 2'000'000), in_write_us(0, std::max(write_us, 100));
+  // Kills anywhere in the first two seconds, and inside the write: half of those in its
+  // first eighth, so that some land before the rename however the write's speed varies.
+  std::uniform_int_distribution<int> anywhere_us(0, 2'000'000), in_write_us(0, std::max(write_us, 100)),
+      early_in_write_us(0, std::max(write_us / 8, 10));
   int in_write_kills = 0, mid_write = 0, old_kept = 0, new_found = 0;
   for (int i = 0; i < 24; ++i) {
     fs::copy_file(dir / "old.s2m", db, fs::copy_options::overwrite_existing);
     const bool in_write = i % 3 != 0;
-    const auto delay = std::chrono::microseconds(in_write ? in_write_us(rng) : anywhere_us(rng));
+    const auto delay =
+        std::chrono::microseconds(!in_write ? anywhere_us(rng) : i % 3 == 1 ? early_in_write_us(rng) : in_write_us(rng));
     const Killed k = run_and_kill(dir / "big", db, in_write, delay);
     SCOPED_TRACE("kill " + std::to_string(i) + (in_write ? " in the write" : " anywhere") + ", " +
                  std::to_string(delay.count()) + " us");
@@ -182,10 +188,15 @@ TEST(CrashSafeWriteTest, KilledIndexLeavesTheOldOrTheNewDatabaseWhole) {
       n += e.path().filename().string().rfind("db.s2m.tmp-", 0) == 0;
     return n;
   };
-  fs::copy_file(dir / "old.s2m", db, fs::copy_options::overwrite_existing);
-  const Killed last = run_and_kill(dir / "big", db, true, std::chrono::microseconds(0));
-  ASSERT_TRUE(last.saw_temporary && !last.exited);
-  EXPECT_EQ(bytes_of(db), old_bytes);
+  // Under load the poll can miss a write of a few milliseconds altogether (the run then
+  // ends whole): up to ten tries for one kill inside it.
+  bool killed_in_write = false;
+  for (int attempt = 0; attempt < 10 && !killed_in_write; ++attempt) {
+    fs::copy_file(dir / "old.s2m", db, fs::copy_options::overwrite_existing);
+    const Killed last = run_and_kill(dir / "big", db, true, std::chrono::microseconds(0));
+    killed_in_write = last.saw_temporary && !last.exited && bytes_of(db) == old_bytes;
+  }
+  ASSERT_TRUE(killed_in_write) << "no kill of ten landed between the temporary's appearance and its rename";
   EXPECT_GE(temporaries(), 1);
   index(dir / "big", db);
   EXPECT_EQ(bytes_of(db), new_bytes);
