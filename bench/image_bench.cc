@@ -6,13 +6,29 @@
 //   BM_Agreement          kVariants pencil drawings per sketch (tests/pencil.h, seeds 1..),
 //                         counters: agree_top1 (the same top clip as the JSON query),
 //                         json_top1_in_top5 (the JSON's top clip among the image's first 5),
-//                         strokes_ok (as many strokes read as drawn), failed (an error)
+//                         strokes_ok (as many strokes read as drawn), failed (an error),
+//                         joint_error (the image's joints against the JSON's: median over
+//                         drawings of the mean distance, share of the figure's height),
+//                         joint_error_unnamed (the same strokes given without parts:
+//                         what the stroke reader's own part finding moves),
+//                         moved_top1, moved_top1_in_top5 (the JSON's strokes, each moved
+//                         by 1% of the figure's height at random, 30 times: how far the
+//                         top clip itself holds when nothing is misread);
+//                         per joint and figure medians to stderr
 // The database is ../shared/mocap when present, else data/sample; the CPU backend.
+// S2M_IMAGE_DUMP=DIR writes every drawing of BM_Agreement and its reading
+// (engine::draw_reading) there as NAME-SEED.png and NAME-SEED-read.png.
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <array>
 #include <cstdio>
+#include <cstdlib>
+#include <random>
+#include <glm/geometric.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
@@ -89,16 +105,78 @@ void BM_JsonQuery(benchmark::State& state) {
 void BM_Agreement(benchmark::State& state) {
   searcher();
   double same = 0, in_top5 = 0, strokes_ok = 0, failed = 0, n = 0;
+  std::vector<double> errors, unnamed_errors;
+  double moved_same = 0, moved_in5 = 0, moved_n = 0;
+  std::vector<std::array<std::vector<double>, core::kJoints>> per_figure(figures().size());
   for (auto _ : state) {
     for (size_t f = 0; f < figures().size(); ++f) {
+      const engine::Sketch2D& json = figures()[f].query.poses.at(0).skeleton;
       const int want = top_clips(figures()[f].query, 1).at(0);
+      {
+        engine::ImageStrokes as_drawn;
+        as_drawn.width = static_cast<int>(figures()[f].query.width);
+        as_drawn.height = static_cast<int>(figures()[f].query.height);
+        as_drawn.strokes = figures()[f].strokes;
+        const engine::Query unnamed = engine::image_query(as_drawn, figures()[f].name);
+        unnamed_errors.push_back(testing::joint_error(json, unnamed.poses.at(0).skeleton, 1.0));
+        engine::ImageStrokes scaled = as_drawn;
+        scaled.width = static_cast<int>(as_drawn.width * 1.37), scaled.height = static_cast<int>(as_drawn.height * 1.37);
+        for (auto& st : scaled.strokes)
+          for (auto& p : st) p *= 1.37f;
+        const engine::Query big = engine::image_query(scaled, figures()[f].name);
+        std::fprintf(stderr, "%s: top clip %d, unnamed %d, unnamed x1.37 %d\n", figures()[f].name.c_str(), want,
+                     top_clips(unnamed, 1).at(0), top_clips(big, 1).at(0));
+        for (double sd : {0.005, 0.01, 0.02}) {
+          std::mt19937 rng(5);
+          std::normal_distribution<float> nd(0, static_cast<float>(sd * 340));
+          int agree = 0, in5 = 0;
+          for (int v = 0; v < 30; ++v) {
+            engine::ImageStrokes moved = as_drawn;
+            for (auto& st : moved.strokes) {
+              const glm::vec2 off(nd(rng), nd(rng));
+              for (auto& p : st) p += off;
+            }
+            try {
+              const auto got = top_clips(engine::image_query(moved, "moved"), 5);
+              agree += got[0] == want;
+              for (int c : got) in5 += c == want;
+            } catch (const core::InputError&) {
+            }
+          }
+          std::fprintf(stderr, "  strokes moved by %.3f of the height: same top clip %d of 30, in top 5 %d\n", sd, agree, in5);
+          if (sd == 0.01) moved_same += agree, moved_in5 += in5, moved_n += 30;
+        }
+      }
       int f_same = 0;
       for (uint32_t seed = 1; seed <= kVariants; ++seed) {
         ++n;
         try {
-          const engine::ImageStrokes t = engine::trace_strokes(drawing(f, seed), "variant");
+          const cv::Mat image = drawing(f, seed);
+          const std::string dump = std::getenv("S2M_IMAGE_DUMP") ? std::getenv("S2M_IMAGE_DUMP") : "";
+          const std::string stem = dump + "/" + figures()[f].name + "-" + std::to_string(seed);
+          if (!dump.empty()) cv::imwrite(stem + ".png", image);
+          const engine::ImageStrokes t = engine::trace_strokes(image, "variant");
           strokes_ok += t.strokes.size() == figures()[f].strokes.size();
-          const std::vector<int> got = top_clips(engine::image_query(t, "variant"), 5);
+          const engine::Query q = engine::image_query(t, "variant");
+          if (!dump.empty()) {
+            // The JSON's joints as black crosses over the reading.
+            cv::Mat read = engine::draw_reading(image, q);
+            const double sc = static_cast<double>(t.height) / figures()[f].query.height;
+            for (int j = 0; j < core::kJoints; ++j)
+              if (json.present[j])
+                cv::drawMarker(read,
+                               cv::Point(static_cast<int>(json.joints[j].x * sc),
+                                         static_cast<int>(-json.joints[j].y * sc)),
+                               cv::Scalar(0, 0, 0), cv::MARKER_CROSS, 14, 2);
+            cv::imwrite(stem + "-read.png", read);
+          }
+          std::array<double, core::kJoints> per_joint{};
+          // The image is the canvas scaled, its height rounded.
+          const double scale = static_cast<double>(t.height) / figures()[f].query.height;
+          errors.push_back(testing::joint_error(json, q.poses.at(0).skeleton, scale, &per_joint));
+          for (int j = 0; j < core::kJoints; ++j)
+            if (per_joint[j] >= 0) per_figure[f][j].push_back(per_joint[j]);
+          const std::vector<int> got = top_clips(q, 5);
           same += got.at(0) == want, f_same += got.at(0) == want;
           for (int c : got) in_top5 += c == want;
         } catch (const core::InputError& e) {
@@ -109,7 +187,24 @@ void BM_Agreement(benchmark::State& state) {
       std::fprintf(stderr, "%s: same top clip in %d of %d drawings\n", figures()[f].name.c_str(), f_same, kVariants);
     }
   }
+  auto median = [](std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  std::fprintf(stderr, "median joint error, share of the height:\n%-16s", "");
+  for (size_t f = 0; f < figures().size(); ++f) std::fprintf(stderr, " %-12.12s", figures()[f].name.c_str());
+  for (int j = 0; j < core::kJoints; ++j) {
+    if (per_figure[0][j].empty() && (per_figure.size() < 2 || per_figure[1][j].empty())) continue;
+    std::fprintf(stderr, "\n%-16s", std::string(core::kJointName[j]).c_str());
+    for (size_t f = 0; f < figures().size(); ++f) std::fprintf(stderr, " %-12.3f", median(per_figure[f][j]));
+  }
+  std::fprintf(stderr, "\n");
   state.counters["drawings"] = n;
+  state.counters["joint_error"] = median(errors);
+  state.counters["joint_error_unnamed"] = median(unnamed_errors);
+  state.counters["moved_top1"] = moved_same / std::max(1.0, moved_n);
+  state.counters["moved_top1_in_top5"] = moved_in5 / std::max(1.0, moved_n);
   state.counters["agree_top1"] = same / n;
   state.counters["json_top1_in_top5"] = in_top5 / n;
   state.counters["strokes_ok"] = strokes_ok / n;

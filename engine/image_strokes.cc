@@ -229,8 +229,22 @@ bool clean_once(Graph& g, const Cleaning& c) {
     if (length(e.pts) >= c.spur) break;
     const bool a_free = deg[e.a] == 1, b_free = deg[e.b] == 1;
     if (a_free != b_free && deg[a_free ? e.b : e.a] >= 3) {
-      e.alive = false;
-      --deg[e.a], --deg[e.b];
+      // A spur that carries on one of the junction's other edges within 30 degrees is
+      // that stroke's own end, drawn on past where the others leave it (the spine's top
+      // above the arms, where the three lines overlap until they part): kept on it.
+      const int n = a_free ? e.b : e.a;
+      const bool e_start = e.a == n;
+      const glm::vec2 d = leaving(e, e_start, c.reach);
+      float straight = std::cos(30.0f * 3.14159265f / 180.0f);
+      int other = -1;
+      bool other_start = false;
+      for (const auto& [o, start] : g.ends_at(n)) {
+        if (o == i || g.edges[o].a == g.edges[o].b) continue;
+        const float s = -glm::dot(d, leaving(g.edges[o], start, c.reach));
+        if (s > straight) straight = s, other = o, other_start = start;
+      }
+      if (other >= 0) join(g, i, e_start, other, other_start);
+      else e.alive = false;
       return true;
     }
     if (deg[e.a] >= 2 && deg[e.b] >= 2) {  // contract: b becomes a, halfway between
@@ -364,55 +378,142 @@ bool merge_straightest(Graph& g, float reach, float short_edge) {
   return true;
 }
 
-// Where a stroke leaves another at a shallow angle (within 40 degrees), the two were
-// drawn over each other before the fork and the thinned fork lies below where the
-// stroke began (an arm leaving the spine): the stroke is carried back along the other,
-// up to `max_length`, as far as the other goes.
-void restore_forks(std::vector<std::vector<glm::vec2>>& strokes, float near, float skip_ends, float max_length,
-                   float reach) {
+// The point of p at arc length `at` from its start (or from its end when !from_start).
+glm::vec2 point_at(const std::vector<glm::vec2>& p, float at, bool from_start) {
+  const size_t n = p.size();
+  float walked = 0;
+  for (size_t k = 1; k < n; ++k) {
+    const glm::vec2 a = from_start ? p[k - 1] : p[n - k], b = from_start ? p[k] : p[n - 1 - k];
+    const float seg = glm::distance(a, b);
+    if (walked + seg >= at && seg > 0) return a + (b - a) * ((at - walked) / seg);
+    walked += seg;
+  }
+  return from_start ? p.back() : p.front();
+}
+
+// Where two lines (a point and a direction each) cross; false when nearly parallel.
+bool cross_point(glm::vec2 p, glm::vec2 dp, glm::vec2 q, glm::vec2 dq, glm::vec2& at) {
+  const float det = dp.x * dq.y - dp.y * dq.x;
+  if (std::abs(det) < 0.05f) return false;  // within about 3 degrees of parallel
+  const glm::vec2 w = q - p;
+  at = p + dp * ((w.x * dq.y - w.y * dq.x) / det);
+  return true;
+}
+
+// Step 6. Thinning moves a fork: where two lines part at a shallow angle their ink is
+// one line until they are a line's width apart, so the thinned junction lies further
+// out than where they met (hips below the pelvis, shoulders below the collar). Each
+// open stroke's end that lies at another stroke (at its end or along it) is moved back
+// to where the two strokes' lines cross: each line fitted to its stroke beyond the
+// distorted zone (`skip` to `skip + reach` from the junction), if they part within 50
+// degrees and the crossing lies behind the end, at most `max_shift` back, on ink all the
+// way (9 in 10 of the pixels from it to the end: the lines were drawn over each other
+// there, a pencil's gap aside). The part of
+// the stroke within `skip` of the old end is replaced by the straight line to the
+// crossing. A stroke that ended at the old junction on the other side (the spine below
+// the legs' fork) is cut back to the crossing.
+void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& ink, float near, float skip,
+                  float reach, float max_shift) {
   const std::vector<std::vector<glm::vec2>> before = strokes;
+  auto inked = [&](glm::vec2 a, glm::vec2 b) {
+    const int n = std::max(1, static_cast<int>(std::ceil(glm::distance(a, b))));
+    int on = 0;
+    for (int k = 0; k <= n; ++k) {
+      const glm::vec2 q = a + (b - a) * (static_cast<float>(k) / n);
+      const int x = static_cast<int>(std::lround(q.x)), y = static_cast<int>(std::lround(q.y));
+      on += x >= 0 && y >= 0 && x < ink.cols && y < ink.rows && ink.at<uchar>(y, x) != 0;
+    }
+    return on >= 0.9 * (n + 1);
+  };
+  auto open = [](const std::vector<glm::vec2>& p) { return p.size() >= 3 && p.front() != p.back(); };
+  // Direction leaving an end of p along the stretch [skip, skip + reach] from it, and a
+  // point on that line; false when p is too short for it.
+  auto end_line = [&](const std::vector<glm::vec2>& p, bool at_start, glm::vec2& on, glm::vec2& dir) {
+    if (length(p) < 2 * skip + reach) return false;
+    const glm::vec2 a = point_at(p, skip, at_start), b = point_at(p, skip + reach, at_start);
+    if (glm::distance(a, b) <= 0) return false;
+    on = a, dir = (b - a) / glm::distance(a, b);
+    return true;
+  };
+  struct Cut {
+    size_t stroke;
+    bool at_start;
+    glm::vec2 to;
+    bool extend;  // back to the crossing, else cut back to it
+  };
+  std::vector<Cut> cuts;
   for (size_t si = 0; si < strokes.size(); ++si) {
-    std::vector<glm::vec2>& s = strokes[si];
-    if (s.size() < 3 || s.front() == s.back()) continue;  // closed strokes stay
+    if (!open(before[si])) continue;
     for (bool at_start : {true, false}) {
-      const glm::vec2 p = at_start ? s.front() : s.back();
-      const Edge e{0, 0, s};
-      const glm::vec2 ds = leaving(e, at_start, reach);
+      const std::vector<glm::vec2>& s = before[si];
+      const glm::vec2 end = at_start ? s.front() : s.back();
+      glm::vec2 s_on, s_dir;
+      if (!end_line(s, at_start, s_on, s_dir)) continue;
+      // The stroke this end meets, nearest first.
+      size_t best = before.size(), best_k = 0;
+      float best_d = near;
       for (size_t ti = 0; ti < before.size(); ++ti) {
-        const std::vector<glm::vec2>& t = before[ti];
-        if (ti == si || t.size() < 3 || t.front() == t.back()) continue;
-        size_t k = 0;
-        float d = 1e30f;
-        for (size_t i = 0; i < t.size(); ++i)
-          if (glm::distance(t[i], p) < d) d = glm::distance(t[i], p), k = i;
-        if (d > near) continue;
-        const float from_start = length({t.begin(), t.begin() + static_cast<long>(k) + 1});
-        const float to_end = length({t.begin() + static_cast<long>(k), t.end()});
-        if (from_start < skip_ends || to_end < skip_ends) continue;
-        const size_t lo = k >= 3 ? k - 3 : 0, hi = std::min(t.size() - 1, k + 3);
-        glm::vec2 dt = t[hi] - t[lo];
-        if (glm::length(dt) <= 0) continue;
-        dt /= glm::length(dt);
-        const float c = glm::dot(ds, dt);
-        if (std::abs(c) < std::cos(40.0f * 3.14159265f / 180.0f)) continue;
-        // s leaves along +dt: it came from t's lower indices (and the other way round).
-        std::vector<glm::vec2> back;  // from the fork outwards, away from s
-        float walked = 0;
-        for (long i = static_cast<long>(k); i >= 0 && i < static_cast<long>(t.size()); i += c > 0 ? -1 : 1) {
-          if (!back.empty()) walked += glm::distance(back.back(), t[static_cast<size_t>(i)]);
-          if (walked > max_length) break;
-          back.push_back(t[static_cast<size_t>(i)]);
+        if (ti == si || before[ti].size() < 2) continue;
+        for (size_t k = 0; k < before[ti].size(); ++k) {
+          const float d = glm::distance(before[ti][k], end);
+          if (d < best_d) best_d = d, best = ti, best_k = k;
         }
-        if (back.size() < 2) continue;
-        if (at_start) {
-          std::reverse(back.begin(), back.end());
-          s.insert(s.begin(), back.begin(), back.end() - 1);
-        } else {
-          s.insert(s.end(), back.begin() + 1, back.end());
+      }
+      if (best == before.size()) continue;
+      const std::vector<glm::vec2>& t = before[best];
+      glm::vec2 t_on, t_dir;
+      const float t_from_start = length({t.begin(), t.begin() + static_cast<long>(best_k) + 1});
+      const float t_to_end = length({t.begin() + static_cast<long>(best_k), t.end()});
+      const bool t_ends_here = open(t) && std::min(t_from_start, t_to_end) < skip;
+      if (t_ends_here) {
+        if (!end_line(t, t_from_start < t_to_end, t_on, t_dir)) continue;
+      } else {
+        // Along t: its tangent over `reach` either side of the meeting point, pointing the
+        // way s leaves.
+        const glm::vec2 a = point_at(t, std::max(0.0f, t_from_start - reach), true);
+        const glm::vec2 b = point_at(t, std::min(length(t), t_from_start + reach), true);
+        if (glm::distance(a, b) <= 0) continue;
+        t_on = t[best_k], t_dir = (b - a) / glm::distance(a, b);
+        if (glm::dot(t_dir, s_dir) < 0) t_dir = -t_dir;
+      }
+      if (glm::dot(s_dir, t_dir) < std::cos(50.0f * 3.14159265f / 180.0f)) continue;
+      glm::vec2 at;
+      if (!cross_point(s_on, s_dir, t_on, t_dir, at)) continue;
+      const float back = glm::dot(end - at, s_dir);  // how far behind the end
+      if (back <= 0 || glm::distance(at, end) > max_shift || !inked(at, end)) continue;
+      cuts.push_back({si, at_start, at, true});
+      // A third stroke ending at the old junction and heading back along s's line past
+      // the crossing (the spine below the legs' fork) is cut back to it.
+      for (size_t ui = 0; ui < before.size(); ++ui) {
+        if (ui == si || ui == best || !open(before[ui])) continue;
+        const std::vector<glm::vec2>& u = before[ui];
+        for (bool u_start : {true, false}) {
+          const glm::vec2 u_end = u_start ? u.front() : u.back();
+          glm::vec2 u_on, u_dir;
+          if (glm::distance(u_end, end) > near || !end_line(u, u_start, u_on, u_dir)) continue;
+          if (glm::dot(at - u_end, u_dir) <= 0) continue;  // the crossing is not along u
+          cuts.push_back({ui, u_start, at, false});
         }
-        break;
       }
     }
+  }
+  for (const Cut& c : cuts) {
+    std::vector<glm::vec2>& p = strokes[c.stroke];
+    if (!c.at_start) std::reverse(p.begin(), p.end());
+    // Extended: the points within `skip` of the old end (the fork's distortion) give way
+    // to the line from the crossing. Cut back: the points up to the crossing go.
+    const float drop_length = c.extend ? skip : glm::distance(p.front(), c.to);
+    size_t drop = 0;
+    float walked = 0;
+    while (drop + 2 < p.size()) {
+      walked += glm::distance(p[drop], p[drop + 1]);
+      if (walked > drop_length) break;
+      ++drop;
+    }
+    p.erase(p.begin(), p.begin() + static_cast<long>(drop));
+    if (c.extend) p.insert(p.begin(), c.to);
+    else p.front() = c.to;
+    if (!c.at_start) std::reverse(p.begin(), p.end());
   }
 }
 
@@ -560,7 +661,8 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
   std::vector<std::vector<glm::vec2>> lines;
   for (Edge& e : g.edges)
     if (e.alive && length(e.pts) >= c.spur) lines.push_back(e.pts);
-  restore_forks(lines, static_cast<float>(2 * line_width + 2), c.spur, static_cast<float>(kStub * figure), c.reach);
+  refine_forks(lines, ink, static_cast<float>(2 * line_width + 2), static_cast<float>(2 * line_width + 2), c.reach,
+               static_cast<float>(kMaxForkShift * figure));
   // Back to the image's pixels (the border added before thinning taken off).
   for (auto& l : lines) {
     for (glm::vec2& p : l) p -= glm::vec2(1);

@@ -14,27 +14,33 @@
 //      end points and junctions (touching junction pixels are one) are its nodes, the
 //      pixel chains between them its edges, a ring without nodes a closed edge.
 //   4. Cleaning, until nothing changes: spurs (an edge from a junction to a free end,
-//      shorter than kSpur of the figure's size or 3 line widths: thinning's whiskers,
-//      the stub of a spine above the arms) are removed; edges that short between two
-//      nodes that are no free ends are contracted (strokes meeting near, not at, one
-//      point); loops under two spurs long (holes between close lines) are removed; two free ends facing each other across a gap (at most
-//      kGap of the figure's size, both strokes pointing at the gap within 45 degrees)
-//      are joined; a node left with two edges joins them into one.
-//      A node with two edges turning by more than 60 degrees keeps them apart: two
-//      strokes meeting at a corner.
+//      shorter than kSpur of the figure's size or 3 line widths: thinning's whiskers) are
+//      removed, unless one of the junction's other edges carries straight on into it
+//      (within 30 degrees: the spine's top, drawn on past where the arms leave it, where
+//      the three lines overlap until they part), which keeps it as its end; edges that
+//      short between two nodes that are no free ends are contracted (strokes meeting
+//      near, not at, one point); loops under two spurs long (holes between close lines)
+//      are removed; two free ends facing each other across a gap (at most kGap of the
+//      figure's size, both strokes pointing at the gap within 45 degrees) are joined; a
+//      node left with two edges joins them into one. A node with two edges turning by
+//      more than 60 degrees keeps them apart: two strokes meeting at a corner.
 //   5. Strokes are the edges (a loop through a junction, the head drawn touching the
 //      spine, is one closed stroke). Where there are more than a figure's six: the
 //      shortest edge from a junction to a free end, if under kStub of the figure (the
 //      spine's top drawn on above the arms), is one stroke with the edge there that
-//      continues it within 30 degrees, or dropped when none does; else the two edges at one
-//      junction that continue each other best (within 30 degrees of straight on: a
+//      continues it within 30 degrees, or dropped when none does; else the two edges at
+//      one junction that continue each other best (within 30 degrees of straight on: a
 //      spine crossed by the arms' line; pairs with an edge under kStub first) are one
-//      stroke; until six remain or neither
-//      applies.
-//   6. A stroke that forks from another at a shallow angle (within 40 degrees: an arm
-//      leaving the spine) was drawn over it before the fork, so the thinned fork lies
-//      below where it began: it is carried back along the other, up to kStub of the
-//      figure.
+//      stroke; until six remain or neither applies.
+//   6. Forks moved back to where the lines met: two lines parting at a shallow angle
+//      are one line of ink until they are a line's width apart, so the thinned fork
+//      lies further out than where they were drawn from (hips below the pelvis,
+//      shoulders below the collar). A stroke's end at another stroke (its end or along
+//      it) moves back to where the two strokes' lines cross (each fitted beyond the
+//      junction's distorted zone), if they part within 50 degrees, the crossing is
+//      behind the end by at most kMaxForkShift of the figure and on ink all the way; a
+//      stroke that ended at the old fork on the far side (the spine below the legs) is
+//      cut back to the crossing.
 // Lines drawn over each other cannot be told apart in an image: both arms drawn as one
 // line (a side view) read as one arm.
 // Every failure is a core::InputError naming the image and what was wrong with it: not
@@ -57,6 +63,7 @@ inline constexpr int kMaxImageStrokes = 6;      // spine, head, two arms, two le
 inline constexpr double kSpur = 0.06;           // of the figure's size (its ink's larger extent)
 inline constexpr double kGap = 0.06;            // of the figure's size
 inline constexpr double kStub = 0.15;           // of the figure's size
+inline constexpr double kMaxForkShift = 0.3;    // of the figure's size
 inline constexpr double kMaxInkShare = 0.25;    // of the image's area
 inline constexpr double kMaxLineWidth = 0.08;   // of the figure's size: wider is a blob
 

@@ -108,19 +108,19 @@ TEST(ImageQueryTest, SketchesDrawnInPencilFindTheJsonQuerysTopClip) {
         continue;
       }
       ASSERT_EQ(q.poses.size(), 1u);
-      const bool agree = top_clip(q) == want;
-      same += agree;
-      if (!agree) continue;
+      same += top_clip(q) == want;
       // The joints lie where the JSON's are (the image's pixels are canvas units * scale),
-      // sides aside: the image has no drawing order to take left and right from. Within
-      // an eighth of the figure (about 300 units tall): the arms and the spine drawn over
-      // each other near the collar read as one line there.
-      const Sketch2D& a = q.poses[0].skeleton;
-      const Sketch2D& b = fig.query.poses[0].skeleton;
-      for (int j : {core::kPelvis, core::kCollar, core::kHead}) {
-        ASSERT_TRUE(a.present[j] && b.present[j]);
-        EXPECT_LT(glm::distance(a.joints[j] / static_cast<float>(style.scale), b.joints[j]), 40.0f)
-            << core::kJointName[j];
+      // sides aside: on average within 2.5% of the figure's height, the body's junctions
+      // (pelvis, collar, hips, shoulders) each within 5%. Before forks were moved back to
+      // where the lines cross, the thinned forks put the collar 7.5% low (median).
+      std::array<double, core::kJoints> per_joint{};
+      const double error = testing::joint_error(fig.query.poses[0].skeleton, q.poses[0].skeleton,
+                                                static_cast<double>(image.rows) / fig.query.height, &per_joint);
+      std::printf("%s seed %u: joints %.4f of the height off\n", fig.name.c_str(), seed, error);
+      EXPECT_LT(error, 0.025);
+      for (int j : {core::kCollar, core::kLeftHip, core::kRightHip, core::kLeftShoulder, core::kRightShoulder}) {
+        EXPECT_GE(per_joint[j], 0) << core::kJointName[j];
+        EXPECT_LT(per_joint[j], 0.05) << core::kJointName[j];
       }
     }
   }

@@ -4,6 +4,7 @@
 // (data/sketches/) rendered with an uneven line on grainy paper under uneven light.
 // Everything is made from a seed at run time; no image is stored.
 
+#include <array>
 #include <cstdint>
 #include <glm/vec2.hpp>
 #include <opencv2/core.hpp>
@@ -45,5 +46,14 @@ struct SketchFigure {
   std::vector<std::vector<glm::vec2>> strokes;
 };
 std::vector<SketchFigure> sketch_figures(const std::string& dir);
+
+// How far the joints read from a drawing (`got`, image pixels) lie from the sketch's own
+// (`want`, canvas units), the image being the canvas times `scale`: the mean distance of
+// the compared joints (those of a matching weight) present in both, as a share of
+// `want`'s height, each side's arm and leg in the better labelling (the search tries
+// both, and an image has no drawing order to take sides from). Per joint into
+// `per_joint` (-1 where a joint is absent); 1 when no joint is shared.
+double joint_error(const engine::Sketch2D& want, const engine::Sketch2D& got, double scale,
+                   std::array<double, core::kJoints>* per_joint = nullptr);
 
 }  // namespace s2m::testing
