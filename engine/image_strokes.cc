@@ -426,12 +426,17 @@ void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& i
     return on >= 0.9 * (n + 1);
   };
   auto open = [](const std::vector<glm::vec2>& p) { return p.size() >= 3 && p.front() != p.back(); };
-  // Direction leaving an end of p along the stretch [skip, skip + reach] from it, and a
-  // point on that line; false when p is too short for it.
-  auto end_line = [&](const std::vector<glm::vec2>& p, bool at_start, glm::vec2& on, glm::vec2& dir) {
-    if (length(p) < 2 * skip + reach) return false;
-    const glm::vec2 a = point_at(p, skip, at_start), b = point_at(p, skip + reach, at_start);
-    if (glm::distance(a, b) <= 0) return false;
+  // Direction leaving an end of p along the stretch [skip, skip + reach] from it (to
+  // its other end if shorter), and a point on that line; false when under half `reach`
+  // of it is left.
+  auto end_line = [&](const std::vector<glm::vec2>& p, bool at_start, glm::vec2& on, glm::vec2& dir,
+                      float from = -1, float over = -1) {
+    if (from < 0) from = skip;
+    if (over < 0) over = reach;
+    const float len = length(p);
+    if (len < from + 0.5f * over) return false;
+    const glm::vec2 a = point_at(p, from, at_start), b = point_at(p, std::min(from + over, len), at_start);
+    if (glm::distance(a, b) < 0.25f * over) return false;
     on = a, dir = (b - a) / glm::distance(a, b);
     return true;
   };
@@ -476,7 +481,22 @@ void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& i
         t_on = t[best_k], t_dir = (b - a) / glm::distance(a, b);
         if (glm::dot(t_dir, s_dir) < 0) t_dir = -t_dir;
       }
-      if (glm::dot(s_dir, t_dir) < std::cos(50.0f * 3.14159265f / 180.0f)) continue;
+      const float cos_part = glm::dot(s_dir, t_dir);
+      if (cos_part < std::cos(50.0f * 3.14159265f / 180.0f)) continue;
+      // Where both strokes end at the fork (two legs below the spine), both thinned lines
+      // bend towards each other for as long as their ink is one: the narrower the angle,
+      // the longer. Both are fitted again from where they are 1.5 line widths apart (the
+      // width is about (skip - 2) / 2) over half `reach`, when long enough. A stroke
+      // leaving one that passes on (an arm off the spine) keeps its first fit: further
+      // out its line would be its forearm's.
+      if (t_ends_here) {
+        const float sin_part = std::sqrt(std::max(1e-4f, 1 - cos_part * cos_part));
+        const float apart = 1.5f * 0.5f * (skip - 2) / sin_part;
+        glm::vec2 on, dir;
+        if (apart > skip && end_line(s, at_start, on, dir, apart, 0.5f * reach) &&
+            end_line(t, t_from_start < t_to_end, t_on, t_dir, apart, 0.5f * reach))
+          s_on = on, s_dir = dir;
+      }
       glm::vec2 at;
       if (!cross_point(s_on, s_dir, t_on, t_dir, at)) continue;
       const float back = glm::dot(end - at, s_dir);  // how far behind the end
