@@ -412,8 +412,8 @@ bool cross_point(glm::vec2 p, glm::vec2 dp, glm::vec2 q, glm::vec2 dq, glm::vec2
 // the stroke within `skip` of the old end is replaced by the straight line to the
 // crossing. A stroke that ended at the old junction on the other side (the spine below
 // the legs' fork) is cut back to the crossing.
-void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& ink, float near, float skip,
-                  float reach, float max_shift) {
+void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& ink, float line_width, float near,
+                  float skip, float reach, float max_shift) {
   const std::vector<std::vector<glm::vec2>> before = strokes;
   auto inked = [&](glm::vec2 a, glm::vec2 b) {
     const int n = std::max(1, static_cast<int>(std::ceil(glm::distance(a, b))));
@@ -467,6 +467,7 @@ void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& i
       if (best == before.size()) continue;
       const std::vector<glm::vec2>& t = before[best];
       glm::vec2 t_on, t_dir;
+      bool t_backwards = false;  // s leaves towards t's start
       const float t_from_start = length({t.begin(), t.begin() + static_cast<long>(best_k) + 1});
       const float t_to_end = length({t.begin() + static_cast<long>(best_k), t.end()});
       const bool t_ends_here = open(t) && std::min(t_from_start, t_to_end) < skip;
@@ -479,7 +480,7 @@ void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& i
         const glm::vec2 b = point_at(t, std::min(length(t), t_from_start + reach), true);
         if (glm::distance(a, b) <= 0) continue;
         t_on = t[best_k], t_dir = (b - a) / glm::distance(a, b);
-        if (glm::dot(t_dir, s_dir) < 0) t_dir = -t_dir;
+        if (glm::dot(t_dir, s_dir) < 0) t_dir = -t_dir, t_backwards = true;
       }
       const float cos_part = glm::dot(s_dir, t_dir);
       if (cos_part < std::cos(50.0f * 3.14159265f / 180.0f)) continue;
@@ -501,6 +502,39 @@ void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& i
       if (!cross_point(s_on, s_dir, t_on, t_dir, at)) continue;
       const float back = glm::dot(end - at, s_dir);  // how far behind the end
       if (back <= 0 || glm::distance(at, end) > max_shift || !inked(at, end)) continue;
+      if (!t_ends_here) {
+        // Leaving a line that passes on at a shallow angle (an arm off the spine), the
+        // two lines' ink is wider than one line for as long as they overlap: walked back
+        // along t from the crossing while its ink across is over 1.4 line widths, the
+        // overlap's start is where s was drawn from when that is further back (a small
+        // error in s's direction moves the crossing far along a nearly parallel t).
+        const bool forward = !t_backwards;  // s leaves the way t goes: behind is t's start
+        const glm::vec2 normal(-t_dir.y, t_dir.x);
+        auto across = [&](glm::vec2 c) {
+          int n = 1;
+          for (float sign : {1.0f, -1.0f})
+            for (int k = 1; k <= static_cast<int>(4 * line_width) + 2; ++k) {
+              const glm::vec2 q = c + normal * (sign * static_cast<float>(k));
+              const int x = static_cast<int>(std::lround(q.x)), y = static_cast<int>(std::lround(q.y));
+              if (x < 0 || y < 0 || x >= ink.cols || y >= ink.rows || ink.at<uchar>(y, x) == 0) break;
+              ++n;
+            }
+          return static_cast<float>(n);
+        };
+        const float at_arc = t_from_start + (forward ? -1.0f : 1.0f) * glm::dot(end - at, t_dir);
+        int thin = 0;
+        glm::vec2 start_of_overlap = at;
+        for (float a = at_arc; a > 0 && a < length(t) && glm::distance(point_at(t, a, true), end) <= max_shift;
+             a += forward ? -1.0f : 1.0f) {
+          const glm::vec2 c = point_at(t, a, true);
+          if (across(c) <= 1.4f * line_width) {
+            if (++thin == 3) break;
+          } else {
+            thin = 0, start_of_overlap = c;
+          }
+        }
+        if (glm::dot(end - start_of_overlap, s_dir) > back) at = start_of_overlap;
+      }
       cuts.push_back({si, at_start, at, true});
       // A third stroke ending at the old junction and heading back along s's line past
       // the crossing (the spine below the legs' fork) is cut back to it.
@@ -681,7 +715,7 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
   std::vector<std::vector<glm::vec2>> lines;
   for (Edge& e : g.edges)
     if (e.alive && length(e.pts) >= c.spur) lines.push_back(e.pts);
-  refine_forks(lines, ink, static_cast<float>(2 * line_width + 2), static_cast<float>(2 * line_width + 2), c.reach,
+  refine_forks(lines, ink, static_cast<float>(line_width), static_cast<float>(2 * line_width + 2), static_cast<float>(2 * line_width + 2), c.reach,
                static_cast<float>(kMaxForkShift * figure));
   // Back to the image's pixels (the border added before thinning taken off).
   for (auto& l : lines) {

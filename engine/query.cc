@@ -315,6 +315,27 @@ std::string canvas_units(float d) { return std::to_string(static_cast<int>(std::
 // collar or pelvis, rarely on it, and half the spine still tells the two ends apart.
 constexpr float kAttach = 0.5f;
 
+// A stroke's end "on" the spine: within this share of the spine's length of it.
+constexpr float kOnSpine = 0.05f;
+
+// The point of the polyline sp nearest q: its distance from q, and how far along sp.
+struct SpinePoint {
+  float distance = INFINITY, along = 0;
+};
+SpinePoint nearest_on(const std::vector<glm::vec2>& sp, const glm::vec2& q) {
+  SpinePoint best;
+  float walked = 0;
+  for (size_t k = 1; k < sp.size(); ++k) {
+    const glm::vec2 e = sp[k] - sp[k - 1];
+    const float len2 = glm::dot(e, e), len = std::sqrt(len2);
+    const float t = len2 > 0 ? std::clamp(glm::dot(q - sp[k - 1], e) / len2, 0.0f, 1.0f) : 0.0f;
+    const float d = glm::distance(q, sp[k - 1] + t * e);
+    if (d < best.distance) best = {d, walked + t * len};
+    walked += len;
+  }
+  return best;
+}
+
 // How well the other strokes attach to a candidate spine; smaller is better.
 struct SpineFit {
   int unattached = 0;  // strokes near neither end
@@ -443,7 +464,7 @@ class PartReader {
     for (size_t i = 0; i < strokes_.size(); ++i) {
       if (known(i)) continue;
       if (const float d = far_from_spine(i); d >= 0) too_far(i, d);
-      at[attach_distance(strokes_[i].points, sp.back()) < attach_distance(strokes_[i].points, sp.front())].push_back(i);
+      at[attaches_at_back(strokes_[i].points, sp)].push_back(i);
     }
     const std::optional<size_t> head = first_of(Kind::kHead);
     if (head && names_[*head].named == Named::kNothing)
@@ -458,6 +479,23 @@ class PartReader {
     }
     place_at_collar(at[front ? 0 : 1], spine, front);
     place_at_pelvis(at[front ? 1 : 0], spine);
+  }
+
+  // Which end of the spine `sp` the stroke `p` attaches to: true for its last point.
+  // When one of the stroke's ends lies on the spine (within kOnSpine of its length) and
+  // the other well off it, the stroke leaves the spine there, and the half of the spine
+  // it leaves from decides: an arm drawn from high on the spine whose hand hangs near the
+  // pelvis (an image's arm, read from where its line parts from the spine's). Otherwise
+  // the spine's end nearer either of the stroke's ends.
+  static bool attaches_at_back(const std::vector<glm::vec2>& p, const std::vector<glm::vec2>& sp) {
+    const float spine_len = length(sp);
+    if (!is_loop(p) && spine_len > 0) {
+      const SpinePoint a = nearest_on(sp, p.front()), b = nearest_on(sp, p.back());
+      const float on = kOnSpine * spine_len;
+      if (a.distance <= on && b.distance > 2 * on) return a.along > 0.5f * spine_len;
+      if (b.distance <= on && a.distance > 2 * on) return b.along > 0.5f * spine_len;
+    }
+    return attach_distance(p, sp.back()) < attach_distance(p, sp.front());
   }
 
   // How unlike an open head stroke i is, at the collar end of the spine `sp` (the first
