@@ -458,6 +458,47 @@ std::string error_of(const json& q) {
   return "no error";
 }
 
+TEST(StrokeReaderTest, AStrokeLeavingTheSpineBelongsToTheHalfItLeavesFrom) {
+  // An arm that starts on the spine a third of the way down and hangs beside it: its hand
+  // (375, 320) is nearer the pelvis (400, 340) than its start is to the collar (400, 200),
+  // which read it as a third leg before. Its start lies on the spine and its hand well
+  // off it, so it leaves from the spine's upper half: an arm, its shoulder where it starts.
+  auto line = [](glm::vec2 a, glm::vec2 b) {
+    json pts = json::array();
+    for (int k = 0; k <= 10; ++k) {
+      const glm::vec2 p = a + (b - a) * (k / 10.0f);
+      pts.push_back({p.x, p.y});
+    }
+    return json{{"points", pts}};
+  };
+  json head = json::array();
+  for (int k = 0; k <= 16; ++k)
+    head.push_back({400 + 18 * std::sin(k * 3.14159265 / 8), 180 - 18 * std::cos(k * 3.14159265 / 8)});
+  const json strokes = {json{{"points", head}},
+                        line({400, 200}, {400, 340}),
+                        line({400, 204}, {445, 290}),
+                        line({400, 250}, {375, 320}),
+                        line({400, 342}, {375, 480}),
+                        line({400, 342}, {425, 480})};
+  for (const std::vector<int>& order : {std::vector<int>{0, 1, 2, 3, 4, 5}, {3, 4, 1, 5, 0, 2}, {5, 3, 2, 1, 4, 0}}) {
+    json ordered = json::array();
+    for (int i : order) ordered.push_back(strokes[static_cast<size_t>(i)]);
+    const Query q = parse_query(json{{"width", 800}, {"height", 600}, {"poses", {{{"strokes", ordered}}}}}, "q.json");
+    const Sketch2D& sk = q.poses[0].skeleton;
+    int arms = 0, legs = 0;
+    for (const Stroke& st : q.poses[0].strokes) {
+      arms += st.part == Part::kLeftArm || st.part == Part::kRightArm;
+      legs += st.part == Part::kLeftLeg || st.part == Part::kRightLeg;
+    }
+    EXPECT_EQ(arms, 2);
+    EXPECT_EQ(legs, 2);
+    // One shoulder where the hanging arm starts, y up.
+    const float d = std::min(glm::distance(sk.joints[core::kLeftShoulder], glm::vec2(400, -250)),
+                             glm::distance(sk.joints[core::kRightShoulder], glm::vec2(400, -250)));
+    EXPECT_LT(d, 1e-3f);
+  }
+}
+
 TEST(StrokeReaderTest, RefusesStrokesItCannotPlaceSayingWhichAndWhy) {
   const DrawnFigure d = draw_figure(51, false);
   const std::vector<int> all = {0, 1, 2, 3, 4, 5};
