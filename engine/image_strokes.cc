@@ -278,10 +278,18 @@ bool clean_once(Graph& g, const Cleaning& c) {
       if (d > 0 && (glm::dot(tu, across) < std::cos(0.25f * 3.14159265f) ||
                     glm::dot(tv, -across) < std::cos(0.25f * 3.14159265f)))
         continue;
+      // Crowded: a third free end as near that points at the gap too. Another pair's
+      // ends nearby (both arms broken at the same height) are no third stroke here.
       bool crowded = false;
       const glm::vec2 mid = 0.5f * (g.nodes[u] + g.nodes[v]);
-      for (int o : free_nodes)
-        if (o != u && o != v && glm::distance(g.nodes[o], mid) < std::max(d, c.reach)) crowded = true;
+      for (int o : free_nodes) {
+        if (o == u || o == v) continue;
+        const float dm = glm::distance(g.nodes[o], mid);
+        if (dm >= std::max(d, c.reach)) continue;
+        const auto eo = g.ends_at(o)[0];
+        const glm::vec2 to = -leaving(g.edges[eo.first], eo.second, c.reach);
+        if (dm <= 0 || glm::dot(to, (mid - g.nodes[o]) / dm) >= std::cos(0.25f * 3.14159265f)) crowded = true;
+      }
       if (crowded) continue;
       best = d, bu = u, bv = v;
     }
@@ -725,15 +733,15 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
   if (out.strokes.empty())
     throw InputError(where, "no lines found: the ink is only specks and short marks (" + std::to_string(ink_pixels) +
                                 " pixels of ink)");
-  if (out.strokes.size() > kMaxImageStrokes)
-    throw InputError(where, std::to_string(out.strokes.size()) + " strokes traced, more than a stick figure's " +
-                                std::to_string(kMaxImageStrokes) +
-                                " (spine, head, two arms, two legs): are there other drawings, text or shading on "
-                                "the page? (--image-debug shows what was read)");
   return out;
 }
 
 Query image_query(const ImageStrokes& traced, const std::string& where) {
+  if (traced.strokes.size() > kMaxImageStrokes)
+    throw InputError(where, std::to_string(traced.strokes.size()) + " strokes traced, more than a stick figure's " +
+                                std::to_string(kMaxImageStrokes) +
+                                " (spine, head, two arms, two legs): are there other drawings, text or shading on "
+                                "the page? (--image-debug shows what was read)");
   nlohmann::json strokes = nlohmann::json::array();
   for (const auto& s : traced.strokes) {
     nlohmann::json pts = nlohmann::json::array();

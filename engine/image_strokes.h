@@ -45,7 +45,8 @@
 // line (a side view) read as one arm.
 // Every failure is a core::InputError naming the image and what was wrong with it: not
 // readable as an image, too small or too large, an empty page, ink covering the page or
-// drawn as one blob, more strokes than a figure has.
+// drawn as one blob (trace_strokes); more strokes than a figure has, or strokes the
+// stroke reader cannot place (image_query, so that what was traced can still be shown).
 
 #include <glm/vec2.hpp>
 #include <opencv2/core.hpp>
@@ -82,12 +83,13 @@ struct ImageStrokes {
 cv::Mat read_image(const std::string& path);
 cv::Mat decode_image(const std::string& bytes, const std::string& where);
 
-// Steps 1-5 above on an 8-bit grey or BGR image.
+// Steps 1-6 above on an 8-bit grey or BGR image.
 ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where);
 
 // The traced strokes as a one-pose query of unnamed strokes (parse_query: read_parts
 // gives every stroke its part), the canvas the image. Throws core::InputError naming
-// `where` when the stroke reader cannot place a stroke, adding how many were traced.
+// `where` for more than kMaxImageStrokes strokes, and when the stroke reader cannot
+// place a stroke, adding how many were traced.
 Query image_query(const ImageStrokes& traced, const std::string& where);
 
 // What was read, drawn over the image (faded): each stroke in its part's colour and

@@ -218,6 +218,16 @@ TEST(ImageQueryTest, QueryCommandReadsADrawing) {
   ASSERT_FALSE(debug.empty());
   EXPECT_EQ(debug.cols, cv::imread((dir / "drawing.png").string()).cols);
 
+  // Too many strokes (writing beside the figure): refused, and what was traced is drawn.
+  cv::Mat crowded = draw_pencil(fig.strokes, fig.query.width, fig.query.height, pencil_style(7));
+  for (int k = 0; k < 4; ++k) cv::line(crowded, {40 + 30 * k, 40}, {60 + 30 * k, 110}, cv::Scalar(60), 3);
+  cv::imwrite((dir / "crowded.png").string(), crowded);
+  const auto seven = testing::run_app("query " + db + " --image " + (dir / "crowded.png").string() + " --image-debug " +
+                                      (dir / "crowded-read.png").string());
+  EXPECT_EQ(seven.exit_code, 1) << seven.output;
+  EXPECT_NE(seven.output.find("strokes traced, more than a stick figure's 6"), std::string::npos) << seven.output;
+  EXPECT_EQ(cv::imread((dir / "crowded-read.png").string()).cols, crowded.cols);
+
   cv::imwrite((dir / "blank.png").string(), paper(300, 300, 12));
   const auto blank = testing::run_app("query " + db + " --image " + (dir / "blank.png").string());
   EXPECT_EQ(blank.exit_code, 1) << blank.output;
