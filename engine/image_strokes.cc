@@ -736,26 +736,153 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
   return out;
 }
 
+namespace {
+
+// The first sharp corner of an open polyline from one end: the point, at least a tenth
+// of its length from either end, where the line turns by more than 60 degrees measured
+// over a tenth of its length each way (its largest turn there); none on a closed or
+// smooth line. An index into p.
+std::optional<size_t> first_corner(const std::vector<glm::vec2>& p, bool from_start) {
+  if (p.size() < 5 || p.front() == p.back()) return std::nullopt;
+  std::vector<float> arc(p.size(), 0);
+  for (size_t k = 1; k < p.size(); ++k) arc[k] = arc[k - 1] + glm::distance(p[k - 1], p[k]);
+  const float len = arc.back(), w = 0.1f * len;
+  if (len <= 0) return std::nullopt;
+  const auto turn = [&](size_t k) {
+    const glm::vec2 before = p[k] - point_at(p, arc[k] - w, true), after = point_at(p, arc[k] + w, true) - p[k];
+    if (glm::length(before) <= 0 || glm::length(after) <= 0) return 0.0f;
+    return std::acos(std::clamp(glm::dot(glm::normalize(before), glm::normalize(after)), -1.0f, 1.0f));
+  };
+  const float sharp = 60.0f * 3.14159265f / 180.0f;
+  std::optional<size_t> best;
+  float best_turn = sharp;
+  for (size_t n = 0; n < p.size(); ++n) {
+    const size_t k = from_start ? n : p.size() - 1 - n;
+    if (arc[k] < w || arc[k] > len - w) continue;
+    const float t = turn(k);
+    if (t > best_turn) best_turn = t, best = k;
+    else if (best && t < sharp) break;  // past the first corner
+  }
+  return best;
+}
+
+}  // namespace
+
 Query image_query(const ImageStrokes& traced, const std::string& where) {
   if (traced.strokes.size() > kMaxImageStrokes)
     throw InputError(where, std::to_string(traced.strokes.size()) + " strokes traced, more than a stick figure's " +
                                 std::to_string(kMaxImageStrokes) +
                                 " (spine, head, two arms, two legs): are there other drawings, text or shading on "
                                 "the page? (--image-debug shows what was read)");
-  nlohmann::json strokes = nlohmann::json::array();
-  for (const auto& s : traced.strokes) {
-    nlohmann::json pts = nlohmann::json::array();
-    for (const glm::vec2& p : s) pts.push_back({p.x, p.y});
-    strokes.push_back({{"points", pts}});
-  }
-  const nlohmann::json j = {
-      {"width", traced.width}, {"height", traced.height}, {"poses", {{{"strokes", strokes}}}}};
+  const auto parse = [&](const std::vector<std::vector<glm::vec2>>& lines) {
+    nlohmann::json strokes = nlohmann::json::array();
+    for (const auto& l : lines) {
+      nlohmann::json pts = nlohmann::json::array();
+      for (const glm::vec2& p : l) pts.push_back({p.x, p.y});
+      strokes.push_back({{"points", pts}});
+    }
+    return parse_query({{"width", traced.width}, {"height", traced.height}, {"poses", {{{"strokes", strokes}}}}},
+                       where);
+  };
+  const auto count = [](const Query& q, Part a, Part b) {
+    int n = 0;
+    for (const Stroke& st : q.poses[0].strokes) n += st.part == a || st.part == b;
+    return n;
+  };
+  std::vector<std::vector<glm::vec2>> lines = traced.strokes;
+  std::optional<Query> read;
+  std::string why;
   try {
-    return parse_query(j, where);
+    read = parse(lines);
   } catch (const InputError& e) {
-    throw InputError(where, "the " + std::to_string(traced.strokes.size()) +
-                                " strokes traced do not make a stick figure: " + e.message());
+    why = e.message();
   }
+  // No leg read (or no figure at all): a spine that runs on into the legs drawn over each
+  // other (a side view, the thigh at a corner to the spine) is one traced line. Split at
+  // the first corner from each end in turn, longest stroke first, and kept if it then
+  // reads with a leg.
+  if (!read || count(*read, Part::kLeftLeg, Part::kRightLeg) == 0) {
+    std::vector<size_t> order(lines.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return length(lines[a]) > length(lines[b]); });
+    bool split = false;
+    for (size_t i : order) {
+      for (bool from_start : {true, false}) {
+        const std::optional<size_t> k = first_corner(lines[i], from_start);
+        if (!k) continue;
+        std::vector<std::vector<glm::vec2>> cut = lines;
+        cut[i].assign(lines[i].begin(), lines[i].begin() + static_cast<long>(*k) + 1);
+        cut.emplace_back(lines[i].begin() + static_cast<long>(*k), lines[i].end());
+        try {
+          Query q = parse(cut);
+          if (count(q, Part::kLeftLeg, Part::kRightLeg) == 0) continue;
+          read = std::move(q), lines = std::move(cut), split = true;
+          break;
+        } catch (const InputError&) {
+        }
+      }
+      if (split) break;
+    }
+  }
+  if (!read)
+    throw InputError(where, "the " + std::to_string(traced.strokes.size()) + " strokes traced do not make a stick figure: " + why);
+  // A spine read with a sharp corner ran on into a thigh (the legs drawn over each
+  // other, and the shin traced apart where the two lines part): cut at its first corner
+  // from the collar, the rest joined to the one stroke that goes on from its far end, if
+  // that reads.
+  for (size_t si = 0; si < lines.size(); ++si) {
+    if (read->poses[0].strokes[si].part != Part::kSpine) continue;
+    const std::vector<glm::vec2>& sp = lines[si];
+    const Sketch2D& sk = read->poses[0].skeleton;
+    const glm::vec2 collar(sk.joints[core::kCollar].x, -sk.joints[core::kCollar].y);
+    const bool collar_first = glm::distance(sp.front(), collar) <= glm::distance(sp.back(), collar);
+    const std::optional<size_t> k = first_corner(sp, collar_first);
+    if (!k) break;
+    std::vector<glm::vec2> spine(sp.begin(), sp.begin() + static_cast<long>(*k) + 1), rest(sp.begin() + static_cast<long>(*k), sp.end());
+    if (!collar_first) {
+      spine.assign(sp.begin() + static_cast<long>(*k), sp.end()), rest.assign(sp.begin(), sp.begin() + static_cast<long>(*k) + 1);
+      std::reverse(rest.begin(), rest.end());
+    }
+    // rest runs from the corner to the spine's old far end.
+    std::vector<std::vector<glm::vec2>> cut = lines;
+    cut[si] = spine;
+    std::optional<size_t> next;
+    int nexts = 0;
+    for (size_t j = 0; j < lines.size(); ++j) {
+      if (j == si || lines[j].front() == lines[j].back()) continue;
+      const float d = std::min(glm::distance(lines[j].front(), rest.back()), glm::distance(lines[j].back(), rest.back()));
+      if (d < 0.1f * length(sp)) next = j, ++nexts;
+    }
+    if (nexts == 1) {
+      std::vector<glm::vec2> on = lines[*next];
+      if (glm::distance(on.back(), rest.back()) < glm::distance(on.front(), rest.back())) std::reverse(on.begin(), on.end());
+      rest.insert(rest.end(), on.begin() + 1, on.end());
+      cut[*next] = rest;
+    } else if (nexts == 0) {
+      cut.push_back(rest);
+    } else {
+      break;
+    }
+    try {
+      Query q = parse(cut);
+      if (count(q, Part::kLeftLeg, Part::kRightLeg) > 0) read = std::move(q), lines = std::move(cut);
+    } catch (const InputError&) {
+    }
+    break;
+  }
+  // One arm (or leg) read: an image shows one line where two limbs were drawn over each
+  // other, as in a side view; the other takes the same line.
+  for (const auto& [a, b] : {std::pair{Part::kLeftArm, Part::kRightArm}, std::pair{Part::kLeftLeg, Part::kRightLeg}}) {
+    if (count(*read, a, b) != 1) continue;
+    for (const Stroke& st : read->poses[0].strokes)
+      if (st.part == a || st.part == b) lines.push_back(st.points);
+    try {
+      read = parse(lines);
+    } catch (const InputError&) {
+      lines.pop_back();  // the one limb stays one
+    }
+  }
+  return *read;
 }
 
 cv::Mat draw_reading(const cv::Mat& image, const Query& query) {

@@ -81,9 +81,9 @@ TEST(ImageQueryTest, SketchesDrawnInPencilFindTheJsonQuerysTopClip) {
   ASSERT_GE(figures().size(), 3u);
   int drawings = 0, same = 0;
   for (const SketchFigure& fig : figures()) {
-    // squat is a side view: both arms and both legs drawn over each other, which no
-    // image can tell apart (engine/image_strokes.h); bench/image_bench.cc counts it.
-    if (fig.name == "squat") continue;
+    // squat is a side view: both arms and both legs drawn over each other, one line each
+    // in the image, the spine turning into the thigh at a corner (image_query splits it
+    // there and gives the lone arm and leg their other side on the same line).
     const int want = top_clip(fig.query);
     for (uint32_t seed : {1u, 3u, 4u}) {
       SCOPED_TRACE(fig.name + ", pencil seed " + std::to_string(seed));
@@ -96,18 +96,19 @@ TEST(ImageQueryTest, SketchesDrawnInPencilFindTheJsonQuerysTopClip) {
       EXPECT_GT(traced.line_width, 0.7 * style.width);
       EXPECT_LT(traced.line_width, 2.5 * style.width + 1);
       ++drawings;
-      // The figure's strokes, each read as one, and the stroke reader places them all.
-      if (traced.strokes.size() != fig.strokes.size()) continue;
       Query q;
       try {
         q = image_query(traced, fig.name);
       } catch (const core::InputError& e) {
         // Counted as a miss; what the reader says must name the drawing.
-        EXPECT_NE(std::string(e.what()).find(fig.name + ": the 6 strokes traced do not make a stick figure: "),
-                  std::string::npos);
+        EXPECT_NE(std::string(e.what()).find(" strokes traced do not make a stick figure: "), std::string::npos)
+            << e.what();
         continue;
       }
       ASSERT_EQ(q.poses.size(), 1u);
+      // Every part of the figure read: drawn over each other, squat's arms and legs are
+      // one line each in the image, and both sides take it.
+      EXPECT_EQ(q.poses[0].strokes.size(), fig.strokes.size());
       same += top_clip(q) == want;
       // The joints lie where the JSON's are (the image's pixels are canvas units * scale),
       // sides aside: on average within 2.5% of the figure's height, the body's junctions
