@@ -669,6 +669,15 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
     throw InputError(where, "the ink is only " + fmt(figure / scale) + " pixels across, " + fmt(100 * figure / side) +
                                 "% of the image: draw the figure larger (at least 5%)");
 
+  // Only the ink's box is thinned (thinning is most of the reading's time), with a margin
+  // for the closing below: lines wider than kMaxLineWidth of the figure are refused.
+  const int margin = static_cast<int>(kMaxLineWidth * figure) + 4;
+  const cv::Rect roi =
+      cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) &
+      cv::Rect(0, 0, ink.cols, ink.rows);
+  ink = ink(roi).clone();
+  const glm::vec2 origin(static_cast<float>(roi.x), static_cast<float>(roi.y));
+
   // 2. Thinning; the line width is the ink's area over its centre line's length.
   cv::Mat skel;
   cv::ximgproc::thinning(ink, skel, cv::ximgproc::THINNING_ZHANGSUEN);
@@ -725,9 +734,10 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
     if (e.alive && length(e.pts) >= c.spur) lines.push_back(e.pts);
   refine_forks(lines, ink, static_cast<float>(line_width), static_cast<float>(2 * line_width + 2), static_cast<float>(2 * line_width + 2), c.reach,
                static_cast<float>(kMaxForkShift * figure));
-  // Back to the image's pixels (the border added before thinning taken off).
+  // Back to the image's pixels (the border added before thinning taken off, the box's
+  // corner added).
   for (auto& l : lines) {
-    for (glm::vec2& p : l) p -= glm::vec2(1);
+    for (glm::vec2& p : l) p += origin - glm::vec2(1);
     out.strokes.push_back(thin_out(l, 2.0f, static_cast<float>(1 / scale)));
   }
   if (out.strokes.empty())

@@ -84,14 +84,17 @@ cv::Mat draw_pencil(const std::vector<std::vector<glm::vec2>>& strokes, double c
   }
 
   // Paper: grey with fine grain and a coarser mottle, the ink over it, then focus and light.
+  // From the style's seed (OpenCV's cv::randn alone draws from its global generator, so
+  // the same seed gave another page each time a process drew it).
+  cv::RNG paper_rng(style.seed * 2654435761u + 1u);
   cv::Mat grain(h, w, CV_32F), mottle(h, w, CV_32F);
-  cv::randn(grain, 0, style.grain);
-  cv::randn(mottle, 0, style.grain * 4);
+  paper_rng.fill(grain, cv::RNG::NORMAL, 0, style.grain);
+  paper_rng.fill(mottle, cv::RNG::NORMAL, 0, style.grain * 4);
   cv::GaussianBlur(mottle, mottle, cv::Size(0, 0), 6 * style.scale);
   cv::Mat page = cv::Mat(h, w, CV_32F, cv::Scalar(style.paper)) + grain + mottle;
   // Pencil graphite is grainy too: the ink's darkness varies pixel to pixel.
   cv::Mat speckle(h, w, CV_32F);
-  cv::randu(speckle, 0.75, 1.0);
+  paper_rng.fill(speckle, cv::RNG::UNIFORM, 0.75, 1.0);
   cv::Mat ink_cover = cover.mul(speckle);
   page = page.mul(1 - ink_cover) + ink_cover * style.ink;
   cv::GaussianBlur(page, page, cv::Size(0, 0), style.blur);
