@@ -42,7 +42,7 @@ namespace {
 
 using namespace s2m;
 
-constexpr int kVariants = 50;
+constexpr int kVariants = 100;
 
 const std::vector<testing::SketchFigure>& figures() {
   static const auto f = testing::sketch_figures(std::string(S2M_SOURCE_DIR) + "/data/sketches");

@@ -507,9 +507,15 @@ void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& i
           s_on = on, s_dir = dir;
       }
       glm::vec2 at;
-      if (!cross_point(s_on, s_dir, t_on, t_dir, at)) continue;
-      const float back = glm::dot(end - at, s_dir);  // how far behind the end
-      if (back <= 0 || glm::distance(at, end) > max_shift || !inked(at, end)) continue;
+      bool crossed = cross_point(s_on, s_dir, t_on, t_dir, at);
+      float back = crossed ? glm::dot(end - at, s_dir) : 0;  // how far behind the end
+      if (crossed && (back <= 0 || glm::distance(at, end) > max_shift || !inked(at, end))) crossed = false;
+      // Where the lines do not cross behind the end (drawn side by side: two arms over
+      // each other, one shorter), only the walk back below can tell where s began.
+      if (!crossed) {
+        if (t_ends_here) continue;
+        at = t[best_k], back = 0;
+      }
       if (!t_ends_here) {
         // Leaving a line that passes on at a shallow angle (an arm off the spine), the
         // two lines' ink is wider than one line for as long as they overlap: walked back
@@ -541,8 +547,9 @@ void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& i
             thin = 0, start_of_overlap = c;
           }
         }
-        if (glm::dot(end - start_of_overlap, s_dir) > back) at = start_of_overlap;
+        if (glm::dot(end - start_of_overlap, s_dir) > back) at = start_of_overlap, crossed = true;
       }
+      if (!crossed) continue;
       cuts.push_back({si, at_start, at, true});
       // A third stroke ending at the old junction and heading back along s's line past
       // the crossing (the spine below the legs' fork) is cut back to it.
@@ -833,6 +840,44 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
       }
       if (split) break;
     }
+  }
+  // Still no figure: two strokes meeting end to end at a corner (thigh and shin at a
+  // bent knee, kept apart as strokes meeting at a corner are) may be one limb. Each such
+  // pair joined in turn; the first that reads with a leg and a spine without a sharp
+  // corner is kept, else the first that reads with a leg (a spine joined to a thigh).
+  const auto spine_bends = [&](const Query& q, const std::vector<std::vector<glm::vec2>>& ls) {
+    for (size_t k = 0; k < ls.size(); ++k)
+      if (q.poses[0].strokes[k].part == Part::kSpine) return first_corner(ls[k], true).has_value();
+    return false;
+  };
+  if (!read) {
+    std::optional<Query> bent;
+    std::vector<std::vector<glm::vec2>> bent_lines;
+    const float touch = static_cast<float>(std::max(3 * traced.line_width, 4.0));
+    for (size_t i = 0; i < lines.size() && !read; ++i)
+      for (size_t j = i + 1; j < lines.size() && !read; ++j) {
+        const auto& a = lines[i];
+        const auto& b = lines[j];
+        if (a.front() == a.back() || b.front() == b.back()) continue;
+        for (int ends = 0; ends < 4 && !read; ++ends) {
+          const bool a_last = ends & 1, b_first = !(ends & 2);
+          if (glm::distance(a_last ? a.back() : a.front(), b_first ? b.front() : b.back()) > touch) continue;
+          std::vector<glm::vec2> joined = a_last ? a : std::vector<glm::vec2>(a.rbegin(), a.rend());
+          if (b_first) joined.insert(joined.end(), b.begin() + 1, b.end());
+          else joined.insert(joined.end(), b.rbegin() + 1, b.rend());
+          std::vector<std::vector<glm::vec2>> cut = lines;
+          cut[i] = std::move(joined);
+          cut.erase(cut.begin() + static_cast<long>(j));
+          try {
+            Query q = parse(cut);
+            if (count(q, Part::kLeftLeg, Part::kRightLeg) == 0) continue;
+            if (!spine_bends(q, cut)) read = std::move(q), lines = std::move(cut);
+            else if (!bent) bent = std::move(q), bent_lines = std::move(cut);
+          } catch (const InputError&) {
+          }
+        }
+      }
+    if (!read && bent) read = std::move(bent), lines = std::move(bent_lines);
   }
   if (!read)
     throw InputError(where, "the " + std::to_string(traced.strokes.size()) + " strokes traced do not make a stick figure: " + why);

@@ -85,7 +85,7 @@ TEST(ImageQueryTest, SketchesDrawnInPencilFindTheJsonQuerysTopClip) {
     // in the image, the spine turning into the thigh at a corner (image_query splits it
     // there and gives the lone arm and leg their other side on the same line).
     const int want = top_clip(fig.query);
-    for (uint32_t seed : {1u, 3u, 4u}) {
+    for (uint32_t seed : {1u, 3u, 4u, 21u}) {
       SCOPED_TRACE(fig.name + ", pencil seed " + std::to_string(seed));
       const testing::PencilStyle style = pencil_style(seed);
       const cv::Mat image = draw_pencil(fig.strokes, fig.query.width, fig.query.height, style);
@@ -100,9 +100,9 @@ TEST(ImageQueryTest, SketchesDrawnInPencilFindTheJsonQuerysTopClip) {
       try {
         q = image_query(traced, fig.name);
       } catch (const core::InputError& e) {
-        // Counted as a miss; what the reader says must name the drawing.
-        EXPECT_NE(std::string(e.what()).find(" strokes traced do not make a stick figure: "), std::string::npos)
-            << e.what();
+        // Every one of these drawings reads (squat 21 has its knee traced as a corner
+        // between two strokes).
+        ADD_FAILURE() << e.what();
         continue;
       }
       ASSERT_EQ(q.poses.size(), 1u);
@@ -126,9 +126,10 @@ TEST(ImageQueryTest, SketchesDrawnInPencilFindTheJsonQuerysTopClip) {
     }
   }
   std::printf("the JSON query's top clip found by %d of %d pencil drawings\n", same, drawings);
-  // 4 of these 6 when this test was written (seed 3 of both walks misreads the neck);
-  // bench/image_bench.cc measures the agreement over hundreds of drawings (README).
-  EXPECT_GE(same, 4);
+  // 4 of 6 (walks only) when this test was first written, 12 of 12 when forks were moved
+  // back and side views read; bench/image_bench.cc measures the agreement over hundreds
+  // of drawings on a real library (README).
+  EXPECT_GE(same, 10);
 }
 
 TEST(ImageQueryTest, AnEmptyPageSaysNoInk) {
