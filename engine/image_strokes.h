@@ -87,7 +87,13 @@ cv::Mat decode_image(const std::string& bytes, const std::string& where);
 ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where);
 
 // The traced strokes as a one-pose query of unnamed strokes (parse_query: read_parts
-// gives every stroke its part), the canvas the image. Throws core::InputError naming
+// gives every stroke its part), the canvas the image. Side views, where an image shows
+// one line for two limbs drawn over each other: a figure read without a leg (or not at
+// all) is tried with a line cut at its first sharp corner (a spine running on into the
+// thigh), then with each pair of strokes meeting end to end joined (a knee traced as a
+// corner between two strokes), preferring a spine without a sharp corner; a spine read
+// with a sharp corner is cut there, its rest joined to the stroke going on from it; one
+// arm or one leg read gets its other side on the same line. Throws core::InputError naming
 // `where` for more than kMaxImageStrokes strokes, and when the stroke reader cannot
 // place a stroke, adding how many were traced.
 Query image_query(const ImageStrokes& traced, const std::string& where);
