@@ -846,7 +846,7 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
   // pair joined in turn; the first that reads with a leg and a spine without a sharp
   // corner is kept, else the first that reads with a leg (a spine joined to a thigh).
   const auto spine_bends = [&](const Query& q, const std::vector<std::vector<glm::vec2>>& ls) {
-    for (size_t k = 0; k < ls.size(); ++k)
+    for (size_t k = 0; k < ls.size() && k < q.poses[0].strokes.size(); ++k)
       if (q.poses[0].strokes[k].part == Part::kSpine) return first_corner(ls[k], true).has_value();
     return false;
   };
@@ -885,7 +885,7 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
   // other, and the shin traced apart where the two lines part): cut at its first corner
   // from the collar, the rest joined to the one stroke that goes on from its far end, if
   // that reads.
-  for (size_t si = 0; si < lines.size(); ++si) {
+  for (size_t si = 0; si < lines.size() && si < read->poses[0].strokes.size(); ++si) {
     if (read->poses[0].strokes[si].part != Part::kSpine) continue;
     const std::vector<glm::vec2>& sp = lines[si];
     const Sketch2D& sk = read->poses[0].skeleton;

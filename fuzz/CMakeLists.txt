@@ -9,7 +9,7 @@ add_executable(s2m_fuzz_seeds make_seeds.cc)
 target_link_libraries(s2m_fuzz_seeds PRIVATE s2m_fuzz)
 
 if(S2M_FUZZ)
-  foreach(target asf amc bvh name_map query timeline database http)
+  foreach(target asf amc bvh name_map query timeline database image http)
     add_executable(s2m_fuzz_${target} fuzzer_main.cc)
     target_compile_definitions(s2m_fuzz_${target} PRIVATE S2M_FUZZ_TARGET="${target}")
     target_link_libraries(s2m_fuzz_${target} PRIVATE s2m_fuzz)

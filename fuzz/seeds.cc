@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -94,7 +95,7 @@ void write_seeds(const fs::path& dir) {
       R"({"ranges": [{"clip": "jump"}, {"clip": "kick", "at": "48f"}, {"clip": "wave", "clamp": true, "start": 0, "end": 9}]})",
   };
   for (size_t i = 0; i < std::size(timelines); ++i)
-    put(dir / "timeline", "t" + std::to_string(i) + ".json", timelines[i]);
+    put(dir / "timeline", std::string("t").append(std::to_string(i)).append(".json"), timelines[i]);  // GCC 12 -Wrestrict
 
   // A database of two clips of three frames each, indexed as `index` does.
   {
@@ -110,6 +111,34 @@ void write_seeds(const fs::path& dir) {
     core::write_database(indexer::index_files(files, options, {}).database, tmp / "tiny.s2m");
     put(dir / "database", "tiny.s2m", read_bytes(tmp / "tiny.s2m"));
     fs::remove_all(tmp);
+  }
+
+  // Drawings as the image target reads them: the sketches' strokes at 0.3 pixels per
+  // canvas unit (a 240 x 180 page), lines 2 pixels wide in ink grey 60 on paper grey 230.
+  for (const auto& [name, q] : queries) {
+    constexpr int kW = 240, kH = 180;
+    std::string page(2 + kW * kH, static_cast<char>(230));
+    page[0] = static_cast<char>(kW - 32), page[1] = static_cast<char>(kH - 32);
+    bool drawn = false;
+    for (const json& pose : q["poses"])
+      for (const json& st : pose.value("strokes", json::array())) {
+        const json& pts = st["points"];
+        for (size_t k = 1; k < pts.size(); ++k) {
+          const double x0 = pts[k - 1][0].get<double>() * 0.3, y0 = pts[k - 1][1].get<double>() * 0.3;
+          const double x1 = pts[k][0].get<double>() * 0.3, y1 = pts[k][1].get<double>() * 0.3;
+          const int steps = 1 + static_cast<int>(4 * std::hypot(x1 - x0, y1 - y0));
+          for (int i = 0; i <= steps; ++i) {
+            const double x = x0 + (x1 - x0) * i / steps, y = y0 + (y1 - y0) * i / steps;
+            for (int dy = 0; dy < 2; ++dy)
+              for (int dx = 0; dx < 2; ++dx) {
+                const int px = static_cast<int>(x) + dx, py = static_cast<int>(y) + dy;
+                if (px >= 0 && py >= 0 && px < kW && py < kH) page[2 + static_cast<size_t>(py * kW + px)] = 60;
+              }
+          }
+          drawn = true;
+        }
+      }
+    if (drawn) put(dir / "image", name + ".raw", page);
   }
 
   const fs::path http = dir / "http";

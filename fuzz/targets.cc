@@ -16,6 +16,7 @@
 #include "core/database.h"
 #include "core/error.h"
 #include "core/json_text.h"
+#include "engine/image_strokes.h"
 #include "engine/query.h"
 #include "fuzz/fixtures.h"
 #include "indexer/builder.h"
@@ -99,6 +100,20 @@ std::string run_timeline(std::string_view in) {
     double end = 0;
     for (const auto& r : ranges) end = std::max(end, r.out_end());
     if (ranges.size() <= 8 && end <= 5) viewer::format_bvh(viewer::blend_timeline(db, t));
+  });
+}
+
+// A drawing on paper (engine/image_strokes.h) as raw grey pixels, so that mutations reach
+// the tracing and the stroke reader rather than the PNG decoder (OpenCV's): the first two
+// bytes give the width and height (32 + byte % 225 each), the rest the pixels row by row,
+// paper grey (230) past the input's end. Read into strokes, then into a figure.
+std::string run_image(std::string_view in) {
+  return outcome([&] {
+    const int w = 32 + (in.size() > 0 ? static_cast<unsigned char>(in[0]) : 0) % 225;
+    const int h = 32 + (in.size() > 1 ? static_cast<unsigned char>(in[1]) : 0) % 225;
+    cv::Mat image(h, w, CV_8U, cv::Scalar(230));
+    for (size_t i = 2; i < in.size() && i - 2 < image.total(); ++i) image.data[i - 2] = static_cast<uchar>(in[i]);
+    engine::image_query(engine::trace_strokes(image, "fuzz.png"), "fuzz.png");
   });
 }
 
@@ -227,6 +242,7 @@ constexpr Target kTargets[] = {
     {"timeline", "app::parse_timeline_json, settle_timeline, resolve_timeline on data/sample, blend when short",
      run_timeline},
     {"database", "core::parse_database (the database file's bytes)", run_database},
+    {"image", "engine::trace_strokes and image_query on raw grey pixels (a drawing on paper)", run_image},
     {"http", "raw HTTP requests through httplib and the sketch pad's dispatcher on data/sample (no 500s)", run_http},
 };
 

@@ -15,7 +15,7 @@
 namespace s2m::fuzz {
 
 struct Target {
-  const char* name;  // "asf", "amc", "bvh", "name_map", "query", "timeline", "database", "http"
+  const char* name;  // "asf", "amc", "bvh", "name_map", "query", "timeline", "database", "image", "http"
   const char* what;  // one line for `scripts/fuzz.sh --list`
   // Runs one input; returns "" when it was accepted, else the InputError's message.
   std::string (*run)(std::string_view input);
