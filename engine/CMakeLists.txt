@@ -38,6 +38,6 @@ include(vulkan/vulkan.cmake)
 # A drawing on paper read into strokes (image_strokes.h): its own library, so the
 # programs that do not read images do not link OpenCV's image codecs and contrib.
 find_package(OpenCV REQUIRED core imgproc imgcodecs ximgproc)
-add_library(s2m_image_strokes image_strokes.cc)
+add_library(s2m_image_strokes image_strokes.cc pencil.cc)
 target_link_libraries(s2m_image_strokes PUBLIC s2m_engine opencv_core opencv_imgproc opencv_imgcodecs opencv_ximgproc)
 target_include_directories(s2m_image_strokes SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})

@@ -74,7 +74,7 @@ case $target in
   asf | amc) dict=fuzz/dicts/asf.dict ;;
   bvh) dict=fuzz/dicts/bvh.dict ;;
   http) dict=fuzz/dicts/http.dict ;;
-  database) dict="" ;;
+  database | image) dict="" ;;
   *) dict=fuzz/dicts/json.dict ;;
 esac
 flags=(-max_total_time="$seconds" -print_final_stats=1 -timeout=20 -rss_limit_mb=2048
