@@ -21,6 +21,7 @@
 #include "engine/curve.h"
 #include "engine/curve_matcher.h"
 #include "engine/eval.h"
+#include "engine/image_strokes.h"
 
 namespace s2m::app {
 
@@ -76,11 +77,14 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
   opt.curve_duration = a.curve_duration;
   opt.curve_weight = a.curve_weight;
   opt.curve_window = a.curve_window;
-  opt.input = a.input == "strokes" ? engine::EvalInput::kStrokes : engine::EvalInput::kJoints;
-  for (CLI::Option* f : opt.input == engine::EvalInput::kStrokes ? a.joint_only : a.stroke_only)
+  opt.input = a.input == "strokes" ? engine::EvalInput::kStrokes
+              : a.input == "image"  ? engine::EvalInput::kImage
+                                    : engine::EvalInput::kJoints;
+  for (CLI::Option* f : engine::drawn_input(opt.input) ? a.joint_only : a.stroke_only)
     if (f->count() > 0)
       throw std::invalid_argument(f->get_name() + " applies to --input " +
-                                  (opt.input == engine::EvalInput::kStrokes ? "joints" : "strokes"));
+                                  (engine::drawn_input(opt.input) ? "joints" : "strokes or image"));
+  if (opt.input == engine::EvalInput::kImage) opt.read_drawing = engine::read_pencil_drawing;
   opt.wobble = a.wobble;
   opt.ground = a.ground;
   opt.ground_weight = a.ground_weight;
@@ -255,9 +259,10 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
       ->check(CLI::IsMember({"random", "characteristic"}))
       ->capture_default_str();
   eval->add_option("--input", ea.input,
-                   "joints (2D joints, jittered) or strokes (six strokes drawn like a person draws, read by the "
-                   "stroke extractor; engine/draw_model.h)")
-      ->check(CLI::IsMember({"joints", "strokes"}))
+                   "joints (2D joints, jittered), strokes (six strokes drawn like a person draws, read by the "
+                   "stroke extractor; engine/draw_model.h) or image (those strokes drawn in pencil on paper, "
+                   "engine/pencil.h, and read back as `query --image` reads a drawing)")
+      ->check(CLI::IsMember({"joints", "strokes", "image"}))
       ->capture_default_str();
   eval->add_option("--distort", ea.distort, "Scale every drawn bone by a random factor within 1 +- this")
       ->check(CLI::Range(0.0, 0.9))

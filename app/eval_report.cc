@@ -50,7 +50,7 @@ json eval_json(const EvalRun& run, const std::vector<engine::EvalRow>& rows) {
   out["input"] = engine::to_string(o.input);
   out["poses"] = json::array();
   for (engine::EvalPoses p : o.poses) out["poses"].push_back(engine::to_string(p));
-  if (o.input == engine::EvalInput::kStrokes) {
+  if (engine::drawn_input(o.input)) {
     json drop = json::array();
     for (size_t p = 0; p < o.draw.drop.size(); ++p)
       if (o.draw.drop[p]) drop.push_back(part_names[p]);
@@ -76,7 +76,7 @@ json eval_json(const EvalRun& run, const std::vector<engine::EvalRow>& rows) {
       if (r.per_label[l].queries > 0) per_label[engine::action_labels()[l]] = label_json(r.per_label[l]);
     json action = label_json(r.action);
     action["per_label"] = per_label;
-    const bool strokes = r.input == engine::EvalInput::kStrokes;
+    const bool strokes = engine::drawn_input(r.input);
     out["rows"].push_back(
         {{"cost", engine::to_string(r.cost)},
          {"jitter", strokes ? json(nullptr) : json(r.jitter)},
@@ -142,16 +142,19 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
   else
     std::printf("protocol: in-database: random snapshots (characteristic poses: frames) of the searched database\n");
   std::printf("cameras: yaw 0-360, pitch 0-45 degrees; ");
-  if (o.input == engine::EvalInput::kStrokes)
+  if (engine::drawn_input(o.input))
     std::printf(
         "strokes (engine/draw_model.h): noise = wobble, ends +-%.0f%%, foreshortening %.2f, head a circle "
-        "%.0f%%, limbs drawn inward %.0f%%%s",
+        "%.0f%%, limbs drawn inward %.0f%%%s%s",
         100 * o.draw.end_error, o.draw.foreshortening, 100 * o.draw.head_circle_share, 100 * o.draw.inward_share,
-        o.draw.limbs_from_trunk ? ", limbs from the trunk" : "");
+        o.draw.limbs_from_trunk ? ", limbs from the trunk" : "",
+        o.input == engine::EvalInput::kImage
+            ? ", drawn in pencil on paper and read back as query --image reads it (engine/pencil.h)"
+            : "");
   else
     std::printf("joints: noise = jitter");
   for (size_t p = 0; p < o.draw.drop.size(); ++p)
-    if (o.draw.drop[p] && o.input == engine::EvalInput::kStrokes) std::printf(", no %s", part_names[p]);
+    if (o.draw.drop[p] && engine::drawn_input(o.input)) std::printf(", no %s", part_names[p]);
   if (o.extremity_jitter >= 0) std::printf(", hands and feet %.3f", o.extremity_jitter);
   if (o.distort > 0) std::printf(", bones scaled by up to +-%.0f%%", o.distort * 100);
   if (!run.curve_backend.empty())

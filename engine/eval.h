@@ -44,7 +44,10 @@ inline constexpr int kActionRanks = 4;  // action retrieval: the same label amon
 // own pose is in the searched database and the floor is rounding.
 inline constexpr double kMinFloorForRatio = 0.1;
 
-enum class EvalInput { kJoints, kStrokes };
+// kImage: the strokes drawn in pencil on paper and read back (EvalOptions::read_drawing).
+enum class EvalInput { kJoints, kStrokes, kImage };
+// Strokes or their drawing on paper: the stroke model's options apply.
+inline bool drawn_input(EvalInput i) { return i != EvalInput::kJoints; }
 enum class EvalPoses { kRandom, kCharacteristic };
 const char* to_string(EvalInput i);
 const char* to_string(EvalPoses p);
@@ -84,6 +87,12 @@ struct EvalOptions {
   EvalInput input = EvalInput::kJoints;
   std::vector<double> wobble = {0.01};
   DrawOptions draw;
+  // kImage: the figure's strokes (canvas units, y down) drawn on paper from `seed` and
+  // read back into a 2D skeleton in the same canvas units (y up, as Sketch2D); nullopt
+  // when the reading fails. Set by the program, which links the image reader
+  // (app/eval_command.cc: engine/pencil.h, then engine/image_strokes.h).
+  std::function<std::optional<Sketch2D>(const std::vector<std::vector<glm::vec2>>& strokes, uint32_t seed)>
+      read_drawing;
   std::vector<EvalPoses> poses = {EvalPoses::kRandom};
   LeaveOut leave_out;
   std::string subject_regex;                    // clip name -> subject, first capture group; empty: CMU naming

@@ -6,6 +6,7 @@
 #include <map>
 #include <optional>
 #include <random>
+#include <stdexcept>
 
 #include <glm/geometric.hpp>
 
@@ -112,7 +113,18 @@ std::optional<DrawnQuery> draw_query(const core::Database& db, const EvalOptions
   d.distort = o.distort;
   const DrawnFigure fig = draw_figure(t.pose, t.yaw, t.pitch, d, eval_seed(o.seed, i, 200 + k));
   try {
-    DrawnQuery q{extract_skeleton(fig.strokes, "eval query " + std::to_string(index)), {}};
+    DrawnQuery q;
+    if (o.input == EvalInput::kImage) {
+      if (!o.read_drawing) throw std::logic_error("eval --input image without EvalOptions::read_drawing");
+      std::vector<std::vector<glm::vec2>> lines;
+      for (const Stroke& st : fig.strokes) lines.push_back(st.points);
+      const std::optional<Sketch2D> read =
+          o.read_drawing(lines, static_cast<uint32_t>(eval_seed(o.seed, i, 400 + k)));
+      if (!read) return std::nullopt;
+      q.sketch = *read;
+    } else {
+      q.sketch = extract_skeleton(fig.strokes, "eval query " + std::to_string(index));
+    }
     if (o.ground) q.ground = draw_ground(db, t, fig, level, eval_seed(o.seed, i, 300 + k));
     return q;
   } catch (const core::InputError&) {
@@ -207,7 +219,7 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
   const PoseFloor floor(db.snapshots);
   TypicalCache typical;
   const std::vector<float> heights = o.ground ? pelvis_heights(db) : std::vector<float>{};
-  const std::vector<double>& levels = o.input == EvalInput::kStrokes ? o.wobble : o.jitter;
+  const std::vector<double>& levels = drawn_input(o.input) ? o.wobble : o.jitter;
   std::vector<EvalRow> rows;
   for (EvalPoses kind : o.poses) {
     if (kind == EvalPoses::kCharacteristic) protocol.prepare_characteristic();

@@ -10,7 +10,9 @@
 
 namespace s2m::engine {
 
-const char* to_string(EvalInput i) { return i == EvalInput::kStrokes ? "strokes" : "joints"; }
+const char* to_string(EvalInput i) {
+  return i == EvalInput::kStrokes ? "strokes" : i == EvalInput::kImage ? "image" : "joints";
+}
 const char* to_string(EvalPoses p) { return p == EvalPoses::kCharacteristic ? "characteristic" : "random"; }
 
 ClipSubjects clip_subjects(const core::MotionDb& motion, const std::string& regex) {

@@ -4,6 +4,7 @@
 #include <cassert>
 #include <cmath>
 #include <fstream>
+#include <glm/common.hpp>
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 #include <numeric>
@@ -13,6 +14,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "engine/pencil.h"
 
 namespace s2m::engine {
 
@@ -938,6 +940,29 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
     }
   }
   return *read;
+}
+
+std::optional<Sketch2D> read_pencil_drawing(const std::vector<std::vector<glm::vec2>>& strokes,
+                                                     uint32_t seed) {
+  glm::vec2 lo(1e30f), hi(-1e30f);
+  for (const auto& st : strokes)
+    for (const glm::vec2& p : st) lo = glm::min(lo, p), hi = glm::max(hi, p);
+  if (!(lo.x <= hi.x)) return std::nullopt;
+  const glm::vec2 margin(0.15f * std::max(hi.x - lo.x, hi.y - lo.y) + 10.0f);
+  const glm::vec2 origin = lo - margin, size = hi - lo + 2.0f * margin;
+  std::vector<std::vector<glm::vec2>> page = strokes;
+  for (auto& st : page)
+    for (glm::vec2& p : st) p -= origin;
+  const cv::Mat image = draw_pencil(page, size.x, size.y, pencil_style(seed));
+  try {
+    const Query q = image_query(trace_strokes(image, "eval drawing"), "eval drawing");
+    Sketch2D s = q.poses.at(0).skeleton;
+    const float sx = static_cast<float>(image.cols) / size.x, sy = static_cast<float>(image.rows) / size.y;
+    for (glm::vec2& j : s.joints) j = glm::vec2(j.x / sx + origin.x, j.y / sy - origin.y);  // y up
+    return s;
+  } catch (const InputError&) {
+    return std::nullopt;
+  }
 }
 
 cv::Mat draw_reading(const cv::Mat& image, const Query& query) {

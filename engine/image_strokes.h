@@ -50,6 +50,8 @@
 
 #include <glm/vec2.hpp>
 #include <opencv2/core.hpp>
+#include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -97,6 +99,12 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where);
 // `where` for more than kMaxImageStrokes strokes, and when the stroke reader cannot
 // place a stroke, adding how many were traced.
 Query image_query(const ImageStrokes& traced, const std::string& where);
+
+// `eval --input image` (EvalOptions::read_drawing): strokes (canvas units, y down) drawn
+// in pencil (engine/pencil.h, the style from `seed`) on a page around them with a margin,
+// read back as `query --image` reads a drawing, and the skeleton mapped back to the
+// strokes' canvas units (y up, as Sketch2D); nullopt when the drawing does not read.
+std::optional<Sketch2D> read_pencil_drawing(const std::vector<std::vector<glm::vec2>>& strokes, uint32_t seed);
 
 // What was read, drawn over the image (faded): each stroke in its part's colour and
 // named, the extracted joints as dots. BGR, the image's size.

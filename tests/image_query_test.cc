@@ -12,6 +12,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <algorithm>
+#include <array>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
@@ -130,6 +132,30 @@ TEST(ImageQueryTest, SketchesDrawnInPencilFindTheJsonQuerysTopClip) {
   // back and side views read; bench/image_bench.cc measures the agreement over hundreds
   // of drawings on a real library (README).
   EXPECT_GE(same, 10);
+}
+
+TEST(ImageQueryTest, PencilDrawingsOfStrokesReadBackInTheirCanvasUnits) {
+  // eval --input image: strokes drawn on a page around them and read back, the skeleton
+  // mapped back to the strokes' own canvas (y up), as the stroke reader reads them.
+  for (const SketchFigure& fig : figures()) {
+    if (fig.name != "walk") continue;
+    for (uint32_t seed : {1u, 4u}) {
+      const std::optional<Sketch2D> read = read_pencil_drawing(fig.strokes, seed);
+      ASSERT_TRUE(read.has_value()) << "seed " << seed;
+      std::array<double, core::kJoints> per_joint{};
+      EXPECT_LT(testing::joint_error(fig.query.poses[0].skeleton, *read, 1.0, &per_joint), 0.025) << "seed " << seed;
+      EXPECT_LT(per_joint[core::kHead], 0.02);
+    }
+  }
+  // Nothing drawn: nothing read.
+  EXPECT_FALSE(read_pencil_drawing({}, 1).has_value());
+}
+
+TEST(ImageQueryTest, EvalReadsItsQueriesFromPencilDrawings) {
+  const auto r = testing::run_app("eval " + q(sample_db()) + " --input image --queries 12 --cost points --backend cpu");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("drawn in pencil on paper and read back"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("  image  "), std::string::npos) << r.output;
 }
 
 TEST(ImageQueryTest, AnEmptyPageSaysNoInk) {
