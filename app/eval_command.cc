@@ -78,8 +78,8 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
   opt.curve_weight = a.curve_weight;
   opt.curve_window = a.curve_window;
   opt.input = a.input == "strokes" ? engine::EvalInput::kStrokes
-              : a.input == "image"  ? engine::EvalInput::kImage
-                                    : engine::EvalInput::kJoints;
+              : a.input == "image" ? engine::EvalInput::kImage
+                                   : engine::EvalInput::kJoints;
   for (CLI::Option* f : engine::drawn_input(opt.input) ? a.joint_only : a.stroke_only)
     if (f->count() > 0)
       throw std::invalid_argument(f->get_name() + " applies to --input " +

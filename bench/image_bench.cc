@@ -25,10 +25,10 @@
 #include <array>
 #include <cstdio>
 #include <cstdlib>
-#include <random>
 #include <glm/geometric.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -120,7 +120,8 @@ void BM_Agreement(benchmark::State& state) {
         const engine::Query unnamed = engine::image_query(as_drawn, figures()[f].name);
         unnamed_errors.push_back(testing::joint_error(json, unnamed.poses.at(0).skeleton, 1.0));
         engine::ImageStrokes scaled = as_drawn;
-        scaled.width = static_cast<int>(as_drawn.width * 1.37), scaled.height = static_cast<int>(as_drawn.height * 1.37);
+        scaled.width = static_cast<int>(as_drawn.width * 1.37),
+        scaled.height = static_cast<int>(as_drawn.height * 1.37);
         for (auto& st : scaled.strokes)
           for (auto& p : st) p *= 1.37f;
         const engine::Query big = engine::image_query(scaled, figures()[f].name);
@@ -143,7 +144,8 @@ void BM_Agreement(benchmark::State& state) {
             } catch (const core::InputError&) {
             }
           }
-          std::fprintf(stderr, "  strokes moved by %.3f of the height: same top clip %d of 30, in top 5 %d\n", sd, agree, in5);
+          std::fprintf(stderr, "  strokes moved by %.3f of the height: same top clip %d of 30, in top 5 %d\n", sd,
+                       agree, in5);
           if (sd == 0.01) moved_same += agree, moved_in5 += in5, moved_n += 30;
         }
       }
@@ -164,10 +166,9 @@ void BM_Agreement(benchmark::State& state) {
             const double sc = static_cast<double>(t.height) / figures()[f].query.height;
             for (int j = 0; j < core::kJoints; ++j)
               if (json.present[j])
-                cv::drawMarker(read,
-                               cv::Point(static_cast<int>(json.joints[j].x * sc),
-                                         static_cast<int>(-json.joints[j].y * sc)),
-                               cv::Scalar(0, 0, 0), cv::MARKER_CROSS, 14, 2);
+                cv::drawMarker(
+                    read, cv::Point(static_cast<int>(json.joints[j].x * sc), static_cast<int>(-json.joints[j].y * sc)),
+                    cv::Scalar(0, 0, 0), cv::MARKER_CROSS, 14, 2);
             cv::imwrite(stem + "-read.png", read);
           }
           std::array<double, core::kJoints> per_joint{};

@@ -245,8 +245,10 @@ bool clean_once(Graph& g, const Cleaning& c) {
         const float s = -glm::dot(d, leaving(g.edges[o], start, c.reach));
         if (s > straight) straight = s, other = o, other_start = start;
       }
-      if (other >= 0) join(g, i, e_start, other, other_start);
-      else e.alive = false;
+      if (other >= 0)
+        join(g, i, e_start, other, other_start);
+      else
+        e.alive = false;
       return true;
     }
     if (deg[e.a] >= 2 && deg[e.b] >= 2) {  // contract: b becomes a, halfway between
@@ -439,8 +441,8 @@ void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& i
   // Direction leaving an end of p along the stretch [skip, skip + reach] from it (to
   // its other end if shorter), and a point on that line; false when under half `reach`
   // of it is left.
-  auto end_line = [&](const std::vector<glm::vec2>& p, bool at_start, glm::vec2& on, glm::vec2& dir,
-                      float from = -1, float over = -1) {
+  auto end_line = [&](const std::vector<glm::vec2>& p, bool at_start, glm::vec2& on, glm::vec2& dir, float from = -1,
+                      float over = -1) {
     if (from < 0) from = skip;
     if (over < 0) over = reach;
     const float len = length(p);
@@ -582,8 +584,10 @@ void refine_forks(std::vector<std::vector<glm::vec2>>& strokes, const cv::Mat& i
       ++drop;
     }
     p.erase(p.begin(), p.begin() + static_cast<long>(drop));
-    if (c.extend) p.insert(p.begin(), c.to);
-    else p.front() = c.to;
+    if (c.extend)
+      p.insert(p.begin(), c.to);
+    else
+      p.front() = c.to;
     if (!c.at_start) std::reverse(p.begin(), p.end());
   }
 }
@@ -681,9 +685,8 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
   // Only the ink's box is thinned (thinning is most of the reading's time), with a margin
   // for the closing below: lines wider than kMaxLineWidth of the figure are refused.
   const int margin = static_cast<int>(kMaxLineWidth * figure) + 4;
-  const cv::Rect roi =
-      cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) &
-      cv::Rect(0, 0, ink.cols, ink.rows);
+  const cv::Rect roi = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) &
+                       cv::Rect(0, 0, ink.cols, ink.rows);
   ink = ink(roi).clone();
   const glm::vec2 origin(static_cast<float>(roi.x), static_cast<float>(roi.y));
 
@@ -741,8 +744,8 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
   std::vector<std::vector<glm::vec2>> lines;
   for (Edge& e : g.edges)
     if (e.alive && length(e.pts) >= c.spur) lines.push_back(e.pts);
-  refine_forks(lines, ink, static_cast<float>(line_width), static_cast<float>(2 * line_width + 2), static_cast<float>(2 * line_width + 2), c.reach,
-               static_cast<float>(kMaxForkShift * figure));
+  refine_forks(lines, ink, static_cast<float>(line_width), static_cast<float>(2 * line_width + 2),
+               static_cast<float>(2 * line_width + 2), c.reach, static_cast<float>(kMaxForkShift * figure));
   // Back to the image's pixels (the border added before thinning taken off, the box's
   // corner added).
   for (auto& l : lines) {
@@ -779,8 +782,10 @@ std::optional<size_t> first_corner(const std::vector<glm::vec2>& p, bool from_st
     const size_t k = from_start ? n : p.size() - 1 - n;
     if (arc[k] < w || arc[k] > len - w) continue;
     const float t = turn(k);
-    if (t > best_turn) best_turn = t, best = k;
-    else if (best && t < sharp) break;  // past the first corner
+    if (t > best_turn)
+      best_turn = t, best = k;
+    else if (best && t < sharp)
+      break;  // past the first corner
   }
   return best;
 }
@@ -865,16 +870,20 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
           const bool a_last = ends & 1, b_first = !(ends & 2);
           if (glm::distance(a_last ? a.back() : a.front(), b_first ? b.front() : b.back()) > touch) continue;
           std::vector<glm::vec2> joined = a_last ? a : std::vector<glm::vec2>(a.rbegin(), a.rend());
-          if (b_first) joined.insert(joined.end(), b.begin() + 1, b.end());
-          else joined.insert(joined.end(), b.rbegin() + 1, b.rend());
+          if (b_first)
+            joined.insert(joined.end(), b.begin() + 1, b.end());
+          else
+            joined.insert(joined.end(), b.rbegin() + 1, b.rend());
           std::vector<std::vector<glm::vec2>> cut = lines;
           cut[i] = std::move(joined);
           cut.erase(cut.begin() + static_cast<long>(j));
           try {
             Query q = parse(cut);
             if (count(q, Part::kLeftLeg, Part::kRightLeg) == 0) continue;
-            if (!spine_bends(q, cut)) read = std::move(q), lines = std::move(cut);
-            else if (!bent) bent = std::move(q), bent_lines = std::move(cut);
+            if (!spine_bends(q, cut))
+              read = std::move(q), lines = std::move(cut);
+            else if (!bent)
+              bent = std::move(q), bent_lines = std::move(cut);
           } catch (const InputError&) {
           }
         }
@@ -882,7 +891,8 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
     if (!read && bent) read = std::move(bent), lines = std::move(bent_lines);
   }
   if (!read)
-    throw InputError(where, "the " + std::to_string(traced.strokes.size()) + " strokes traced do not make a stick figure: " + why);
+    throw InputError(
+        where, "the " + std::to_string(traced.strokes.size()) + " strokes traced do not make a stick figure: " + why);
   // A spine read with a sharp corner ran on into a thigh (the legs drawn over each
   // other, and the shin traced apart where the two lines part): cut at its first corner
   // from the collar, the rest joined to the one stroke that goes on from its far end, if
@@ -895,9 +905,11 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
     const bool collar_first = glm::distance(sp.front(), collar) <= glm::distance(sp.back(), collar);
     const std::optional<size_t> k = first_corner(sp, collar_first);
     if (!k) break;
-    std::vector<glm::vec2> spine(sp.begin(), sp.begin() + static_cast<long>(*k) + 1), rest(sp.begin() + static_cast<long>(*k), sp.end());
+    std::vector<glm::vec2> spine(sp.begin(), sp.begin() + static_cast<long>(*k) + 1),
+        rest(sp.begin() + static_cast<long>(*k), sp.end());
     if (!collar_first) {
-      spine.assign(sp.begin() + static_cast<long>(*k), sp.end()), rest.assign(sp.begin(), sp.begin() + static_cast<long>(*k) + 1);
+      spine.assign(sp.begin() + static_cast<long>(*k), sp.end()),
+          rest.assign(sp.begin(), sp.begin() + static_cast<long>(*k) + 1);
       std::reverse(rest.begin(), rest.end());
     }
     // rest runs from the corner to the spine's old far end.
@@ -907,12 +919,14 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
     int nexts = 0;
     for (size_t j = 0; j < lines.size(); ++j) {
       if (j == si || lines[j].front() == lines[j].back()) continue;
-      const float d = std::min(glm::distance(lines[j].front(), rest.back()), glm::distance(lines[j].back(), rest.back()));
+      const float d =
+          std::min(glm::distance(lines[j].front(), rest.back()), glm::distance(lines[j].back(), rest.back()));
       if (d < 0.1f * length(sp)) next = j, ++nexts;
     }
     if (nexts == 1) {
       std::vector<glm::vec2> on = lines[*next];
-      if (glm::distance(on.back(), rest.back()) < glm::distance(on.front(), rest.back())) std::reverse(on.begin(), on.end());
+      if (glm::distance(on.back(), rest.back()) < glm::distance(on.front(), rest.back()))
+        std::reverse(on.begin(), on.end());
       rest.insert(rest.end(), on.begin() + 1, on.end());
       cut[*next] = rest;
     } else if (nexts == 0) {
@@ -942,8 +956,7 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
   return *read;
 }
 
-std::optional<Sketch2D> read_pencil_drawing(const std::vector<std::vector<glm::vec2>>& strokes,
-                                                     uint32_t seed) {
+std::optional<Sketch2D> read_pencil_drawing(const std::vector<std::vector<glm::vec2>>& strokes, uint32_t seed) {
   glm::vec2 lo(1e30f), hi(-1e30f);
   for (const auto& st : strokes)
     for (const glm::vec2& p : st) lo = glm::min(lo, p), hi = glm::max(hi, p);

@@ -48,9 +48,9 @@
 // drawn as one blob (trace_strokes); more strokes than a figure has, or strokes the
 // stroke reader cannot place (image_query, so that what was traced can still be shown).
 
+#include <cstdint>
 #include <glm/vec2.hpp>
 #include <opencv2/core.hpp>
-#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>

@@ -67,10 +67,10 @@ cv::Mat draw_pencil(const std::vector<std::vector<glm::vec2>>& strokes, double c
         const cv::Point pa(static_cast<int>(std::lround(a.x * 16)), static_cast<int>(std::lround(a.y * 16)));
         const cv::Point pb(static_cast<int>(std::lround(b.x * 16)), static_cast<int>(std::lround(b.y * 16)));
         // Draw into the coverage keeping the strongest value where segments overlap.
-        const cv::Rect roi = cv::Rect(std::min(pa.x, pb.x) / 16 - thick - 2, std::min(pa.y, pb.y) / 16 - thick - 2,
-                                      std::abs(pa.x - pb.x) / 16 + 2 * thick + 5,
-                                      std::abs(pa.y - pb.y) / 16 + 2 * thick + 5) &
-                             cv::Rect(0, 0, w, h);
+        const cv::Rect roi =
+            cv::Rect(std::min(pa.x, pb.x) / 16 - thick - 2, std::min(pa.y, pb.y) / 16 - thick - 2,
+                     std::abs(pa.x - pb.x) / 16 + 2 * thick + 5, std::abs(pa.y - pb.y) / 16 + 2 * thick + 5) &
+            cv::Rect(0, 0, w, h);
         if (roi.empty()) continue;
         cv::Mat patch(roi.size(), CV_32F, cv::Scalar(0));
         const cv::Point off(roi.x * 16, roi.y * 16);

@@ -95,7 +95,8 @@ void write_seeds(const fs::path& dir) {
       R"({"ranges": [{"clip": "jump"}, {"clip": "kick", "at": "48f"}, {"clip": "wave", "clamp": true, "start": 0, "end": 9}]})",
   };
   for (size_t i = 0; i < std::size(timelines); ++i)
-    put(dir / "timeline", std::string("t").append(std::to_string(i)).append(".json"), timelines[i]);  // GCC 12 -Wrestrict
+    put(dir / "timeline", std::string("t").append(std::to_string(i)).append(".json"),
+        timelines[i]);  // GCC 12 -Wrestrict
 
   // A database of two clips of three frames each, indexed as `index` does.
   {

@@ -160,8 +160,9 @@ TEST(CrashSafeWriteTest, KilledIndexLeavesTheOldOrTheNewDatabaseWhole) {
   for (int i = 0; i < 24; ++i) {
     fs::copy_file(dir / "old.s2m", db, fs::copy_options::overwrite_existing);
     const bool in_write = i % 3 != 0;
-    const auto delay =
-        std::chrono::microseconds(!in_write ? anywhere_us(rng) : i % 3 == 1 ? early_in_write_us(rng) : in_write_us(rng));
+    const auto delay = std::chrono::microseconds(!in_write    ? anywhere_us(rng)
+                                                 : i % 3 == 1 ? early_in_write_us(rng)
+                                                              : in_write_us(rng));
     const Killed k = run_and_kill(dir / "big", db, in_write, delay);
     SCOPED_TRACE("kill " + std::to_string(i) + (in_write ? " in the write" : " anywhere") + ", " +
                  std::to_string(delay.count()) + " us");

@@ -5,16 +5,16 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <algorithm>
-#include <array>
 #include <optional>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>

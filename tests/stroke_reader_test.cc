@@ -474,12 +474,8 @@ TEST(StrokeReaderTest, AStrokeLeavingTheSpineBelongsToTheHalfItLeavesFrom) {
   json head = json::array();
   for (int k = 0; k <= 16; ++k)
     head.push_back({400 + 18 * std::sin(k * 3.14159265 / 8), 180 - 18 * std::cos(k * 3.14159265 / 8)});
-  const json strokes = {json{{"points", head}},
-                        line({400, 200}, {400, 340}),
-                        line({400, 204}, {445, 290}),
-                        line({400, 250}, {375, 320}),
-                        line({400, 342}, {375, 480}),
-                        line({400, 342}, {425, 480})};
+  const json strokes = {json{{"points", head}},       line({400, 200}, {400, 340}), line({400, 204}, {445, 290}),
+                        line({400, 250}, {375, 320}), line({400, 342}, {375, 480}), line({400, 342}, {425, 480})};
   for (const std::vector<int>& order : {std::vector<int>{0, 1, 2, 3, 4, 5}, {3, 4, 1, 5, 0, 2}, {5, 3, 2, 1, 4, 0}}) {
     json ordered = json::array();
     for (int i : order) ordered.push_back(strokes[static_cast<size_t>(i)]);
