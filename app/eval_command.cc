@@ -50,6 +50,7 @@ struct EvalArgs {
   double ground_weight = engine::kGroundWeight;
   std::vector<double> wobble = {0.01};
   engine::DrawOptions draw;
+  bool unnamed = false;
   std::vector<std::string> drop;
   std::vector<std::string> poses = {"random"};
   EngineArgs engine;
@@ -86,6 +87,9 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
                                   (engine::drawn_input(opt.input) ? "joints" : "strokes or image"));
   if (opt.input == engine::EvalInput::kImage) opt.read_drawing = engine::read_pencil_drawing;
   opt.wobble = a.wobble;
+  opt.unnamed_strokes = a.unnamed;
+  if (a.unnamed && opt.input != engine::EvalInput::kStrokes)
+    throw core::UsageError("eval", "--unnamed applies to --input strokes (an image's strokes are always unnamed)");
   opt.ground = a.ground;
   opt.ground_weight = a.ground_weight;
   opt.draw = a.draw;
@@ -312,6 +316,9 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
                                           "then reads the collar as the shoulder)"));
   ea.stroke_only.push_back(
       eval->add_option("--drop", ea.drop, "Strokes: parts not drawn, e.g. head,left_arm")->delimiter(','));
+  ea.stroke_only.push_back(eval->add_flag("--unnamed", ea.unnamed,
+                                          "Strokes: given without their parts, so the stroke reader recognises "
+                                          "them from the figure's shape (the sketch pad's \"any order\" mode)"));
   eval->add_option("--with-curve", ea.with_curve,
                    "Also run every row with the queries carrying this joint's true trajectory (e.g. right_hand), "
                    "projected and jittered like the pose, and show both (in-database joints only)");

@@ -60,6 +60,7 @@ json eval_json(const EvalRun& run, const std::vector<engine::EvalRow>& rows) {
                            {"head_circle_share", o.draw.head_circle_share},
                            {"inward_share", o.draw.inward_share},
                            {"limbs_from_trunk", o.draw.limbs_from_trunk},
+                           {"unnamed", o.unnamed_strokes || o.input == engine::EvalInput::kImage},
                            {"drop", drop}};
   }
   out["seconds"] = run.seconds;
@@ -148,7 +149,8 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
         "%.0f%%, limbs drawn inward %.0f%%%s%s",
         100 * o.draw.end_error, o.draw.foreshortening, 100 * o.draw.head_circle_share, 100 * o.draw.inward_share,
         o.draw.limbs_from_trunk ? ", limbs from the trunk" : "",
-        o.input == engine::EvalInput::kImage
+        o.unnamed_strokes ? ", given without their parts (read_parts recognises them)"
+        : o.input == engine::EvalInput::kImage
             ? ", drawn in pencil on paper and read back as query --image reads it (engine/pencil.h)"
             : "");
   else

@@ -93,6 +93,10 @@ struct EvalOptions {
   // (app/eval_command.cc: engine/pencil.h, then engine/image_strokes.h).
   std::function<std::optional<Sketch2D>(const std::vector<std::vector<glm::vec2>>& strokes, uint32_t seed)>
       read_drawing;
+  // kStrokes: the strokes given without their parts, so the stroke reader recognises them
+  // from the figure's shape (read_parts, the sketch pad's "any order" mode), as an image's
+  // strokes are.
+  bool unnamed_strokes = false;
   std::vector<EvalPoses> poses = {EvalPoses::kRandom};
   LeaveOut leave_out;
   std::string subject_regex;                    // clip name -> subject, first capture group; empty: CMU naming

@@ -121,6 +121,10 @@ std::optional<DrawnQuery> draw_query(const core::Database& db, const EvalOptions
       const std::optional<Sketch2D> read = o.read_drawing(lines, static_cast<uint32_t>(eval_seed(o.seed, i, 400 + k)));
       if (!read) return std::nullopt;
       q.sketch = *read;
+    } else if (o.unnamed_strokes) {
+      std::vector<Stroke> strokes = fig.strokes;
+      read_parts(strokes, std::vector<StrokeName>(strokes.size()), "eval query " + std::to_string(index));
+      q.sketch = extract_skeleton(strokes, "eval query " + std::to_string(index));
     } else {
       q.sketch = extract_skeleton(fig.strokes, "eval query " + std::to_string(index));
     }

@@ -399,6 +399,35 @@ TEST(EvalProtocolTest, LeftOutClipsNeverComeBack) {
   }
 }
 
+TEST(EvalProtocolTest, UnnamedStrokesAreReadByTheirShape) {
+  // --unnamed: the same figures, their parts left for the stroke reader to recognise.
+  // Where it reads a figure, it reads the one drawn (the sample's standing figures), so
+  // no query is lost that the named strokes read and the errors stay those of the named.
+  const core::Database& db = sample();
+  const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
+  EvalOptions o = small_run(EvalInput::kStrokes);
+  o.draw.end_error = 0;
+  o.draw.inward_share = 0;
+  std::vector<double> named_top1;
+  o.trace = [&](const EvalTrace& t) { named_top1.push_back(t.readable ? t.top1 : -1); };
+  const EvalRow named = evaluate(db, *matcher, o).at(0);
+  o.unnamed_strokes = true;
+  std::vector<double> unnamed_top1;
+  o.trace = [&](const EvalTrace& t) { unnamed_top1.push_back(t.readable ? t.top1 : -1); };
+  const EvalRow unnamed = evaluate(db, *matcher, o).at(0);
+  ASSERT_EQ(named_top1.size(), unnamed_top1.size());
+  EXPECT_GE(unnamed.unreadable, named.unreadable);
+  int both = 0;
+  for (size_t q = 0; q < named_top1.size(); ++q) {
+    if (named_top1[q] < 0 || unnamed_top1[q] < 0) continue;
+    ++both;
+    EXPECT_NEAR(unnamed_top1[q], named_top1[q], 1e-6) << "query " << q;
+  }
+  EXPECT_GT(both, 0);
+  std::printf("named: %d of %d unread; unnamed: %d unread, %d read by both, the same errors\n", named.unreadable,
+              named.queries, unnamed.unreadable, both);
+}
+
 TEST(EvalProtocolTest, FloorIsAtMostEveryResult) {
   const core::Database& db = sample();
   const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());

@@ -156,6 +156,9 @@ TEST(ImageQueryTest, EvalReadsItsQueriesFromPencilDrawings) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("drawn in pencil on paper and read back"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("  image  "), std::string::npos) << r.output;
+  const auto unnamed = testing::run_app("eval " + q(sample_db()) + " --input image --unnamed --queries 2");
+  EXPECT_EQ(unnamed.exit_code, 2) << unnamed.output;
+  EXPECT_NE(unnamed.output.find("--unnamed applies to --input strokes"), std::string::npos) << unnamed.output;
 }
 
 TEST(ImageQueryTest, AnEmptyPageSaysNoInk) {
