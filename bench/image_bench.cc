@@ -127,9 +127,12 @@ void BM_Agreement(benchmark::State& state) {
         const engine::Query big = engine::image_query(scaled, figures()[f].name);
         std::fprintf(stderr, "%s: top clip %d, unnamed %d, unnamed x1.37 %d\n", figures()[f].name.c_str(), want,
                      top_clips(unnamed, 1).at(0), top_clips(big, 1).at(0));
+        float lo = 1e30f, hi = -1e30f;  // the figure's height, canvas units
+        for (int j = 0; j < core::kJoints; ++j)
+          if (json.present[j]) lo = std::min(lo, json.joints[j].y), hi = std::max(hi, json.joints[j].y);
         for (double sd : {0.005, 0.01, 0.02}) {
           std::mt19937 rng(5);
-          std::normal_distribution<float> nd(0, static_cast<float>(sd * 340));
+          std::normal_distribution<float> nd(0, static_cast<float>(sd * (hi - lo)));
           int agree = 0, in5 = 0;
           for (int v = 0; v < 30; ++v) {
             engine::ImageStrokes moved = as_drawn;
