@@ -14,7 +14,9 @@
 //                         moved_top1, moved_top1_in_top5 (the JSON's strokes, each moved
 //                         by 1% of the figure's height at random, 30 times: how far the
 //                         top clip itself holds when nothing is misread);
-//                         per joint and figure medians to stderr
+//                         per joint and figure medians to stderr, and each sketch's top clip
+//                         read with names, without, and without at 1.37 times the size
+//                         (the reading must not depend on the canvas's scale)
 // The database is ../shared/mocap when present, else data/sample; the CPU backend.
 // S2M_IMAGE_DUMP=DIR writes every drawing of BM_Agreement and its reading
 // (engine::draw_reading) there as NAME-SEED.png and NAME-SEED-read.png.
