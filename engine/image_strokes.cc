@@ -792,12 +792,11 @@ std::optional<size_t> first_corner(const std::vector<glm::vec2>& p, bool from_st
 
 }  // namespace
 
-Query image_query(const ImageStrokes& traced, const std::string& where) {
-  if (traced.strokes.size() > kMaxImageStrokes)
-    throw InputError(where, std::to_string(traced.strokes.size()) + " strokes traced, more than a stick figure's " +
-                                std::to_string(kMaxImageStrokes) +
-                                " (spine, head, two arms, two legs): are there other drawings, text or shading on "
-                                "the page? (--image-debug shows what was read)");
+namespace {
+
+// image_query's reading with parts attaching within `attach` (parse_query); nullopt when
+// no reading makes a figure, `why` then the first reading's error.
+std::optional<Query> read_traced(const ImageStrokes& traced, const std::string& where, float attach, std::string& why) {
   const auto parse = [&](const std::vector<std::vector<glm::vec2>>& lines) {
     nlohmann::json strokes = nlohmann::json::array();
     for (const auto& l : lines) {
@@ -805,8 +804,8 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
       for (const glm::vec2& p : l) pts.push_back({p.x, p.y});
       strokes.push_back({{"points", pts}});
     }
-    return parse_query({{"width", traced.width}, {"height", traced.height}, {"poses", {{{"strokes", strokes}}}}},
-                       where);
+    return parse_query({{"width", traced.width}, {"height", traced.height}, {"poses", {{{"strokes", strokes}}}}}, where,
+                       attach);
   };
   const auto count = [](const Query& q, Part a, Part b) {
     int n = 0;
@@ -815,7 +814,6 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
   };
   std::vector<std::vector<glm::vec2>> lines = traced.strokes;
   std::optional<Query> read;
-  std::string why;
   try {
     read = parse(lines);
   } catch (const InputError& e) {
@@ -890,9 +888,7 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
       }
     if (!read && bent) read = std::move(bent), lines = std::move(bent_lines);
   }
-  if (!read)
-    throw InputError(
-        where, "the " + std::to_string(traced.strokes.size()) + " strokes traced do not make a stick figure: " + why);
+  if (!read) return std::nullopt;
   // A spine read with a sharp corner ran on into a thigh (the legs drawn over each
   // other, and the shin traced apart where the two lines part): cut at its first corner
   // from the collar, the rest joined to the one stroke that goes on from its far end, if
@@ -953,7 +949,25 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
       lines.pop_back();  // the one limb stays one
     }
   }
-  return *read;
+  return read;
+}
+
+}  // namespace
+
+Query image_query(const ImageStrokes& traced, const std::string& where) {
+  if (traced.strokes.size() > kMaxImageStrokes)
+    throw InputError(where, std::to_string(traced.strokes.size()) + " strokes traced, more than a stick figure's " +
+                                std::to_string(kMaxImageStrokes) +
+                                " (spine, head, two arms, two legs): are there other drawings, text or shading on "
+                                "the page? (--image-debug shows what was read)");
+  // Strokes traced from ink meet where the ink does: first read with parts attaching
+  // close to the spine's ends, then, when nothing reads so (strokes apart on the paper),
+  // as hand-drawn strokes are.
+  std::string why;
+  for (const float attach : {kTightAttach, kPartAttach})
+    if (std::optional<Query> q = read_traced(traced, where, attach, why)) return *std::move(q);
+  throw InputError(
+      where, "the " + std::to_string(traced.strokes.size()) + " strokes traced do not make a stick figure: " + why);
 }
 
 std::optional<Sketch2D> read_pencil_drawing(const std::vector<std::vector<glm::vec2>>& strokes, uint32_t seed) {

@@ -310,13 +310,34 @@ std::string stroke_list(const std::vector<size_t>& ix) {
 
 std::string canvas_units(float d) { return std::to_string(static_cast<int>(std::lround(d))); }
 
-// A stroke attaches to the spine (or to a candidate for it) when it comes this close to
-// one of its ends, as a fraction of the spine's length: hand-drawn limbs start near the
-// collar or pelvis, rarely on it, and half the spine still tells the two ends apart.
-constexpr float kAttach = 0.5f;
-
 // A stroke's end "on" the spine: within this share of the spine's length of it.
 constexpr float kOnSpine = 0.05f;
+
+// The readings of a figure (read_parts steps 2 to 5) are ranked by a cost in canvas
+// units: the sum of every part's attachment distance (attach: from where the stroke
+// starts to the collar or the pelvis), plus three terms that tell apart readings that
+// attach alike. Of 3,000 figures of eval's stroke model on ../shared/mocap/cmu (random
+// poses and cameras, random drawing order, unnamed; proportions 20% off), every stroke's
+// kind read right: attachment alone 90.0%; with the head's shape 96.9%; with both terms
+// 97.6% (the symmetry term alone: 91.2%).
+// - kHeadShape spine lengths per unit of an open head's unlikeness (unlike_a_head): the
+//   short line that carries the spine on is the head, and a figure is not read upside
+//   down with a leg for its head and the head for a leg.
+// - kSymmetry times the distance from the collar (pelvis) to the midpoint of where the two
+//   arms (legs) start: shoulders and hips lie either side of the spine's end, which tells
+//   the spine from an arm that hangs beside it.
+// - kUpsideDown spine lengths for the collar below the pelvis on the canvas: a headless
+//   figure turned over otherwise attaches alike.
+constexpr float kHeadShape = 1.0f;
+constexpr float kSymmetry = 1.0f;
+constexpr float kUpsideDown = 0.05f;
+
+// A stroke placed away from the end it starts at, which had no room for it, cannot be
+// placed (a third leg at the pelvis is not an arm): when it starts within kAtEnd spine
+// lengths of the full end and more than kCrowded times as far from the end it was given.
+// Of the 3,000 figures above, 10 right readings more are refused so (0.3%).
+constexpr float kAtEnd = 0.1f;
+constexpr float kCrowded = 8.0f;
 
 // The point of the polyline sp nearest q: its distance from q, and how far along sp.
 struct SpinePoint {
@@ -336,31 +357,30 @@ SpinePoint nearest_on(const std::vector<glm::vec2>& sp, const glm::vec2& q) {
   return best;
 }
 
-// How well the other strokes attach to a candidate spine; smaller is better.
-struct SpineFit {
-  int unattached = 0;  // strokes near neither end
-  int bare_ends = 0;   // ends with no stroke attached (0, 1 or 2)
-  float distance = 0;  // sum of the attached strokes' distances, canvas units
-  bool operator<(const SpineFit& o) const {
-    return std::tie(unattached, bare_ends, distance) < std::tie(o.unattached, o.bare_ends, o.distance);
-  }
-};
-
 // Reads the parts of one figure's strokes: read_parts (query.h), one step per method.
 class PartReader {
  public:
-  PartReader(std::vector<Stroke>& strokes, const std::vector<StrokeName>& names, const std::string& where)
-      : strokes_(strokes), names_(names), where_(where), kind_(strokes.size()) {}
+  PartReader(std::vector<Stroke>& strokes, const std::vector<StrokeName>& names, const std::string& where, float attach)
+      : strokes_(strokes), names_(names), where_(where), attach_(attach), kind_(strokes.size()) {}
 
   void read() {
     take_named();
     find_head_loop();
-    find_spine();
-    place_at_ends();
+    choose_reading();
     assign_sides();
   }
 
  private:
+  // A candidate reading: which stroke is the spine, which of its ends the collar, and for
+  // every other stroke not yet known the end it attaches to.
+  struct Reading {
+    size_t spine = 0;
+    bool front = true;           // the collar is the spine's first point
+    std::vector<int8_t> at;      // [stroke]: 0 collar, 1 pelvis, -1 known or the spine
+    std::optional<size_t> head;  // an open head among the strokes at the collar
+    float cost = INFINITY;
+  };
+
   [[noreturn]] void fail(size_t i, const std::string& why) const {
     throw InputError(where_ + "." + stroke_name(i), why);
   }
@@ -370,12 +390,6 @@ class PartReader {
     for (size_t i = 0; i < kind_.size(); ++i)
       if (kind_[i] == k) return i;
     return std::nullopt;
-  }
-  std::vector<const Stroke*> strokes_of(Kind k) const {
-    std::vector<const Stroke*> out;
-    for (size_t i = 0; i < kind_.size(); ++i)
-      if (kind_[i] == k) out.push_back(&strokes_[i]);
-    return out;
   }
 
   // The parts the query named, each used once, and at most six strokes.
@@ -399,7 +413,8 @@ class PartReader {
   // Step 1: the one loop is the head.
   void find_head_loop() {
     for (size_t i = 0; i < strokes_.size(); ++i) {
-      if (known(i) || !is_loop(strokes_[i].points)) continue;
+      loop_.push_back(is_loop(strokes_[i].points));
+      if (known(i) || !loop_[i]) continue;
       if (auto h = first_of(Kind::kHead)) {
         const bool named = names_[*h].named != Named::kNothing;
         fail(i, std::string(named ? "a closed loop, but " : "a second closed loop, and ") + stroke_name(*h) +
@@ -409,93 +424,25 @@ class PartReader {
     }
   }
 
-  SpineFit spine_fit(size_t c) const {
-    const std::vector<glm::vec2>& p = strokes_[c].points;
-    const float tol = kAttach * length(p);
-    bool used[2] = {};
-    SpineFit f;
-    for (size_t x = 0; x < strokes_.size(); ++x) {
-      if (x == c) continue;
-      const float d0 = attach_distance(strokes_[x].points, p.front()),
-                  d1 = attach_distance(strokes_[x].points, p.back());
-      if (std::min(d0, d1) > tol) {
-        ++f.unattached;
-      } else {
-        used[d1 < d0 ? 1 : 0] = true;
-        f.distance += std::min(d0, d1);
-      }
-    }
-    f.bare_ends = !used[0] + !used[1];
-    return f;
+  // How far stroke x is from the end of the spine `sp` it would attach to (the first
+  // point when `back` is false): its nearer end, any point of a loop; a stroke with one
+  // end on the spine and the other well off it leaves the spine at that end, which alone
+  // counts (an arm drawn from high on the spine whose hand hangs near the pelvis).
+  glm::vec2 root(size_t x, const std::vector<glm::vec2>& sp, bool back) const {
+    const std::vector<glm::vec2>& p = strokes_[x].points;
+    const glm::vec2& end = back ? sp.back() : sp.front();
+    if (loop_[x])
+      return *std::min_element(p.begin(), p.end(), [&](const glm::vec2& a, const glm::vec2& b) {
+        return glm::distance(a, end) < glm::distance(b, end);
+      });
+    const float on = kOnSpine * length(sp);
+    const SpinePoint a = nearest_on(sp, p.front()), b = nearest_on(sp, p.back());
+    if (a.distance <= on && b.distance > 2 * on) return p.front();
+    if (b.distance <= on && a.distance > 2 * on) return p.back();
+    return glm::distance(p.front(), end) <= glm::distance(p.back(), end) ? p.front() : p.back();
   }
-
-  // Step 2: the stroke the others attach to is the spine.
-  void find_spine() {
-    if (first_of(Kind::kSpine)) return;
-    std::optional<size_t> best;
-    SpineFit best_fit;
-    for (size_t c = 0; c < strokes_.size(); ++c) {
-      if (known(c)) continue;
-      const SpineFit f = spine_fit(c);
-      if (!best || f < best_fit) best = c, best_fit = f;  // ties keep the earlier drawn
-    }
-    if (!best)
-      throw InputError(where_, "needs a spine stroke (the stroke the others attach to, or \"part\": \"spine\")");
-    kind_[*best] = Kind::kSpine;
-  }
-
-  // Steps 3 to 5: strokes at the collar are arms (and maybe an open head), at the pelvis legs.
-  void place_at_ends() {
-    const size_t spine = *first_of(Kind::kSpine);
-    const std::vector<glm::vec2>& sp = strokes_[spine].points;
-    if (!(length(sp) > 0)) fail(spine, "the spine stroke has zero length: every point is the same");
-    const float tol = kAttach * length(sp);
-    const auto far_from_spine = [&](size_t i) {
-      const float d =
-          std::min(attach_distance(strokes_[i].points, sp.front()), attach_distance(strokes_[i].points, sp.back()));
-      return d > tol ? d : -1.0f;
-    };
-    const auto too_far = [&](size_t i, float d) {
-      fail(i, "cannot be placed: it comes no nearer than " + canvas_units(d) +
-                  " canvas units to the ends of the spine (" + stroke_name(spine) + "), and a part attaches within " +
-                  canvas_units(tol) + " (half the spine's length)");
-    };
-    std::vector<size_t> at[2];  // unplaced strokes nearer the spine's first point, its last
-    for (size_t i = 0; i < strokes_.size(); ++i) {
-      if (known(i)) continue;
-      if (const float d = far_from_spine(i); d >= 0) too_far(i, d);
-      at[attaches_at_back(strokes_[i].points, sp)].push_back(i);
-    }
-    const std::optional<size_t> head = first_of(Kind::kHead);
-    if (head && names_[*head].named == Named::kNothing)
-      if (const float d = far_from_spine(*head); d >= 0) too_far(*head, d);
-    const std::vector<const Stroke*> arms = strokes_of(Kind::kArm), legs = strokes_of(Kind::kLeg);
-    const bool guided = head || !arms.empty() || !legs.empty();
-    bool front;
-    if (!guided && (at[0].size() >= 3) != (at[1].size() >= 3)) {
-      front = at[0].size() >= 3;  // two arms and an open head
-    } else {
-      front = collar_is_front(sp, head ? &strokes_[*head] : nullptr, arms, legs);
-    }
-    place_at_collar(at[front ? 0 : 1], spine, front);
-    place_at_pelvis(at[front ? 1 : 0], spine);
-  }
-
-  // Which end of the spine `sp` the stroke `p` attaches to: true for its last point.
-  // When one of the stroke's ends lies on the spine (within kOnSpine of its length) and
-  // the other well off it, the stroke leaves the spine there, and the half of the spine
-  // it leaves from decides: an arm drawn from high on the spine whose hand hangs near the
-  // pelvis (an image's arm, read from where its line parts from the spine's). Otherwise
-  // the spine's end nearer either of the stroke's ends.
-  static bool attaches_at_back(const std::vector<glm::vec2>& p, const std::vector<glm::vec2>& sp) {
-    const float spine_len = length(sp);
-    if (!is_loop(p) && spine_len > 0) {
-      const SpinePoint a = nearest_on(sp, p.front()), b = nearest_on(sp, p.back());
-      const float on = kOnSpine * spine_len;
-      if (a.distance <= on && b.distance > 2 * on) return a.along > 0.5f * spine_len;
-      if (b.distance <= on && a.distance > 2 * on) return b.along > 0.5f * spine_len;
-    }
-    return attach_distance(p, sp.back()) < attach_distance(p, sp.front());
+  float attach(size_t x, const std::vector<glm::vec2>& sp, bool back) const {
+    return glm::distance(root(x, sp, back), back ? sp.back() : sp.front());
   }
 
   // How unlike an open head stroke i is, at the collar end of the spine `sp` (the first
@@ -512,27 +459,123 @@ class PartReader {
     return length(p) / length(sp) + 2 * (1 - turn_cos);
   }
 
-  void place_at_collar(std::vector<size_t> here, size_t spine, bool front) {
-    const size_t free_arms = static_cast<size_t>(2 - count(Kind::kArm));
+  // Steps 2 to 5: every reading of the strokes not yet known (each candidate spine, either
+  // end its collar, every other stroke at the collar or the pelvis within the free parts)
+  // is ranked by how closely its parts attach (kHeadShape above); the best is kept unless
+  // refuse_far_parts refuses it. At most 6 spines x 2 ends x 32 placements.
+  void choose_reading() {
+    std::optional<size_t> named_spine = first_of(Kind::kSpine);
+    std::vector<size_t> candidates;
+    for (size_t c = 0; c < strokes_.size(); ++c)
+      if (named_spine ? c == *named_spine : !known(c)) candidates.push_back(c);
+    if (candidates.empty())
+      throw InputError(where_, "needs a spine stroke (the stroke the others attach to, or \"part\": \"spine\")");
+    const int free_arms = 2 - count(Kind::kArm), free_legs = 2 - count(Kind::kLeg);
     const bool head_free = !first_of(Kind::kHead);
-    if (head_free && here.size() == free_arms + 1) {
-      // One stroke more than the arms: the most head-like is the head.
-      const std::vector<glm::vec2>& sp = strokes_[spine].points;
-      const auto head = std::min_element(here.begin(), here.end(), [&](size_t a, size_t b) {
-        return unlike_a_head(a, sp, front) < unlike_a_head(b, sp, front);
-      });
-      kind_[*head] = Kind::kHead;
-      here.erase(head);
-    } else if (here.size() > free_arms) {
-      too_many(here, spine, "collar", room(free_arms, "arm") + (head_free ? " and the head" : ""));
+    Reading best;
+    for (size_t c : candidates) {
+      const std::vector<glm::vec2>& sp = strokes_[c].points;
+      if (!(length(sp) > 0)) {
+        if (named_spine || candidates.size() == 1) fail(c, "the spine stroke has zero length: every point is the same");
+        continue;
+      }
+      std::vector<size_t> open;  // the strokes this reading places
+      for (size_t x = 0; x < strokes_.size(); ++x)
+        if (x != c && !known(x)) open.push_back(x);
+      const std::optional<size_t> head = first_of(Kind::kHead);
+      for (const bool front : {true, false}) {
+        // A known head (named, or the loop) is at the collar: the spine's end nearer it.
+        if (head && (attach(*head, sp, !front) > attach(*head, sp, front))) continue;
+        // The known parts' distances, the same for every placement of the open strokes.
+        float fixed = 0;
+        for (size_t x = 0; x < strokes_.size(); ++x) {
+          if (!known(x) || x == c) continue;
+          const bool at_pelvis = *kind_[x] == Kind::kLeg;
+          if (*kind_[x] != Kind::kSpine) fixed += attach(x, sp, at_pelvis == front);
+        }
+        // Nothing else to tell the ends apart: the collar above the pelvis on the canvas.
+        const glm::vec2 collar = front ? sp.front() : sp.back(), pelvis = front ? sp.back() : sp.front();
+        if (collar.y > pelvis.y) fixed += kUpsideDown * length(sp);
+        for (unsigned mask = 0; mask < (1u << open.size()); ++mask) {
+          Reading r{c, front, std::vector<int8_t>(strokes_.size(), -1), std::nullopt, fixed};
+          std::vector<size_t> at_collar;
+          for (size_t k = 0; k < open.size(); ++k) {
+            const bool at_pelvis = mask >> k & 1;
+            r.at[open[k]] = at_pelvis ? 1 : 0;
+            if (!at_pelvis) at_collar.push_back(open[k]);
+            r.cost += attach(open[k], sp, at_pelvis == front);
+          }
+          const int at_pelvis = static_cast<int>(open.size() - at_collar.size());
+          const int collar_room = free_arms + (head_free ? 1 : 0);
+          if (at_pelvis > free_legs || static_cast<int>(at_collar.size()) > collar_room) continue;
+          if (head_free && static_cast<int>(at_collar.size()) == free_arms + 1) {
+            // One stroke more than the arms: the most head-like is the head.
+            r.head = *std::min_element(at_collar.begin(), at_collar.end(), [&](size_t a, size_t b) {
+              return unlike_a_head(a, sp, front) < unlike_a_head(b, sp, front);
+            });
+            r.cost += kHeadShape * unlike_a_head(*r.head, sp, front) * length(sp);
+          }
+          // Two arms start either side of the collar, two legs either side of the pelvis.
+          std::vector<glm::vec2> roots[2];
+          for (size_t x = 0; x < strokes_.size(); ++x) {
+            if (x == c || r.head == x) continue;
+            const Kind k = known(x) ? *kind_[x] : r.at[x] == 0 ? Kind::kArm : Kind::kLeg;
+            if (k == Kind::kArm || k == Kind::kLeg)
+              roots[k == Kind::kLeg].push_back(root(x, sp, (k == Kind::kLeg) == front));
+          }
+          for (int e = 0; e < 2; ++e)
+            if (roots[e].size() == 2)
+              r.cost += kSymmetry * glm::distance(e ? pelvis : collar, 0.5f * (roots[e][0] + roots[e][1]));
+          if (best.at.empty() || r.cost < best.cost) best = std::move(r);  // ties keep the earlier
+        }
+      }
     }
-    for (size_t i : here) kind_[i] = Kind::kArm;
+    if (best.at.empty()) fail(candidates.front(), "the spine stroke has zero length: every point is the same");
+    refuse_far_parts(best);
+    kind_[best.spine] = Kind::kSpine;
+    for (size_t x = 0; x < strokes_.size(); ++x) {
+      if (best.at[x] < 0) continue;
+      kind_[x] = best.head == x ? Kind::kHead : best.at[x] == 0 ? Kind::kArm : Kind::kLeg;
+    }
   }
 
-  void place_at_pelvis(const std::vector<size_t>& here, size_t spine) {
-    const size_t free_legs = static_cast<size_t>(2 - count(Kind::kLeg));
-    if (here.size() > free_legs) too_many(here, spine, "pelvis", room(free_legs, "leg"));
-    for (size_t i : here) kind_[i] = Kind::kLeg;
+  // A part of the best reading farther than attach_ times the figure's reach (the spine's
+  // length, or half the longest open stroke when more) from where it attaches cannot be
+  // placed; when it starts at the other end (kAtEnd), that end had no room for it.
+  void refuse_far_parts(const Reading& r) const {
+    const std::vector<glm::vec2>& sp = strokes_[r.spine].points;
+    float longest = 0;
+    for (size_t x = 0; x < strokes_.size(); ++x)
+      if (!loop_[x]) longest = std::max(longest, length(strokes_[x].points));
+    const float tol = attach_ * std::max(length(sp), 0.5f * longest);
+    for (size_t x = 0; x < strokes_.size(); ++x) {
+      const bool open = r.at[x] >= 0,
+                 loop_head = !open && kind_[x] == Kind::kHead && loop_[x] && names_[x].named == Named::kNothing;
+      if (!open && !loop_head) continue;
+      const bool at_pelvis = open && r.at[x] == 1;
+      const float here = attach(x, sp, at_pelvis == r.front), there = attach(x, sp, at_pelvis != r.front);
+      // Placed away from the end it starts at, because that end is full.
+      const int placed_there = static_cast<int>(std::count(r.at.begin(), r.at.end(), at_pelvis ? 0 : 1));
+      const int room_there =
+          at_pelvis ? 2 - count(Kind::kArm) + (first_of(Kind::kHead) ? 0 : 1) : 2 - count(Kind::kLeg);
+      const bool crowded =
+          open && placed_there >= room_there && there <= kAtEnd * length(sp) && here > kCrowded * there;
+      if (open && (crowded || (here > tol && there <= tol))) {
+        std::vector<size_t> near_there;  // the open strokes nearer that end
+        for (size_t y = 0; y < strokes_.size(); ++y)
+          if (r.at[y] >= 0 && attach(y, sp, at_pelvis != r.front) < attach(y, sp, at_pelvis == r.front))
+            near_there.push_back(y);
+        const bool collar = at_pelvis;  // the end it is near
+        const int free = collar ? 2 - count(Kind::kArm) : 2 - count(Kind::kLeg);
+        too_many(near_there, r.spine, collar ? "collar" : "pelvis",
+                 room(static_cast<size_t>(free), collar ? "arm" : "leg") +
+                     (collar && !first_of(Kind::kHead) ? " and the head" : ""));
+      }
+      if (here <= tol) continue;
+      fail(x, "cannot be placed: it comes no nearer than " + canvas_units(std::min(here, there)) +
+                  " canvas units to the ends of the spine (" + stroke_name(r.spine) + "), and a part attaches within " +
+                  canvas_units(tol) + " of the collar or the pelvis");
+    }
   }
 
   static std::string room(size_t n, const std::string& part) {
@@ -572,14 +615,17 @@ class PartReader {
   std::vector<Stroke>& strokes_;
   const std::vector<StrokeName>& names_;
   const std::string& where_;
+  const float attach_;
   std::vector<std::optional<Kind>> kind_;  // per stroke, once known
+  std::vector<bool> loop_;                 // per stroke: drawn as a loop (is_loop)
 };
 
 }  // namespace
 
-void read_parts(std::vector<Stroke>& strokes, const std::vector<StrokeName>& names, const std::string& where) {
+void read_parts(std::vector<Stroke>& strokes, const std::vector<StrokeName>& names, const std::string& where,
+                float attach) {
   assert(names.size() == strokes.size());
-  PartReader(strokes, names, where).read();
+  PartReader(strokes, names, where, attach).read();
 }
 
 namespace {
@@ -670,7 +716,7 @@ std::vector<Curve> parse_curves(const nlohmann::json& cj, const Query& q, const 
 
 }  // namespace
 
-Query parse_query(const nlohmann::json& j, const std::string& file) {
+Query parse_query(const nlohmann::json& j, const std::string& file, float attach) {
   if (!j.is_object()) throw InputError(file, "a query must be a JSON object with \"poses\"");
   Query q;
   for (const char* key : {"width", "height"}) {
@@ -712,7 +758,7 @@ Query parse_query(const nlohmann::json& j, const std::string& file) {
           throw InputError(sw, "needs at least two points, has " + std::to_string(stroke.points.size()));
         pose.strokes.push_back(std::move(stroke));
       }
-      read_parts(pose.strokes, names, where);
+      read_parts(pose.strokes, names, where, attach);
       pose.skeleton = extract_skeleton(pose.strokes, where);
     } else {
       const auto& jj = pj["joints"];

@@ -90,9 +90,17 @@ struct Query {
 // joint index; -1 when the sketch has no joint.
 int nearest_joint(const Sketch2D& sketch, const glm::vec2& point);
 
+// How far from the collar or the pelvis a part may attach (read_parts), as a share of
+// the figure's reach: the spine's length, or half the longest open stroke when that is
+// more (a spine drawn short, turned towards the viewer). kPartAttach reads hand-drawn
+// figures whose limbs start at the shoulders and hips, apart from the spine; an image's
+// strokes meet where the ink does, so image_query first reads with kTightAttach.
+inline constexpr float kPartAttach = 1.0f;
+inline constexpr float kTightAttach = 0.5f;
+
 // Parses and checks a query; throws core::InputError naming `file` and the field at
-// fault ("poses[0].strokes[2]: needs at least two points, has 1").
-Query parse_query(const nlohmann::json& j, const std::string& file);
+// fault ("poses[0].strokes[2]: needs at least two points, has 1"). `attach`: read_parts.
+Query parse_query(const nlohmann::json& j, const std::string& file, float attach = kPartAttach);
 Query read_query(const std::string& path);
 
 // What a stroke of the query names itself: nothing (recognised from the figure), one
@@ -109,32 +117,34 @@ struct StrokeName {
 //   1. Head: the one loop, a closed stroke (ends within a quarter of its length of each
 //      other) about as wide as long (principal axes within 2:1; a limb folded back on
 //      itself is closed but thin). Two loops, or one beside a named head, cannot be placed.
-//   2. Spine: the stroke the others attach to. A stroke attaches to a candidate when its
-//      nearer end (any point of a loop) lies within half the candidate's length
-//      of one of the candidate's ends. The spine is the candidate with the fewest strokes
-//      not attached, then with strokes attached at both of its ends rather than one, then
-//      with the smallest sum of attachment distances, then the earlier drawn.
-//   3. Every other unnamed stroke goes to the spine end nearer it; one farther than half
-//      the spine's length from both ends (a loop head too) cannot be placed.
-//   4. The collar, the spine's upper end: the end nearer the head; else the end the
-//      named arms attach to and the named legs do not; else an end with three strokes
-//      (two arms and an open head); else the upper end on the canvas.
-//   5. Strokes at the collar are arms; when there is one more than the free arm parts
-//      and the head is free, the most head-like of them is an open head: the short
-//      stroke on top of the spine, carrying it on (least length / spine length +
-//      2 (1 - cos a), a its turn from the direction of the spine's upper third).
-//      Strokes at the pelvis are legs. More than fit cannot be placed (the last drawn
-//      is named).
+//   2. Every reading of the other strokes is tried: each stroke not named as the spine,
+//      either of its ends the collar (the end nearer a known head), every other stroke
+//      attached at the collar (arms, at most one open head) or at the pelvis (legs),
+//      within the parts still free. A stroke's attachment is its end nearer that point
+//      (any point of a loop); a stroke with one end on the spine and the other well off
+//      it attaches where it leaves the spine.
+//   3. When one stroke more than the free arms is at the collar and the head is free,
+//      the most head-like of them is an open head: the short stroke on top of the spine,
+//      carrying it on (least length / spine length + 2 (1 - cos a), a its turn from the
+//      direction of the spine's upper third).
+//   4. The reading kept attaches its parts most closely: least sum of the attachment
+//      distances, plus the open head's unlikeness (in spine lengths), plus how far the
+//      collar (pelvis) lies from the midpoint of the two arms' (legs') starts, plus a
+//      little for the collar below the pelvis on the canvas (engine/query.cc kHeadShape).
+//   5. A part of it farther than `attach` times the figure's reach (the spine's length,
+//      or half the longest open stroke when that is more) from where it attaches cannot
+//      be placed, a loop head too; so cannot a stroke that starts at the other end of the
+//      spine when that end was full (three legs at the pelvis: the last drawn is named).
 //   6. Left and right: the method tries all four left/right labellings (matcher.h), so
 //      only consistency matters. Named sides are kept; the other arms (legs) take the
 //      free sides in drawing order, left first.
 // A whole figure drawn in the guided order (spine, head, arm, arm, leg, leg) reads as
-// that order did. Geometry cannot tell every partial figure apart: two open strokes
-// sharing one end take the earlier drawn as the spine, and an open head is recognised
-// only where a stroke too many for the arms starts at the collar (draw the head closed,
-// or name it, otherwise); three strokes at one end of a headless spine make it the
-// collar, the figure upside down, rather than three legs.
-void read_parts(std::vector<Stroke>& strokes, const std::vector<StrokeName>& names, const std::string& where);
+// that order did. Geometry cannot tell every partial figure apart: readings that cost
+// the same keep the earlier drawn spine, and an open head is recognised only where a
+// stroke too many for the arms starts at the collar (draw the head closed, or name it,
+// otherwise).
+void read_parts(std::vector<Stroke>& strokes, const std::vector<StrokeName>& names, const std::string& where,
+                float attach = kPartAttach);
 
 // Whether the spine's first point is the collar (its upper end), from the strokes known
 // to be the head (may be null), arms and legs: read_parts' step 4 without the rule of

@@ -9,13 +9,17 @@
 #include <cstdio>
 #include <fstream>
 #include <glm/geometric.hpp>
+#include <glm/gtc/constants.hpp>
+#include <glm/trigonometric.hpp>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "core/database.h"
 #include "core/error.h"
+#include "engine/draw_model.h"
 #include "engine/query.h"
 #include "tests/hand_drawn.h"
 #include "tests/test_util.h"
@@ -493,6 +497,55 @@ TEST(StrokeReaderTest, AStrokeLeavingTheSpineBelongsToTheHalfItLeavesFrom) {
                              glm::distance(sk.joints[core::kRightShoulder], glm::vec2(400, -250)));
     EXPECT_LT(d, 1e-3f);
   }
+}
+
+// The kind of part (spine, head, arm, leg): sides are the matcher's to try (matcher.h).
+int kind_of(Part p) { return p == Part::kSpine ? 0 : p == Part::kHead ? 1 : p <= Part::kRightArm ? 2 : 3; }
+
+TEST(StrokeReaderTest, ReadsTheStrokeModelsFiguresOfRealPosesInAnyOrder) {
+  // eval's stroke model (engine/draw_model.h) on the sample's poses seen from random
+  // cameras: limbs from the true shoulders and hips, apart from the spine, proportions 20%
+  // off, ends 10% short or long, open and closed heads, drawn in a random order, unnamed.
+  // Measured when written: 1,000 of 1,000 read with every stroke's kind right. On 3,000
+  // figures of ../shared/mocap/cmu: 97.6% right, 0.6% refused (the reader before the
+  // ranked readings: 14%, 80% refused; engine/query.cc).
+  const core::SnapshotDb& snaps = testing::sample_database().snapshots;
+  std::mt19937_64 rng(1);
+  int right = 0, refused = 0;
+  std::string first_failures;
+  constexpr int kFigures = 1000;
+  for (int n = 0; n < kFigures; ++n) {
+    const size_t s = rng() % snaps.size();
+    std::array<glm::vec3, core::kJoints> pose;
+    for (int j = 0; j < core::kJoints; ++j) pose[j] = snaps.joint(s, j);
+    const float yaw = std::uniform_real_distribution<float>(0, 2 * glm::pi<float>())(rng);
+    const float pitch = std::uniform_real_distribution<float>(0, glm::radians(45.0f))(rng);
+    DrawOptions o;
+    o.distort = 0.2;
+    std::vector<Stroke> strokes = engine::draw_figure(pose, yaw, pitch, o, rng()).strokes;
+    std::shuffle(strokes.begin(), strokes.end(), rng);
+    std::vector<int> drawn;
+    for (const Stroke& st : strokes) drawn.push_back(kind_of(st.part));
+    std::string failure;
+    try {
+      read_parts(strokes, std::vector<StrokeName>(strokes.size()), "figure " + std::to_string(n));
+      for (size_t k = 0; k < strokes.size(); ++k)
+        if (kind_of(strokes[k].part) != drawn[k])
+          failure += " strokes[" + std::to_string(k) + "] drawn as kind " + std::to_string(drawn[k]) + ", read as " +
+                     std::to_string(kind_of(strokes[k].part)) + ";";
+      if (failure.empty())
+        ++right;
+      else
+        failure = "figure " + std::to_string(n) + ":" + failure;
+    } catch (const core::InputError& e) {
+      ++refused;
+      failure = e.what();
+    }
+    if (!failure.empty() && first_failures.size() < 2000) first_failures += failure + "\n";
+  }
+  std::printf("the stroke model's figures read right: %d of %d, refused %d\n", right, kFigures, refused);
+  EXPECT_GE(right, kFigures * 97 / 100) << first_failures;
+  EXPECT_LE(refused, kFigures / 100) << first_failures;
 }
 
 TEST(StrokeReaderTest, RefusesStrokesItCannotPlaceSayingWhichAndWhy) {
