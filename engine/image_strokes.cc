@@ -701,16 +701,24 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
   // Gaps narrower than the line: closed, then thinned again.
   const int close = std::max(3, static_cast<int>(std::lround(line_width)) | 1);
   cv::morphologyEx(ink, ink, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(close, close)));
-  // Holes smaller than a spur's square (between lines drawn close together) are ink: a
-  // head's inside is many times larger.
+  // Holes smaller than a spur's square are ink (between lines drawn close together), unless
+  // round (kRoundHole) and over two lines wide: a small head's inside. Filling those too
+  // lost the heads of eval's stroke figures on paper (the heads are small there), which
+  // then read upside down more often: of 200 such drawings, 25.5% were under 20 degrees
+  // with round holes filled, 34.5% with them kept (eval --input image, random poses).
   {
     std::vector<std::vector<cv::Point>> contours;
     std::vector<cv::Vec4i> tree;
     cv::findContours(ink, contours, tree, cv::RETR_CCOMP, cv::CHAIN_APPROX_SIMPLE);
     const double max_hole = std::pow(std::max(kSpur * figure, 3.0 * line_width), 2);
-    for (size_t k = 0; k < contours.size(); ++k)
-      if (tree[k][3] >= 0 && cv::contourArea(contours[k]) < max_hole)
-        cv::drawContours(ink, contours, static_cast<int>(k), cv::Scalar(255), cv::FILLED);
+    for (size_t k = 0; k < contours.size(); ++k) {
+      if (tree[k][3] < 0) continue;
+      const double area = cv::contourArea(contours[k]), perimeter = cv::arcLength(contours[k], true);
+      if (area >= max_hole) continue;
+      const bool round = perimeter > 0 && 4 * CV_PI * area / (perimeter * perimeter) > kRoundHole &&
+                         area > std::pow(2.0 * line_width, 2);
+      if (!round) cv::drawContours(ink, contours, static_cast<int>(k), cv::Scalar(255), cv::FILLED);
+    }
   }
   cv::copyMakeBorder(ink, ink, 1, 1, 1, 1, cv::BORDER_CONSTANT, 0);
   cv::ximgproc::thinning(ink, skel, cv::ximgproc::THINNING_ZHANGSUEN);
@@ -955,17 +963,22 @@ std::optional<Query> read_traced(const ImageStrokes& traced, const std::string& 
 }  // namespace
 
 Query image_query(const ImageStrokes& traced, const std::string& where) {
-  if (traced.strokes.size() > kMaxImageStrokes)
-    throw InputError(where, std::to_string(traced.strokes.size()) + " strokes traced, more than a stick figure's " +
-                                std::to_string(kMaxImageStrokes) +
-                                " (spine, head, two arms, two legs): are there other drawings, text or shading on "
-                                "the page? (--image-debug shows what was read)");
+  const auto too_many = [&] {
+    return InputError(where, std::to_string(traced.strokes.size()) + " strokes traced, more than a stick figure's " +
+                                 std::to_string(kMaxImageStrokes) +
+                                 " (spine, head, two arms, two legs): are there other drawings, text or shading on "
+                                 "the page? (--image-debug shows what was read)");
+  };
+  // One stroke more than a figure's may be a limb bent sharply, traced as two strokes
+  // meeting at a corner: read_traced joins such pairs when the strokes do not read.
+  if (traced.strokes.size() > kMaxImageStrokes + 1) throw too_many();
   // Strokes traced from ink meet where the ink does: first read with parts attaching
   // close to the spine's ends, then, when nothing reads so (strokes apart on the paper),
   // as hand-drawn strokes are.
   std::string why;
   for (const float attach : {kTightAttach, kPartAttach})
     if (std::optional<Query> q = read_traced(traced, where, attach, why)) return *std::move(q);
+  if (traced.strokes.size() > kMaxImageStrokes) throw too_many();
   throw InputError(
       where, "the " + std::to_string(traced.strokes.size()) + " strokes traced do not make a stick figure: " + why);
 }

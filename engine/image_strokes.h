@@ -8,7 +8,8 @@
 //      twelfth of the long side) by more than 4 times the paper's own noise (its median
 //      absolute deviation from that mean), 8 to 40 grey levels, so uneven light
 //      and grainy paper stay paper. Specks under (long side / 250)^2 pixels are dropped,
-//      gaps narrower than the line are closed (a morphological closing).
+//      gaps narrower than the line are closed (a morphological closing), and holes
+//      smaller than a spur's square filled unless round (kRoundHole): a small head.
 //   2. Thinning to one-pixel lines (cv::ximgproc::thinning, Zhang-Suen).
 //   3. The skeleton as a graph (m-adjacency, so a staircase is a path, not a junction):
 //      end points and junctions (touching junction pixels are one) are its nodes, the
@@ -68,6 +69,9 @@ inline constexpr double kGap = 0.06;            // of the figure's size
 inline constexpr double kStub = 0.15;           // of the figure's size
 inline constexpr double kMaxForkShift = 0.3;    // of the figure's size
 inline constexpr double kMaxInkShare = 0.25;    // of the image's area
+// A hole in the ink this round or rounder (4 pi area / perimeter^2: a circle 1, a sliver
+// between two close lines far less) is kept open: a head.
+inline constexpr double kRoundHole = 0.65;
 inline constexpr double kMaxLineWidth = 0.08;   // of the figure's size: wider is a blob
 
 // What was read from an image: its size and the strokes traced, in the image's pixels
@@ -95,9 +99,12 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where);
 // thigh), then with each pair of strokes meeting end to end joined (a knee traced as a
 // corner between two strokes), preferring a spine without a sharp corner; a spine read
 // with a sharp corner is cut there, its rest joined to the stroke going on from it; one
-// arm or one leg read gets its other side on the same line. Throws core::InputError naming
-// `where` for more than kMaxImageStrokes strokes, and when the stroke reader cannot
-// place a stroke, adding how many were traced.
+// arm or one leg read gets its other side on the same line. Read first with parts
+// attaching within kTightAttach (strokes traced from ink meet where it does), then, when
+// nothing reads, within kPartAttach. One stroke more than kMaxImageStrokes is read only
+// when a pair meeting end to end joins into one (a limb bent sharply: its corner keeps the
+// two apart when traced). Throws core::InputError naming `where` for more strokes than
+// that, and when the stroke reader cannot place a stroke, adding how many were traced.
 Query image_query(const ImageStrokes& traced, const std::string& where);
 
 // `eval --input image` (EvalOptions::read_drawing): strokes (canvas units, y down) drawn

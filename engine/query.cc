@@ -319,7 +319,7 @@ constexpr float kOnSpine = 0.05f;
 // attach alike. Of 3,000 figures of eval's stroke model on ../shared/mocap/cmu (random
 // poses and cameras, random drawing order, unnamed; proportions 20% off), every stroke's
 // kind read right: attachment alone 90.0%; with the head's shape 96.9%; with both terms
-// 97.6% (the symmetry term alone: 91.2%).
+// 97.6% (the symmetry term alone: 91.2%; kUpsideDown 0.05 in these, 97.5% at 1.0).
 // - kHeadShape spine lengths per unit of an open head's unlikeness (unlike_a_head): the
 //   short line that carries the spine on is the head, and a figure is not read upside
 //   down with a leg for its head and the head for a leg.
@@ -327,10 +327,14 @@ constexpr float kOnSpine = 0.05f;
 //   arms (legs) start: shoulders and hips lie either side of the spine's end, which tells
 //   the spine from an arm that hangs beside it.
 // - kUpsideDown spine lengths for the collar below the pelvis on the canvas: a headless
-//   figure turned over otherwise attaches alike.
+//   figure turned over otherwise attaches alike. A whole spine length: of eval's stroke
+//   figures on paper, whose small heads the image may lose, 27.5% were under 20 degrees
+//   with it against 25.5% with 0.05 (200 drawings); the strokes above read the same
+//   within 2 of 3,000. Legs longer than arms as a further term was tried and not kept
+//   (within that noise).
 constexpr float kHeadShape = 1.0f;
 constexpr float kSymmetry = 1.0f;
-constexpr float kUpsideDown = 0.05f;
+constexpr float kUpsideDown = 1.0f;
 
 // A stroke placed away from the end it starts at, which had no room for it, cannot be
 // placed (a third leg at the pelvis is not an arm): when it starts within kAtEnd spine
