@@ -78,7 +78,7 @@ int expect_pruned_equals_exhaustive(const core::Database& db, const std::vector<
 // when every bound holds with room), over `sketches`, for both kernels; snapshots that
 // score 0 (no camera sees a positive correlation) are left out, as they cannot fail.
 float worst_bound_excess(const core::SnapshotDb& db, const std::vector<Sketch2D>& sketches) {
-  const std::vector<cpu::Block> blocks = cpu::make_blocks(db);
+  const cpu::Blocks blocks = cpu::make_blocks(db);
   const auto cpu = make_cpu_matcher(db, 1);
   std::vector<cpu::BlockBound> generic(blocks.size()), best(blocks.size());
   float worst = -INFINITY;

@@ -44,7 +44,7 @@ class CpuMatcher final : public Matcher {
         threads_(threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()))),
         kernel_(cpu::best_kernel(&kernel_name_)),
         bound_(cpu::best_bound()),
-        blocks_(cpu::make_blocks(db)) {}
+        blocks_(cpu::make_blocks(db, threads_)) {}
 
   // The default cost prunes: every block's bound first (a few moments per snapshot),
   // then the blocks with the best bounds searched in full to find a k-th best score,
@@ -195,7 +195,7 @@ class CpuMatcher final : public Matcher {
   const char* kernel_name_ = "";
   cpu::ScoreBlocks kernel_;
   cpu::BoundBlocks bound_;
-  std::vector<Block> blocks_;
+  cpu::Blocks blocks_;
   mutable std::atomic<size_t> last_searched_{0};
 };
 
@@ -208,21 +208,27 @@ size_t cpu_last_searched(const Matcher& m) {
 
 namespace cpu {
 
-std::vector<Block> make_blocks(const core::SnapshotDb& db) {
+Blocks make_blocks(const core::SnapshotDb& db, int threads) {
   const size_t n = db.size();
-  std::vector<Block> blocks((n + kLanes - 1) / kLanes);
-  for (size_t s = 0; s < blocks.size() * kLanes; ++s) {
-    Block& blk = blocks[s / kLanes];
-    const size_t l = s % kLanes;
-    // Padding lanes repeat the last snapshot; their results are never read.
-    const float* p = db.positions.data() + std::min(s, n - 1) * core::kJoints * 3;
-    for (int b = 0; b < kBones; ++b) {
-      const int j = kBoneJoint[b], q = kBoneParent[b];
-      blk.x[b][l] = p[j * 3] - p[q * 3];
-      blk.y[b][l] = p[j * 3 + 1] - p[q * 3 + 1];
-      blk.z[b][l] = p[j * 3 + 2] - p[q * 3 + 2];
+  Blocks blocks((n + kLanes - 1) / kLanes);
+  // The re-layout was a quarter of a one-shot query's CPU time (README "Scale"): most of
+  // it the first touch of the mapped positions and of the new blocks, which both cores
+  // now share.
+  parallel(static_cast<size_t>(std::max(threads, 1)), blocks.size(), [&](size_t, size_t begin, size_t end) {
+    for (size_t bi = begin; bi < end; ++bi) {
+      Block& blk = blocks.data()[bi];
+      for (size_t l = 0; l < kLanes; ++l) {
+        // Padding lanes repeat the last snapshot; their results are never read.
+        const float* p = db.positions.data() + std::min(bi * kLanes + l, n - 1) * core::kJoints * 3;
+        for (int b = 0; b < kBones; ++b) {
+          const int j = kBoneJoint[b], q = kBoneParent[b];
+          blk.x[b][l] = p[j * 3] - p[q * 3];
+          blk.y[b][l] = p[j * 3 + 1] - p[q * 3 + 1];
+          blk.z[b][l] = p[j * 3 + 2] - p[q * 3 + 2];
+        }
+      }
     }
-  }
+  });
   return blocks;
 }
 

@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "engine/pose_math.h"
@@ -18,8 +19,23 @@ struct Block {
   float x[kBones][kLanes], y[kBones][kLanes], z[kBones][kLanes];
 };
 
-// The snapshots of `db` as blocks: bone vectors, padding lanes repeating the last snapshot.
-std::vector<Block> make_blocks(const core::SnapshotDb& db);
+// Blocks whose memory is left unwritten until make_blocks fills it (a Block is plain
+// floats), so the threads that fill the blocks are the ones that first touch its pages.
+class Blocks {
+ public:
+  explicit Blocks(size_t n) : data_(new Block[n]), size_(n) {}
+  Block* data() { return data_.get(); }
+  const Block* data() const { return data_.get(); }
+  size_t size() const { return size_; }
+
+ private:
+  std::unique_ptr<Block[]> data_;
+  size_t size_;
+};
+
+// The snapshots of `db` as blocks: bone vectors, padding lanes repeating the last
+// snapshot. Filled by `threads` threads in equal shares.
+Blocks make_blocks(const core::SnapshotDb& db, int threads = 1);
 
 // One iteration of the camera search, with the trigonometry of its grid precomputed.
 struct GridTrig {
