@@ -14,12 +14,13 @@ add_library(s2m_app STATIC
   timeline_io.cc
   viewer_commands.cc
 )
-target_link_libraries(s2m_app PUBLIC s2m_indexer s2m_engine s2m_image_strokes s2m_viewer CLI11::CLI11 PkgConfig::HTTPLIB)
+target_link_libraries(s2m_app PUBLIC s2m_indexer s2m_engine s2m_viewer CLI11::CLI11 PkgConfig::HTTPLIB)
 add_executable(sketch2mocap main.cc)
 target_link_libraries(sketch2mocap PRIVATE s2m_app)
-# libs2m_render.so, loaded by `render`, resolves its core and viewer symbols here.
+# libs2m_render.so, loaded by `render`, and libs2m_image.so, loaded by `query --image`,
+# resolve their core, engine and viewer symbols here.
 set_target_properties(sketch2mocap PROPERTIES ENABLE_EXPORTS ON)
-add_dependencies(sketch2mocap s2m_render)
+add_dependencies(sketch2mocap s2m_render s2m_image)
 if(S2M_SANITIZE)
   target_sources(sketch2mocap PRIVATE ${PROJECT_SOURCE_DIR}/cmake/sanitizer_keep_libraries.cc)
 endif()

@@ -21,7 +21,7 @@
 #include "engine/curve.h"
 #include "engine/curve_matcher.h"
 #include "engine/eval.h"
-#include "engine/image_strokes.h"
+#include "engine/image_library.h"
 
 namespace s2m::app {
 
@@ -85,7 +85,7 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
     if (f->count() > 0)
       throw std::invalid_argument(f->get_name() + " applies to --input " +
                                   (engine::drawn_input(opt.input) ? "joints" : "strokes or image"));
-  if (opt.input == engine::EvalInput::kImage) opt.read_drawing = engine::read_pencil_drawing;
+  if (opt.input == engine::EvalInput::kImage) opt.read_drawing = engine::image_functions().read_pencil_drawing;
   opt.wobble = a.wobble;
   opt.unnamed_strokes = a.unnamed;
   if (a.unnamed && opt.input != engine::EvalInput::kStrokes)

@@ -5,7 +5,6 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <stdexcept>
 
 #include "app/commands.h"
@@ -14,7 +13,7 @@
 #include "app/shards.h"
 #include "core/database.h"
 #include "core/error.h"
-#include "engine/image_strokes.h"
+#include "engine/image_library.h"
 #include "engine/query.h"
 #include "engine/search.h"
 
@@ -23,15 +22,6 @@ namespace s2m::app {
 namespace {
 
 using nlohmann::json;
-
-void write_image_debug(const std::string& path, const cv::Mat& image) {
-  bool ok = false;
-  try {
-    ok = cv::imwrite(path, image);
-  } catch (const cv::Exception&) {
-  }
-  if (!ok) throw core::InputError(path, "--image-debug: cannot write this image (a .png in a folder that exists)");
-}
 
 struct QueryArgs {
   std::vector<std::string> databases;
@@ -134,23 +124,9 @@ void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const S
 // drawn over it into --image-debug when asked, before the stroke reader can fail, so a
 // user sees what was read either way.
 engine::Query read_image_query(const QueryArgs& a) {
-  const cv::Mat image = engine::read_image(a.image);
-  const engine::ImageStrokes traced = engine::trace_strokes(image, a.image);
-  engine::Query query;
-  try {
-    query = engine::image_query(traced, a.image);
-  } catch (const core::InputError&) {
-    if (!a.image_debug.empty()) {
-      // The strokes as traced, all in the spine's colour: no part was given to them.
-      engine::Query raw;
-      raw.width = traced.width, raw.height = traced.height;
-      raw.poses.resize(1);
-      for (const auto& s : traced.strokes) raw.poses[0].strokes.push_back({engine::Part::kSpine, false, s});
-      write_image_debug(a.image_debug, engine::draw_reading(image, raw));
-    }
-    throw;
-  }
-  if (!a.image_debug.empty()) write_image_debug(a.image_debug, engine::draw_reading(image, query));
+  const engine::ImageReading read = engine::image_functions().read_file(a.image, a.image_debug);
+  const engine::ImageStrokes& traced = read.traced;
+  const engine::Query& query = read.query;
   if (!a.json) {
     std::printf("%s: %d x %d pixels, lines %.1f pixels wide, %zu strokes:", a.image.c_str(), traced.width,
                 traced.height, traced.line_width, query.poses[0].strokes.size());

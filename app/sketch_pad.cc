@@ -12,7 +12,7 @@
 #include "app/timeline_io.h"
 #include "core/error.h"
 #include "core/json_text.h"
-#include "engine/image_strokes.h"
+#include "engine/image_library.h"
 #include "viewer/blend.h"
 #include "viewer/bvh_export.h"
 #include "viewer/timeline.h"
@@ -166,9 +166,9 @@ void SketchPad::query_image(const httplib::Request& req, httplib::Response& res)
     if (request.text.size() > kMaxTextBytes)
       throw HttpError(400, "?text= may hold at most " + std::to_string(kMaxTextBytes) + " bytes");
   }
-  const cv::Mat image = engine::decode_image(req.body, "image");
-  const engine::ImageStrokes traced = engine::trace_strokes(image, "image");
-  const engine::Query query = engine::image_query(traced, "image");
+  const engine::ImageReading read = engine::image_functions().read_bytes(req.body, "image");
+  const engine::ImageStrokes& traced = read.traced;
+  const engine::Query& query = read.query;
   const engine::SearchResult result = searcher_.search(query, request);
   json out = search_json(searcher_, query, request, result, true);
   json strokes = json::array();

@@ -29,7 +29,8 @@ target_compile_definitions(s2m_bench_request PRIVATE S2M_SHARED_MOCAP="${S2M_SHA
 # A drawing on paper as a query: its cost and its agreement with the JSON query
 # (the pencil drawings are tests/pencil.cc's).
 add_executable(s2m_bench_image image_bench.cc ${CMAKE_SOURCE_DIR}/tests/pencil.cc)
-target_link_libraries(s2m_bench_image PRIVATE s2m_indexer s2m_image_strokes benchmark::benchmark)
+target_link_libraries(s2m_bench_image PRIVATE s2m_image s2m_indexer s2m_engine opencv_imgcodecs benchmark::benchmark)
+set_target_properties(s2m_bench_image PROPERTIES ENABLE_EXPORTS ON)
 target_compile_definitions(s2m_bench_image PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
                                                    S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_executable(s2m_bench_scale scale_bench.cc)

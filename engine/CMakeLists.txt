@@ -17,6 +17,7 @@ add_library(s2m_engine
   ann.cc
   consensus.cc
   ground.cc
+  image_library.cc
   cpu/cpu_matcher.cc
   cpu/cpu_curve_matcher.cc
   cpu/kernel_generic.cc
@@ -35,9 +36,16 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|i.86")
 endif()
 # The Vulkan backend (engine/vulkan) is the only code that includes Vulkan headers.
 include(vulkan/vulkan.cmake)
-# A drawing on paper read into strokes (image_strokes.h): its own library, so the
-# programs that do not read images do not link OpenCV's image codecs and contrib.
+# A drawing on paper read into strokes (image_strokes.h), a shared library the program
+# loads when a command reads a drawing (image_library.h): linked in, OpenCV's image codecs
+# and contrib would load about 140 shared libraries at every start. Its references to
+# core and engine resolve against the program that loads it (ENABLE_EXPORTS on the
+# programs that load or link it). Tests and benchmarks link it directly.
 find_package(OpenCV REQUIRED core imgproc imgcodecs ximgproc)
-add_library(s2m_image_strokes image_strokes.cc pencil.cc)
-target_link_libraries(s2m_image_strokes PUBLIC s2m_engine opencv_core opencv_imgproc opencv_imgcodecs opencv_ximgproc)
-target_include_directories(s2m_image_strokes SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+add_library(s2m_image SHARED image_strokes.cc pencil.cc image_entry.cc)
+target_include_directories(s2m_image PUBLIC $<TARGET_PROPERTY:s2m_core,INTERFACE_INCLUDE_DIRECTORIES>)
+target_include_directories(s2m_image SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_compile_definitions(s2m_image PRIVATE $<TARGET_PROPERTY:s2m_core,INTERFACE_COMPILE_DEFINITIONS>)
+target_link_libraries(s2m_image PUBLIC opencv_core opencv_imgproc PRIVATE opencv_imgcodecs opencv_ximgproc glm::glm
+                      nlohmann_json::nlohmann_json)
+target_compile_definitions(s2m_engine PRIVATE S2M_IMAGE_LIBRARY="$<TARGET_FILE:s2m_image>")

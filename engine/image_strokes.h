@@ -56,6 +56,7 @@
 #include <string>
 #include <vector>
 
+#include "engine/image_library.h"  // ImageStrokes
 #include "engine/query.h"
 
 namespace s2m::engine {
@@ -76,11 +77,6 @@ inline constexpr double kMaxLineWidth = 0.08;   // of the figure's size: wider i
 
 // What was read from an image: its size and the strokes traced, in the image's pixels
 // (y down, as a canvas), each as a polyline; closed strokes end where they began.
-struct ImageStrokes {
-  int width = 0, height = 0;
-  std::vector<std::vector<glm::vec2>> strokes;
-  double line_width = 0;  // the ink's mean width, image pixels
-};
 
 // Reads an image file (anything OpenCV's imgcodecs reads: PNG, JPEG, BMP, TIFF, WebP)
 // or its bytes as grey levels. Throws core::InputError naming `where` for a file that

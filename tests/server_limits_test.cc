@@ -267,11 +267,13 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
       }
     });
   }
-  // Memory once the 100 warm-up requests are answered, and again after all 10,000.
+  // Memory once the 100 warm-up requests are answered, at half of the 10,000, and after all.
   while (warm_count < kClients) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   const size_t rss_100 = rss_of(server.pid());
   const int after_warmup = done;
   warm_done = true;
+  while (done < kTotal / 2) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  const size_t rss_half = rss_of(server.pid());
   for (std::thread& t : threads) t.join();
   const size_t rss_10000 = rss_of(server.pid());
   close(idle);
@@ -288,8 +290,9 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
   const double median = ms[ms.size() / 2], p99 = ms[ms.size() * 99 / 100], worst = ms.back();
   std::printf("%zu timed queries: median %.1f ms, p90 %.1f ms, p99 %.1f ms, max %.1f ms (%.1fx the median)\n",
               ms.size(), median, ms[ms.size() * 9 / 10], p99, worst, worst / median);
-  std::printf("server RSS: %.1f MiB after %d requests, %.1f MiB after %d (%+.1f%%)\n", rss_100 / 1048576.0, kWarmup,
-              rss_10000 / 1048576.0, kTotal, 100.0 * (static_cast<double>(rss_10000) / rss_100 - 1));
+  std::printf("server RSS: %.1f MiB after %d requests, %.1f MiB after %d, %.1f MiB after %d (%+.1f%%)\n",
+              rss_100 / 1048576.0, kWarmup, rss_half / 1048576.0, kTotal / 2, rss_10000 / 1048576.0, kTotal,
+              100.0 * (static_cast<double>(rss_10000) / rss_100 - 1));
   // Latency depends on what else the machine runs (ctest runs tests two at a time, CI
   // machines are shared): the ratio is printed always and asserted when measuring it on a
   // quiet machine (S2M_CHECK_LATENCY=1), as the README's figures were.
@@ -299,7 +302,11 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
 #ifdef S2M_ASAN
   std::printf("memory not compared: AddressSanitizer's quarantine holds freed memory (the release build checks it)\n");
 #else
-  EXPECT_LE(static_cast<double>(rss_10000), 1.10 * static_cast<double>(rss_100));
+  // Flat: a leak grows with the requests, in the second half as in the first; the first
+  // half's growth is the allocator's arenas and caches warming to the 9 connections (2.6
+  // MiB, flat after: 18.7, 21.3 and 21.2 MiB when measured). 3% of 21 MiB over 5,000
+  // requests: a leak of 130 bytes a request.
+  EXPECT_LE(static_cast<double>(rss_10000), 1.03 * static_cast<double>(rss_half));
 #endif
 }
 
