@@ -27,13 +27,16 @@ struct Loaded {
 
 Loaded load(const SharedLibrary& lib) {
   std::vector<std::string> candidates;
-  if (const char* env = std::getenv(lib.env.c_str()); env != nullptr && *env != '\0') candidates.push_back(env);
-  const std::filesystem::path here = program_folder();
-  if (!here.empty()) {
-    candidates.push_back((here / lib.file).string());
-    candidates.push_back((here / ".." / lib.subfolder / lib.file).string());
+  if (const char* env = std::getenv(lib.env.c_str()); env != nullptr && *env != '\0') {
+    candidates.push_back(env);  // the file asked for, and no other
+  } else {
+    const std::filesystem::path here = program_folder();
+    if (!here.empty()) {
+      candidates.push_back((here / lib.file).string());
+      candidates.push_back((here / ".." / lib.subfolder / lib.file).string());
+    }
+    candidates.push_back(lib.build_path);
   }
-  candidates.push_back(lib.build_path);
   Loaded out;
   for (const std::string& path : candidates) {
     void* handle = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);

@@ -19,9 +19,9 @@ struct SharedLibrary {
 };
 
 // Loads `lib` (once per process; it stays loaded) and returns what its entry function
-// returns: from $env when set, else beside the program (its folder, or ../subfolder/ in
-// the build tree), else build_path. Throws InputError naming the file, what it holds and
-// every path tried with why it did not load.
+// returns: the file $env names when set (that one only), else the first that loads of
+// beside the program (its folder, or ../subfolder/ in the build tree) and build_path. Throws InputError naming the
+// file, what it holds and every path tried with why it did not load.
 const void* load_shared_library(const SharedLibrary& lib);
 
 }  // namespace s2m::core

@@ -41,8 +41,8 @@ struct ImageFunctions {
   std::optional<Sketch2D> (*read_pencil_drawing)(const std::vector<std::vector<glm::vec2>>& strokes, uint32_t seed);
 };
 
-// The functions of libs2m_image.so, loaded on the first call: from $S2M_IMAGE_LIBRARY when
-// set, else beside the program (its folder, or ../engine/ in the build tree), else where
+// The functions of libs2m_image.so, loaded on the first call: $S2M_IMAGE_LIBRARY when set
+// (only that file), else beside the program (its folder, or ../engine/ in the build tree), else where
 // the build put it. Throws core::InputError naming the paths tried when none loads.
 const ImageFunctions& image_functions();
 

@@ -235,6 +235,37 @@ TEST(ImageQueryTest, UnreadableFilesSayWhy) {
 }
 
 // The command line: --image reads, --image-debug draws what was read, bad images exit 1.
+TEST(ImageQueryTest, TheImageReaderIsLoadedOnlyWhenADrawingIsRead) {
+  // The program does not link OpenCV's image codecs (engine/image_library.h): they and
+  // GDAL's 140 libraries would load at every start of every command.
+  FILE* pipe = ::popen(("readelf -d '" + std::string(S2M_APP) + "' 2>&1").c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string dynamic;
+  std::array<char, 4096> buf;
+  for (size_t n; (n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0;) dynamic.append(buf.data(), n);
+  ASSERT_EQ(::pclose(pipe), 0) << dynamic;
+  EXPECT_NE(dynamic.find("(NEEDED)"), std::string::npos) << dynamic;
+  EXPECT_EQ(dynamic.find("libopencv"), std::string::npos) << dynamic;
+
+  testing::TempDir dir;
+  const SketchFigure& fig = figures().back();
+  cv::imwrite((dir / "drawing.png").string(),
+              draw_pencil(fig.strokes, fig.query.width, fig.query.height, pencil_style(1)));
+  const std::string db = q(sample_db()), missing = (dir / "no" / "libs2m_image.so").string();
+  const std::string env = "S2M_IMAGE_LIBRARY='" + missing + "' ";
+  // A sketch query does not need it.
+  const auto json_query = testing::run_app_env(
+      env, "query " + db + " '" + (testing::source_dir() / "data" / "sketches" / "walk.json").string() + "' --top 1");
+  EXPECT_EQ(json_query.exit_code, 0) << json_query.output;
+  // A drawing does, and says which file it tried and why it did not load.
+  const auto image_query = testing::run_app_env(env, "query " + db + " --image " + (dir / "drawing.png").string());
+  EXPECT_EQ(image_query.exit_code, 1) << image_query.output;
+  EXPECT_NE(
+      image_query.output.find("libs2m_image.so: cannot load the image reader (OpenCV); tried:\n  " + missing + ": "),
+      std::string::npos)
+      << image_query.output;
+}
+
 TEST(ImageQueryTest, QueryCommandReadsADrawing) {
   testing::TempDir dir;
   const SketchFigure& fig = figures().back();

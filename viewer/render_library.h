@@ -18,8 +18,8 @@ struct RenderFunctions {
   int (*reference_sheet)(const Animation&, const std::filesystem::path&, const RenderOptions&, int key_frame_count);
 };
 
-// The renderers of libs2m_render.so, loaded on the first call: from $S2M_RENDER_LIBRARY
-// when set, else beside the program (its folder, or ../viewer/ in the build tree), else
+// The renderers of libs2m_render.so, loaded on the first call: $S2M_RENDER_LIBRARY when
+// set (only that file), else beside the program (its folder, or ../viewer/ in the build tree), else
 // where the build put it. Throws InputError naming the paths tried when none loads.
 const RenderFunctions& render_functions();
 
