@@ -89,8 +89,8 @@ struct EvalOptions {
   DrawOptions draw;
   // kImage: the figure's strokes (canvas units, y down) drawn on paper from `seed` and
   // read back into a 2D skeleton in the same canvas units (y up, as Sketch2D); nullopt
-  // when the reading fails. Set by the program, which links the image reader
-  // (app/eval_command.cc: engine/pencil.h, then engine/image_strokes.h).
+  // when the reading fails. Set by the program from the image reader's library
+  // (app/eval_command.cc: engine/image_library.h; engine/pencil.h, then image_strokes.h).
   std::function<std::optional<Sketch2D>(const std::vector<std::vector<glm::vec2>>& strokes, uint32_t seed)>
       read_drawing;
   // kStrokes: the strokes given without their parts, so the stroke reader recognises them
