@@ -428,10 +428,10 @@ class PartReader {
     }
   }
 
-  // How far stroke x is from the end of the spine `sp` it would attach to (the first
-  // point when `back` is false): its nearer end, any point of a loop; a stroke with one
-  // end on the spine and the other well off it leaves the spine at that end, which alone
-  // counts (an arm drawn from high on the spine whose hand hangs near the pelvis).
+  // Where stroke x attaches to the end of the spine `sp` (its first point when `back` is
+  // false): its end nearer that point, a loop's nearest point; a stroke with one end on
+  // the spine and the other well off it leaves the spine at that end, which alone counts
+  // (an arm drawn from high on the spine whose hand hangs near the pelvis).
   glm::vec2 root(size_t x, const std::vector<glm::vec2>& sp, bool back) const {
     const std::vector<glm::vec2>& p = strokes_[x].points;
     const glm::vec2& end = back ? sp.back() : sp.front();
@@ -445,6 +445,7 @@ class PartReader {
     if (b.distance <= on && a.distance > 2 * on) return p.back();
     return glm::distance(p.front(), end) <= glm::distance(p.back(), end) ? p.front() : p.back();
   }
+  // How far that is from the end.
   float attach(size_t x, const std::vector<glm::vec2>& sp, bool back) const {
     return glm::distance(root(x, sp, back), back ? sp.back() : sp.front());
   }
