@@ -310,8 +310,10 @@ std::string stroke_list(const std::vector<size_t>& ix) {
 
 std::string canvas_units(float d) { return std::to_string(static_cast<int>(std::lround(d))); }
 
-// A stroke's end "on" the spine: within this share of the spine's length of it.
+// A stroke's end "on" the spine: within this share of the spine's length of it, and more
+// than kInside of its length from either of its ends.
 constexpr float kOnSpine = 0.05f;
+constexpr float kInside = 0.15f;
 
 // The readings of a figure (read_parts steps 2 to 5) are ranked by a cost in canvas
 // units: the sum of every part's attachment distance (attach: from where the stroke
@@ -319,7 +321,7 @@ constexpr float kOnSpine = 0.05f;
 // attach alike. Of 3,000 figures of eval's stroke model on ../shared/mocap/cmu (random
 // poses and cameras, random drawing order, unnamed; proportions 20% off), every stroke's
 // kind read right: attachment alone 90.0%; with the head's shape 96.9%; with both terms
-// 97.6% (the symmetry term alone: 91.2%; kUpsideDown 0.05 in these, 97.5% at 1.0).
+// 97.6% (the symmetry term alone: 91.2%; kUpsideDown 0.05 and no kInside in these).
 // - kHeadShape spine lengths per unit of an open head's unlikeness (unlike_a_head): the
 //   short line that carries the spine on is the head, and a figure is not read upside
 //   down with a leg for its head and the head for a leg.
@@ -338,8 +340,11 @@ constexpr float kUpsideDown = 1.0f;
 
 // A stroke placed away from the end it starts at, which had no room for it, cannot be
 // placed (a third leg at the pelvis is not an arm): when it starts within kAtEnd spine
-// lengths of the full end and more than kCrowded times as far from the end it was given.
-// Of the 3,000 figures above, 10 right readings more are refused so (0.3%).
+// lengths of the full end, more than kCrowded times as far from the end it was given,
+// and the same end of it is nearest both (it points away from the spine, as a leg from
+// the pelvis; an arm whose hand reaches the pelvis spans the two). Of the 3,000 figures
+// above, none more is refused so (2 are, by the reach; 98.1% read right since the rule
+// of kInside, 97.5% before it).
 constexpr float kAtEnd = 0.1f;
 constexpr float kCrowded = 8.0f;
 
@@ -430,8 +435,9 @@ class PartReader {
 
   // Where stroke x attaches to the end of the spine `sp` (its first point when `back` is
   // false): its end nearer that point, a loop's nearest point; a stroke with one end on
-  // the spine and the other well off it leaves the spine at that end, which alone counts
-  // (an arm drawn from high on the spine whose hand hangs near the pelvis).
+  // the spine, away from its ends (kInside), and the other well off it leaves the spine
+  // at that end, which alone counts (an arm drawn from high on the spine whose hand hangs
+  // near the pelvis; not hands that meet at the pelvis).
   glm::vec2 root(size_t x, const std::vector<glm::vec2>& sp, bool back) const {
     const std::vector<glm::vec2>& p = strokes_[x].points;
     const glm::vec2& end = back ? sp.back() : sp.front();
@@ -439,10 +445,11 @@ class PartReader {
       return *std::min_element(p.begin(), p.end(), [&](const glm::vec2& a, const glm::vec2& b) {
         return glm::distance(a, end) < glm::distance(b, end);
       });
-    const float on = kOnSpine * length(sp);
+    const float len = length(sp), on = kOnSpine * len;
     const SpinePoint a = nearest_on(sp, p.front()), b = nearest_on(sp, p.back());
-    if (a.distance <= on && b.distance > 2 * on) return p.front();
-    if (b.distance <= on && a.distance > 2 * on) return p.back();
+    const auto inside = [&](const SpinePoint& q) { return q.along > kInside * len && q.along < (1 - kInside) * len; };
+    if (a.distance <= on && b.distance > 2 * on && inside(a)) return p.front();
+    if (b.distance <= on && a.distance > 2 * on && inside(b)) return p.back();
     return glm::distance(p.front(), end) <= glm::distance(p.back(), end) ? p.front() : p.back();
   }
   // How far that is from the end.
@@ -563,8 +570,11 @@ class PartReader {
       const int placed_there = static_cast<int>(std::count(r.at.begin(), r.at.end(), at_pelvis ? 0 : 1));
       const int room_there =
           at_pelvis ? 2 - count(Kind::kArm) + (first_of(Kind::kHead) ? 0 : 1) : 2 - count(Kind::kLeg);
+      // Only a stroke whose one end is nearest both ends of the spine, pointing away from
+      // both (a leg from the pelvis), not one that spans the two (hands at the pelvis).
+      const bool one_end = root(x, sp, at_pelvis == r.front) == root(x, sp, at_pelvis != r.front);
       const bool crowded =
-          open && placed_there >= room_there && there <= kAtEnd * length(sp) && here > kCrowded * there;
+          open && one_end && placed_there >= room_there && there <= kAtEnd * length(sp) && here > kCrowded * there;
       if (open && (crowded || (here > tol && there <= tol))) {
         std::vector<size_t> near_there;  // the open strokes nearer that end
         for (size_t y = 0; y < strokes_.size(); ++y)

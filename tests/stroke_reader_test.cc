@@ -499,6 +499,47 @@ TEST(StrokeReaderTest, AStrokeLeavingTheSpineBelongsToTheHalfItLeavesFrom) {
   }
 }
 
+TEST(StrokeReaderTest, HandsClaspedAtThePelvisAreArms) {
+  // A front view, both hands meeting in front of the pelvis (400, 340): each arm runs from
+  // its shoulder to within a few units of the pelvis, whose two legs fill it. The arms
+  // span the spine's two ends, so they are not refused as strokes crowded out of the
+  // pelvis, in any order.
+  auto line = [](std::vector<glm::vec2> pts) {
+    json a = json::array();
+    for (size_t k = 0; k + 1 < pts.size(); ++k)
+      for (int t = 0; t < 10; ++t) {
+        const glm::vec2 p = pts[k] + (pts[k + 1] - pts[k]) * (t / 10.0f);
+        a.push_back({p.x, p.y});
+      }
+    a.push_back({pts.back().x, pts.back().y});
+    return json{{"points", a}};
+  };
+  json head = json::array();
+  for (int k = 0; k <= 16; ++k)
+    head.push_back({400 + 18 * std::sin(k * 3.14159265 / 8), 178 - 18 * std::cos(k * 3.14159265 / 8)});
+  const json strokes = {json{{"points", head}},
+                        line({{400, 200}, {400, 340}}),
+                        line({{365, 205}, {350, 280}, {396, 338}}),
+                        line({{435, 205}, {450, 280}, {404, 338}}),
+                        line({{388, 350}, {380, 420}, {375, 480}}),
+                        line({{412, 350}, {420, 420}, {425, 480}})};
+  for (const std::vector<int>& order : {std::vector<int>{0, 1, 2, 3, 4, 5}, {3, 4, 1, 5, 0, 2}, {5, 2, 4, 1, 3, 0}}) {
+    json ordered = json::array();
+    for (int i : order) ordered.push_back(strokes[static_cast<size_t>(i)]);
+    const Query q = parse_query(json{{"width", 800}, {"height", 600}, {"poses", {{{"strokes", ordered}}}}}, "q.json");
+    for (size_t k = 0; k < order.size(); ++k) {
+      const Part p = q.poses[0].strokes[k].part;
+      const int want = order[k] == 0 ? 1 : order[k] == 1 ? 0 : order[k] < 4 ? 2 : 3;  // head, spine, arm, leg
+      EXPECT_EQ(p == Part::kSpine      ? 0
+                : p == Part::kHead     ? 1
+                : p <= Part::kRightArm ? 2
+                                       : 3,
+                want)
+          << "stroke " << order[k] << " drawn " << k << "th";
+    }
+  }
+}
+
 // The kind of part (spine, head, arm, leg): sides are the matcher's to try (matcher.h).
 int kind_of(Part p) { return p == Part::kSpine ? 0 : p == Part::kHead ? 1 : p <= Part::kRightArm ? 2 : 3; }
 
@@ -506,8 +547,8 @@ TEST(StrokeReaderTest, ReadsTheStrokeModelsFiguresOfRealPosesInAnyOrder) {
   // eval's stroke model (engine/draw_model.h) on the sample's poses seen from random
   // cameras: limbs from the true shoulders and hips, apart from the spine, proportions 20%
   // off, ends 10% short or long, open and closed heads, drawn in a random order, unnamed.
-  // Measured when written: 1,000 of 1,000 read with every stroke's kind right. On 3,000
-  // figures of ../shared/mocap/cmu: 97.6% right, 0.6% refused (the reader before the
+  // Measured: 991 of 1,000 read with every stroke's kind right, none refused. On 3,000
+  // figures of ../shared/mocap/cmu: 98.1% right, 0.07% refused (the reader before the
   // ranked readings: 14%, 80% refused; engine/query.cc).
   const core::SnapshotDb& snaps = testing::sample_database().snapshots;
   std::mt19937_64 rng(1);
@@ -544,8 +585,8 @@ TEST(StrokeReaderTest, ReadsTheStrokeModelsFiguresOfRealPosesInAnyOrder) {
     if (!failure.empty() && first_failures.size() < 2000) first_failures += failure + "\n";
   }
   std::printf("the stroke model's figures read right: %d of %d, refused %d\n", right, kFigures, refused);
-  EXPECT_GE(right, kFigures * 97 / 100) << first_failures;
-  EXPECT_LE(refused, kFigures / 100) << first_failures;
+  EXPECT_GE(right, kFigures * 98 / 100) << first_failures;
+  EXPECT_LE(refused, kFigures / 200) << first_failures;
 }
 
 TEST(StrokeReaderTest, RefusesStrokesItCannotPlaceSayingWhichAndWhy) {
@@ -587,10 +628,12 @@ TEST(StrokeReaderTest, RefusesStrokesItCannotPlaceSayingWhichAndWhy) {
   expect_error(legs,
                "query.json: poses[0].strokes[4]: cannot be placed: strokes[2], strokes[3] and strokes[4] start at the "
                "pelvis end of the spine (strokes[0]), which has room for 2 more legs");
-  // Both arms named, the head a circle: an unnamed stroke at the collar has nowhere to go.
+  // Both arms named, the head a circle: an unnamed stroke from the collar, pointing away
+  // from the pelvis, has nowhere to go.
   json arms = drawing(d, {0, 1, 2, 3, 4}, 0, {nullptr, nullptr, "arm", "arm"});
-  arms["poses"][0]["strokes"][4]["points"] = points_json(d.strokes[2]);
-  for (json& p : arms["poses"][0]["strokes"][4]["points"]) p[1] = p[1].get<float>() + 3;
+  const glm::vec2 collar = d.fig.collar + glm::vec2(-3, -3), away = glm::normalize(d.fig.collar - d.fig.pelvis);
+  arms["poses"][0]["strokes"][4]["points"] =
+      points_json({collar, collar + 40.0f * away + glm::vec2(-30, 0), collar + 80.0f * away + glm::vec2(-60, 0)});
   expect_error(arms,
                "query.json: poses[0].strokes[4]: cannot be placed: it starts at the collar end of the spine "
                "(strokes[0]), which has room for no more arms");
