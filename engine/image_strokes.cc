@@ -704,7 +704,7 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
   // Holes smaller than a spur's square are ink (between lines drawn close together), unless
   // round (kRoundHole) and over two lines wide: a small head's inside. Filling those too
   // lost the heads of eval's stroke figures on paper (the heads are small there), which
-  // then read upside down more often: of 200 such drawings, 25.5% were under 20 degrees
+  // then read upside down more often: of 200 such drawings, 29.5% were under 20 degrees
   // with round holes filled, 34.5% with them kept (eval --input image, random poses).
   {
     std::vector<std::vector<cv::Point>> contours;
