@@ -802,6 +802,34 @@ std::optional<size_t> first_corner(const std::vector<glm::vec2>& p, bool from_st
 
 namespace {
 
+// Every way of joining two open strokes of `lines` that meet end to end (within 3 line
+// widths) into one, in order of the pair: what a limb traced as two strokes at a corner was.
+std::vector<std::vector<std::vector<glm::vec2>>> corner_joins(const std::vector<std::vector<glm::vec2>>& lines,
+                                                              double line_width) {
+  std::vector<std::vector<std::vector<glm::vec2>>> out;
+  const float touch = static_cast<float>(std::max(3 * line_width, 4.0));
+  for (size_t i = 0; i < lines.size(); ++i)
+    for (size_t j = i + 1; j < lines.size(); ++j) {
+      const auto& a = lines[i];
+      const auto& b = lines[j];
+      if (a.front() == a.back() || b.front() == b.back()) continue;
+      for (int ends = 0; ends < 4; ++ends) {
+        const bool a_last = ends & 1, b_first = !(ends & 2);
+        if (glm::distance(a_last ? a.back() : a.front(), b_first ? b.front() : b.back()) > touch) continue;
+        std::vector<glm::vec2> joined = a_last ? a : std::vector<glm::vec2>(a.rbegin(), a.rend());
+        if (b_first)
+          joined.insert(joined.end(), b.begin() + 1, b.end());
+        else
+          joined.insert(joined.end(), b.rbegin() + 1, b.rend());
+        std::vector<std::vector<glm::vec2>> cut = lines;
+        cut[i] = std::move(joined);
+        cut.erase(cut.begin() + static_cast<long>(j));
+        out.push_back(std::move(cut));
+      }
+    }
+  return out;
+}
+
 // image_query's reading with parts attaching within `attach` (parse_query); nullopt when
 // no reading makes a figure, `why` then the first reading's error.
 std::optional<Query> read_traced(const ImageStrokes& traced, const std::string& where, float attach, std::string& why) {
@@ -866,34 +894,18 @@ std::optional<Query> read_traced(const ImageStrokes& traced, const std::string& 
   if (!read) {
     std::optional<Query> bent;
     std::vector<std::vector<glm::vec2>> bent_lines;
-    const float touch = static_cast<float>(std::max(3 * traced.line_width, 4.0));
-    for (size_t i = 0; i < lines.size() && !read; ++i)
-      for (size_t j = i + 1; j < lines.size() && !read; ++j) {
-        const auto& a = lines[i];
-        const auto& b = lines[j];
-        if (a.front() == a.back() || b.front() == b.back()) continue;
-        for (int ends = 0; ends < 4 && !read; ++ends) {
-          const bool a_last = ends & 1, b_first = !(ends & 2);
-          if (glm::distance(a_last ? a.back() : a.front(), b_first ? b.front() : b.back()) > touch) continue;
-          std::vector<glm::vec2> joined = a_last ? a : std::vector<glm::vec2>(a.rbegin(), a.rend());
-          if (b_first)
-            joined.insert(joined.end(), b.begin() + 1, b.end());
-          else
-            joined.insert(joined.end(), b.rbegin() + 1, b.rend());
-          std::vector<std::vector<glm::vec2>> cut = lines;
-          cut[i] = std::move(joined);
-          cut.erase(cut.begin() + static_cast<long>(j));
-          try {
-            Query q = parse(cut);
-            if (count(q, Part::kLeftLeg, Part::kRightLeg) == 0) continue;
-            if (!spine_bends(q, cut))
-              read = std::move(q), lines = std::move(cut);
-            else if (!bent)
-              bent = std::move(q), bent_lines = std::move(cut);
-          } catch (const InputError&) {
-          }
+    for (std::vector<std::vector<glm::vec2>>& cut : corner_joins(lines, traced.line_width)) {
+      try {
+        Query q = parse(cut);
+        if (count(q, Part::kLeftLeg, Part::kRightLeg) == 0) continue;
+        if (!spine_bends(q, cut)) {
+          read = std::move(q), lines = std::move(cut);
+          break;
         }
+        if (!bent) bent = std::move(q), bent_lines = std::move(cut);
+      } catch (const InputError&) {
       }
+    }
     if (!read && bent) read = std::move(bent), lines = std::move(bent_lines);
   }
   if (!read) return std::nullopt;
@@ -969,15 +981,24 @@ Query image_query(const ImageStrokes& traced, const std::string& where) {
                                  " (spine, head, two arms, two legs): are there other drawings, text or shading on "
                                  "the page? (--image-debug shows what was read)");
   };
-  // One stroke more than a figure's may be a limb bent sharply, traced as two strokes
-  // meeting at a corner: read_traced joins such pairs when the strokes do not read.
-  if (traced.strokes.size() > kMaxImageStrokes + 1) throw too_many();
+  // One or two strokes more than a figure's may be limbs bent sharply, each traced as two
+  // strokes meeting at a corner: read_traced joins one such pair when the strokes do not
+  // read; with two too many, each pair is joined first in turn.
+  if (traced.strokes.size() > kMaxImageStrokes + 2) throw too_many();
+  std::vector<ImageStrokes> tries;
+  if (traced.strokes.size() == kMaxImageStrokes + 2) {
+    for (std::vector<std::vector<glm::vec2>>& joined : corner_joins(traced.strokes, traced.line_width))
+      tries.push_back({traced.width, traced.height, std::move(joined), traced.line_width});
+  } else {
+    tries.push_back(traced);
+  }
   // Strokes traced from ink meet where the ink does: first read with parts attaching
   // close to the spine's ends, then, when nothing reads so (strokes apart on the paper),
   // as hand-drawn strokes are.
   std::string why;
   for (const float attach : {kTightAttach, kPartAttach})
-    if (std::optional<Query> q = read_traced(traced, where, attach, why)) return *std::move(q);
+    for (const ImageStrokes& t : tries)
+      if (std::optional<Query> q = read_traced(t, where, attach, why)) return *std::move(q);
   if (traced.strokes.size() > kMaxImageStrokes) throw too_many();
   throw InputError(
       where, "the " + std::to_string(traced.strokes.size()) + " strokes traced do not make a stick figure: " + why);
