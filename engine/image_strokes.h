@@ -97,10 +97,10 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where);
 // with a sharp corner is cut there, its rest joined to the stroke going on from it; one
 // arm or one leg read gets its other side on the same line. Read first with parts
 // attaching within kTightAttach (strokes traced from ink meet where it does), then, when
-// nothing reads, within kPartAttach. One stroke more than kMaxImageStrokes is read only
-// when a pair meeting end to end joins into one (a limb bent sharply: its corner keeps the
-// two apart when traced). Throws core::InputError naming `where` for more strokes than
-// that, and when the stroke reader cannot place a stroke, adding how many were traced.
+// nothing reads, within kPartAttach. One or two strokes more than kMaxImageStrokes are read
+// only when pairs meeting end to end join into one each (a limb bent sharply: its corner
+// keeps the two apart when traced). Throws core::InputError naming `where` for more strokes
+// than that, and when the stroke reader cannot place a stroke, adding how many were traced.
 Query image_query(const ImageStrokes& traced, const std::string& where);
 
 // `eval --input image` (EvalOptions::read_drawing): strokes (canvas units, y down) drawn
