@@ -11,7 +11,7 @@ namespace s2m::core {
 
 struct SharedLibrary {
   std::string file;        // "libs2m_render.so"
-  std::string env;         // a variable that may name the file to load first ("S2M_RENDER_LIBRARY")
+  std::string env;         // a variable naming the one file to load instead ("S2M_RENDER_LIBRARY")
   std::string subfolder;   // its folder in the build tree beside the program's ("viewer")
   std::string build_path;  // where the build put it, tried last
   std::string entry;       // the extern "C" function returning its table of functions
@@ -20,8 +20,9 @@ struct SharedLibrary {
 
 // Loads `lib` (once per process; it stays loaded) and returns what its entry function
 // returns: the file $env names when set (that one only), else the first that loads of
-// beside the program (its folder, or ../subfolder/ in the build tree) and build_path. Throws InputError naming the
-// file, what it holds and every path tried with why it did not load.
+// beside the program (its folder, or ../subfolder/ in the build tree) and build_path.
+// Throws InputError naming the file, what it holds and every path tried with why it did
+// not load.
 const void* load_shared_library(const SharedLibrary& lib);
 
 }  // namespace s2m::core
