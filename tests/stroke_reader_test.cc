@@ -499,6 +499,9 @@ TEST(StrokeReaderTest, AStrokeLeavingTheSpineBelongsToTheHalfItLeavesFrom) {
   }
 }
 
+// The kind of part (spine, head, arm, leg): sides are the matcher's to try (matcher.h).
+int kind_of(Part p) { return p == Part::kSpine ? 0 : p == Part::kHead ? 1 : p <= Part::kRightArm ? 2 : 3; }
+
 TEST(StrokeReaderTest, HandsClaspedAtThePelvisAreArms) {
   // A front view, both hands meeting in front of the pelvis (400, 340): each arm runs from
   // its shoulder to within a few units of the pelvis, whose two legs fill it. The arms
@@ -528,20 +531,11 @@ TEST(StrokeReaderTest, HandsClaspedAtThePelvisAreArms) {
     for (int i : order) ordered.push_back(strokes[static_cast<size_t>(i)]);
     const Query q = parse_query(json{{"width", 800}, {"height", 600}, {"poses", {{{"strokes", ordered}}}}}, "q.json");
     for (size_t k = 0; k < order.size(); ++k) {
-      const Part p = q.poses[0].strokes[k].part;
       const int want = order[k] == 0 ? 1 : order[k] == 1 ? 0 : order[k] < 4 ? 2 : 3;  // head, spine, arm, leg
-      EXPECT_EQ(p == Part::kSpine      ? 0
-                : p == Part::kHead     ? 1
-                : p <= Part::kRightArm ? 2
-                                       : 3,
-                want)
-          << "stroke " << order[k] << " drawn " << k << "th";
+      EXPECT_EQ(kind_of(q.poses[0].strokes[k].part), want) << "stroke " << order[k] << " drawn " << k << "th";
     }
   }
 }
-
-// The kind of part (spine, head, arm, leg): sides are the matcher's to try (matcher.h).
-int kind_of(Part p) { return p == Part::kSpine ? 0 : p == Part::kHead ? 1 : p <= Part::kRightArm ? 2 : 3; }
 
 TEST(StrokeReaderTest, ReadsTheStrokeModelsFiguresOfRealPosesInAnyOrder) {
   // eval's stroke model (engine/draw_model.h) on the sample's poses seen from random
