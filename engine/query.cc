@@ -483,7 +483,8 @@ class PartReader {
     if (candidates.empty())
       throw InputError(where_, "needs a spine stroke (the stroke the others attach to, or \"part\": \"spine\")");
     const int free_arms = 2 - count(Kind::kArm), free_legs = 2 - count(Kind::kLeg);
-    const bool head_free = !first_of(Kind::kHead);
+    const std::optional<size_t> head = first_of(Kind::kHead);  // named, or the loop
+    const bool head_free = !head;
     Reading best;
     for (size_t c : candidates) {
       const std::vector<glm::vec2>& sp = strokes_[c].points;
@@ -494,7 +495,6 @@ class PartReader {
       std::vector<size_t> open;  // the strokes this reading places
       for (size_t x = 0; x < strokes_.size(); ++x)
         if (x != c && !known(x)) open.push_back(x);
-      const std::optional<size_t> head = first_of(Kind::kHead);
       for (const bool front : {true, false}) {
         // A known head (named, or the loop) is at the collar: the spine's end nearer it.
         if (head && (attach(*head, sp, !front) > attach(*head, sp, front))) continue;

@@ -147,8 +147,10 @@ void read_parts(std::vector<Stroke>& strokes, const std::vector<StrokeName>& nam
                 float attach = kPartAttach);
 
 // Whether the spine's first point is the collar (its upper end), from the strokes known
-// to be the head (may be null), arms and legs: read_parts' step 4 without the rule of
-// three strokes, which extract_skeleton needs no more once the open head is known.
+// to be the head (may be null), arms and legs: the end nearer the head; else the end the
+// arms attach to and the legs do not (sums of their nearer ends' distances); else the
+// upper end on the canvas. What extract_skeleton orients the spine by, once read_parts
+// has given every stroke its part.
 bool collar_is_front(const std::vector<glm::vec2>& spine, const Stroke* head, const std::vector<const Stroke*>& arms,
                      const std::vector<const Stroke*>& legs);
 
