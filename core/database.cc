@@ -110,8 +110,9 @@ std::vector<Section> build_sections(const Database& db) {
   s[3] = {"ROOT", {bytes_of(db.motion.root_positions)}, {}};
   s[4] = {"MEAN", {bytes_of(db.motion.mean_pose)}, {}};
   s[5] = {"SPOS", {bytes_of(db.snapshots.positions)}, {}};
-  // SIDX: clip[n] (i32), frame[n] (i32), time[n] (f32), one array after the other.
-  s[6] = {"SIDX", {bytes_of(db.snapshots.clip), bytes_of(db.snapshots.frame), bytes_of(db.snapshots.time)}, {}};
+  // SIDX: frame[n] (i32); the clip and the time follow from the clip table (validate
+  // checks that they do before anything is written).
+  s[6] = {"SIDX", {bytes_of(db.snapshots.frame)}, {}};
   return s;
 }
 
@@ -123,16 +124,35 @@ bool unit(const glm::quat& q) {
 
 }  // namespace
 
+int quantise_pose(const std::array<glm::vec3, kJoints>& world, int16_t* out) {
+  for (int j = 1; j < kJoints; ++j)
+    for (int a = 0; a < 3; ++a) {
+      const float steps = (world[j][a] - world[kPelvis][a]) / kPositionStep;
+      if (!(std::abs(steps) <= 32767.0f)) return j;  // NaN too
+      out[(j - 1) * 3 + a] = static_cast<int16_t>(std::lrint(steps));
+    }
+  return -1;
+}
+
+bool SnapshotDb::add(int32_t clip_index, int32_t frame_index, float seconds,
+                     const std::array<glm::vec3, kJoints>& world, int* far_joint) {
+  std::array<int16_t, kStoredPerSnapshot> q;
+  const int far = quantise_pose(world, q.data());
+  if (far_joint) *far_joint = far;
+  if (far >= 0) return false;
+  positions.insert(positions.end(), q.begin(), q.end());
+  clip.push_back(clip_index);
+  frame.push_back(frame_index);
+  time.push_back(seconds);
+  return true;
+}
+
 const char* to_string(ResampleMethod m) { return m == ResampleMethod::kTime ? "time" : "angle"; }
 
 namespace {
 
-// The checks of one array's values, run when the array is first used.
-void check_positions(std::span<const float> p, const std::string& file) {
-  for (size_t i = 0; i < p.size(); ++i)
-    if (!std::isfinite(p[i]))
-      throw InputError(file, "snapshot " + std::to_string(i / (kJoints * 3)) + " has a joint position that is not finite");
-}
+// The checks of one array's values, run when the array is first used (every int16 of
+// SPOS is a valid position, so it has no such check).
 void check_finite(std::span<const glm::vec3> v, const std::string& file, const std::string& what) {
   for (size_t i = 0; i < v.size(); ++i)
     if (!finite(v[i])) throw InputError(file, what + " " + std::to_string(i) + " is not finite");
@@ -160,10 +180,10 @@ void validate_structure(const Database& db, const std::string& file) {
          " frames need " + std::to_string(frames * kJoints));
   const SnapshotDb& s = db.snapshots;
   const size_t n = s.size();
-  if (s.frame.size() != n || s.time.size() != n || s.positions.size() != n * kJoints * 3)
-    fail("snapshot arrays disagree in length (clip " + std::to_string(n) + ", frame " +
-         std::to_string(s.frame.size()) + ", time " + std::to_string(s.time.size()) + ", positions " +
-         std::to_string(s.positions.size()) + " floats)");
+  if (s.frame.size() != n || s.time.size() != n || s.positions.size() != n * kStoredPerSnapshot)
+    fail("snapshot arrays disagree in length (clip " + std::to_string(n) + ", frame " + std::to_string(s.frame.size()) +
+         ", time " + std::to_string(s.time.size()) + ", positions " + std::to_string(s.positions.size()) + " values, " +
+         std::to_string(kStoredPerSnapshot) + " a snapshot)");
   int64_t next_frame = 0;
   int64_t next_snapshot = 0;
   for (size_t c = 0; c < clips; ++c) {
@@ -193,7 +213,10 @@ void validate_structure(const Database& db, const std::string& file) {
     if (s.frame[i] < 0 || s.frame[i] >= ci.frame_count)
       fail("snapshot " + std::to_string(i) + " names frame " + std::to_string(s.frame[i]) + " of clip " + ci.name +
            ", which has " + std::to_string(ci.frame_count));
-    if (!std::isfinite(s.time[i])) fail("snapshot " + std::to_string(i) + " has a time that is not finite");
+    // The file stores neither the time nor the clip: both must be what it derives.
+    if (s.time[i] != snapshot_time(s.frame[i], ci.fps))
+      fail("snapshot " + std::to_string(i) + " has time " + std::to_string(s.time[i]) + " s, not frame " +
+           std::to_string(s.frame[i]) + " / " + std::to_string(ci.fps) + " fps");
   }
 }
 
@@ -201,7 +224,6 @@ void validate_structure(const Database& db, const std::string& file) {
 
 void validate(const Database& db, const std::string& file) {
   validate_structure(db, file);
-  check_positions(db.snapshots.positions, file);
   check_finite(db.motion.rest_offsets, file, "rest offset");
   check_finite(db.motion.root_positions, file, "root position of frame");
   check_unit(db.motion.rotations, file, "rotation");
@@ -216,8 +238,8 @@ std::vector<SectionSize> section_sizes(const Database& db) {
           {"ROTS", db.motion.rotations.size() * sizeof(glm::quat)},
           {"ROOT", db.motion.root_positions.size() * sizeof(glm::vec3)},
           {"MEAN", db.motion.mean_pose.size() * sizeof(glm::quat)},
-          {"SPOS", db.snapshots.positions.size() * sizeof(float)},
-          {"SIDX", n * 12}};
+          {"SPOS", db.snapshots.positions.size() * sizeof(int16_t)},
+          {"SIDX", n * sizeof(int32_t)}};
 }
 
 namespace {
@@ -441,22 +463,32 @@ Database parse(const Backing& b, const std::string& file, Sections check_now) {
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file, std::string("META section: ") + e.what());
   }
-  // SIDX is copied: indices used to address other arrays must not change under us.
-  const SectionView& idx = need("SIDX", 12);
+  // SIDX is copied, and the clip and time of every snapshot derived from it and the
+  // clip table: indices used to address other arrays must not change under us.
+  const SectionView& idx = need("SIDX", 4);
   check_section(b, file, "SIDX", idx);
-  const size_t n = idx.size / 12;
-  const char* ip = buf.data() + idx.offset;
-  db.snapshots.clip.resize(n);
+  const size_t n = idx.size / 4;
   db.snapshots.frame.resize(n);
+  std::memcpy(db.snapshots.frame.data(), buf.data() + idx.offset, n * 4);
+  db.snapshots.clip.resize(n);
   db.snapshots.time.resize(n);
-  std::memcpy(db.snapshots.clip.data(), ip, n * 4);
-  std::memcpy(db.snapshots.frame.data(), ip + n * 4, n * 4);
-  std::memcpy(db.snapshots.time.data(), ip + n * 8, n * 4);
+  for (size_t c = 0; c < db.motion.clips.size(); ++c) {
+    const ClipInfo& ci = db.motion.clips[c];
+    // validate_structure reports a range that does not fit; here it is only not followed.
+    if (ci.first_snapshot < 0 || ci.snapshot_count < 0 ||
+        static_cast<int64_t>(ci.first_snapshot) + ci.snapshot_count > static_cast<int64_t>(n))
+      continue;
+    for (int32_t k = 0; k < ci.snapshot_count; ++k) {
+      const size_t s = static_cast<size_t>(ci.first_snapshot + k);
+      db.snapshots.clip[s] = static_cast<int32_t>(c);
+      db.snapshots.time[s] = snapshot_time(db.snapshots.frame[s], ci.fps);
+    }
+  }
 
   const bool snapshots_now = (static_cast<unsigned>(check_now) & static_cast<unsigned>(Sections::kSnapshots)) != 0;
   const bool motion_now = check_now == Sections::kAll;
-  db.snapshots.positions = view_of<float>(b, file, "SPOS", need("SPOS", kJoints * 3 * 4), snapshots_now,
-                                          [file](std::span<const float> p) { check_positions(p, file); });
+  db.snapshots.positions = view_of<int16_t>(b, file, "SPOS", need("SPOS", kStoredPerSnapshot * 2), snapshots_now,
+                                            [](std::span<const int16_t>) {});
   db.motion.rest_offsets = view_of<glm::vec3>(b, file, "REST", need("REST", 12), motion_now,
                                               [file](std::span<const glm::vec3> v) { check_finite(v, file, "rest offset"); });
   db.motion.rotations = view_of<glm::quat>(b, file, "ROTS", need("ROTS", 16), motion_now,

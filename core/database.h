@@ -3,7 +3,7 @@
 // motion sequence database (clips ready to replay and blend) and the snapshot
 // database (resampled key poses as flat arrays, ready to upload to a GPU).
 //
-// File layout (little endian), version 2:
+// File layout (little endian), version 3:
 //   "S2MOCAP\0"            8-byte magic tag
 //   u32 version            kDatabaseVersion; any other number is rejected
 //   u32 section_count
@@ -12,10 +12,15 @@
 //   zero bytes             up to the first section
 //   section payloads       each at an offset that is a multiple of 4096, zero bytes between
 // Sections: META (JSON: parameters, clip table), REST, ROTS, ROOT, MEAN (motion
-// database), SPOS, SIDX (snapshot database), each a flat array of float32 or int32
-// as described at the fields below (vec3 as x, y, z; quaternions as x, y, z, w).
+// database), each a flat array of float32 as described at the fields below (vec3 as
+// x, y, z; quaternions as x, y, z, w); SPOS, the snapshots' joint positions as int16
+// steps of kPositionStep metres without the pelvis (120 bytes a snapshot), and SIDX,
+// each snapshot's frame (int32). A snapshot's clip follows from the clips' snapshot
+// ranges and its time from the frame and the clip's rate, so neither is stored.
 // Every payload carries its XXH3-64 hash (xxHash; version 1 had zlib's CRC-32, which
-// took 3.5 times as long to check: README "Scale: opening and start-up").
+// took 3.5 times as long to check: README "Scale: opening and start-up"). Version 2
+// stored float32 positions of all 21 joints and the clip, frame and time of every
+// snapshot: 264 bytes a snapshot, against 124 now (README "Scale: bytes a snapshot").
 //
 // Reading maps the file (core/mapped_file.h): the float arrays are views of the mapping,
 // not copies, each checked (hash, then finite values and unit quaternions) when it is
@@ -23,15 +28,16 @@
 // and are always checked and copied when the file is opened.
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
 #include <initializer_list>
 #include <memory>
 #include <mutex>
-#include <glm/gtc/quaternion.hpp>
-#include <glm/vec3.hpp>
 #include <span>
 #include <string>
 #include <utility>
@@ -42,7 +48,24 @@
 
 namespace s2m::core {
 
-inline constexpr uint32_t kDatabaseVersion = 2;
+inline constexpr uint32_t kDatabaseVersion = 3;
+
+// Snapshot positions are stored as signed 16-bit steps of kPositionStep metres from the
+// pelvis, which is left out (it is the origin): 60 values, 120 bytes a snapshot. A
+// coordinate is off by at most half a step, 0.06 mm, and a joint may lie at most
+// kPositionReach (4 m) from the pelvis on each axis; the indexer refuses a clip that
+// goes farther (no human does; a rig in the wrong unit does).
+inline constexpr float kPositionStep = 1.0f / 8192.0f;
+inline constexpr float kPositionReach = 32767 * kPositionStep;
+inline constexpr int kStoredPerSnapshot = (kJoints - 1) * 3;
+static_assert(kPelvis == 0, "the stored positions leave out joint 0, the pelvis");
+
+// A snapshot's time in seconds from its clip's start, as every writer computes it and
+// the reader derives it (version 3 does not store it).
+inline float snapshot_time(int32_t frame, double fps) { return static_cast<float>(frame / fps); }
+
+// A snapshot's pose decoded: [joint * 3 + axis], metres, the pelvis at the origin.
+using SnapshotPose = std::array<float, kJoints * 3>;
 
 class MappedFile;
 
@@ -194,21 +217,39 @@ struct MotionDb {
 };
 
 struct SnapshotDb {
-  // [(snapshot * kJoints + joint) * 3 + axis], metres, y up, pelvis at the origin,
-  // the clip's world heading kept (cameras are searched around the vertical axis).
-  Column<float> positions;
+  // [(snapshot * (kJoints - 1) + joint - 1) * 3 + axis]: steps of kPositionStep metres,
+  // y up, from the pelvis (which is left out), the clip's world heading kept (cameras
+  // are searched around the vertical axis). Read them through pose() and joint().
+  Column<int16_t> positions;
   std::vector<int32_t> clip;   // [snapshot]: index into MotionDb::clips
   std::vector<int32_t> frame;  // [snapshot]: frame of the clip
-  std::vector<float> time;     // [snapshot]: seconds from the clip's start
+  std::vector<float> time;     // [snapshot]: seconds from the clip's start, frame / fps
 
   size_t size() const { return clip.size(); }
-  // The kJoints * 3 floats of snapshot `s`, and one joint of it.
-  const float* pose(size_t s) const { return positions.data() + s * kJoints * 3; }
-  glm::vec3 joint(size_t s, int j) const {
-    const float* p = pose(s) + j * 3;
-    return glm::vec3(p[0], p[1], p[2]);
+  // The kJoints * 3 coordinates of snapshot `s` in metres, and one joint of it.
+  SnapshotPose pose(size_t s) const {
+    SnapshotPose p;
+    const int16_t* q = positions.data() + s * kStoredPerSnapshot;
+    p[0] = p[1] = p[2] = 0.0f;
+    for (int i = 0; i < kStoredPerSnapshot; ++i) p[3 + i] = q[i] * kPositionStep;
+    return p;
   }
+  glm::vec3 joint(size_t s, int j) const {
+    if (j == kPelvis) return glm::vec3(0.0f);
+    const int16_t* q = positions.data() + s * kStoredPerSnapshot + (j - 1) * 3;
+    return glm::vec3(q[0], q[1], q[2]) * kPositionStep;
+  }
+  // Appends a snapshot given as world positions of its joints (stored less the pelvis).
+  // Returns false, appending nothing, when a joint lies farther than kPositionReach from
+  // the pelvis on some axis; `far_joint` then names it.
+  bool add(int32_t clip_index, int32_t frame_index, float seconds, const std::array<glm::vec3, kJoints>& world,
+           int* far_joint = nullptr);
 };
+
+// The stored steps of one pose given as world positions (kStoredPerSnapshot values).
+// Returns -1, or the first joint that lies farther than kPositionReach from the pelvis
+// (then `out` is incomplete).
+int quantise_pose(const std::array<glm::vec3, kJoints>& world, int16_t* out);
 
 // A clip name that is not in the database: an InputError the server answers with 404.
 class UnknownClipError : public InputError {

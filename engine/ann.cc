@@ -36,7 +36,9 @@ uint32_t crc_of(const void* data, size_t bytes) {
   return crc;
 }
 
-uint32_t positions_crc(const core::SnapshotDb& db) { return crc_of(db.positions.data(), db.positions.size() * sizeof(float)); }
+uint32_t positions_crc(const core::SnapshotDb& db) {
+  return crc_of(db.positions.data(), db.positions.size() * sizeof(int16_t));
+}
 
 // The compared points of a pose (pelvis first, then kBoneJoint order) seen by `cam`,
 // centred and scaled to unit size, into out[kAnnDims].
@@ -96,7 +98,7 @@ std::vector<float> describe_all(const core::SnapshotDb& db, const std::vector<in
   auto work = [&](size_t t) {
     for (size_t r = n * t / threads; r < n * (t + 1) / threads; ++r) {
       const size_t s = static_cast<size_t>(runs[r] + runs[r + 1]) / 2;
-      for (size_t k = 0; k < v; ++k) describe(db.pose(s), cams[k], out.data() + (r * v + k) * kAnnDims);
+      for (size_t k = 0; k < v; ++k) describe(db.pose(s).data(), cams[k], out.data() + (r * v + k) * kAnnDims);
     }
   };
   std::vector<std::thread> pool;
@@ -377,11 +379,12 @@ class AnnMatcher final : public Matcher {
                         core::SnapshotDb& sub, ScoredSnapshots& scored) const {
     ids = index_->candidates(sketch, search_);
     if (ids.empty()) return false;
-    const size_t per = core::kJoints * 3;
+    const size_t per = core::kStoredPerSnapshot;
     sub.positions.resize(ids.size() * per);
+    const int16_t* from = db_.positions.data();
     for (size_t i = 0; i < ids.size(); ++i) {
       const size_t s = static_cast<size_t>(ids[i]);
-      std::copy(db_.pose(s), db_.pose(s) + per, sub.positions.data() + i * per);
+      std::copy(from + s * per, from + (s + 1) * per, sub.positions.data() + i * per);
       sub.clip.push_back(db_.clip[s]);
       sub.frame.push_back(db_.frame[s]);
       sub.time.push_back(db_.time[s]);

@@ -168,11 +168,10 @@ uint64_t database_fingerprint(const core::SnapshotDb& db) {
   mix(db.size());
   mix(db.positions.size());
   const size_t step = std::max<size_t>(1, db.positions.size() / 4096);
+  const int16_t* p = db.positions.data();
   for (size_t i = 0; i < db.positions.size(); i += step) {
-    uint32_t bits;
-    std::memcpy(&bits, &db.positions[i], sizeof bits);
-    mix(bits);
-    mix(static_cast<uint64_t>(db.clip[i / (core::kJoints * 3)]));
+    mix(static_cast<uint16_t>(p[i]));
+    mix(static_cast<uint64_t>(db.clip[i / core::kStoredPerSnapshot]));
   }
   return h;
 }

@@ -14,10 +14,7 @@ namespace s2m::engine {
 
 namespace {
 
-glm::vec3 joint(const core::SnapshotDb& db, int32_t s, int j) {
-  const float* p = db.positions.data() + (static_cast<size_t>(s) * core::kJoints + j) * 3;
-  return glm::vec3(p[0], p[1], p[2]);
-}
+glm::vec3 joint(const core::SnapshotDb& db, int32_t s, int j) { return db.joint(static_cast<size_t>(s), j); }
 
 bool is_extremity(int j) {
   return j == core::kLeftHand || j == core::kRightHand || j == core::kLeftFoot || j == core::kRightFoot;

@@ -23,7 +23,8 @@ class ReferenceMatcher final : public Matcher {
     std::array<glm::vec2, core::kJoints> screen;
     std::array<glm::vec2, kBones> bones;
     for (size_t s = 0; s < db_.size(); ++s) {
-      const float* p = db_.positions.data() + s * core::kJoints * 3;
+      const core::SnapshotPose pose = db_.pose(s);
+      const float* p = pose.data();
       float best = -INFINITY, best_yaw = 0, best_pitch = 0;
       int best_combo = 0;
       for (int combo = 0; combo < 4; ++combo) {

@@ -4,7 +4,9 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <glm/gtc/quaternion.hpp>
+#include <mutex>
 #include <random>
 #include <thread>
 
@@ -153,6 +155,7 @@ AugmentResult augment(const core::Database& base, const AugmentOptions& options,
   struct Slot {
     StandardClip clip;
     std::vector<int> kept;
+    std::vector<int16_t> stored;  // kept's positions as the database stores them
   };
   const int threads = options.jobs > 0 ? options.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   // Batches keep the memory to the output plus one batch of copies.
@@ -161,28 +164,38 @@ AugmentResult augment(const core::Database& base, const AugmentOptions& options,
   for (int64_t first = 0; first < tasks; first += batch) {
     const int64_t count = std::min(batch, tasks - first);
     std::atomic<int64_t> next{0};
+    std::mutex error_mutex;
+    std::exception_ptr error;  // the first a worker threw, thrown again once all have stopped
     auto worker = [&] {
-      for (int64_t i; (i = next.fetch_add(1)) < count;) {
-        const int64_t task = first + i;
-        const int copy = static_cast<int>(task / clips), clip = static_cast<int>(task % clips);
-        Slot& s = slots[static_cast<size_t>(i)];
-        s.clip = make_copy(base, clip, augment_variant(base.motion, clip, copy, options), options.seed, copy);
-        if (copy == 0) {  // the original keeps its snapshots exactly
-          const core::ClipInfo& info = base.motion.clips[static_cast<size_t>(clip)];
-          s.clip.info.name = info.name;
-          s.clip.info.description = info.description;
-          s.kept.clear();
-          for (int k = 0; k < info.snapshot_count; ++k)
-            s.kept.push_back(base.snapshots.frame[static_cast<size_t>(info.first_snapshot + k)]);
-        } else {
-          s.kept = resample(s.clip, db.params);
+      try {
+        for (int64_t i; (i = next.fetch_add(1)) < count;) {
+          const int64_t task = first + i;
+          const int copy = static_cast<int>(task / clips), clip = static_cast<int>(task % clips);
+          Slot& s = slots[static_cast<size_t>(i)];
+          s.clip = make_copy(base, clip, augment_variant(base.motion, clip, copy, options), options.seed, copy);
+          if (copy == 0) {  // the original keeps its snapshots exactly
+            const core::ClipInfo& info = base.motion.clips[static_cast<size_t>(clip)];
+            s.clip.info.name = info.name;
+            s.clip.info.description = info.description;
+            s.kept.clear();
+            for (int k = 0; k < info.snapshot_count; ++k)
+              s.kept.push_back(base.snapshots.frame[static_cast<size_t>(info.first_snapshot + k)]);
+          } else {
+            s.kept = resample(s.clip, db.params);
+          }
+          s.stored = stored_positions(s.clip, s.kept);
         }
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+        next = count;
       }
     };
     std::vector<std::thread> pool;
     for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
     worker();
     for (std::thread& t : pool) t.join();
+    if (error) std::rethrow_exception(error);
     for (int64_t i = 0; i < count; ++i) {
       Slot& s = slots[static_cast<size_t>(i)];
       StandardClip& c = s.clip;
@@ -195,15 +208,11 @@ AugmentResult augment(const core::Database& base, const AugmentOptions& options,
       db.motion.mean_pose.insert(db.motion.mean_pose.end(), c.mean_pose.begin(), c.mean_pose.end());
       db.motion.rotations.insert(db.motion.rotations.end(), c.rotations.begin(), c.rotations.end());
       db.motion.root_positions.insert(db.motion.root_positions.end(), c.root_positions.begin(), c.root_positions.end());
+      db.snapshots.positions.insert(db.snapshots.positions.end(), s.stored.begin(), s.stored.end());
       for (int f : s.kept) {
-        const std::array<glm::vec3, kJoints> p = c.pose(f);
-        for (int j = 0; j < kJoints; ++j) {
-          const glm::vec3 r = p[j] - p[core::kPelvis];
-          db.snapshots.positions.insert(db.snapshots.positions.end(), {r.x, r.y, r.z});
-        }
         db.snapshots.clip.push_back(static_cast<int32_t>(db.motion.clips.size() - 1));
         db.snapshots.frame.push_back(f);
-        db.snapshots.time.push_back(static_cast<float>(f / c.info.fps));
+        db.snapshots.time.push_back(core::snapshot_time(f, c.info.fps));
       }
       result.frames += c.info.frame_count;
       c = StandardClip{};

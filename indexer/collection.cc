@@ -125,6 +125,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
     bool ok = false;
     StandardClip clip;
     std::vector<int> kept;
+    std::vector<int16_t> stored;  // kept's positions as the database stores them
     std::string error;
     std::vector<Slot> more;  // the file's further clips (an FBX's other takes), in file order
   };
@@ -166,6 +167,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
             frames += takes[t].frame_count;
             more.clip = build_standard_clip(takes[t], options.build);
             more.kept = resample(more.clip, options.resample);
+            more.stored = stored_positions(more.clip, more.kept);
             more.ok = true;
           }
           raw = std::move(takes[0]);
@@ -178,6 +180,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
         frames += raw.frame_count;
         slot.clip = build_standard_clip(raw, options.build);
         slot.kept = resample(slot.clip, options.resample);
+        slot.stored = stored_positions(slot.clip, slot.kept);
         slot.ok = true;
       } catch (const core::InputError& e) {
         slot.error = e.what();
@@ -219,7 +222,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
   db.motion.mean_pose.reserve(clips * core::kJoints);
   db.motion.rotations.reserve(frames * core::kJoints);
   db.motion.root_positions.reserve(frames);
-  db.snapshots.positions.reserve(snapshots * core::kJoints * 3);
+  db.snapshots.positions.reserve(snapshots * core::kStoredPerSnapshot);
   db.snapshots.clip.reserve(snapshots);
   db.snapshots.frame.reserve(snapshots);
   db.snapshots.time.reserve(snapshots);
@@ -255,18 +258,15 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
     db.motion.mean_pose.insert(db.motion.mean_pose.end(), c.mean_pose.begin(), c.mean_pose.end());
     db.motion.rotations.insert(db.motion.rotations.end(), c.rotations.begin(), c.rotations.end());
     db.motion.root_positions.insert(db.motion.root_positions.end(), c.root_positions.begin(), c.root_positions.end());
+    db.snapshots.positions.insert(db.snapshots.positions.end(), slot.stored.begin(), slot.stored.end());
     for (int f : slot.kept) {
-      const std::array<glm::vec3, core::kJoints> p = c.pose(f);
-      for (int j = 0; j < core::kJoints; ++j) {
-        const glm::vec3 r = p[j] - p[core::kPelvis];
-        db.snapshots.positions.insert(db.snapshots.positions.end(), {r.x, r.y, r.z});
-      }
       db.snapshots.clip.push_back(clip_index);
       db.snapshots.frame.push_back(f);
-      db.snapshots.time.push_back(static_cast<float>(f / c.info.fps));
+      db.snapshots.time.push_back(core::snapshot_time(f, c.info.fps));
     }
     result.frames_read += c.info.frame_count;
     c = StandardClip{};  // free the clip's arrays as we go
+    slot.stored = {};
   }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;

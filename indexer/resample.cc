@@ -2,6 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "core/error.h"
 
 namespace s2m::indexer {
 
@@ -88,6 +92,24 @@ std::vector<int> resample(const StandardClip& clip, const core::ResampleParams& 
     }
   }
   return kept;
+}
+
+std::vector<int16_t> stored_positions(const StandardClip& clip, const std::vector<int>& kept) {
+  std::vector<int16_t> out(kept.size() * core::kStoredPerSnapshot);
+  for (size_t k = 0; k < kept.size(); ++k) {
+    const std::array<glm::vec3, kJoints> p = clip.pose(kept[k]);
+    const int far = core::quantise_pose(p, out.data() + k * core::kStoredPerSnapshot);
+    if (far >= 0) {
+      const glm::vec3 d = p[far] - p[core::kPelvis];
+      char metres[96];
+      std::snprintf(metres, sizeof metres, "(%.2f, %.2f, %.2f) m from the pelvis, farther than the %.1f m", d.x, d.y,
+                    d.z, core::kPositionReach);
+      throw core::InputError(clip.info.source, "frame " + std::to_string(kept[k] + 1) + ": joint " +
+                                                   std::string(core::kJointName[far]) + " lies " + metres +
+                                                   " a snapshot can hold on each axis (is the rig in another unit?)");
+    }
+  }
+  return out;
 }
 
 }  // namespace s2m::indexer

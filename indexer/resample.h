@@ -28,4 +28,10 @@ namespace s2m::indexer {
 //     slow motion is still sampled while a held pose is not repeated.
 std::vector<int> resample(const StandardClip& clip, const core::ResampleParams& params);
 
+// The stored positions (core::SnapshotDb::positions) of the frames `kept` of `clip`,
+// kStoredPerSnapshot values each. Throws InputError naming the clip's file, the frame
+// and the joint when a joint lies farther from the pelvis than core::kPositionReach
+// (a rig in the wrong unit).
+std::vector<int16_t> stored_positions(const StandardClip& clip, const std::vector<int>& kept);
+
 }  // namespace s2m::indexer

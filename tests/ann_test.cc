@@ -48,9 +48,9 @@ TEST(AugmentTest, CopiesAreMirroredTimeWarpedAndRetargeted) {
     const core::ClipInfo& same = db.motion.clips[c];
     EXPECT_EQ(same.name, orig.name);
     ASSERT_EQ(same.snapshot_count, orig.snapshot_count);
-    for (int k = 0; k < orig.snapshot_count * core::kJoints * 3; ++k)
-      ASSERT_EQ(db.snapshots.positions[same.first_snapshot * core::kJoints * 3 + k],
-                base.snapshots.positions[orig.first_snapshot * core::kJoints * 3 + k]);
+    for (int k = 0; k < orig.snapshot_count * core::kStoredPerSnapshot; ++k)
+      ASSERT_EQ(db.snapshots.positions[same.first_snapshot * core::kStoredPerSnapshot + k],
+                base.snapshots.positions[orig.first_snapshot * core::kStoredPerSnapshot + k]);
     // Copy 1 is mirrored at speed 1 on its own bones: each frame's joints are the
     // original's reflected in x with left and right exchanged.
     const core::ClipInfo& mir = db.motion.clips[n + c];
@@ -184,7 +184,7 @@ TEST(AnnTest, SavedIndexLoadsAndAStaleOrForeignOneIsRefused) {
 
   // Stale: one coordinate of one snapshot changed since.
   core::SnapshotDb changed = db.snapshots;
-  changed.positions[100] += 0.01f;
+  changed.positions[100] += 80;  // 1 cm
   expect_refused(file, changed, "built for other snapshots");
   // Foreign: another database, of another size.
   expect_refused(file, augmented_sample().snapshots, "built for a database of");

@@ -481,8 +481,7 @@ Query drawn_query(const core::Database& db, const JointTracks& tracks, int32_t s
   Query q;
   KeyPose pose;
   for (int j = 0; j < core::kJoints; ++j) {
-    const float* p = db.snapshots.positions.data() + (static_cast<size_t>(snap) * core::kJoints + j) * 3;
-    const glm::vec3 P(p[0], p[1], p[2]);
+    const glm::vec3 P = db.snapshots.joint(static_cast<size_t>(snap), j);
     pose.skeleton.joints[j] = {glm::dot(cam.ex, P), glm::dot(cam.ey, P)};
     pose.skeleton.present[j] = j != core::kLeftHandDummy && j != core::kRightHandDummy;
   }

@@ -21,6 +21,7 @@ namespace {
 Database make_database(uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(-1, 1);
+  std::uniform_int_distribution<int> steps(-32768, 32767);
   Database db;
   db.generator = "test";
   db.params.method = ResampleMethod::kTime;
@@ -52,8 +53,8 @@ Database make_database(uint32_t seed) {
     for (int s = 0; s < 2; ++s) {
       db.snapshots.clip.push_back(c);
       db.snapshots.frame.push_back(s * 3);
-      db.snapshots.time.push_back(s * 3 / 120.0f);
-      for (int k = 0; k < kJoints * 3; ++k) db.snapshots.positions.push_back(u(rng));
+      db.snapshots.time.push_back(snapshot_time(s * 3, ci.fps));
+      for (int k = 0; k < kStoredPerSnapshot; ++k) db.snapshots.positions.push_back(static_cast<int16_t>(steps(rng)));
     }
   }
   return db;
@@ -170,7 +171,7 @@ std::vector<Placed> section_table(const std::string& bytes) {
 // Touches every element of every array, as a command using all of them would.
 void touch_all(const Database& db) {
   float sum = 0;
-  for (float x : db.snapshots.positions) sum += x;
+  for (int16_t x : db.snapshots.positions) sum += x;
   for (const glm::vec3& v : db.motion.rest_offsets) sum += v.x;
   for (const glm::quat& q : db.motion.rotations) sum += q.w;
   for (const glm::vec3& v : db.motion.root_positions) sum += v.y;
@@ -222,7 +223,7 @@ TEST(DatabaseTest, AFlippedByteInEachSectionIsFoundWhenThatSectionIsRead) {
     }
     const Database db = open_database(dir / "f.s2m", Sections::kIndex);
     const auto read_section = [&]() -> float {
-      if (p.tag == "SPOS") return db.snapshots.positions[0];
+      if (p.tag == "SPOS") return db.snapshots.positions[0] * kPositionStep;
       if (p.tag == "REST") return db.motion.rest_offsets[0].x;
       if (p.tag == "ROTS") return db.motion.rotations[0].w;
       if (p.tag == "ROOT") return db.motion.root_positions[0].y;
@@ -293,9 +294,9 @@ TEST(DatabaseTest, ViewsPointIntoTheMappedFile) {
   EXPECT_EQ(reinterpret_cast<uintptr_t>(p) % 4096, 0u);
   // A copy shares the view; a write to a copy copies it first and leaves the file alone.
   Database copy = db;
-  copy.snapshots.positions[0] = 42.0f;
+  copy.snapshots.positions[0] = static_cast<int16_t>(db.snapshots.positions[0] + 1);
   EXPECT_FALSE(copy.snapshots.positions.is_view());
-  EXPECT_NE(db.snapshots.positions[0], 42.0f);
+  EXPECT_NE(db.snapshots.positions[0], copy.snapshots.positions[0]);
   EXPECT_EQ(db.snapshots.positions.size(), copy.snapshots.positions.size());
 }
 
@@ -351,15 +352,78 @@ TEST(DatabaseTest, AFileChangedInPlaceWhileMappedIsAnErrorNotACrash) {
   EXPECT_THROW(db.motion.rotations[0], InputError);
 }
 
-TEST(DatabaseTest, RefusesVersion1NamingIt) {
+TEST(DatabaseTest, RefusesEarlierVersionsNamingThem) {
   testing::TempDir dir;
   write_database(make_database(1), dir / "a.s2m");
-  std::string bytes = slurp(dir / "a.s2m");
-  bytes[8] = 1;
-  testing::write_text(dir / "v1.s2m", bytes);
-  const std::string err = read_error(dir / "v1.s2m");
-  EXPECT_NE(err.find("unsupported database version 1 (this program reads version 2)"), std::string::npos) << err;
-  EXPECT_NE(err.find("rebuild it"), std::string::npos) << err;
+  for (char v : {1, 2}) {
+    std::string bytes = slurp(dir / "a.s2m");
+    bytes[8] = v;
+    testing::write_text(dir / "old.s2m", bytes);
+    const std::string err = read_error(dir / "old.s2m");
+    EXPECT_NE(err.find("unsupported database version " + std::to_string(v) + " (this program reads version 3)"),
+              std::string::npos)
+        << err;
+    EXPECT_NE(err.find("rebuild it"), std::string::npos) << err;
+  }
+}
+
+// Version 3 stores neither a snapshot's clip nor its time: both are derived from the
+// clip table, and a database whose arrays say otherwise is not written (it would come
+// back different).
+TEST(DatabaseTest, TheClipAndTimeOfASnapshotAreDerivedAndCheckedBeforeWriting) {
+  testing::TempDir dir;
+  Database db = make_database(2);
+  db.snapshots.time[3] += 0.5f;
+  try {
+    write_database(db, dir / "a.s2m");
+    FAIL() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("snapshot 3 has time"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "a.s2m"));
+  db = make_database(2);
+  db.snapshots.clip[2] = 0;  // snapshot 2 lies in clip 1's range
+  EXPECT_THROW(write_database(db, dir / "a.s2m"), InputError);
+  db = make_database(2);
+  write_database(db, dir / "a.s2m");
+  // The SIDX section is the frames alone: 4 bytes a snapshot; SPOS 120.
+  for (const SectionSize& s : section_sizes(db)) {
+    if (s.tag == "SIDX") EXPECT_EQ(s.bytes, db.snapshots.size() * 4);
+    if (s.tag == "SPOS") EXPECT_EQ(s.bytes, db.snapshots.size() * 120);
+  }
+  const Database back = read_database(dir / "a.s2m");
+  EXPECT_EQ(back.snapshots.clip, db.snapshots.clip);
+  EXPECT_EQ(back.snapshots.time, db.snapshots.time);
+}
+
+// Positions are stored in steps of kPositionStep from the pelvis: within half a step of
+// the pose given, and a joint beyond kPositionReach is refused, not wrapped.
+TEST(DatabaseTest, StoredPositionsAreWithinHalfAStepAndOutOfReachIsRefused) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  SnapshotDb s;
+  double worst = 0;
+  for (int n = 0; n < 200; ++n) {
+    std::array<glm::vec3, kJoints> world;
+    const glm::vec3 root(3 * u(rng), 1 + u(rng), 100 * u(rng));  // far from the origin: only the difference is stored
+    for (int j = 0; j < kJoints; ++j)
+      world[j] = root + (j == kPelvis ? glm::vec3(0) : glm::vec3(u(rng), u(rng), u(rng)));
+    ASSERT_TRUE(s.add(0, n, 0.0f, world));
+    for (int j = 0; j < kJoints; ++j)
+      for (int a = 0; a < 3; ++a)
+        worst = std::max<double>(worst, std::abs(s.joint(static_cast<size_t>(n), j)[a] - (world[j][a] - root[a])));
+  }
+  // Half a step, plus float rounding of the differences of coordinates near 100 m.
+  EXPECT_LE(worst, 0.5 * kPositionStep + 1e-5);
+  EXPECT_GT(worst, 0.25 * kPositionStep);  // the positions really are quantised
+  std::array<glm::vec3, kJoints> far{};
+  far[kHead] = glm::vec3(0, 4.5f, 0);
+  int joint = -1;
+  EXPECT_FALSE(s.add(0, 0, 0.0f, far, &joint));
+  EXPECT_EQ(joint, kHead);
+  EXPECT_EQ(s.size(), 200u);
+  far[kHead] = glm::vec3(0, NAN, 0);
+  EXPECT_FALSE(s.add(0, 0, 0.0f, far, &joint));
 }
 
 TEST(DatabaseTest, ValidateNamesInconsistentArrays) {

@@ -15,6 +15,7 @@
 #include "indexer/name_map.h"
 #include "indexer/readers.h"
 #include "indexer/resample.h"
+#include "indexer/text.h"
 #include "tests/test_util.h"
 
 namespace s2m::indexer {
@@ -243,6 +244,34 @@ TEST(CollectionTest, RejectsBadFilesAndIndexesTheRest) {
   ASSERT_EQ(r.rejected.size(), 2u);
   EXPECT_NE(r.rejected[0].reason.find("no name map fits"), std::string::npos) << r.rejected[0].reason;
   EXPECT_NE(r.rejected[1].reason.find("two_02.amc:5:"), std::string::npos) << r.rejected[1].reason;
+}
+
+// A rig in the wrong unit (the sample's ASF saying 0.01 inch a unit, not 0.45: a figure
+// 80 m tall) is refused with the joint, the frame and the reason, not stored wrapped
+// around the 16-bit positions of the snapshot database; the other clips are indexed.
+TEST(CollectionTest, AFigureTooLargeForTheSnapshotPositionsIsRejectedNamingTheJoint) {
+  testing::TempDir dir;
+  const fs::path sample = testing::source_dir() / "data" / "sample";
+  std::string asf = read_file(sample / "sample.asf");
+  const size_t at = asf.find("length 0.45");
+  ASSERT_NE(at, std::string::npos);
+  fs::create_directories(dir.path() / "big");
+  testing::write_text(dir.path() / "big" / "big.asf", asf.replace(at, 11, "length 0.01"));
+  testing::write_text(dir.path() / "big" / "walk.amc", read_file(sample / "walk.amc"));
+  fs::copy(sample / "sample.asf", dir.path() / "sample.asf");
+  fs::copy(sample / "run.amc", dir.path() / "run.amc");
+  IndexOptions opt;
+  std::vector<Rejected> rejected;
+  const auto files = find_motion_files({dir.path()}, opt, rejected);
+  ASSERT_EQ(files.size(), 2u);
+  const IndexResult r = index_files(files, opt, {});
+  ASSERT_EQ(r.rejected.size(), 1u);
+  const std::string& why = r.rejected[0].reason;
+  EXPECT_NE(why.find("walk.amc"), std::string::npos) << why;
+  EXPECT_NE(why.find("frame 1: joint "), std::string::npos) << why;
+  EXPECT_NE(why.find("farther than the 4.0 m a snapshot can hold"), std::string::npos) << why;
+  ASSERT_EQ(r.database.motion.clips.size(), 1u);
+  EXPECT_EQ(r.database.motion.clips[0].name, "run");
 }
 
 TEST(CollectionTest, DescriptionsComeFromTheFolderOrAnyAbove) {

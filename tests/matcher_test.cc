@@ -95,7 +95,8 @@ TEST(PoseMatchTest, BothCostsScoreOneAtTheTrueCamera) {
       const PreparedSketch p = prepare_sketch(query.sketch, cost);
       const Camera cam = camera_axes(query.yaw, query.pitch);
       std::array<glm::vec2, kBones> r;
-      const float* x = db.snapshots.positions.data() + static_cast<size_t>(query.snapshot) * core::kJoints * 3;
+      const core::SnapshotPose pose = db.snapshots.pose(static_cast<size_t>(query.snapshot));
+      const float* x = pose.data();
       for (int b = 0; b < kBones; ++b) {
         const glm::vec3 v(x[kBoneJoint[b] * 3] - x[kBoneParent[b] * 3], x[kBoneJoint[b] * 3 + 1] - x[kBoneParent[b] * 3 + 1],
                           x[kBoneJoint[b] * 3 + 2] - x[kBoneParent[b] * 3 + 2]);

@@ -222,8 +222,7 @@ TEST_F(ServerTest, QueryAnswersAsTheEngineWithTheMatchedPoseOverTheSketch) {
     const engine::Camera cam = engine::camera_axes(top["yaw"].get<float>() * static_cast<float>(M_PI / 180),
                                                    top["pitch"].get<float>() * static_cast<float>(M_PI / 180));
     for (int j = 0; j < core::kJoints; ++j) {
-      const float* x = db.snapshots.positions.data() + (s * core::kJoints + j) * 3;
-      const glm::vec3 P(x[0], x[1], x[2]);
+      const glm::vec3 P = db.snapshots.joint(s, j);
       EXPECT_NEAR(top["joints2d"][j][0].get<double>(), glm::dot(cam.ex, P), 2e-4);
       EXPECT_NEAR(top["joints2d"][j][1].get<double>(), glm::dot(cam.ey, P), 2e-4);
     }

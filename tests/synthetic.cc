@@ -2,6 +2,7 @@
 
 #include <glm/gtc/quaternion.hpp>
 #include <random>
+#include <stdexcept>
 
 #include "core/pose.h"
 
@@ -60,13 +61,7 @@ core::Database make_synthetic_database(uint32_t seed, int clips, int snapshots_p
       forward_kinematics(rest, local, root, pos);
       db.motion.rotations.insert(db.motion.rotations.end(), local.begin(), local.end());
       db.motion.root_positions.push_back(root);
-      for (int j = 0; j < kJoints; ++j) {
-        const glm::vec3 r = pos[j] - pos[kPelvis];
-        db.snapshots.positions.insert(db.snapshots.positions.end(), {r.x, r.y, r.z});
-      }
-      db.snapshots.clip.push_back(c);
-      db.snapshots.frame.push_back(f);
-      db.snapshots.time.push_back(f / 30.0f);
+      if (!db.snapshots.add(c, f, snapshot_time(f, ci.fps), pos)) throw std::logic_error("synthetic pose out of reach");
     }
     std::vector<glm::quat> samples;
     for (int j = 0; j < kJoints; ++j) {

@@ -66,7 +66,8 @@ using VulkanMatcherTest = testing::SilentValidationTest;
 // arithmetic of engine/pose_math.h: the GPU's camera must really give the GPU's score.
 float rescore(const core::SnapshotDb& db, const PreparedSketch& p, int32_t s, float yaw, float pitch, int combo) {
   const Camera cam = camera_axes(yaw, pitch);
-  const float* pos = db.positions.data() + static_cast<size_t>(s) * core::kJoints * 3;
+  const core::SnapshotPose pose = db.pose(static_cast<size_t>(s));
+  const float* pos = pose.data();
   std::array<glm::vec2, kBones> r;
   for (int b = 0; b < kBones; ++b) {
     const float* j = pos + kBoneJoint[b] * 3;

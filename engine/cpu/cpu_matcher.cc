@@ -219,7 +219,8 @@ Blocks make_blocks(const core::SnapshotDb& db, int threads) {
       Block& blk = blocks.data()[bi];
       for (size_t l = 0; l < kLanes; ++l) {
         // Padding lanes repeat the last snapshot; their results are never read.
-        const float* p = db.positions.data() + std::min(bi * kLanes + l, n - 1) * core::kJoints * 3;
+        const core::SnapshotPose pose = db.pose(std::min(bi * kLanes + l, n - 1));
+        const float* p = pose.data();
         for (int b = 0; b < kBones; ++b) {
           const int j = kBoneJoint[b], q = kBoneParent[b];
           blk.x[b][l] = p[j * 3] - p[q * 3];

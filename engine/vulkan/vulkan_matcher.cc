@@ -159,7 +159,7 @@ class VulkanMatcher final : public Matcher {
     if (db.size() > static_cast<size_t>(INT32_MAX - 1))
       throw std::invalid_argument("the Vulkan matcher holds at most " + std::to_string(INT32_MAX - 1) +
                                   " snapshots (the database has " + std::to_string(db.size()) + ")");
-    if (db.positions.size() != db.size() * core::kJoints * 3)
+    if (db.positions.size() != db.size() * core::kStoredPerSnapshot)
       throw std::invalid_argument("the snapshot database has " + std::to_string(db.positions.size()) +
                                   " position values for " + std::to_string(db.size()) + " snapshots");
     std::vector<int64_t> first(clip_count, -1), count(clip_count, 0);
@@ -225,15 +225,18 @@ class VulkanMatcher final : public Matcher {
                              Mem::eHostVisible | Mem::eHostCoherent, Mem::eHostCached);
 
     // Bone vectors, [(bone * 3 + axis) * N + snapshot]: neighbouring invocations read
-    // neighbouring floats. The same subtraction as the CPU backend's blocks.
-    const float* pos = db_.positions.data();
+    // neighbouring floats. The same values as the CPU backend's blocks: the difference
+    // of two stored coordinates is exact in float either way.
+    const int16_t* stored = db_.positions.data();
+    auto step = [stored](size_t s, int j, int axis) -> int {
+      return j == core::kPelvis ? 0 : stored[s * core::kStoredPerSnapshot + static_cast<size_t>((j - 1) * 3 + axis)];
+    };
     c.upload(bones_, bone_bytes, [&](size_t first, size_t bytes, void* out) {
       float* dst = static_cast<float*>(out);
       for (size_t e = first / sizeof(float), end = (first + bytes) / sizeof(float); e < end; ++e) {
         const size_t row = e / n, s = e % n;
         const int b = static_cast<int>(row / 3), axis = static_cast<int>(row % 3);
-        const float* p = pos + s * core::kJoints * 3;
-        *dst++ = p[kBoneJoint[b] * 3 + axis] - p[kBoneParent[b] * 3 + axis];
+        *dst++ = static_cast<float>(step(s, kBoneJoint[b], axis) - step(s, kBoneParent[b], axis)) * core::kPositionStep;
       }
     });
     c.upload(clips_, ranges.size() * sizeof(GpuClipRange), [&](size_t first, size_t bytes, void* out) {
