@@ -30,7 +30,7 @@ namespace {
 namespace fs = std::filesystem;
 
 struct ServeArgs {
-  std::string database;
+  std::vector<std::string> databases;
   std::string host = "127.0.0.1";
   int port = 8080;
   int threads = 16;
@@ -52,12 +52,28 @@ int run_serve(const ServeArgs& a) {
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   signal(SIGPIPE, SIG_IGN);  // a client that hangs up mid-answer must not end the server
 
-  EngineArgs engine = a.engine;
-  if (engine.ann && engine.ann_index.empty()) engine.ann_index = engine::ann_path(a.database).string();
-  // The database's error model (eval --calibrate), when it has one.
-  if (engine.calibration.empty() && fs::exists(engine::calibration_path(a.database)))
-    engine.calibration = engine::calibration_path(a.database);
-  const SketchPad pad(core::read_database(a.database), fs::path(a.database).filename().string(), engine, a.web_dir);
+  const bool several = a.databases.size() > 1;
+  if (several && !a.engine.ann_index.empty())
+    throw core::UsageError("serve",
+                           "--ann-index names one file; with several databases each uses DATABASE.ann (--ann)");
+  if (several && !a.engine.calibration.empty() && a.engine.calibration != "none")
+    throw core::UsageError("serve",
+                           "--calibration names one file; with several databases each uses its own "
+                           "DATABASE.calibration.json (or --calibration none)");
+  // Each database with its own ANN index and error model (eval --calibrate), when it has one.
+  std::vector<core::Database> dbs;
+  std::vector<std::string> names;
+  std::vector<EngineArgs> engines;
+  for (const std::string& path : a.databases) {
+    EngineArgs engine = a.engine;
+    if (engine.ann && engine.ann_index.empty()) engine.ann_index = engine::ann_path(path).string();
+    if (engine.calibration.empty() && fs::exists(engine::calibration_path(path)))
+      engine.calibration = engine::calibration_path(path);
+    dbs.push_back(core::read_database(path));
+    names.push_back(fs::path(path).filename().string());
+    engines.push_back(engine);
+  }
+  const SketchPad pad(std::move(dbs), names, engines, a.web_dir);
   httplib::Server svr;
   const size_t threads = static_cast<size_t>(a.threads);
   svr.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
@@ -96,8 +112,11 @@ int run_serve(const ServeArgs& a) {
     throw std::runtime_error("cannot listen on " + a.host + ":" + std::to_string(port) +
                              " (in use? try --port 0 for any free port)");
   }
-  std::fprintf(stderr, "sketch2mocap serve: %s, %zu clips, %zu snapshots, %s backend\n", a.database.c_str(),
-               pad.db().motion.clips.size(), pad.db().snapshots.size(), pad.matcher().name().c_str());
+  std::string files;
+  for (const std::string& path : a.databases) files += (files.empty() ? "" : " + ") + path;
+  std::fprintf(stderr, "sketch2mocap serve: %s, %zu clips, %zu snapshots, %s backend%s\n", files.c_str(),
+               pad.clip_count(), pad.snapshot_count(), pad.matcher().name().c_str(),
+               several ? " (clips named K:NAME, K the database's place in the list)" : "");
   std::fprintf(stderr, "serving the sketch pad at http://%s:%d/ (Ctrl-C stops)\n", a.host.c_str(), port);
 
   std::atomic<bool> stopping{false};
@@ -122,7 +141,11 @@ void add_serve_command(CLI::App& app, std::vector<Command>& out) {
   ServeArgs& sa = *sa_ptr;
   CLI::App* serve = app.add_subcommand(
       "serve", "The sketch pad: draw in the browser, see matching clips after every stroke, blend, download BVH");
-  serve->add_option("database", sa.database, "Database file written by `index`")->required();
+  serve
+      ->add_option("database", sa.databases,
+                   "Database files written by `index`: several are served as one collection, each searched on its "
+                   "own and the answers merged (clips are then named K:NAME)")
+      ->required();
   serve->add_option("--port", sa.port, "TCP port (0: any free port, printed on start)")
       ->check(CLI::Range(0, 65535))
       ->capture_default_str();

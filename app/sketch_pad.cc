@@ -9,6 +9,7 @@
 
 #include "app/result_json.h"
 #include "app/server_api.h"
+#include "app/shards.h"
 #include "app/timeline_io.h"
 #include "core/error.h"
 #include "core/json_text.h"
@@ -81,26 +82,131 @@ httplib::Server::Handler guarded(F f) {
   };
 }
 
+std::vector<core::Database> just(core::Database db) {
+  std::vector<core::Database> v;
+  v.push_back(std::move(db));
+  return v;
+}
+
+// Appends clip `c` of `from` to `to` as `name`, with its frames (and no snapshots): the
+// clips of several databases that one timeline blends.
+void append_clip(const core::MotionDb& from, size_t c, const std::string& name, core::MotionDb& to) {
+  using core::kJoints;
+  core::ClipInfo info = from.clips[c];
+  const size_t first = static_cast<size_t>(info.first_frame), frames = static_cast<size_t>(info.frame_count);
+  info.name = name;
+  info.first_frame = to.total_frames();
+  info.first_snapshot = 0;
+  info.snapshot_count = 0;
+  to.clips.push_back(info);
+  const auto* rest = from.rest_offsets.begin() + c * kJoints;
+  to.rest_offsets.insert(to.rest_offsets.end(), rest, rest + kJoints);
+  const auto* mean = from.mean_pose.begin() + c * kJoints;
+  to.mean_pose.insert(to.mean_pose.end(), mean, mean + kJoints);
+  const auto* rot = from.rotations.begin() + first * kJoints;
+  to.rotations.insert(to.rotations.end(), rot, rot + frames * kJoints);
+  const auto* root = from.root_positions.begin() + first;
+  to.root_positions.insert(to.root_positions.end(), root, root + frames);
+}
+
 }  // namespace
 
 SketchPad::SketchPad(core::Database db, const std::string& database_name, const EngineArgs& engine,
                      const std::string& web_dir)
-    : db_(std::move(db)),
-      searcher_(db_,
-                [&] {
-                  engine::SearcherOptions o = searcher_options(engine, kMaxTop, &db_);
-                  o.ann = open_ann(engine, "", db_.snapshots);  // serve sets engine.ann_index
-                  return o;
-                }(),
-                stderr_notes(false)) {
+    : SketchPad(just(std::move(db)), {database_name}, {engine}, web_dir) {}
+
+SketchPad::SketchPad(std::vector<core::Database> dbs, const std::vector<std::string>& names,
+                     const std::vector<EngineArgs>& engines, const std::string& web_dir) {
+  if (dbs.empty() || names.size() != dbs.size() || engines.size() != dbs.size())
+    throw std::invalid_argument("the sketch pad needs one name and one set of engine flags for each of its databases");
+  for (size_t k = 0; k < dbs.size(); ++k) {
+    auto s = std::make_unique<Shard>();
+    s->db = std::move(dbs[k]);
+    s->name = names[k];
+    engine::SearcherOptions o = searcher_options(engines[k], kMaxTop, &s->db);
+    o.ann = open_ann(engines[k], "", s->db.snapshots);  // serve sets ann_index
+    s->searcher = std::make_unique<engine::Searcher>(s->db, o, stderr_notes(false));
+    shards_.push_back(std::move(s));
+  }
   if (!web_dir.empty()) {
     std::error_code ec;
     web_root_ = fs::canonical(web_dir, ec);
     if (ec || !fs::is_directory(web_root_)) throw core::InputError(web_dir, "--web: not a folder");
   }
   for (const EmbeddedFile& f : web_resources()) embedded_[std::string(f.path)] = &f;
-  database_json_ = database_json(searcher_, database_name).dump();
-  skeleton_json_ = skeleton_json(db_).dump();
+  json summary = database_json(*shards_[0]->searcher, names[0]);
+  if (shards_.size() > 1) {
+    std::string joined;
+    json clips = json::array(), files = json::array();
+    for (size_t k = 0; k < shards_.size(); ++k) {
+      joined += (k ? " + " : "") + names[k];
+      files.push_back({{"name", names[k]},
+                       {"clips", shards_[k]->db.motion.clips.size()},
+                       {"snapshots", shards_[k]->db.snapshots.size()}});
+      const json one = database_json(*shards_[k]->searcher, names[k]);
+      for (json c : one.at("clips")) {
+        c["name"] = api_name(k, c["name"].get<std::string>());
+        c["database_index"] = k;
+        clips.push_back(std::move(c));
+      }
+    }
+    summary["database"] = joined;
+    summary["databases"] = files;
+    summary["snapshots"] = snapshot_count();
+    summary["clips"] = clips;
+  }
+  database_json_ = summary.dump();
+  skeleton_json_ = skeleton_json(db()).dump();  // the first database's typical figure
+}
+
+size_t SketchPad::clip_count() const {
+  size_t n = 0;
+  for (const auto& s : shards_) n += s->db.motion.clips.size();
+  return n;
+}
+
+size_t SketchPad::snapshot_count() const {
+  size_t n = 0;
+  for (const auto& s : shards_) n += s->db.snapshots.size();
+  return n;
+}
+
+std::string SketchPad::api_name(size_t shard, const std::string& clip) const {
+  return shards_.size() == 1 ? clip : std::to_string(shard) + ":" + clip;
+}
+
+std::pair<const SketchPad::Shard*, int> SketchPad::find_clip(const std::string& name, const std::string& origin) const {
+  if (shards_.size() == 1) return {shards_[0].get(), core::find_clip(shards_[0]->db.motion, name, origin)};
+  const size_t colon = name.find(':');
+  size_t k = shards_.size();
+  if (colon != std::string::npos && colon > 0 && colon <= 4 && name.find_first_not_of("0123456789") == colon)
+    k = std::stoul(name.substr(0, colon));
+  if (k >= shards_.size()) {
+    std::string files;
+    for (size_t i = 0; i < shards_.size(); ++i) files += (i ? ", " : "") + std::to_string(i) + ": " + shards_[i]->name;
+    throw core::UnknownClipError(origin, "no clip \"" + name + "\": with " + std::to_string(shards_.size()) +
+                                             " databases a clip is named K:NAME, K the database (" + files + ")");
+  }
+  return {shards_[k].get(), core::find_clip(shards_[k]->db.motion, name.substr(colon + 1), origin)};
+}
+
+json SketchPad::search_all(const engine::Query& query, const engine::SearchRequest& request) const {
+  std::vector<json> answers;
+  std::vector<std::string> names;
+  for (const auto& s : shards_) {
+    const engine::SearchResult result = s->searcher->search(query, request);
+    answers.push_back(search_json(*s->searcher, query, request, result, true));
+    names.push_back(s->name);
+  }
+  json out = merge_search_json(answers, names, request.top);
+  if (shards_.size() > 1) {
+    auto rename = [&](json& list) {
+      for (json& x : list) x["clip"] = api_name(x["database_index"].get<size_t>(), x["clip"].get<std::string>());
+    };
+    for (json& p : out["poses"]) rename(p["results"]);
+    if (out.contains("results")) rename(out["results"]);
+  }
+  return out;
 }
 
 void SketchPad::install(httplib::Server& svr) const {
@@ -143,8 +249,7 @@ void SketchPad::install(httplib::Server& svr) const {
 
 void SketchPad::query(const httplib::Request& req, httplib::Response& res) const {
   const QueryRequest q = parse_query_request(parse_body(req, "query"));
-  const engine::SearchResult result = searcher_.search(q.query, q.request);
-  send_json(res, search_json(searcher_, q.query, q.request, result, true));
+  send_json(res, search_all(q.query, q.request));
 }
 
 // The body is the image file itself; the answer is /api/query's for the strokes read,
@@ -169,8 +274,7 @@ void SketchPad::query_image(const httplib::Request& req, httplib::Response& res)
   const engine::ImageReading read = engine::image_functions().read_bytes(req.body, "image");
   const engine::ImageStrokes& traced = read.traced;
   const engine::Query& query = read.query;
-  const engine::SearchResult result = searcher_.search(query, request);
-  json out = search_json(searcher_, query, request, result, true);
+  json out = search_all(query, request);
   json strokes = json::array();
   for (const engine::Stroke& st : query.poses[0].strokes) {
     json pts = json::array();
@@ -186,8 +290,11 @@ void SketchPad::query_image(const httplib::Request& req, httplib::Response& res)
 
 void SketchPad::clip(const httplib::Request& req, httplib::Response& res) const {
   if (!req.has_param("name")) throw HttpError(400, "needs ?name=CLIP");
-  const int c = core::find_clip(db_.motion, req.get_param_value("name"), "clip");
-  send_json(res, clip_json(db_, static_cast<size_t>(c)));
+  const std::string name = req.get_param_value("name");
+  const auto [shard, c] = find_clip(name, "clip");
+  json out = clip_json(shard->db, static_cast<size_t>(c));
+  out["name"] = name;
+  send_json(res, out);
 }
 
 // The body is a timeline as `blend --timeline` reads it (app/timeline_io.h); the
@@ -203,14 +310,28 @@ void SketchPad::blend(const httplib::Request& req, httplib::Response& res) const
                           "a timeline has at most " + std::to_string(kMaxBlendRanges) + " ranges (this one has " +
                               std::to_string(t.ranges.size()) + ")");
   settle_timeline(t, "timeline", kDefaultTransition);
-  std::vector<viewer::ResolvedRange> ranges = viewer::resolve_timeline(t, db_.motion, *t.fps, *t.transition);
+  // With several databases, the clips the ranges name are gathered into one motion
+  // database first (their frames copied: a timeline's clips, not the collection).
+  const core::MotionDb* motion = &db().motion;
+  core::MotionDb gathered;
+  if (shards_.size() > 1) {
+    std::map<std::string, bool> seen;
+    for (const viewer::ClipRange& r : t.ranges) {
+      if (seen[r.clip]) continue;
+      seen[r.clip] = true;
+      const auto [shard, c] = find_clip(r.clip, r.origin.empty() ? "timeline" : r.origin);
+      append_clip(shard->db.motion, static_cast<size_t>(c), r.clip, gathered);
+    }
+    motion = &gathered;
+  }
+  std::vector<viewer::ResolvedRange> ranges = viewer::resolve_timeline(t, *motion, *t.fps, *t.transition);
   double end = 0;
   for (const auto& r : ranges) end = std::max(end, r.out_end());
   if (end > kMaxBlendSeconds)
     throw HttpError(400, "the blend would last " + std::to_string(static_cast<int>(end)) +
                              " s; the sketch pad makes at most " + std::to_string(static_cast<int>(kMaxBlendSeconds)) +
                              " s");
-  const viewer::Animation anim = viewer::blend_timeline(db_.motion, t);
+  const viewer::Animation anim = viewer::blend_timeline(*motion, t);
   if (format == "json") return send_json(res, blend_positions_json(anim));
   res.set_header("Content-Disposition", "attachment; filename=\"blend.bvh\"");
   res.set_content(viewer::format_bvh(anim), "text/plain; charset=utf-8");

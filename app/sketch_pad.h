@@ -18,12 +18,22 @@
 //   GET  /api/name_maps     the shipped name maps (for the Blender add-on's retargeting)
 // Every answer of the API is JSON except the BVH; errors are {"error": "..."} with a
 // 4xx status (500 only for our own bugs). The README documents the fields.
+//
+// Several database files are served as one collection (issue 10 part 5): each is mapped
+// and searched on its own and the answers merged by score (app/shards.h). A clip is then
+// named "K:NAME" everywhere in the API, K its file's position in the list (0, 1, ...):
+// in results, in /api/clip and /api/blend's timelines and in /api/database's clip list,
+// as `query` prints them. A timeline may take ranges from several files.
 
 #include <httplib.h>
 
 #include <filesystem>
 #include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "app/matching.h"
 #include "app/web_resources.h"
@@ -39,11 +49,19 @@ class SketchPad {
   // `web_dir` that is not a folder.
   SketchPad(core::Database db, const std::string& database_name, const EngineArgs& engine,
             const std::string& web_dir = "");
+  // Several databases, `names[k]` and `engines[k]` (its ANN index, its error model) for
+  // `dbs[k]`. Throws std::invalid_argument when the lists differ in length or are empty.
+  SketchPad(std::vector<core::Database> dbs, const std::vector<std::string>& names,
+            const std::vector<EngineArgs>& engines, const std::string& web_dir = "");
   SketchPad(const SketchPad&) = delete;
   SketchPad& operator=(const SketchPad&) = delete;
 
-  const core::Database& db() const { return db_; }
-  const engine::Matcher& matcher() const { return searcher_.matcher(); }
+  // The first database and its matcher; the counts are over all of them.
+  const core::Database& db() const { return shards_.front()->db; }
+  const engine::Matcher& matcher() const { return shards_.front()->searcher->matcher(); }
+  size_t database_count() const { return shards_.size(); }
+  size_t clip_count() const;
+  size_t snapshot_count() const;
 
   // The routes, the body-size limit, and the answers for httplib's own errors (413 for a
   // body over kMaxBodyBytes, 400 for an unreadable request line) and for exceptions.
@@ -56,8 +74,20 @@ class SketchPad {
   void blend(const httplib::Request& req, httplib::Response& res) const;
   void page(const httplib::Request& req, httplib::Response& res) const;
 
-  core::Database db_;
-  engine::Searcher searcher_;
+  // One database file and its searcher (which refers to `db`: a Shard never moves).
+  struct Shard {
+    core::Database db;
+    std::string name;
+    std::unique_ptr<engine::Searcher> searcher;
+  };
+  // The answer of every database to one query, merged, clips named as the API names them.
+  nlohmann::json search_all(const engine::Query& query, const engine::SearchRequest& request) const;
+  // A clip as the API names it ("NAME", or "K:NAME" with several databases): its
+  // database and index; throws core::UnknownClipError naming `origin`.
+  std::pair<const Shard*, int> find_clip(const std::string& name, const std::string& origin) const;
+  std::string api_name(size_t shard, const std::string& clip) const;
+
+  std::vector<std::unique_ptr<Shard>> shards_;
   std::map<std::string, const EmbeddedFile*> embedded_;
   std::filesystem::path web_root_;
   std::string database_json_, skeleton_json_;

@@ -1,11 +1,14 @@
-// Several database files searched as one collection (`query DB1 DB2 ... SKETCH`): the
-// merge of their answers equals the answer of one database holding them all.
+// Several database files searched as one collection (`query DB1 DB2 ... SKETCH`, `serve
+// DB1 DB2 ...`): the merge of their answers equals the answer of one database holding
+// them all.
 
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "tests/server_process.h"
 #include "tests/test_util.h"
 
 namespace s2m::testing {
@@ -114,6 +117,112 @@ TEST(ShardsTest, AMissingOrDamagedFileAmongSeveralIsNamed) {
       run_app("query " + q(dir / "bad.s2m") + " " + q(split().b) + " " + q(source_dir() / "data/sketches/walk.json"));
   EXPECT_EQ(bad.exit_code, 1) << bad.output;
   EXPECT_NE(bad.output.find("bad.s2m"), std::string::npos) << bad.output;
+}
+
+// The name the sketch pad gives a clip of the split: "K:NAME", K the file holding it.
+std::string pad_name(const std::string& clip) {
+  const std::set<std::string> in_a = {"walk", "run", "jump", "kick"};
+  return (in_a.count(clip) ? "0:" : "1:") + clip;
+}
+
+std::string read_text(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+json get_json(httplib::Client& c, const std::string& path, int status = 200) {
+  auto r = c.Get(path);
+  EXPECT_TRUE(r) << path;
+  if (!r) return json();
+  EXPECT_EQ(r->status, status) << path << ": " << r->body;
+  return json::parse(r->body, nullptr, false);
+}
+
+json post_json(httplib::Client& c, const std::string& path, const std::string& body) {
+  auto r = c.Post(path, body, "application/json");
+  EXPECT_TRUE(r) << path;
+  if (!r) return json();
+  EXPECT_EQ(r->status, 200) << path << ": " << r->body;
+  return json::parse(r->body, nullptr, false);
+}
+
+// `serve A B`: the sketch pad over the two halves answers as over one file of all of
+// it, with every clip named K:NAME (the database, then the clip), and a timeline blends
+// ranges of both files as the one file blends the same clips.
+TEST(ShardsTest, TheSketchPadServesSeveralDatabasesAsOne) {
+  const ServerProcess several(split().a, {split().b.string()});
+  const ServerProcess whole(split().all);
+  ASSERT_GT(several.port(), 0) << several.log();
+  ASSERT_GT(whole.port(), 0) << whole.log();
+  EXPECT_NE(several.log().find("8 clips"), std::string::npos) << several.log();
+  httplib::Client two = several.client(), one = whole.client();
+
+  const json db2 = get_json(two, "/api/database"), db1 = get_json(one, "/api/database");
+  EXPECT_EQ(db2["snapshots"], db1["snapshots"]);
+  ASSERT_EQ(db2["databases"].size(), 2u);
+  EXPECT_EQ(db2["databases"][1]["name"], "b.s2m");
+  std::set<std::string> names2, names1;
+  for (const json& c : db2["clips"]) names2.insert(c["name"].get<std::string>());
+  for (const json& c : db1["clips"]) names1.insert(pad_name(c["name"].get<std::string>()));
+  EXPECT_EQ(names2, names1);
+  EXPECT_EQ(names2.size(), 8u);
+
+  // One pose, and the combined ranking of two.
+  for (const std::string sketch : {"walk.json", "two_poses.json"}) {
+    const std::string body = read_text(source_dir() / "data" / "sketches" / sketch);
+    const json m = post_json(two, "/api/query", body), w = post_json(one, "/api/query", body);
+    std::vector<std::pair<json, json>> lists = {{m["poses"][0]["results"], w["poses"][0]["results"]}};
+    if (w.contains("results")) lists.push_back({m["results"], w["results"]});
+    for (const auto& [got, want] : lists) {
+      ASSERT_EQ(got.size(), want.size()) << sketch;
+      ASSERT_FALSE(want.empty()) << sketch;
+      for (size_t i = 0; i < want.size(); ++i) {
+        EXPECT_EQ(got[i]["clip"], pad_name(want[i]["clip"].get<std::string>())) << sketch << " rank " << i + 1;
+        EXPECT_NEAR(got[i]["score"].get<double>(), want[i]["score"].get<double>(), 1e-6) << sketch;
+        EXPECT_EQ(got[i]["database"], got[i]["clip"].get<std::string>()[0] == '0' ? "a.s2m" : "b.s2m") << sketch;
+      }
+    }
+  }
+
+  // A clip by its pad name; the bare name or another database's number is a 404 that
+  // says how clips are named.
+  const json sit2 = get_json(two, "/api/clip?name=1:sit"), sit1 = get_json(one, "/api/clip?name=sit");
+  EXPECT_EQ(sit2["name"], "1:sit");
+  EXPECT_EQ(sit2["positions"], sit1["positions"]);
+  for (const char* bad : {"sit", "2:sit", "0:sit", ":sit"}) {
+    const json e = get_json(two, std::string("/api/clip?name=") + bad, 404);
+    EXPECT_TRUE(e.contains("error")) << bad;
+    if (std::string(bad) != "0:sit") {
+      EXPECT_NE(e["error"].get<std::string>().find("K:NAME"), std::string::npos) << e;
+    }
+  }
+
+  // A timeline of both files' clips.
+  auto timeline = [](const std::string& a, const std::string& b) {
+    return json{{"ranges", {{{"clip", a}, {"start", 0.2}, {"end", 1.4}}, {{"clip", b}, {"start", 0.5}, {"end", 2.0}}}}}
+        .dump();
+  };
+  const json blend2 = post_json(two, "/api/blend?format=json", timeline("0:walk", "1:wave"));
+  const json blend1 = post_json(one, "/api/blend?format=json", timeline("walk", "wave"));
+  ASSERT_EQ(blend2["frame_count"], blend1["frame_count"]);
+  EXPECT_GT(blend1["frame_count"].get<int>(), 30);
+  EXPECT_EQ(blend2["positions"], blend1["positions"]);
+  auto bvh = two.Post("/api/blend", timeline("0:walk", "1:wave"), "application/json");
+  ASSERT_TRUE(bvh);
+  EXPECT_EQ(bvh->status, 200);
+  EXPECT_EQ(bvh->body.rfind("HIERARCHY", 0), 0u);
+  auto unknown = two.Post("/api/blend?format=json", timeline("walk", "1:wave"), "application/json");
+  ASSERT_TRUE(unknown);
+  EXPECT_EQ(unknown->status, 404) << unknown->body;
+}
+
+// One file per --ann-index or --calibration: with several databases they are refused.
+TEST(ShardsTest, ServeRefusesOneIndexOrErrorModelForSeveralDatabases) {
+  for (const std::string flag : {"--ann-index x.ann", "--calibration x.json"}) {
+    const CommandResult r = run_app("serve " + q(split().a) + " " + q(split().b) + " --port 0 " + flag);
+    EXPECT_EQ(r.exit_code, 2) << flag << ": " << r.output;
+    EXPECT_NE(r.output.find("with several databases"), std::string::npos) << r.output;
+  }
 }
 
 }  // namespace
