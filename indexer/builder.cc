@@ -106,8 +106,13 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
   out.rotations.resize(frames * kJoints);
   out.root_positions.resize(frames);
   std::array<glm::quat, kJoints> world;
+  std::vector<int> wanted;  // the source joints the standard ones are read from
+  for (const ResolvedPoint& p : resolved)
+    for (int j : {p.from, p.toward})
+      if (j >= 0) wanted.push_back(j);
+  const RawPoser poser(raw.skeleton, wanted);
   for (size_t f = 0; f < frames; ++f) {
-    raw_forward_kinematics(raw, static_cast<int>(f), pos, car);
+    poser.pose(raw.values.data() + f * static_cast<size_t>(raw.skeleton.channel_count), pos, car);
     for (int j = 0; j < kJoints; ++j) {
       const PointPose pp = point_pose(resolved[j], pos, car);
       // The bone's rotation away from its rest direction, in world axes.

@@ -41,27 +41,41 @@ std::vector<float> rest_values(const RawClip& clip) {
   return v;
 }
 
-void raw_forward_kinematics(const RawClip& clip, int frame, std::vector<glm::vec3>& positions,
-                            std::vector<glm::mat3>& carriers) {
-  const RawSkeleton& sk = clip.skeleton;
+RawPoser::RawPoser(const RawSkeleton& skeleton, const std::vector<int>& wanted)
+    : skeleton_(&skeleton),
+      to_rad_(skeleton.degrees ? static_cast<float>(M_PI / 180.0) : 1.0f),
+      scale_(static_cast<float>(skeleton.metres_per_unit)) {
+  const size_t n = skeleton.joints.size();
+  std::vector<char> need(n, wanted.empty() ? 1 : 0);
+  for (int w : wanted)
+    for (int j = w; j >= 0 && !need[static_cast<size_t>(j)]; j = skeleton.joints[static_cast<size_t>(j)].parent)
+      need[static_cast<size_t>(j)] = 1;
+  for (size_t i = 0; i < n; ++i) {
+    if (!need[i]) continue;
+    const RawJoint& j = skeleton.joints[i];
+    const bool pre = !is_identity(j.pre), post = !is_identity(j.post);
+    joints_.push_back({static_cast<int>(i), j.parent, pre, post, !j.rotations.empty() || pre || post});
+  }
+}
+
+void RawPoser::pose(const float* values, std::vector<glm::vec3>& positions, std::vector<glm::mat3>& carriers) const {
+  const RawSkeleton& sk = *skeleton_;
   const size_t n = sk.joints.size();
   positions.resize(n);
   carriers.resize(n);
   // World rotations of the joints themselves (carriers hold what moves each point).
   thread_local std::vector<glm::mat3> world;
   world.resize(n);
-  const float* values = clip.values.data() + static_cast<size_t>(frame) * sk.channel_count;
-  const float to_rad = sk.degrees ? static_cast<float>(M_PI / 180.0) : 1.0f;
-  const float scale = static_cast<float>(sk.metres_per_unit);
-  for (size_t i = 0; i < n; ++i) {
+  for (const Joint& pj : joints_) {
+    const size_t i = static_cast<size_t>(pj.index);
     const RawJoint& j = sk.joints[i];
     const float* v = values + j.first_channel;
     glm::mat3 local(1.0f);
-    for (const RawRotation& r : j.rotations) rotate_columns(local, r.axis, v[r.slot] * to_rad);
     // BVH joints and ASF bones without dof skip the frame change.
-    if (!j.rotations.empty() || !is_identity(j.pre) || !is_identity(j.post)) {
-      if (!is_identity(j.pre)) local = j.pre * local;
-      if (!is_identity(j.post)) local = local * j.post;
+    if (pj.frame_change) {
+      for (const RawRotation& r : j.rotations) rotate_columns(local, r.axis, v[r.slot] * to_rad_);
+      if (pj.pre) local = j.pre * local;
+      if (pj.post) local = local * j.post;
     }
     glm::vec3 offset = j.translation_replaces_offset ? glm::vec3(0.0f) : j.offset;
     if (j.length_slot >= 0) {
@@ -70,16 +84,23 @@ void raw_forward_kinematics(const RawClip& clip, int frame, std::vector<glm::vec
     }
     for (int a = 0; a < 3; ++a)
       if (j.translation_slot[a] >= 0) offset[a] += v[j.translation_slot[a]];
-    if (j.parent < 0) {
+    if (pj.parent < 0) {
       world[i] = local;
       carriers[i] = local;  // the root's point is not moved by it, but its frame is
-      positions[i] = offset * scale;
+      positions[i] = offset * scale_;
     } else {
-      world[i] = world[j.parent] * local;
-      carriers[i] = j.carried_by_own_rotation ? world[i] : world[j.parent];
-      positions[i] = positions[j.parent] + carriers[i] * (offset * scale);
+      const size_t p = static_cast<size_t>(pj.parent);
+      world[i] = pj.frame_change ? world[p] * local : world[p];
+      carriers[i] = j.carried_by_own_rotation ? world[i] : world[p];
+      positions[i] = positions[p] + carriers[i] * (offset * scale_);
     }
   }
+}
+
+void raw_forward_kinematics(const RawClip& clip, int frame, std::vector<glm::vec3>& positions,
+                            std::vector<glm::mat3>& carriers) {
+  RawPoser(clip.skeleton)
+      .pose(clip.values.data() + static_cast<size_t>(frame) * clip.skeleton.channel_count, positions, carriers);
 }
 
 }  // namespace s2m::indexer

@@ -83,4 +83,28 @@ std::vector<float> rest_values(const RawClip& clip);
 void raw_forward_kinematics(const RawClip& clip, int frame, std::vector<glm::vec3>& positions,
                             std::vector<glm::mat3>& carriers);
 
+// raw_forward_kinematics for many frames of one skeleton: what does not change from
+// frame to frame (which joints have a frame change, their scaled offsets) is worked out
+// once, and only the joints asked for and their ancestors are posed (a CMU skeleton's
+// toes, hands, fingers and thumbs are 10 of its 31 bones, and no standard joint uses
+// them). The other joints' entries are left as they were.
+class RawPoser {
+ public:
+  // `wanted`: indices of the joints whose positions and carriers are needed; empty: all.
+  explicit RawPoser(const RawSkeleton& skeleton, const std::vector<int>& wanted = {});
+  // The frame whose channel values start at `values` (skeleton.channel_count of them).
+  void pose(const float* values, std::vector<glm::vec3>& positions, std::vector<glm::mat3>& carriers) const;
+
+ private:
+  struct Joint {
+    int index;          // into the skeleton's joints, parents before children
+    int parent;         // -1 for the root
+    bool pre, post;     // pre / post is not the identity
+    bool frame_change;  // rotations, pre or post: the local rotation is not the identity
+  };
+  const RawSkeleton* skeleton_;
+  std::vector<Joint> joints_;
+  float to_rad_, scale_;
+};
+
 }  // namespace s2m::indexer
