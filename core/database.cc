@@ -12,10 +12,11 @@
 #include <cmath>
 #include <cstddef>
 #include <cstring>
-#include <span>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <span>
+#include <thread>
 
 #include "core/error.h"
 #include "core/mapped_file.h"
@@ -280,35 +281,49 @@ void remove_stale_temporaries(const std::filesystem::path& path) {
 void write_database(const Database& db, const std::filesystem::path& path) {
   validate(db, path.string());
   const std::vector<Section> sections = build_sections(db);
-  std::vector<char> header;
-  header.insert(header.end(), kMagic, kMagic + 8);
-  append(header, kDatabaseVersion);
-  append(header, static_cast<uint32_t>(sections.size()));
-  uint64_t offset = align_up(kHeaderBytes + kEntryBytes * sections.size() + 8);
+  // The sections are hashed on another thread while they are written; the header, which
+  // holds the hashes, is written last, over the zeros that kept its place.
+  std::vector<uint64_t> hashes(sections.size());
+  std::thread hashing([&] {
+    for (size_t i = 0; i < sections.size(); ++i) hashes[i] = hash_of(sections[i]);
+  });
+  const size_t header_bytes = kHeaderBytes + kEntryBytes * sections.size() + 8;
+  uint64_t offset = align_up(header_bytes);
   std::vector<uint64_t> offsets;
   for (const Section& s : sections) {
-    header.insert(header.end(), s.tag.begin(), s.tag.end());
-    append(header, uint32_t{0});
-    append(header, offset);
-    append(header, s.size());
-    append(header, hash_of(s));
     offsets.push_back(offset);
     offset = align_up(offset + s.size());
   }
-  append(header, hash_of(header.data(), header.size()));
   const std::vector<char> zeros(kAlignment, 0);
   const std::filesystem::path tmp = temporary_name(path, ::getpid());
   {
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd < 0)
-      throw InputError(path.string(), "cannot open " + tmp.string() + " for writing: " + std::strerror(errno));
-    bool ok = write_all(fd, header);
-    uint64_t at = header.size();
+    if (fd < 0) {
+      const int error = errno;
+      hashing.join();
+      throw InputError(path.string(), "cannot open " + tmp.string() + " for writing: " + std::strerror(error));
+    }
+    bool ok = write_all(fd, std::span<const char>(zeros.data(), header_bytes));
+    uint64_t at = header_bytes;
     for (size_t i = 0; i < sections.size(); ++i) {
       ok = ok && write_all(fd, std::span<const char>(zeros.data(), offsets[i] - at));
       for (const auto& p : sections[i].parts) ok = ok && write_all(fd, p);
       at = offsets[i] + sections[i].size();
     }
+    hashing.join();
+    std::vector<char> header;
+    header.insert(header.end(), kMagic, kMagic + 8);
+    append(header, kDatabaseVersion);
+    append(header, static_cast<uint32_t>(sections.size()));
+    for (size_t i = 0; i < sections.size(); ++i) {
+      header.insert(header.end(), sections[i].tag.begin(), sections[i].tag.end());
+      append(header, uint32_t{0});
+      append(header, offsets[i]);
+      append(header, sections[i].size());
+      append(header, hashes[i]);
+    }
+    append(header, hash_of(header.data(), header.size()));
+    ok = ok && ::lseek(fd, 0, SEEK_SET) == 0 && write_all(fd, header);
     // On the disk before the rename makes it the database: a crash of the machine, not
     // only of the program, leaves the old file or the whole new one.
     ok = ok && ::fsync(fd) == 0;

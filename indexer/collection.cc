@@ -149,12 +149,26 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
     }
   };
 
+  // Largest files first, so that no thread is left with a long file while the others
+  // have finished (the clips keep the files' order: each has its slot).
+  std::vector<size_t> by_size(files.size());
+  {
+    std::vector<uintmax_t> bytes(files.size());
+    for (size_t i = 0; i < files.size(); ++i) {
+      std::error_code ec;
+      bytes[i] = fs::file_size(files[i].motion, ec);
+      if (ec) bytes[i] = 0;
+      by_size[i] = i;
+    }
+    std::stable_sort(by_size.begin(), by_size.end(), [&](size_t a, size_t b) { return bytes[a] > bytes[b]; });
+  }
   std::atomic<size_t> next{0};
   std::mutex progress_mutex;
   Progress prog;
   prog.files_total = static_cast<int>(files.size());
   auto worker = [&]() {
-    for (size_t i = next++; i < files.size(); i = next++) {
+    for (size_t n = next++; n < files.size(); n = next++) {
+      const size_t i = by_size[n];
       Slot& slot = slots[i];
       const MotionFile& mf = files[i];
       int64_t frames = 0;

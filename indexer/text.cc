@@ -5,16 +5,21 @@
 namespace s2m::indexer {
 
 std::string read_file(const std::filesystem::path& path) {
+  std::string out;
+  read_file(path, out);
+  return out;
+}
+
+void read_file(const std::filesystem::path& path, std::string& into) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw core::InputError(path.string(), "cannot open the file");
   in.seekg(0, std::ios::end);
   const std::streamoff size = in.tellg();
   if (size < 0) throw core::InputError(path.string(), "cannot read the file");
-  std::string out(static_cast<size_t>(size), '\0');
+  into.resize(static_cast<size_t>(size));
   in.seekg(0);
-  in.read(out.data(), size);
+  in.read(into.data(), size);
   if (!in) throw core::InputError(path.string(), "cannot read the file");
-  return out;
 }
 
 bool LineCursor::next(std::string_view& line) {
