@@ -290,10 +290,10 @@ void SketchPad::query_image(const httplib::Request& req, httplib::Response& res)
 
 void SketchPad::clip(const httplib::Request& req, httplib::Response& res) const {
   if (!req.has_param("name")) throw HttpError(400, "needs ?name=CLIP");
-  const std::string name = req.get_param_value("name");
-  const auto [shard, c] = find_clip(name, "clip");
+  const auto [shard, c] = find_clip(req.get_param_value("name"), "clip");
   json out = clip_json(shard->db, static_cast<size_t>(c));
-  out["name"] = name;
+  for (size_t k = 0; k < shards_.size(); ++k)
+    if (shards_[k].get() == shard) out["name"] = api_name(k, out["name"].get<std::string>());
   send_json(res, out);
 }
 

@@ -284,7 +284,7 @@ void write_database(const Database& db, const std::filesystem::path& path) {
   // The sections are hashed on another thread while they are written; the header, which
   // holds the hashes, is written last, over the zeros that kept its place.
   std::vector<uint64_t> hashes(sections.size());
-  std::thread hashing([&] {
+  std::jthread hashing([&] {  // joined on every way out
     for (size_t i = 0; i < sections.size(); ++i) hashes[i] = hash_of(sections[i]);
   });
   const size_t header_bytes = kHeaderBytes + kEntryBytes * sections.size() + 8;
@@ -300,10 +300,11 @@ void write_database(const Database& db, const std::filesystem::path& path) {
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (fd < 0) {
       const int error = errno;
-      hashing.join();
       throw InputError(path.string(), "cannot open " + tmp.string() + " for writing: " + std::strerror(error));
     }
-    bool ok = write_all(fd, std::span<const char>(zeros.data(), header_bytes));
+    bool ok = true;
+    for (size_t left = header_bytes; left > 0; left -= std::min(left, zeros.size()))
+      ok = ok && write_all(fd, std::span<const char>(zeros.data(), std::min(left, zeros.size())));
     uint64_t at = header_bytes;
     for (size_t i = 0; i < sections.size(); ++i) {
       ok = ok && write_all(fd, std::span<const char>(zeros.data(), offsets[i] - at));
