@@ -120,7 +120,7 @@ std::string run_image(std::string_view in) {
 // The input as given (nearly every mutation breaks a section's hash, which the reader
 // must notice), then with every hash the section table holds recomputed, and the table's
 // own, so that mutations reach the sections' contents and the validation behind the
-// hashes. The layout is core/database.h's (version 2): a 16-byte header, 32-byte entries
+// hashes. The layout is core/database.h's (versions 2 and 3): a 16-byte header, 32-byte entries
 // {tag, zero, offset, size, xxh3}, then the XXH3-64 of every byte before it.
 std::string run_database(std::string_view in) {
   const std::string as_given =

@@ -229,17 +229,22 @@ TEST(CollectionTest, IndexesAllOfTheSharedCorpus) {
   core::validate(r.database, "memory");
 }
 
+// Every motion file under `dir` indexed with the default options; `files` of them expected.
+IndexResult index_folder(const fs::path& dir, size_t files) {
+  IndexOptions opt;
+  std::vector<Rejected> rejected;
+  const auto found = find_motion_files({dir}, opt, rejected);
+  EXPECT_EQ(found.size(), files);
+  return index_files(found, opt, {});
+}
+
 TEST(CollectionTest, RejectsBadFilesAndIndexesTheRest) {
   testing::TempDir dir;
   fs::create_directories(dir.path() / "s");
   testing::write_text(dir.path() / "s" / "two.asf", kTwoBoneAsf);
   testing::write_text(dir.path() / "s" / "two_01.amc", ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\na 10\nb 5\n");
   testing::write_text(dir.path() / "s" / "two_02.amc", ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\na x\nb 5\n");
-  IndexOptions opt;
-  std::vector<Rejected> rejected;
-  const auto files = find_motion_files({dir.path()}, opt, rejected);
-  ASSERT_EQ(files.size(), 2u);
-  const IndexResult r = index_files(files, opt, {});
+  const IndexResult r = index_folder(dir.path(), 2);
   // The two-bone skeleton has no name map, so both are rejected, each with its reason.
   ASSERT_EQ(r.rejected.size(), 2u);
   EXPECT_NE(r.rejected[0].reason.find("no name map fits"), std::string::npos) << r.rejected[0].reason;
@@ -260,11 +265,7 @@ TEST(CollectionTest, AFigureTooLargeForTheSnapshotPositionsIsRejectedNamingTheJo
   testing::write_text(dir.path() / "big" / "walk.amc", read_file(sample / "walk.amc"));
   fs::copy(sample / "sample.asf", dir.path() / "sample.asf");
   fs::copy(sample / "run.amc", dir.path() / "run.amc");
-  IndexOptions opt;
-  std::vector<Rejected> rejected;
-  const auto files = find_motion_files({dir.path()}, opt, rejected);
-  ASSERT_EQ(files.size(), 2u);
-  const IndexResult r = index_files(files, opt, {});
+  const IndexResult r = index_folder(dir.path(), 2);
   ASSERT_EQ(r.rejected.size(), 1u);
   const std::string& why = r.rejected[0].reason;
   EXPECT_NE(why.find("walk.amc"), std::string::npos) << why;
