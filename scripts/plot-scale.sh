@@ -18,8 +18,8 @@ set title "Query time against database size (2 AMD EPYC cores, no GPU; see READM
 plot "$here/docs/scale.dat" using 1:2 with linespoints lw 2 title "cpu, warm (exhaustive, AVX2, 2 threads)", \\
      "" using 1:3 with linespoints lw 2 title "vulkan on lavapipe, warm", \\
      "" using 1:4 with linespoints lw 2 title "cpu, one-shot process (map, check, lay out, search)", \\
-     "" using 1:5 with linespoints lw 1 dt 2 title "cpu, warm, format 2 at load 12-18", \\
-     "" using 1:7 with linespoints lw 1 dt 2 title "ann 1000 neighbours + rescoring, load 12-18", \\
-     "" using 1:8 with linespoints lw 1 dt 2 title "ann 250 neighbours, load 12-18"
+     "" using 1:5 with linespoints lw 2 title "ann, 1000 neighbours + exact rescoring (recall 0.93 / 0.76)", \\
+     "" using 1:6 with linespoints lw 2 title "ann, 250 neighbours (recall 0.86 / 0.70)", \\
+     "" using 1:7 with linespoints lw 1 dt 2 title "cpu, warm, format 2 at load 12-18"
 GP
 echo "wrote $here/docs/scale.png"
