@@ -29,7 +29,7 @@ std::vector<indexer::MotionFile> amc_files() {
 }
 
 // One thread: read each AMC (and its ASF), run the source skeleton's forward kinematics
-// on every frame.
+// on every frame, of every joint (the indexer poses only the joints it reads).
 void BM_ParseAndForwardKinematics(benchmark::State& state) {
   const auto files = amc_files();
   int64_t frames = 0;
@@ -39,7 +39,9 @@ void BM_ParseAndForwardKinematics(benchmark::State& state) {
     for (const auto& f : files) {
       const indexer::RawSkeleton sk = indexer::read_asf(f.skeleton);
       const indexer::RawClip clip = indexer::read_amc(f.motion, sk, f.skeleton.string(), 120);
-      for (int i = 0; i < clip.frame_count; ++i) indexer::raw_forward_kinematics(clip, i, pos, car);
+      const indexer::RawPoser poser(clip.skeleton);
+      for (int i = 0; i < clip.frame_count; ++i)
+        poser.pose(clip.values.data() + static_cast<size_t>(i) * clip.skeleton.channel_count, pos, car);
       benchmark::DoNotOptimize(pos.data());
       frames += clip.frame_count;
     }

@@ -4,7 +4,6 @@
 // parsing that reports file and line.
 
 #include <charconv>
-#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -60,44 +59,7 @@ inline bool parse_number(std::string_view tok, double& out) {
   const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), out);
   return ec == std::errc() && ptr == tok.data() + tok.size() && !tok.empty();
 }
-// The short decimals motion files are made of ("-12.3456", "0.5", "7"): at most 7
-// significant digits and at most 10 after the point, so that the digits as an integer
-// (below 2^24) and the power of ten are both exact floats and one division rounds
-// correctly (Clinger's fast path): the same float std::from_chars gives, bit for bit
-// (AsfAmcTest.ShortDecimalsParseAsFromCharsDoes), in a third of its time. False, with
-// `out` untouched, for anything else (exponents, long digit strings, stray characters),
-// which parse_number hands to std::from_chars.
-inline bool parse_short_decimal(std::string_view tok, float& out) {
-  static constexpr float kPow10[11] = {1e0f, 1e1f, 1e2f, 1e3f, 1e4f, 1e5f, 1e6f, 1e7f, 1e8f, 1e9f, 1e10f};
-  const char* p = tok.data();
-  const char* const end = p + tok.size();
-  const bool negative = p < end && *p == '-';
-  if (p < end && (*p == '-' || *p == '+')) ++p;
-  uint32_t digits = 0;
-  int significant = 0, after_point = 0;
-  bool point = false, any = false;
-  for (; p < end; ++p) {
-    const char c = *p;
-    if (c >= '0' && c <= '9') {
-      if (significant > 0 || c != '0') ++significant;
-      if (significant > 7) return false;
-      digits = digits * 10 + static_cast<uint32_t>(c - '0');
-      after_point += point;
-      any = true;
-    } else if (c == '.' && !point) {
-      point = true;
-    } else {
-      return false;
-    }
-  }
-  if (!any || after_point > 10) return false;
-  const float v = static_cast<float>(digits) / kPow10[after_point];
-  out = negative ? -v : v;
-  return true;
-}
-
 inline bool parse_number(std::string_view tok, float& out) {
-  if (parse_short_decimal(tok, out)) return true;
   if (!tok.empty() && tok.front() == '+') tok.remove_prefix(1);
   const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), out);
   return ec == std::errc() && ptr == tok.data() + tok.size() && !tok.empty();

@@ -6,13 +6,10 @@
 
 #include <algorithm>
 #include <array>
-#include <bit>
-#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <initializer_list>
 #include <map>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -21,7 +18,6 @@
 #include "core/error.h"
 #include "indexer/raw_clip.h"
 #include "indexer/readers.h"
-#include "indexer/text.h"
 #include "tests/test_util.h"
 
 namespace s2m::indexer {
@@ -635,114 +631,6 @@ TEST(AmcTest, CmuValuesAndFinalLineWithoutNewline) {
   const float height = positions[s07.find("head")].y - positions[s07.find("ltoes")].y;
   EXPECT_GT(height, 1.2f);
   EXPECT_LT(height, 2.0f);
-}
-
-}  // namespace
-}  // namespace s2m::indexer
-
-namespace s2m::indexer {
-namespace {
-
-// What parse_number(float) did before its fast path: std::from_chars over the whole
-// token, after one leading '+'.
-bool from_chars_float(std::string_view tok, float& out) {
-  if (!tok.empty() && tok.front() == '+') tok.remove_prefix(1);
-  const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), out);
-  return ec == std::errc() && ptr == tok.data() + tok.size() && !tok.empty();
-}
-
-// The fast path for short decimals gives std::from_chars's float bit for bit, and
-// parse_number accepts and refuses exactly what std::from_chars did: random decimals
-// of every length around the fast path's limits, edge cases, and every number of the
-// sample's walk.
-TEST(AsfAmcTest, ShortDecimalsParseAsFromCharsDoes) {
-  std::mt19937 rng(11);
-  std::uniform_int_distribution<int> len(0, 9), digit(0, 9), coin(0, 3);
-  std::vector<std::string> tokens = {"0",
-                                     "-0",
-                                     "+0",
-                                     "0.0",
-                                     "-0.0",
-                                     ".5",
-                                     "5.",
-                                     "-.5",
-                                     "+.5",
-                                     ".",
-                                     "-",
-                                     "+",
-                                     "",
-                                     "+-1",
-                                     "--1",
-                                     "1..2",
-                                     "1.2.3",
-                                     "9999999",
-                                     "99999999",
-                                     "0.0000000001",
-                                     "0.00000000001",
-                                     "1234567.8",
-                                     "123456.7",
-                                     "00000001.5",
-                                     "1e5",
-                                     "1.5e-3",
-                                     "0x10",
-                                     "inf",
-                                     "nan",
-                                     "1,5",
-                                     " 1",
-                                     "1 ",
-                                     "16777217",
-                                     "3.4028235e38",
-                                     "-12.3456",
-                                     "0.1",
-                                     "0.3",
-                                     "2.5",
-                                     "-0.0000001"};
-  for (int n = 0; n < 200000; ++n) {
-    std::string t;
-    const int sign = coin(rng);
-    if (sign == 1) t += '-';
-    if (sign == 2) t += '+';
-    for (int i = len(rng); i > 0; --i) t += static_cast<char>('0' + digit(rng));
-    if (coin(rng) != 0) {
-      t += '.';
-      for (int i = len(rng) + (coin(rng) == 0 ? 3 : 0); i > 0; --i) t += static_cast<char>('0' + digit(rng));
-    }
-    tokens.push_back(t);
-  }
-  const size_t generated = tokens.size();
-  const std::string walk = read_file(testing::source_dir() / "data" / "sample" / "walk.amc");
-  std::string_view rest(walk);
-  for (std::string_view tok; !(tok = next_token(rest)).empty() || !rest.empty();) {
-    if (!tok.empty()) tokens.emplace_back(tok);
-    if (!rest.empty() && tok.empty()) rest.remove_prefix(1);  // a newline
-  }
-  size_t fast = 0, walk_numbers = 0, walk_fast = 0;
-  for (size_t i = 0; i < tokens.size(); ++i) {
-    const std::string& t = tokens[i];
-    float want = 12345.0f, got = 12345.0f, quick = 12345.0f;
-    const bool ok_want = from_chars_float(t, want);
-    const bool ok_got = parse_number(t, got);
-    ASSERT_EQ(ok_got, ok_want) << '"' << t << '"';
-    if (ok_want) {
-      ASSERT_EQ(std::bit_cast<uint32_t>(got), std::bit_cast<uint32_t>(want)) << '"' << t << '"';
-    }
-    walk_numbers += i >= generated && ok_want;
-    if (parse_short_decimal(t, quick)) {
-      ++fast;
-      walk_fast += i >= generated;
-      ASSERT_TRUE(ok_want) << '"' << t << '"';
-      ASSERT_EQ(std::bit_cast<uint32_t>(quick), std::bit_cast<uint32_t>(want)) << '"' << t << '"';
-    }
-  }
-  // The fast path really is taken: for every number of the walk, and for a good share of
-  // the random tokens (most of the rest are too long for it).
-  EXPECT_GT(walk_numbers, 1000u);
-  EXPECT_EQ(walk_fast, walk_numbers);
-  EXPECT_GT(fast, generated / 4);
-  float x;
-  EXPECT_TRUE(parse_short_decimal("-12.3456", x));
-  EXPECT_FALSE(parse_short_decimal("1.5e-3", x));
-  EXPECT_FALSE(parse_short_decimal("99999999", x));  // 8 significant digits: from_chars
 }
 
 }  // namespace
