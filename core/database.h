@@ -235,9 +235,13 @@ struct SnapshotDb {
     return p;
   }
   glm::vec3 joint(size_t s, int j) const {
-    if (j == kPelvis) return glm::vec3(0.0f);
-    const int16_t* q = positions.data() + s * kStoredPerSnapshot + (j - 1) * 3;
-    return glm::vec3(q[0], q[1], q[2]) * kPositionStep;
+    const int16_t* q = positions.data();
+    return glm::vec3(step(q, s, j, 0), step(q, s, j, 1), step(q, s, j, 2)) * kPositionStep;
+  }
+  // One stored coordinate of joint `j` of snapshot `s` in steps (0 for the pelvis), from
+  // `stored` = positions.data() (fetched once by a caller reading many).
+  static int step(const int16_t* stored, size_t s, int j, int axis) {
+    return j == kPelvis ? 0 : stored[s * kStoredPerSnapshot + static_cast<size_t>((j - 1) * 3 + axis)];
   }
   // Appends a snapshot given as world positions of its joints (stored less the pelvis).
   // Returns false, appending nothing, when a joint lies farther than kPositionReach from

@@ -537,9 +537,6 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
     if (skeleton.joints[i].channel_count > 0) ++bones_with_dof;
   }
 
-  // A value takes at least two bytes ("0 "), mostly five to nine: this is room for all
-  // but files of zeros, and saves growing a large array by copying.
-  clip.values.reserve(text.size() / 4);
   LineCursor cur(strip_bom(text), file);
   enum class Unit { kUnstated, kDegrees, kRadians } unit = Unit::kUnstated;
   int unit_line = 0;
@@ -661,9 +658,7 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
 
 RawClip read_amc(const std::filesystem::path& path, const RawSkeleton& skeleton, const std::string& skeleton_source,
                  double fps) {
-  thread_local std::string text;  // one buffer per indexing thread, reused file after file
-  read_file(path, text);
-  return parse_amc(text, path.string(), skeleton, skeleton_source, fps);
+  return parse_amc(read_file(path), path.string(), skeleton, skeleton_source, fps);
 }
 
 }  // namespace s2m::indexer

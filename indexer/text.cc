@@ -5,21 +5,16 @@
 namespace s2m::indexer {
 
 std::string read_file(const std::filesystem::path& path) {
-  std::string out;
-  read_file(path, out);
-  return out;
-}
-
-void read_file(const std::filesystem::path& path, std::string& into) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw core::InputError(path.string(), "cannot open the file");
   in.seekg(0, std::ios::end);
   const std::streamoff size = in.tellg();
   if (size < 0) throw core::InputError(path.string(), "cannot read the file");
-  into.resize(static_cast<size_t>(size));
+  std::string out(static_cast<size_t>(size), '\0');
   in.seekg(0);
-  in.read(into.data(), size);
+  in.read(out.data(), size);
   if (!in) throw core::InputError(path.string(), "cannot read the file");
+  return out;
 }
 
 bool LineCursor::next(std::string_view& line) {

@@ -14,9 +14,6 @@ namespace s2m::indexer {
 
 // The whole file as bytes. Throws InputError when it cannot be read.
 std::string read_file(const std::filesystem::path& path);
-// The same into `into`, whose memory is reused: a reader of many large files keeps one
-// buffer instead of mapping fresh, zeroed pages for each (README "Scale: indexing speed").
-void read_file(const std::filesystem::path& path, std::string& into);
 
 // Walks a text buffer line by line. Lines come back without their "\n" or "\r\n",
 // trailing blanks trimmed; line numbers count from 1.

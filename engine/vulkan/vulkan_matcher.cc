@@ -228,9 +228,7 @@ class VulkanMatcher final : public Matcher {
     // neighbouring floats. The same values as the CPU backend's blocks: the difference
     // of two stored coordinates is exact in float either way.
     const int16_t* stored = db_.positions.data();
-    auto step = [stored](size_t s, int j, int axis) -> int {
-      return j == core::kPelvis ? 0 : stored[s * core::kStoredPerSnapshot + static_cast<size_t>((j - 1) * 3 + axis)];
-    };
+    auto step = [stored](size_t s, int j, int axis) { return core::SnapshotDb::step(stored, s, j, axis); };
     c.upload(bones_, bone_bytes, [&](size_t first, size_t bytes, void* out) {
       float* dst = static_cast<float*>(out);
       for (size_t e = first / sizeof(float), end = (first + bytes) / sizeof(float); e < end; ++e) {
