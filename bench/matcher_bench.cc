@@ -14,6 +14,8 @@
 #include <functional>
 
 #include "engine/cpu/cpu_matcher.h"
+#include "engine/cpu/kernel.h"
+#include "engine/pose_math.h"
 #include "engine/eval.h"
 #include "engine/query.h"
 #include "engine/reference_matcher.h"
@@ -137,6 +139,12 @@ void BM_CpuCorpus(benchmark::State& state) {
   }
 }
 
+using cpu_blocks_t = engine::cpu::Blocks;
+const cpu_blocks_t& cpu_blocks() {
+  static const cpu_blocks_t blocks = engine::cpu::make_blocks(database().snapshots);
+  return blocks;
+}
+
 std::unique_ptr<engine::Matcher>& vulkan() {
   static std::unique_ptr<engine::Matcher> m;
   return m;
@@ -147,6 +155,31 @@ void BM_Vulkan(benchmark::State& state) {
     return;
   }
   run(state, *vulkan(), static_cast<engine::Cost>(state.range(0)));
+}
+
+// The parts of match()'s pruning on one thread, per snapshot: the bound of every block
+// (range 1), and the whitening of every snapshot's scatter that the first query of a
+// set of drawn joints builds (range 0; kernel.h, Whitening).
+void BM_CpuBoundPass(benchmark::State& state) {
+  const cpu_blocks_t& blocks = cpu_blocks();
+  const engine::PreparedSketch p = engine::prepare_sketch(queries(1)[0], engine::Cost::kPoints);
+  std::vector<engine::cpu::Whitening> whitening(blocks.size());
+  engine::cpu::best_invert()(blocks.data(), blocks.size(), p.weight[0].data(), whitening.data());
+  const engine::cpu::Whitening* w[4] = {whitening.data(), whitening.data(), whitening.data(), whitening.data()};
+  std::vector<engine::cpu::BlockBound> out(blocks.size());
+  double ns = 0;
+  for (auto _ : state) {
+    const auto start = std::chrono::steady_clock::now();
+    if (state.range(0) == 0)
+      engine::cpu::best_invert()(blocks.data(), blocks.size(), p.weight[0].data(), whitening.data());
+    else
+      engine::cpu::best_bound()(blocks.data(), w, blocks.size(), p, out.data());
+    ns += std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - start).count();
+    benchmark::DoNotOptimize(out.data());
+    benchmark::DoNotOptimize(whitening.data());
+  }
+  state.counters["ns/snapshot"] = ns / static_cast<double>(state.iterations()) /
+                                  static_cast<double>(blocks.size() * engine::cpu::kLanes);
 }
 
 // Building a matcher: the CPU backend's re-layout, the Vulkan backend's upload.
@@ -176,6 +209,7 @@ BENCHMARK(BM_CpuCorpus)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 BENCHMARK(BM_Vulkan)->Arg(kPoints)->Arg(kAngle)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_CpuBoundPass)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_CpuSetup)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_VulkanUpload)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(3);
 

@@ -128,9 +128,21 @@ bool ready(benchmark::State& state) {
   return true;
 }
 
+// The first query of a set of drawn joints also whitens every snapshot's scatter for
+// them (kernel.h, Whitening), which later queries reuse: it is timed apart, as
+// first_query_ms.
 void BM_ScaleCpu(benchmark::State& state) {
   if (!ready(state)) return;
   const auto m = engine::make_cpu_matcher(scale().db->snapshots, scale().db->motion.clips.size());
+  const auto start = std::chrono::steady_clock::now();
+  m->match(scale().queries[0].sketch, 10, {});
+  state.counters["first_query_ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  size_t searched = 0;
+  for (const engine::EvalQuery& q : scale().queries) {
+    m->match(q.sketch, 10, {});
+    searched += engine::cpu_last_searched(*m);
+  }
+  state.counters["searched"] = static_cast<double>(searched) / static_cast<double>(scale().queries.size());
   run_queries(state, *m, false);
 }
 

@@ -33,26 +33,30 @@ void MatchResults::resize(size_t k) {
   swapped.resize(k, 0);
 }
 
-MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k,
-                          bool per_clip, const std::vector<uint8_t>* excluded_clip) {
-  const auto excluded = [&](size_t i) {
-    return excluded_clip && (*excluded_clip)[static_cast<size_t>(db.clip[i])] != 0;
-  };
-  std::vector<int32_t> candidates;
+namespace {
+
+// select_top_k over entries 0..count of `s` (a ScoredSnapshots, or a SparseScores with
+// its list of snapshots): snapshot(i) names entry i's snapshot, in ascending order.
+template <typename Scores, typename SnapshotOf, typename Skip>
+MatchResults top_k_of(const Scores& s, size_t count, const SnapshotOf& snapshot, const Skip& skip,
+                      const core::SnapshotDb& db, size_t clip_count, int k, bool per_clip) {
+  std::vector<int32_t> candidates;  // entries
   if (per_clip) {
     std::vector<int32_t> best(clip_count, -1);
-    for (size_t i = 0; i < db.size(); ++i) {
-      if (excluded(i)) continue;
-      int32_t& b = best[static_cast<size_t>(db.clip[i])];
+    for (size_t i = 0; i < count; ++i) {
+      const size_t snap = snapshot(i);
+      if (skip(snap)) continue;
+      int32_t& b = best[static_cast<size_t>(db.clip[snap])];
       if (b < 0 || s.score[i] > s.score[static_cast<size_t>(b)]) b = static_cast<int32_t>(i);
     }
     for (int32_t b : best)
       if (b >= 0) candidates.push_back(b);
   } else {
-    candidates.reserve(db.size());
-    for (size_t i = 0; i < db.size(); ++i)
-      if (!excluded(i)) candidates.push_back(static_cast<int32_t>(i));
+    candidates.reserve(count);
+    for (size_t i = 0; i < count; ++i)
+      if (!skip(snapshot(i))) candidates.push_back(static_cast<int32_t>(i));
   }
+  // Entries are in snapshot order, so ties still go to the lower snapshot.
   const auto better = [&](int32_t a, int32_t b) {
     if (s.score[static_cast<size_t>(a)] != s.score[static_cast<size_t>(b)])
       return s.score[static_cast<size_t>(a)] > s.score[static_cast<size_t>(b)];
@@ -64,13 +68,30 @@ MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, 
   r.resize(static_cast<size_t>(std::max(k, 0)));
   for (size_t i = 0; i < n; ++i) {
     const size_t c = static_cast<size_t>(candidates[i]);
-    r.snapshot[i] = candidates[i];
+    r.snapshot[i] = static_cast<int32_t>(snapshot(c));
     r.score[i] = s.score[c];
     r.yaw[i] = wrap_yaw(s.yaw[c]);
     r.pitch[i] = s.pitch[c];
     r.swapped[i] = s.combo[c];
   }
   return r;
+}
+
+}  // namespace
+
+MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k,
+                          bool per_clip, const std::vector<uint8_t>* excluded_clip) {
+  const auto excluded = [&](size_t i) {
+    return excluded_clip && (*excluded_clip)[static_cast<size_t>(db.clip[i])] != 0;
+  };
+  return top_k_of(s, db.size(), [](size_t i) { return i; }, excluded, db, clip_count, k, per_clip);
+}
+
+MatchResults select_top_k(const SparseScores& s, const core::SnapshotDb& db, size_t clip_count, int k,
+                          bool per_clip) {
+  return top_k_of(
+      s, s.snapshot.size(), [&](size_t i) { return static_cast<size_t>(s.snapshot[i]); },
+      [](size_t) { return false; }, db, clip_count, k, per_clip);
 }
 
 }  // namespace s2m::engine

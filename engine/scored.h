@@ -15,4 +15,15 @@ namespace s2m::engine {
 MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k,
                           bool per_clip, const std::vector<uint8_t>* excluded_clip = nullptr);
 
+// The results of some snapshots only, in ascending snapshot order.
+struct SparseScores {
+  std::vector<int32_t> snapshot;
+  std::vector<float> score, yaw, pitch;
+  std::vector<uint8_t> combo;
+};
+
+// The same selection among the listed snapshots; the others are never chosen.
+MatchResults select_top_k(const SparseScores& s, const core::SnapshotDb& db, size_t clip_count, int k,
+                          bool per_clip);
+
 }  // namespace s2m::engine

@@ -84,8 +84,17 @@ float worst_bound_excess(const core::SnapshotDb& db, const std::vector<Sketch2D>
   float worst = -INFINITY;
   for (const Sketch2D& s : sketches) {
     const PreparedSketch p = prepare_sketch(s, Cost::kPoints);
-    cpu::bound_blocks_generic(blocks.data(), blocks.size(), p, generic.data());
-    cpu::best_bound()(blocks.data(), blocks.size(), p, best.data());
+    // Each labelling's whitening, by both builds.
+    std::vector<cpu::Whitening> wg[4], wb[4];
+    const cpu::Whitening *pg[4], *pb[4];
+    for (int c = 0; c < 4; ++c) {
+      wg[c].resize(blocks.size()), wb[c].resize(blocks.size());
+      cpu::invert_blocks_generic(blocks.data(), blocks.size(), p.weight[c].data(), wg[c].data());
+      cpu::best_invert()(blocks.data(), blocks.size(), p.weight[c].data(), wb[c].data());
+      pg[c] = wg[c].data(), pb[c] = wb[c].data();
+    }
+    cpu::bound_blocks_generic(blocks.data(), pg, blocks.size(), p, generic.data());
+    cpu::best_bound()(blocks.data(), pb, blocks.size(), p, best.data());
     const ScoredSnapshots all = cpu->score_all(s, MatchOptions{});
     for (size_t i = 0; i < db.size(); ++i) {
       const float g = generic[i / cpu::kLanes].bound[i % cpu::kLanes], b = best[i / cpu::kLanes].bound[i % cpu::kLanes];

@@ -14,7 +14,9 @@ namespace s2m::engine::cpu {
 
 inline constexpr int kLanes = 16;  // snapshots per block
 
-// Bone vectors of kLanes snapshots, [bone][lane], metres.
+// kLanes snapshots, [bone][lane], metres: the joint that ends each bone (kBoneJoint),
+// relative to the pelvis. Bone vectors are differences of these, exactly: stored
+// positions are multiples of 1/8192 m within 4 m, which float holds without rounding.
 struct Block {
   float x[kBones][kLanes], y[kBones][kLanes], z[kBones][kLanes];
 };
@@ -33,8 +35,8 @@ class Blocks {
   size_t size_;
 };
 
-// The snapshots of `db` as blocks: bone vectors, padding lanes repeating the last
-// snapshot. Filled by `threads` threads in equal shares.
+// The snapshots of `db` as blocks, padding lanes repeating the last snapshot. Filled by
+// `threads` threads in equal shares.
 Blocks make_blocks(const core::SnapshotDb& db, int threads = 1);
 
 // One iteration of the camera search, with the trigonometry of its grid precomputed.
@@ -65,23 +67,38 @@ void score_blocks_generic(const Block*, size_t, const PreparedSketch&, const std
 // A and B the correlations of X with the drawn x and y), any camera's rows ex, ey give
 //   N = ex.A + ey.B  and  D = ex^T M ex + ey^T M ey,
 // and by Cauchy-Schwarz in the M inner product, with ex horizontal (ex_y = 0),
-//   N / sqrt(D) <= sqrt(A_xz^T M_xz^-1 A_xz + B^T M^-1 B).
-// It needs only the moments, not the 500 cameras of the search (kernel_impl.inc).
-// Lanes whose scatter is too close to singular to invert get +infinity (never pruned).
+//   N / sqrt(D) <= sqrt(A_xz^T M_xz^-1 A_xz + B^T M^-1 B) = sqrt(|Kxz A_xz|^2 + |K B|^2)
+// with K = L^-1 for the Cholesky factor M = L L^T (and Kxz that of M's x-z block). M and
+// so K depend on the snapshot and on which joints were drawn, not on where: Whitening
+// holds them per snapshot for one set of weights, built once (invert_blocks), and a
+// query's bound needs only A and B (kernel_impl.inc). Lanes whose scatter is too close
+// to singular to whiten in float get +infinity (never pruned).
+struct Whitening {
+  float k00[kLanes], k10[kLanes], k11[kLanes], k20[kLanes], k21[kLanes], k22[kLanes];  // K, lower triangle
+  float m10[kLanes], m11[kLanes];  // Kxz = [[k00, 0], [m10, m11]]
+  float fallback[kLanes];          // 0, or +infinity where no bound is known
+};
+using InvertBlocks = void (*)(const Block* blocks, size_t count, const float* weight, Whitening* out);
+
 struct BlockBound {
   float bound[kLanes];
 };
-using BoundBlocks = void (*)(const Block* blocks, size_t count, const PreparedSketch& sketch, BlockBound* out);
+// whitening[c]: the whitening of blocks[0, count) for labelling c's weights.
+using BoundBlocks = void (*)(const Block* blocks, const Whitening* const* whitening, size_t count,
+                             const PreparedSketch& sketch, BlockBound* out);
 
-void bound_blocks_avx2(const Block*, size_t, const PreparedSketch&, BlockBound*);
-void bound_blocks_generic(const Block*, size_t, const PreparedSketch&, BlockBound*);
+void invert_blocks_avx2(const Block*, size_t, const float*, Whitening*);
+void invert_blocks_generic(const Block*, size_t, const float*, Whitening*);
+void bound_blocks_avx2(const Block*, const Whitening* const*, size_t, const PreparedSketch&, BlockBound*);
+void bound_blocks_generic(const Block*, const Whitening* const*, size_t, const PreparedSketch&, BlockBound*);
 
 // The kernel's atan2 for y >= 0 (|error| < 1e-6 rad), exposed for tests.
 float atan2_nonneg(float y, float x);
 
 // The widest kernel this processor runs, and its name ("avx2" or "generic").
 ScoreBlocks best_kernel(const char** name = nullptr);
-// The bound of the same width as best_kernel().
+// The bound and its whitening of the same width as best_kernel().
 BoundBlocks best_bound();
+InvertBlocks best_invert();
 
 }  // namespace s2m::engine::cpu

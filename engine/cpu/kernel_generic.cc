@@ -1,10 +1,12 @@
 // The kernel for any x86-64 (SSE2) or other processor, and the run-time choice.
 #include <cmath>
+#include <cstring>
 
 #include "engine/cpu/kernel.h"
 
 #define S2M_KERNEL_NAME score_blocks_generic
 #define S2M_BOUND_NAME bound_blocks_generic
+#define S2M_INVERT_NAME invert_blocks_generic
 #include "engine/cpu/kernel_impl.inc"
 
 namespace s2m::engine::cpu {
@@ -50,6 +52,13 @@ BoundBlocks best_bound() {
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return bound_blocks_avx2;
 #endif
   return bound_blocks_generic;
+}
+
+InvertBlocks best_invert() {
+#if defined(__x86_64__) || defined(__i386__)
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return invert_blocks_avx2;
+#endif
+  return invert_blocks_generic;
 }
 
 }  // namespace s2m::engine::cpu

@@ -9,7 +9,7 @@
 // iteration.
 //
 // Default cost (kPoints) in closed form. The points P_b (the joint ending bone b,
-// relative to the pelvis, which sits at 0) come from chaining bone vectors. With the
+// relative to the pelvis, which sits at 0) are what a block holds. With the
 // drawn points f_b already centred and scaled (PreparedSketch), weights w_b, W = 1 +
 // sum w_b points in all (the pelvis counts), and c = sum w_b P_b / W their centroid,
 //   A = sum w_b f_bx P_b,  B = sum w_b f_by P_b      (centring cancels: sum w f = 0)
@@ -94,18 +94,14 @@ inline void search(const std::vector<GridTrig>& grids, Lanes& best, Lanes& best_
   for (int l = 0; l < kLanes; ++l) best_yaw[l] = cyaw[l], best_pitch[l] = cpitch[l];
 }
 
-// The joints of a block relative to the pelvis, [bone][lane]: see kBoneParentBone.
-struct Points {
-  float x[kBones][kLanes], y[kBones][kLanes], z[kBones][kLanes];
-};
-
-void chain_points(const Block& blk, Points& p) {
+// Bone vectors of a block (each joint minus its parent joint), for the angle cost.
+void bones_of(const Block& pts, Block& bones) {
   for (int b = 0; b < kBones; ++b) {
     const int pb = kBoneParentBone[b];
     for (int l = 0; l < kLanes; ++l) {
-      p.x[b][l] = (pb < 0 ? 0.0f : p.x[pb][l]) + blk.x[b][l];
-      p.y[b][l] = (pb < 0 ? 0.0f : p.y[pb][l]) + blk.y[b][l];
-      p.z[b][l] = (pb < 0 ? 0.0f : p.z[pb][l]) + blk.z[b][l];
+      bones.x[b][l] = pts.x[b][l] - (pb < 0 ? 0.0f : pts.x[pb][l]);
+      bones.y[b][l] = pts.y[b][l] - (pb < 0 ? 0.0f : pts.y[pb][l]);
+      bones.z[b][l] = pts.z[b][l] - (pb < 0 ? 0.0f : pts.z[pb][l]);
     }
   }
 }
@@ -117,7 +113,7 @@ struct Moments {
   Lanes mxx, mxy, mxz, myy, myz, mzz;
 };
 
-inline void points_moments(const Points& pts, const PreparedSketch& p, int combo, Moments& m) {
+inline void points_moments(const Block& pts, const PreparedSketch& p, int combo, Moments& m) {
   Lanes cx = {}, cy_ = {}, cz = {};
   for (int l = 0; l < kLanes; ++l) {
     m.ax[l] = m.az[l] = m.bx[l] = m.by[l] = m.bz[l] = 0;
@@ -144,7 +140,7 @@ inline void points_moments(const Points& pts, const PreparedSketch& p, int combo
   }
 }
 
-void points_cost(const Points& pts, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids,
+void points_cost(const Block& pts, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids,
                  Lanes& best, Lanes& yaw, Lanes& pitch) {
   Moments m;
   points_moments(pts, p, combo, m);
@@ -234,14 +230,14 @@ void angle_cost(const Block& blk, const PreparedSketch& p, int combo, const std:
 void S2M_KERNEL_NAME(const Block* blocks, size_t count, const PreparedSketch& sketch,
                      const std::vector<GridTrig>& grids, BlockResult* out) {
   Lanes best, yaw, pitch;
-  Points points;
+  Block bones;
   for (size_t k = 0; k < count; ++k) {
     BlockResult& r = out[k];
     for (int l = 0; l < kLanes; ++l) r.score[l] = -INFINITY, r.combo[l] = 0;
-    if (sketch.cost == Cost::kPoints) chain_points(blocks[k], points);
+    if (sketch.cost != Cost::kPoints) bones_of(blocks[k], bones);
     for (int combo = 0; combo < 4; ++combo) {
-      if (sketch.cost == Cost::kPoints) points_cost(points, sketch, combo, grids, best, yaw, pitch);
-      else angle_cost(blocks[k], sketch, combo, grids, best, yaw, pitch);
+      if (sketch.cost == Cost::kPoints) points_cost(blocks[k], sketch, combo, grids, best, yaw, pitch);
+      else angle_cost(bones, sketch, combo, grids, best, yaw, pitch);
       for (int l = 0; l < kLanes; ++l) {
         if (best[l] > r.score[l]) {
           r.score[l] = best[l], r.yaw[l] = yaw[l], r.pitch[l] = pitch[l];
@@ -252,99 +248,142 @@ void S2M_KERNEL_NAME(const Block* blocks, size_t count, const PreparedSketch& sk
   }
 }
 
-// The parts of points_moments the bound needs, apart: the scatter depends on the
-// weights alone, so the four labellings share it whenever they weight alike.
-inline void scatter_moments(const Points& pts, const PreparedSketch& p, int combo, Moments& m) {
-  Lanes cx = {}, cy_ = {}, cz = {};
-  for (int l = 0; l < kLanes; ++l) m.mxx[l] = m.mxy[l] = m.mxz[l] = m.myy[l] = m.myz[l] = m.mzz[l] = 0;
-  for (int b = 0; b < kBones; ++b) {
-    const float w = p.weight[combo][b];
-    if (w <= 0) continue;
-    for (int l = 0; l < kLanes; ++l) {
-      const float x = pts.x[b][l], y = pts.y[b][l], z = pts.z[b][l];
-      m.mxx[l] += w * x * x, m.mxy[l] += w * x * y, m.mxz[l] += w * x * z;
-      m.myy[l] += w * y * y, m.myz[l] += w * y * z, m.mzz[l] += w * z * z;
-      cx[l] += w * x, cy_[l] += w * y, cz[l] += w * z;
+// kernel.h's Whitening: the centred scatter of each snapshot's weighted points in double
+// from the kernel's floats, its Cholesky factor L and the inverses, stored in float.
+void S2M_INVERT_NAME(const Block* blocks, size_t count, const float* weight, Whitening* out) {
+  // A Cholesky pivot below this share of the scatter's trace leaves the snapshot
+  // unbounded: the float inverse would amplify rounding by up to the square root of the
+  // inverse share (100 here), and a pose this flat (a residual depth of a few millimetres
+  // over the whole figure) is not a real one.
+  constexpr double kPivot = 1e-4;
+  double w_all = 1;  // the pelvis
+  for (int b = 0; b < kBones; ++b) w_all += weight[b];
+  for (size_t k = 0; k < count; ++k) {
+    const Block& pts = blocks[k];
+    Whitening& o = out[k];
+    // Lanes innermost, so that the compiler vectorises the double arithmetic.
+    double cx[kLanes] = {}, cy[kLanes] = {}, cz[kLanes] = {};
+    double sxx[kLanes] = {}, sxy[kLanes] = {}, sxz[kLanes] = {}, syy[kLanes] = {}, syz[kLanes] = {}, szz[kLanes] = {};
+    for (int b = 0; b < kBones; ++b) {
+      const double w = weight[b];
+      if (w <= 0) continue;
+      for (int l = 0; l < kLanes; ++l) {
+        const double x = pts.x[b][l], y = pts.y[b][l], z = pts.z[b][l];
+        cx[l] += w * x, cy[l] += w * y, cz[l] += w * z;
+        sxx[l] += w * x * x, sxy[l] += w * x * y, sxz[l] += w * x * z;
+        syy[l] += w * y * y, syz[l] += w * y * z, szz[l] += w * z * z;
+      }
     }
-  }
-  const float inv_w = 1.0f / p.weight_sum[combo];
-  for (int l = 0; l < kLanes; ++l) {
-    m.mxx[l] -= cx[l] * cx[l] * inv_w, m.mxy[l] -= cx[l] * cy_[l] * inv_w, m.mxz[l] -= cx[l] * cz[l] * inv_w;
-    m.myy[l] -= cy_[l] * cy_[l] * inv_w, m.myz[l] -= cy_[l] * cz[l] * inv_w, m.mzz[l] -= cz[l] * cz[l] * inv_w;
+    for (int l = 0; l < kLanes; ++l) {
+      const double mxx = sxx[l] - cx[l] * cx[l] / w_all, mxy = sxy[l] - cx[l] * cy[l] / w_all;
+      const double mxz = sxz[l] - cx[l] * cz[l] / w_all, myy = syy[l] - cy[l] * cy[l] / w_all;
+      const double myz = syz[l] - cy[l] * cz[l] / w_all, mzz = szz[l] - cz[l] * cz[l] / w_all;
+      const double tr = mxx + myy + mzz;
+      const double l00 = std::sqrt(mxx > 0 ? mxx : 0.0), l10 = mxy / l00, l20 = mxz / l00;
+      const double p11 = myy - l10 * l10, l11 = std::sqrt(p11 > 0 ? p11 : 0.0);
+      const double l21 = (myz - l20 * l10) / l11, p22 = mzz - l20 * l20 - l21 * l21;
+      const double l22 = std::sqrt(p22 > 0 ? p22 : 0.0);
+      const double q11 = mzz - l20 * l20, a11 = std::sqrt(q11 > 0 ? q11 : 0.0);  // the x-z block's second pivot
+      const bool ok = tr > 0 && mxx > kPivot * tr && p11 > kPivot * tr && p22 > kPivot * tr && q11 > kPivot * tr;
+      const double i00 = 1 / l00, i11 = 1 / l11, i22 = 1 / l22, j11 = 1 / a11;
+      o.k00[l] = ok ? static_cast<float>(i00) : 0.0f;
+      o.k10[l] = ok ? static_cast<float>(-l10 * i00 * i11) : 0.0f;
+      o.k11[l] = ok ? static_cast<float>(i11) : 0.0f;
+      o.k20[l] = ok ? static_cast<float>((l10 * l21 - l20 * l11) * i00 * i11 * i22) : 0.0f;
+      o.k21[l] = ok ? static_cast<float>(-l21 * i11 * i22) : 0.0f;
+      o.k22[l] = ok ? static_cast<float>(i22) : 0.0f;
+      o.m10[l] = ok ? static_cast<float>(-l20 * i00 * j11) : 0.0f;
+      o.m11[l] = ok ? static_cast<float>(j11) : 0.0f;
+      o.fallback[l] = ok ? 0.0f : INFINITY;
+    }
   }
 }
 
-inline void correlation_moments(const Points& pts, const PreparedSketch& p, int combo, Moments& m) {
-  for (int l = 0; l < kLanes; ++l) m.ax[l] = m.az[l] = m.bx[l] = m.by[l] = m.bz[l] = 0;
-  for (int b = 0; b < kBones; ++b) {
-    const float w = p.weight[combo][b];
-    if (w <= 0) continue;
-    const float dx = w * p.dir[combo][b].x, dy = w * p.dir[combo][b].y;
-    for (int l = 0; l < kLanes; ++l) {
-      const float x = pts.x[b][l], y = pts.y[b][l], z = pts.z[b][l];
-      m.ax[l] += dx * x, m.az[l] += dx * z;
-      m.bx[l] += dy * x, m.by[l] += dy * y, m.bz[l] += dy * z;
-    }
-  }
+namespace {
+
+// The drawn points' part of the bound, eight lanes at a time in GCC's vector types (two
+// SSE registers in the generic build, one AVX register in the other): left to itself the
+// compiler vectorised this half by half and spilled the sums.
+typedef float V8 __attribute__((vector_size(32)));
+constexpr int kStrip = 8;
+constexpr size_t kPrefetch = 2;  // blocks ahead
+
+inline V8 load8(const float* p) {
+  V8 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
 }
 
-// The inverses the bound takes: of the x-z block of M (ex = (cy, 0, sy) is horizontal)
-// and of M itself (ey is free), per lane, in double; +infinity where M is not safely
-// positive definite.
-struct Inverses {
-  double xz00[kLanes], xz02[kLanes], xz22[kLanes];
-  double i00[kLanes], i01[kLanes], i02[kLanes], i11[kLanes], i12[kLanes], i22[kLanes];
-  float fallback[kLanes];  // 0, or +infinity where no bound is known
+// The correlations A (x, z) and B (x, y, z) of some bones with the drawn x and y.
+struct Correlations {
+  V8 ax, az, bx, by, bz;
 };
 
-inline void invert_scatter(const Moments& m, Inverses& v) {
-  for (int l = 0; l < kLanes; ++l) {
-    const double mxx = m.mxx[l], mxy = m.mxy[l], mxz = m.mxz[l], myy = m.myy[l], myz = m.myz[l], mzz = m.mzz[l];
-    const double dxz = mxx * mzz - mxz * mxz;
-    const double c00 = myy * mzz - myz * myz, c01 = mxz * myz - mxy * mzz, c02 = mxy * myz - myy * mxz;
-    const double c12 = mxy * mxz - mxx * myz, c22 = mxx * myy - mxy * mxy;
-    const double det = mxx * c00 + mxy * c01 + mxz * c02;
-    // Positive definite (leading minors in the order x, z, y), and far enough from
-    // singular that the inverse means something.
-    const double tr = mxx + myy + mzz;
-    const bool ok = mxx > 0 && dxz > 1e-9 * tr * tr && det > 1e-9 * tr * tr * tr;
-    const double r = ok ? 1.0 / dxz : 0.0, s = ok ? 1.0 / det : 0.0;
-    v.xz00[l] = mzz * r, v.xz02[l] = -mxz * r, v.xz22[l] = mxx * r;
-    v.i00[l] = c00 * s, v.i01[l] = c01 * s, v.i02[l] = c02 * s;
-    v.i11[l] = dxz * s, v.i12[l] = c12 * s, v.i22[l] = c22 * s;
-    v.fallback[l] = ok ? 0.0f : INFINITY;
+inline Correlations correlate(const Block& pts, int h, const int* bones, int count, const float (*coef)[2]) {
+  Correlations c{};
+  for (int i = 0; i < count; ++i) {
+    const int b = bones[i];
+    const float fx = coef[b][0], fy = coef[b][1];
+    const V8 x = load8(&pts.x[b][h]), y = load8(&pts.y[b][h]), z = load8(&pts.z[b][h]);
+    c.ax += fx * x, c.az += fx * z;
+    c.bx += fy * x, c.by += fy * y, c.bz += fy * z;
   }
+  return c;
 }
 
-// The bound of kernel.h's BlockBound, in double from the kernel's float moments, so
-// that it bounds what the search computes from them.
-void S2M_BOUND_NAME(const Block* blocks, size_t count, const PreparedSketch& sketch, BlockBound* out) {
-  bool same_weights = true;
-  for (int combo = 1; combo < 4; ++combo)
-    for (int b = 0; b < kBones; ++b) same_weights = same_weights && sketch.weight[combo][b] == sketch.weight[0][b];
-  Points points;
-  Moments m;
-  Inverses inv;
+}  // namespace
+
+// The bound of kernel.h's BlockBound. A labelling only swaps the arms (bit 0) or the
+// legs (bit 1), so the correlations are summed per part: the torso once, each limb pair
+// as drawn and swapped, and the four labellings add them up.
+void S2M_BOUND_NAME(const Block* blocks, const Whitening* const* whitening, size_t count, const PreparedSketch& p,
+                    BlockBound* out) {
+  int torso[kBones], arms[kBones], legs[kBones], nt = 0, na = 0, nl = 0;
+  for (int b = 0; b < kBones; ++b) {
+    const int j = kBoneJoint[b];
+    if (relabel(j, 1) != j) arms[na++] = b;
+    else if (relabel(j, 2) != j) legs[nl++] = b;
+    else torso[nt++] = b;
+  }
+  // coef[c][b]: the weighted drawn point of bone b under labelling c.
+  float coef[4][kBones][2];
+  for (int c = 0; c < 4; ++c)
+    for (int b = 0; b < kBones; ++b) coef[c][b][0] = p.weight[c][b] * p.dir[c][b].x, coef[c][b][1] = p.weight[c][b] * p.dir[c][b].y;
   for (size_t k = 0; k < count; ++k) {
-    float* bound = out[k].bound;
-    for (int l = 0; l < kLanes; ++l) bound[l] = -INFINITY;
-    chain_points(blocks[k], points);
-    for (int combo = 0; combo < 4; ++combo) {
-      if (combo == 0 || !same_weights) {
-        scatter_moments(points, sketch, combo, m);
-        invert_scatter(m, inv);
+    const Block& pts = blocks[k];
+    // Each block is read once, bone by bone, an order the hardware prefetcher does not
+    // follow: ask for the lines of a later block ahead.
+    if (k + kPrefetch < count) {
+      const char* b = reinterpret_cast<const char*>(blocks + k + kPrefetch);
+      for (size_t o = 0; o < sizeof(Block); o += 64) __builtin_prefetch(b + o);
+      for (int c = 0; c < 4; ++c) {
+        if (c > 0 && whitening[c] == whitening[c - 1]) continue;
+        const char* w = reinterpret_cast<const char*>(whitening[c] + k + kPrefetch);
+        for (size_t o = 0; o < sizeof(Whitening); o += 64) __builtin_prefetch(w + o);
       }
-      correlation_moments(points, sketch, combo, m);
-      for (int l = 0; l < kLanes; ++l) {
-        const double ax = m.ax[l], az = m.az[l], bx = m.bx[l], by = m.by[l], bz = m.bz[l];
-        const double alpha = inv.xz00[l] * ax * ax + 2 * inv.xz02[l] * ax * az + inv.xz22[l] * az * az;
-        const double beta = inv.i00[l] * bx * bx + inv.i11[l] * by * by + inv.i22[l] * bz * bz +
-                            2 * (inv.i01[l] * bx * by + inv.i02[l] * bx * bz + inv.i12[l] * by * bz);
-        const double q = alpha + beta;
-        float b = static_cast<float>(std::sqrt(q > 0 ? q : 0.0));
-        b = b > inv.fallback[l] ? b : inv.fallback[l];
-        bound[l] = b > bound[l] ? b : bound[l];
+    }
+    for (int h = 0; h < kLanes; h += kStrip) {
+      const Correlations t = correlate(pts, h, torso, nt, coef[0]);
+      const Correlations arm[2] = {correlate(pts, h, arms, na, coef[0]), correlate(pts, h, arms, na, coef[1])};
+      const Correlations leg[2] = {correlate(pts, h, legs, nl, coef[0]), correlate(pts, h, legs, nl, coef[2])};
+      V8 best = load8(whitening[0][k].fallback + h);  // +infinity where no bound is known
+      for (int c = 0; c < 4; ++c) {
+        const Correlations &a = arm[c & 1], &g = leg[c >> 1];
+        const Whitening& w = whitening[c][k];
+        const V8 ax = t.ax + a.ax + g.ax, az = t.az + a.az + g.az;
+        const V8 bx = t.bx + a.bx + g.bx, by = t.by + a.by + g.by, bz = t.bz + a.bz + g.bz;
+        const V8 k00 = load8(w.k00 + h);
+        const V8 v0 = k00 * ax, v1 = load8(w.m10 + h) * ax + load8(w.m11 + h) * az;
+        const V8 u0 = k00 * bx, u1 = load8(w.k10 + h) * bx + load8(w.k11 + h) * by;
+        const V8 u2 = load8(w.k20 + h) * bx + load8(w.k21 + h) * by + load8(w.k22 + h) * bz;
+        const V8 q = v0 * v0 + v1 * v1 + u0 * u0 + u1 * u1 + u2 * u2;
+        const V8 f = load8(w.fallback + h);
+        best = best > q ? best : q;
+        best = best > f ? best : f;
       }
+      float bq[kStrip];
+      std::memcpy(bq, &best, sizeof bq);
+      for (int l = 0; l < kStrip; ++l) out[k].bound[h + l] = std::sqrt(bq[l]);
     }
   }
 }
