@@ -8,19 +8,7 @@
 
 namespace s2m::engine {
 
-int relabel(int joint, int combo) {
-  using namespace core;
-  const bool arms = combo & 1, legs = combo & 2;
-  switch (joint) {
-    case kLeftShoulder: case kRightShoulder: case kLeftElbow: case kRightElbow:
-    case kLeftHandDummy: case kRightHandDummy: case kLeftHand: case kRightHand:
-      return arms ? kMirror[joint] : joint;
-    case kLeftHip: case kRightHip: case kLeftKnee: case kRightKnee: case kLeftFoot: case kRightFoot:
-      return legs ? kMirror[joint] : joint;
-    default:
-      return joint;
-  }
-}
+int relabel(int joint, int combo) { return (combo & swap_bit(joint)) ? core::kMirror[joint] : joint; }
 
 PreparedSketch prepare_sketch(const Sketch2D& sketch, Cost cost) {
   PreparedSketch p;

@@ -32,6 +32,21 @@ inline constexpr std::array<int, kBones> kBoneParent = {
 // pelvis: chaining bone vectors in index order gives every joint relative to the pelvis.
 inline constexpr std::array<int, kBones> kBoneParentBone = {-1, -1, -1, 2, 3, 0, 1, 5, 6, 4, 9, 10, 4, 4, 12, 13, 14, 15};
 
+// The labelling bit that swaps a joint with its mirror: 1 for the arms' joints, 2 for
+// the legs', 0 for the others.
+constexpr int swap_bit(int joint) {
+  using namespace core;
+  switch (joint) {
+    case kLeftShoulder: case kRightShoulder: case kLeftElbow: case kRightElbow:
+    case kLeftHandDummy: case kRightHandDummy: case kLeftHand: case kRightHand:
+      return 1;
+    case kLeftHip: case kRightHip: case kLeftKnee: case kRightKnee: case kLeftFoot: case kRightFoot:
+      return 2;
+    default:
+      return 0;
+  }
+}
+
 // Joint relabelling of a sketch for labelling `combo` (bit 0: arms swapped, bit 1: legs).
 int relabel(int joint, int combo);
 

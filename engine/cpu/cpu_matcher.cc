@@ -316,15 +316,15 @@ Blocks make_blocks(const core::SnapshotDb& db, int threads) {
   parallel(static_cast<size_t>(std::max(threads, 1)), blocks.size(), [&](size_t, size_t begin, size_t end) {
     for (size_t bi = begin; bi < end; ++bi) {
       Block& blk = blocks.data()[bi];
+      const int16_t* stored = db.positions.data();
       for (size_t l = 0; l < kLanes; ++l) {
         // Padding lanes repeat the last snapshot; their results are never read.
-        const core::SnapshotPose pose = db.pose(std::min(bi * kLanes + l, n - 1));
-        const float* p = pose.data();
+        const size_t snap = std::min(bi * kLanes + l, n - 1);
         for (int b = 0; b < kBones; ++b) {
           const int j = kBoneJoint[b];
-          blk.x[b][l] = p[j * 3] - p[core::kPelvis * 3];
-          blk.y[b][l] = p[j * 3 + 1] - p[core::kPelvis * 3 + 1];
-          blk.z[b][l] = p[j * 3 + 2] - p[core::kPelvis * 3 + 2];
+          blk.x[b][l] = static_cast<int16_t>(core::SnapshotDb::step(stored, snap, j, 0));
+          blk.y[b][l] = static_cast<int16_t>(core::SnapshotDb::step(stored, snap, j, 1));
+          blk.z[b][l] = static_cast<int16_t>(core::SnapshotDb::step(stored, snap, j, 2));
         }
       }
     }

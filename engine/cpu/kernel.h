@@ -14,11 +14,13 @@ namespace s2m::engine::cpu {
 
 inline constexpr int kLanes = 16;  // snapshots per block
 
-// kLanes snapshots, [bone][lane], metres: the joint that ends each bone (kBoneJoint),
-// relative to the pelvis. Bone vectors are differences of these, exactly: stored
-// positions are multiples of 1/8192 m within 4 m, which float holds without rounding.
+// kLanes snapshots, [bone][lane]: the joint that ends each bone (kBoneJoint), relative
+// to the pelvis, in the database's steps of core::kPositionStep metres (108 bytes a
+// snapshot, half of float, which the bound's pass over every snapshot is limited by).
+// Steps times the step, a power of two, and their differences (bone vectors) are exact
+// in float.
 struct Block {
-  float x[kBones][kLanes], y[kBones][kLanes], z[kBones][kLanes];
+  int16_t x[kBones][kLanes], y[kBones][kLanes], z[kBones][kLanes];
 };
 
 // Blocks whose memory is left unwritten until make_blocks fills it (a Block is plain

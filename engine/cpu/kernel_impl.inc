@@ -94,14 +94,19 @@ inline void search(const std::vector<GridTrig>& grids, Lanes& best, Lanes& best_
   for (int l = 0; l < kLanes; ++l) best_yaw[l] = cyaw[l], best_pitch[l] = cpitch[l];
 }
 
-// Bone vectors of a block (each joint minus its parent joint), for the angle cost.
-void bones_of(const Block& pts, Block& bones) {
+// Bone vectors of a block in metres (each joint minus its parent joint), for the angle
+// cost.
+struct Bones {
+  float x[kBones][kLanes], y[kBones][kLanes], z[kBones][kLanes];
+};
+
+void bones_of(const Block& pts, Bones& bones) {
   for (int b = 0; b < kBones; ++b) {
     const int pb = kBoneParentBone[b];
     for (int l = 0; l < kLanes; ++l) {
-      bones.x[b][l] = pts.x[b][l] - (pb < 0 ? 0.0f : pts.x[pb][l]);
-      bones.y[b][l] = pts.y[b][l] - (pb < 0 ? 0.0f : pts.y[pb][l]);
-      bones.z[b][l] = pts.z[b][l] - (pb < 0 ? 0.0f : pts.z[pb][l]);
+      bones.x[b][l] = static_cast<float>(pts.x[b][l] - (pb < 0 ? 0 : pts.x[pb][l])) * core::kPositionStep;
+      bones.y[b][l] = static_cast<float>(pts.y[b][l] - (pb < 0 ? 0 : pts.y[pb][l])) * core::kPositionStep;
+      bones.z[b][l] = static_cast<float>(pts.z[b][l] - (pb < 0 ? 0 : pts.z[pb][l])) * core::kPositionStep;
     }
   }
 }
@@ -124,7 +129,8 @@ inline void points_moments(const Block& pts, const PreparedSketch& p, int combo,
     if (w <= 0) continue;
     const float dx = w * p.dir[combo][b].x, dy = w * p.dir[combo][b].y;
     for (int l = 0; l < kLanes; ++l) {
-      const float x = pts.x[b][l], y = pts.y[b][l], z = pts.z[b][l];
+      const float x = pts.x[b][l] * core::kPositionStep, y = pts.y[b][l] * core::kPositionStep,
+                  z = pts.z[b][l] * core::kPositionStep;
       m.ax[l] += dx * x, m.az[l] += dx * z;
       m.bx[l] += dy * x, m.by[l] += dy * y, m.bz[l] += dy * z;
       m.mxx[l] += w * x * x, m.mxy[l] += w * x * y, m.mxz[l] += w * x * z;
@@ -192,7 +198,7 @@ inline float atan2_nonneg_k(float y, float x) {
 }
 
 // Equation 3.2: per camera, every bone is projected and its angle to the drawn bone taken.
-void angle_cost(const Block& blk, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids, Lanes& best,
+void angle_cost(const Bones& blk, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids, Lanes& best,
                 Lanes& yaw, Lanes& pitch) {
   const float inv = 1.0f / (p.weight_sum[combo] * static_cast<float>(M_PI));
   // Screen x and the horizontal part of screen y of every bone, refreshed per yaw.
@@ -230,7 +236,7 @@ void angle_cost(const Block& blk, const PreparedSketch& p, int combo, const std:
 void S2M_KERNEL_NAME(const Block* blocks, size_t count, const PreparedSketch& sketch,
                      const std::vector<GridTrig>& grids, BlockResult* out) {
   Lanes best, yaw, pitch;
-  Block bones;
+  Bones bones;
   for (size_t k = 0; k < count; ++k) {
     BlockResult& r = out[k];
     for (int l = 0; l < kLanes; ++l) r.score[l] = -INFINITY, r.combo[l] = 0;
@@ -256,6 +262,7 @@ void S2M_INVERT_NAME(const Block* blocks, size_t count, const float* weight, Whi
   // inverse share (100 here), and a pose this flat (a residual depth of a few millimetres
   // over the whole figure) is not a real one.
   constexpr double kPivot = 1e-4;
+  constexpr double step = core::kPositionStep;
   double w_all = 1;  // the pelvis
   for (int b = 0; b < kBones; ++b) w_all += weight[b];
   for (size_t k = 0; k < count; ++k) {
@@ -268,7 +275,7 @@ void S2M_INVERT_NAME(const Block* blocks, size_t count, const float* weight, Whi
       const double w = weight[b];
       if (w <= 0) continue;
       for (int l = 0; l < kLanes; ++l) {
-        const double x = pts.x[b][l], y = pts.y[b][l], z = pts.z[b][l];
+        const double x = pts.x[b][l] * step, y = pts.y[b][l] * step, z = pts.z[b][l] * step;
         cx[l] += w * x, cy[l] += w * y, cz[l] += w * z;
         sxx[l] += w * x * x, sxy[l] += w * x * y, sxz[l] += w * x * z;
         syy[l] += w * y * y, syz[l] += w * y * z, szz[l] += w * z * z;
@@ -308,10 +315,18 @@ typedef float V8 __attribute__((vector_size(32)));
 constexpr int kStrip = 8;
 constexpr size_t kPrefetch = 2;  // blocks ahead
 
+typedef int16_t S8 __attribute__((vector_size(16)));
+
 inline V8 load8(const float* p) {
   V8 v;
   std::memcpy(&v, p, sizeof v);
   return v;
+}
+// Eight stored steps as floats (not yet times the step).
+inline V8 load8(const int16_t* p) {
+  S8 v;
+  std::memcpy(&v, p, sizeof v);
+  return __builtin_convertvector(v, V8);
 }
 
 // The correlations A (x, z) and B (x, y, z) of some bones with the drawn x and y.
@@ -319,10 +334,29 @@ struct Correlations {
   V8 ax, az, bx, by, bz;
 };
 
-inline Correlations correlate(const Block& pts, int h, const int* bones, int count, const float (*coef)[2]) {
+// The bones each labelling bit swaps (kBoneJoint), and the others.
+constexpr int count_bones(int bit) {
+  int n = 0;
+  for (int b = 0; b < kBones; ++b) n += swap_bit(kBoneJoint[b]) == bit;
+  return n;
+}
+template <int Bit>
+constexpr std::array<int, count_bones(Bit)> bones_swapped_by() {
+  std::array<int, count_bones(Bit)> out{};
+  for (int b = 0, n = 0; b < kBones; ++b)
+    if (swap_bit(kBoneJoint[b]) == Bit) out[static_cast<size_t>(n++)] = b;
+  return out;
+}
+constexpr auto kTorso = bones_swapped_by<0>();
+constexpr auto kArms = bones_swapped_by<1>();
+constexpr auto kLegs = bones_swapped_by<2>();
+
+// Unrolled over a list known at compile time.
+template <const auto& Bones>
+inline Correlations correlate(const Block& pts, int h, const float (*coef)[2]) {
   Correlations c{};
-  for (int i = 0; i < count; ++i) {
-    const int b = bones[i];
+#pragma GCC unroll 8
+  for (const int b : Bones) {
     const float fx = coef[b][0], fy = coef[b][1];
     const V8 x = load8(&pts.x[b][h]), y = load8(&pts.y[b][h]), z = load8(&pts.z[b][h]);
     c.ax += fx * x, c.az += fx * z;
@@ -338,17 +372,14 @@ inline Correlations correlate(const Block& pts, int h, const int* bones, int cou
 // as drawn and swapped, and the four labellings add them up.
 void S2M_BOUND_NAME(const Block* blocks, const Whitening* const* whitening, size_t count, const PreparedSketch& p,
                     BlockBound* out) {
-  int torso[kBones], arms[kBones], legs[kBones], nt = 0, na = 0, nl = 0;
-  for (int b = 0; b < kBones; ++b) {
-    const int j = kBoneJoint[b];
-    if (relabel(j, 1) != j) arms[na++] = b;
-    else if (relabel(j, 2) != j) legs[nl++] = b;
-    else torso[nt++] = b;
-  }
-  // coef[c][b]: the weighted drawn point of bone b under labelling c.
+  // coef[c][b]: the weighted drawn point of bone b under labelling c, times the step
+  // (exactly: a power of two), so that it multiplies stored steps.
   float coef[4][kBones][2];
   for (int c = 0; c < 4; ++c)
-    for (int b = 0; b < kBones; ++b) coef[c][b][0] = p.weight[c][b] * p.dir[c][b].x, coef[c][b][1] = p.weight[c][b] * p.dir[c][b].y;
+    for (int b = 0; b < kBones; ++b) {
+      coef[c][b][0] = p.weight[c][b] * p.dir[c][b].x * core::kPositionStep;
+      coef[c][b][1] = p.weight[c][b] * p.dir[c][b].y * core::kPositionStep;
+    }
   for (size_t k = 0; k < count; ++k) {
     const Block& pts = blocks[k];
     // Each block is read once, bone by bone, an order the hardware prefetcher does not
@@ -363,9 +394,9 @@ void S2M_BOUND_NAME(const Block* blocks, const Whitening* const* whitening, size
       }
     }
     for (int h = 0; h < kLanes; h += kStrip) {
-      const Correlations t = correlate(pts, h, torso, nt, coef[0]);
-      const Correlations arm[2] = {correlate(pts, h, arms, na, coef[0]), correlate(pts, h, arms, na, coef[1])};
-      const Correlations leg[2] = {correlate(pts, h, legs, nl, coef[0]), correlate(pts, h, legs, nl, coef[2])};
+      const Correlations t = correlate<kTorso>(pts, h, coef[0]);
+      const Correlations arm[2] = {correlate<kArms>(pts, h, coef[0]), correlate<kArms>(pts, h, coef[1])};
+      const Correlations leg[2] = {correlate<kLegs>(pts, h, coef[0]), correlate<kLegs>(pts, h, coef[2])};
       V8 best = load8(whitening[0][k].fallback + h);  // +infinity where no bound is known
       for (int c = 0; c < 4; ++c) {
         const Correlations &a = arm[c & 1], &g = leg[c >> 1];
