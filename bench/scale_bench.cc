@@ -22,6 +22,7 @@
 #include "engine/cpu/cpu_matcher.h"
 #include "engine/eval.h"
 #include "engine/matcher.h"
+#include "engine/scored.h"
 
 namespace {
 
@@ -146,6 +147,23 @@ void BM_ScaleCpu(benchmark::State& state) {
   run_queries(state, *m, false);
 }
 
+// Every snapshot searched in full (score_all, then the top k): what the pruned match()
+// of BM_ScaleCpu returns, bit for bit, without its bounds.
+void BM_ScaleCpuExhaustive(benchmark::State& state) {
+  if (!ready(state)) return;
+  const core::Database& db = *scale().db;
+  const auto m = engine::make_cpu_matcher(db.snapshots, db.motion.clips.size());
+  size_t q = 0;
+  for (auto _ : state) {
+    const engine::MatchResults r = engine::select_top_k(m->score_all(scale().queries[q].sketch, {}), db.snapshots,
+                                                        db.motion.clips.size(), 10, true);
+    benchmark::DoNotOptimize(r.snapshot.data());
+    q = (q + 1) % scale().queries.size();
+  }
+  state.counters["snapshots"] = static_cast<double>(db.snapshots.size());
+  state.SetLabel(m->name() + " exhaustive");
+}
+
 void BM_ScaleVulkan(benchmark::State& state) {
   if (!ready(state)) return;
   std::unique_ptr<engine::Matcher> m;
@@ -180,6 +198,7 @@ void BM_ScaleAnn(benchmark::State& state) {
 }
 
 BENCHMARK(BM_ScaleCpu)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+BENCHMARK(BM_ScaleCpuExhaustive)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_ScaleVulkan)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 BENCHMARK(BM_ScaleAnn)->Arg(250)->Arg(1000)->Arg(4000)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
 
