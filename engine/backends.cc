@@ -16,6 +16,14 @@ namespace s2m::engine {
 
 static_assert(kVulkanMaxResults == vulkan::kMaxResults, "matcher.h states the Vulkan backend's result limit");
 
+// `auto` uses Vulkan on a GPU only: on the processor (lavapipe) the same shaders ran 50
+// times slower than the CPU backend for poses and 1.3 times for curves (README
+// "Backends").
+static std::string on_the_processor(const VulkanDevice& device) {
+  return "the Vulkan device " + device.name +
+         " runs on the processor, where the CPU backend is faster: using the CPU backend (--backend vulkan to use it)";
+}
+
 std::unique_ptr<Matcher> make_matcher(const core::SnapshotDb& db, const core::MotionDb& motion, Backend backend,
                                       std::string* note, int max_results) {
   const size_t clips = motion.clips.size();
@@ -36,6 +44,11 @@ std::unique_ptr<Matcher> make_matcher(const core::SnapshotDb& db, const core::Mo
     case Backend::kVulkan: return make_vulkan_matcher(db, clips);
     case Backend::kAuto:
       try {
+        const VulkanDevice device = vulkan_device();
+        if (device.cpu) {
+          if (note) *note = on_the_processor(device);
+          return make_cpu_matcher(db, clips);
+        }
         return make_vulkan_matcher(db, clips);
       } catch (const std::exception& e) {
         if (note) *note = std::string("no usable Vulkan device (") + e.what() + "), using the CPU backend";
@@ -52,6 +65,11 @@ std::unique_ptr<CurveMatcher> make_curve_matcher(const JointTracks& tracks, Back
     case Backend::kVulkan: return make_vulkan_curve_matcher(tracks);
     case Backend::kAuto:
       try {
+        const VulkanDevice device = vulkan_device();
+        if (device.cpu) {
+          if (note) *note = on_the_processor(device);
+          return make_cpu_curve_matcher(tracks);
+        }
         return make_vulkan_curve_matcher(tracks);
       } catch (const std::exception& e) {
         if (note) *note = std::string("no usable Vulkan device for curves (") + e.what() + "), using the CPU backend";

@@ -8,6 +8,7 @@
 #include "engine/eval.h"
 #include "engine/pose_math.h"
 #include "engine/search.h"
+#include "engine/vulkan/vulkan_matcher.h"
 #include "indexer/collection.h"
 #include "tests/test_util.h"
 
@@ -130,6 +131,33 @@ TEST(SearchTest, AutoFallsBackToTheCpuPastTheGpuResultLimit) {
   EXPECT_NE(note.find("at most 1024 results"), std::string::npos) << note;
   o.backend = Backend::kVulkan;
   EXPECT_THROW(Searcher(sample(), o), std::runtime_error);
+}
+
+// `auto` takes a GPU, but not a Vulkan implementation on the processor (lavapipe, as on
+// CI), where the CPU backend is far faster; it says which it took and why.
+TEST(SearchTest, AutoPrefersTheCpuBackendToAVulkanDeviceOnTheProcessor) {
+  VulkanDevice device;
+  try {
+    device = vulkan_device();
+  } catch (const std::exception& e) {
+    GTEST_SKIP() << "no usable Vulkan device: " << e.what();
+  }
+  SearcherOptions o;
+  o.backend = Backend::kAuto;
+  std::string note;
+  const Searcher s(sample(), o, [&](const std::string& n) { note = n; });
+  if (device.cpu) {
+    EXPECT_EQ(s.matcher().name().rfind("cpu", 0), 0u) << s.matcher().name();
+    EXPECT_NE(note.find(device.name + " runs on the processor"), std::string::npos) << note;
+    EXPECT_NE(note.find("--backend vulkan"), std::string::npos) << note;
+  } else {
+    EXPECT_EQ(s.matcher().name().find("cpu"), std::string::npos) << s.matcher().name();
+    EXPECT_TRUE(note.empty()) << note;
+  }
+  // Asked for by name, the same device is used.
+  o.backend = Backend::kVulkan;
+  const Searcher v(sample(), o);
+  EXPECT_NE(v.matcher().name().find(device.name), std::string::npos) << v.matcher().name();
 }
 
 TEST(SearchTest, CoverageSaysHowMuchOfTheFigureWasDrawn) {

@@ -224,6 +224,7 @@ void Context::pick_device() {
   queue_family_ = pick->family;
   const vk::PhysicalDeviceProperties props = physical_.getProperties();
   device_name_ = props.deviceName.data();
+  cpu_device_ = props.deviceType == vk::PhysicalDeviceType::eCpu;
   limits_ = props.limits;
   memory_ = physical_.getMemoryProperties();
 

@@ -35,6 +35,8 @@ class Context {
   Context& operator=(const Context&) = delete;
 
   const std::string& device_name() const { return device_name_; }
+  // A Vulkan implementation on the processor (Mesa's lavapipe), not a GPU.
+  bool cpu_device() const { return cpu_device_; }
   const vk::PhysicalDeviceLimits& limits() const { return limits_; }
   vk::Device device() const { return *device_; }
 
@@ -72,6 +74,7 @@ class Context {
   vk::PhysicalDevice physical_;
   uint32_t queue_family_ = 0;
   std::string device_name_;
+  bool cpu_device_ = false;
   vk::PhysicalDeviceLimits limits_;
   vk::PhysicalDeviceMemoryProperties memory_;
   vk::UniqueDevice device_;

@@ -400,6 +400,11 @@ class VulkanMatcher final : public Matcher {
 }  // namespace
 }  // namespace vulkan
 
+VulkanDevice vulkan_device(const VulkanOptions& options) {
+  std::shared_ptr<vulkan::Context> c = vulkan::shared_context(options);
+  return {c->device_name(), c->cpu_device(), c};
+}
+
 std::unique_ptr<Matcher> make_vulkan_matcher(const core::SnapshotDb& db, size_t clip_count,
                                              const VulkanOptions& options) {
   return std::make_unique<vulkan::VulkanMatcher>(db, clip_count, vulkan::shared_context(options));

@@ -19,6 +19,16 @@ struct VulkanOptions {
 std::unique_ptr<Matcher> make_vulkan_matcher(const core::SnapshotDb& db, size_t clip_count,
                                              const VulkanOptions& options = {});
 
+// The device the Vulkan backends use (the shared one, opened if it is not), without
+// uploading anything; throws as make_vulkan_matcher does when there is none. `hold`
+// keeps it open for a backend made next.
+struct VulkanDevice {
+  std::string name;
+  bool cpu = false;  // a Vulkan implementation on the processor (Mesa's lavapipe)
+  std::shared_ptr<const void> hold;
+};
+VulkanDevice vulkan_device(const VulkanOptions& options = {});
+
 // Validation messages reported so far by matchers created with validation on (tests
 // require none).
 size_t vulkan_validation_message_count();
