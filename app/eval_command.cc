@@ -122,6 +122,7 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
   opt.hub.references = a.hub_references;
   opt.consensus.candidates = a.engine.consensus;
   opt.consensus.margin = a.engine.consensus_margin;
+  opt.consensus.diversity = a.engine.diversity;
   return opt;
 }
 

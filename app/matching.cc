@@ -49,6 +49,11 @@ void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost, bool with_ca
                   "Only results scoring within this of the best are re-ranked by consensus")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  cmd->add_option("--diversity", e.diversity,
+                  "After the first result, a result within 10 degrees (3D) of one above it gives way by up to this "
+                  "much score to other readings of the drawing (engine/consensus.h; 0: off)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   if (with_calibration)
     cmd->add_option("--calibration", e.calibration,
                     "Error model for the results' estimated pose error (written by `eval --calibrate`); default: "
@@ -80,6 +85,7 @@ engine::SearcherOptions searcher_options(const EngineArgs& e, int max_results, c
   engine::SearcherOptions o;
   o.consensus.candidates = e.consensus;
   o.consensus.margin = e.consensus_margin;
+  o.consensus.diversity = e.diversity;
   if (db && e.calibration != "none" && !(e.calibration.empty() && database_path.empty())) {
     const bool given = !e.calibration.empty();
     const std::string path = given ? e.calibration : engine::calibration_path(database_path);

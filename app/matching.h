@@ -26,6 +26,7 @@ struct EngineArgs {
   engine::AnnSearch ann_search;
   int consensus = engine::ConsensusOptions{}.candidates;
   double consensus_margin = engine::ConsensusOptions{}.margin;
+  double diversity = engine::ConsensusOptions{}.diversity;
   std::string calibration;  // the error model's file; empty: DATABASE.calibration.json if it exists; "none": off
 };
 

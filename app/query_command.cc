@@ -167,6 +167,11 @@ int run_query(QueryArgs& a) {
   // copy of the snapshots held) at a time. A query reads the snapshots; the motion
   // sections are mapped and checked only if curves need them.
   std::vector<json> answers;
+  std::vector<FileRerank> rerank;  // several files, one pose: re-ranked after the merge (app/shards.h)
+  engine::SearchRequest request = a.request;
+  const bool merged_rerank = a.databases.size() > 1 && !combined && !a.all_snapshots;
+  if (merged_rerank) request.rerank = false;
+  engine::ConsensusOptions consensus;
   Searched searched;
   std::string backend;
   std::unique_ptr<core::Database> last_db;
@@ -177,13 +182,15 @@ int run_query(QueryArgs& a) {
     engine::SearcherOptions options = searcher_options(a.engine, a.top, last_db.get(), path);
     options.ann = open_ann(a.engine, path, last_db->snapshots);
     last = std::make_unique<engine::Searcher>(*last_db, options, stderr_notes(a.json));
-    const engine::SearchResult result = last->search(query, a.request);
+    const engine::SearchResult result = last->search(query, request);
     last_db->check_file();
     searched.snapshots += last_db->snapshots.size();
     searched.clips += last_db->motion.clips.size();
-    answers.push_back(search_json(*last, query, a.request, result, false));
+    answers.push_back(search_json(*last, query, request, result, false));
+    consensus = options.consensus;
+    if (merged_rerank) rerank.push_back(file_rerank(result, options));
   }
-  json merged = merge_search_json(answers, a.databases, a.top);
+  json merged = merge_search_json(answers, a.databases, a.top, merged_rerank ? &rerank : nullptr, consensus);
   if (!a.request.text.empty() && !a.json)
     std::printf("clips described by \"%s\": %d of %zu\n", a.request.text.c_str(), merged["clips_searched"].get<int>(),
                 searched.clips);

@@ -10,7 +10,8 @@ namespace {
 using nlohmann::json;
 
 // The lists `key` of every file's answer (`at` picks the object holding it), merged.
-json merge_lists(const std::vector<const json*>& holders, const std::vector<std::string>& databases, int top) {
+json merge_lists(const std::vector<const json*>& holders, const std::vector<std::string>& databases, int top,
+                 const std::vector<FileRerank>* rerank, const engine::ConsensusOptions& consensus) {
   struct Item {
     double score;
     size_t file, rank;
@@ -25,11 +26,39 @@ json merge_lists(const std::vector<const json*>& holders, const std::vector<std:
     if (a.score != b.score) return a.score > b.score;
     return a.file != b.file ? a.file < b.file : a.rank < b.rank;
   });
+  // Re-ranked as engine::Searcher::search re-ranks one file's list.
+  std::vector<double> risk, estimate;
+  if (rerank && consensus.candidates > 1 && items.size() > 1) {
+    std::vector<float> scores;
+    std::vector<engine::JointPose> poses;
+    for (const Item& it : items) {
+      scores.push_back(static_cast<float>(it.score));  // the file's float, exactly
+      if (poses.size() < static_cast<size_t>(consensus.candidates)) poses.push_back((*rerank)[it.file].poses.at(it.rank));
+    }
+    // The risk each file's error model reads (its own temperature); the order is the same for all.
+    const engine::ConsensusOrder order = engine::consensus_order(poses, scores, consensus);
+    std::vector<Item> reordered;
+    for (size_t i = 0; i < items.size(); ++i) reordered.push_back(items[order.order[i]]);
+    risk = order.risk;
+    estimate.assign(items.size(), -1);
+    for (size_t i = 0; i < poses.size(); ++i) {
+      const std::optional<engine::ErrorModel>& model = (*rerank)[reordered[i].file].error_model;
+      if (!model) continue;
+      const engine::ConsensusOrder spread = engine::consensus_order(poses, scores, consensus, model->temperature);
+      if (spread.spread[i] >= 0) estimate[i] = model->estimate(spread.spread[i], reordered[i].score);
+    }
+    items = std::move(reordered);
+  }
   if (items.size() > static_cast<size_t>(top)) items.resize(static_cast<size_t>(top));
   json out = json::array();
   for (size_t i = 0; i < items.size(); ++i) {
     json x = *items[i].value;
     x["rank"] = i + 1;
+    if (!risk.empty()) {
+      x.erase("consensus_deg");
+      if (risk[i] >= 0) x["consensus_deg"] = risk[i];
+      x["error_estimate_deg"] = estimate[i] >= 0 ? json(estimate[i]) : json(nullptr);
+    }
     x["database"] = databases[items[i].file];
     x["database_index"] = items[i].file;
     out.push_back(std::move(x));
@@ -39,7 +68,16 @@ json merge_lists(const std::vector<const json*>& holders, const std::vector<std:
 
 }  // namespace
 
-json merge_search_json(const std::vector<json>& per_database, const std::vector<std::string>& databases, int top) {
+FileRerank file_rerank(const engine::SearchResult& result, const engine::SearcherOptions& options) {
+  FileRerank r;
+  r.error_model = options.error_model;
+  if (!result.poses.empty())
+    for (const engine::SnapshotHit& h : result.poses[0].hits) r.poses.push_back(h.pose.value());
+  return r;
+}
+
+json merge_search_json(const std::vector<json>& per_database, const std::vector<std::string>& databases, int top,
+                       const std::vector<FileRerank>* rerank, const engine::ConsensusOptions& consensus) {
   assert(per_database.size() == databases.size() && !per_database.empty());
   if (per_database.size() == 1) return per_database[0];
   json out = per_database[0];
@@ -55,7 +93,9 @@ json merge_search_json(const std::vector<json>& per_database, const std::vector<
       holders.push_back(&d.at("poses").at(p));
       ms += d.at("poses").at(p).at("milliseconds").get<double>();
     }
-    out["poses"][p]["results"] = merge_lists(holders, databases, top);
+    // Only a one-pose query is re-ranked (as engine::Searcher::search does).
+    const bool one_pose = out.at("poses").size() == 1 && !out.contains("results");
+    out["poses"][p]["results"] = merge_lists(holders, databases, top, one_pose ? rerank : nullptr, consensus);
     out["poses"][p]["milliseconds"] = ms;
   }
   if (out.contains("results")) {
@@ -65,7 +105,7 @@ json merge_search_json(const std::vector<json>& per_database, const std::vector<
       holders.push_back(&d);
       ms += d.at("milliseconds").get<double>();
     }
-    out["results"] = merge_lists(holders, databases, top);
+    out["results"] = merge_lists(holders, databases, top, nullptr, consensus);
     out["milliseconds"] = ms;
   }
   out["databases"] = databases;

@@ -193,12 +193,19 @@ std::pair<const SketchPad::Shard*, int> SketchPad::find_clip(const std::string& 
 json SketchPad::search_all(const engine::Query& query, const engine::SearchRequest& request) const {
   std::vector<json> answers;
   std::vector<std::string> names;
+  // Several files, one pose: each in score order, re-ranked after the merge (app/shards.h).
+  const bool merged_rerank = shards_.size() > 1 && query.poses.size() == 1 && query.curves.empty() && !request.all_snapshots;
+  engine::SearchRequest each = request;
+  if (merged_rerank) each.rerank = false;
+  std::vector<FileRerank> rerank;
   for (const auto& s : shards_) {
-    const engine::SearchResult result = s->searcher->search(query, request);
-    answers.push_back(search_json(*s->searcher, query, request, result, true));
+    const engine::SearchResult result = s->searcher->search(query, each);
+    answers.push_back(search_json(*s->searcher, query, each, result, true));
     names.push_back(s->name);
+    if (merged_rerank) rerank.push_back(file_rerank(result, s->searcher->options()));
   }
-  json out = merge_search_json(answers, names, request.top);
+  json out = merge_search_json(answers, names, request.top, merged_rerank ? &rerank : nullptr,
+                               shards_.front()->searcher->options().consensus);
   if (shards_.size() > 1) {
     auto rename = [&](json& list) {
       for (json& x : list) x["clip"] = api_name(x["database_index"].get<size_t>(), x["clip"].get<std::string>());

@@ -24,55 +24,27 @@ namespace s2m::engine {
 
 namespace {
 
-std::array<glm::vec3, kBones> bone_directions(const core::SnapshotDb& db, int32_t s, int combo) {
+std::array<glm::vec3, kBones> bone_directions(const JointPose& pose, int combo) {
   std::array<glm::vec3, kBones> d;
-  const size_t i = static_cast<size_t>(s);
   for (int k = 0; k < kBones; ++k) {
-    const glm::vec3 v = db.joint(i, relabel(kBoneJoint[k], combo)) - db.joint(i, relabel(kBoneParent[k], combo));
+    const glm::vec3 v = pose[static_cast<size_t>(relabel(kBoneJoint[k], combo))] -
+                        pose[static_cast<size_t>(relabel(kBoneParent[k], combo))];
     const float len = glm::length(v);
     d[k] = len > 0 ? v / len : glm::vec3(0);
   }
   return d;
 }
 
-}  // namespace
-
-double pose_distance(const core::SnapshotDb& db, int32_t a, int32_t b) {
-  const std::array<glm::vec3, kBones> u = bone_directions(db, a, 0);
-  double best = INFINITY;
-  for (int combo = 0; combo < 4; ++combo) {
-    const std::array<glm::vec3, kBones> v = bone_directions(db, b, combo);
-    // cos t_k(yaw) = a_k + b_k cos(yaw) + c_k sin(yaw) (engine/pose_floor.h); the sum is
-    // largest at yaw = atan2(sum c, sum b).
-    std::array<TurnCosine, kBones> t;
-    double sb = 0, sc = 0;
-    for (int k = 0; k < kBones; ++k) {
-      t[k] = turn_cosine(u[k], v[k]);
-      sb += t[k].b;
-      sc += t[k].c;
-    }
-    const double yaw = std::atan2(sc, sb), cy = std::cos(yaw), sy = std::sin(yaw);
-    double sum = 0;
-    for (int k = 0; k < kBones; ++k) sum += std::acos(std::clamp(t[k].a + t[k].b * cy + t[k].c * sy, -1.0, 1.0));
-    best = std::min(best, sum / kBones);
-  }
-  return best * 180 / M_PI;
-}
-
-ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int32_t>& snapshots,
-                               const std::vector<float>& scores, const ConsensusOptions& options,
-                               double spread_temperature) {
+// The order of consensus_order from the first n entries' pairwise distances d[i * n + j].
+ConsensusOrder order_by_consensus(const std::vector<double>& d, size_t n, size_t entries,
+                                  const std::vector<float>& scores, const ConsensusOptions& options,
+                                  double spread_temperature) {
   ConsensusOrder out;
-  out.order.resize(snapshots.size());
+  out.order.resize(entries);
   std::iota(out.order.begin(), out.order.end(), size_t{0});
-  out.risk.assign(snapshots.size(), -1.0);
-  size_t n = 0;
-  while (n < snapshots.size() && n < static_cast<size_t>(std::max(options.candidates, 0)) && snapshots[n] >= 0) ++n;
-  if (spread_temperature > 0) out.spread.assign(snapshots.size(), -1.0);
+  out.risk.assign(entries, -1.0);
+  if (spread_temperature > 0) out.spread.assign(entries, -1.0);
   if (n < 2) return out;
-  std::vector<double> d(n * n, 0.0);
-  for (size_t i = 0; i < n; ++i)
-    for (size_t j = i + 1; j < n; ++j) d[i * n + j] = d[j * n + i] = pose_distance(db, snapshots[i], snapshots[j]);
   // Each entry's expected distance to the others, weighted by exp((score - best) / t).
   auto risks = [&](double t) {
     std::vector<double> w(n), risk(n, 0.0);
@@ -92,13 +64,87 @@ ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int
   while (close < n && scores[close] >= scores[0] - margin) ++close;
   std::stable_sort(out.order.begin(), out.order.begin() + static_cast<std::ptrdiff_t>(close),
                    [&](size_t x, size_t y) { return risk[x] < risk[y]; });
+  const double diversity =
+      std::min(options.diversity, options.relative_diversity * (1.0 - static_cast<double>(scores[out.order[0]])));
+  if (diversity > 0 && options.diversity_degrees > 0) {
+    const size_t places = std::min(n, static_cast<size_t>(std::max(options.diverse, 0)));
+    for (size_t place = 1; place < places; ++place) {
+      size_t best = place;
+      double best_value = -INFINITY;
+      for (size_t c = place; c < n; ++c) {
+        double nearest = INFINITY;
+        for (size_t p = 0; p < place; ++p) nearest = std::min(nearest, d[out.order[c] * n + out.order[p]]);
+        const double value = static_cast<double>(scores[out.order[c]]) -
+                             diversity * std::max(0.0, 1.0 - nearest / options.diversity_degrees);
+        if (value > best_value) best = c, best_value = value;  // ties: the earlier place
+      }
+      std::rotate(out.order.begin() + static_cast<std::ptrdiff_t>(place), out.order.begin() + static_cast<std::ptrdiff_t>(best),
+                  out.order.begin() + static_cast<std::ptrdiff_t>(best) + 1);
+    }
+  }
   for (size_t i = 0; i < n; ++i) out.risk[i] = risk[out.order[i]];
   if (spread_temperature > 0) {
     const std::vector<double> spread = risks(spread_temperature);
-    out.spread.assign(snapshots.size(), -1.0);
     for (size_t i = 0; i < n; ++i) out.spread[i] = spread[out.order[i]];
   }
   return out;
+}
+
+}  // namespace
+
+JointPose joint_pose(const core::SnapshotDb& db, int32_t s) {
+  JointPose p;
+  for (int j = 0; j < core::kJoints; ++j) p[static_cast<size_t>(j)] = db.joint(static_cast<size_t>(s), j);
+  return p;
+}
+
+double pose_distance(const JointPose& a, const JointPose& b) {
+  const std::array<glm::vec3, kBones> u = bone_directions(a, 0);
+  double best = INFINITY;
+  for (int combo = 0; combo < 4; ++combo) {
+    const std::array<glm::vec3, kBones> v = bone_directions(b, combo);
+    // cos t_k(yaw) = a_k + b_k cos(yaw) + c_k sin(yaw) (engine/pose_floor.h); the sum is
+    // largest at yaw = atan2(sum c, sum b).
+    std::array<TurnCosine, kBones> t;
+    double sb = 0, sc = 0;
+    for (int k = 0; k < kBones; ++k) {
+      t[k] = turn_cosine(u[k], v[k]);
+      sb += t[k].b;
+      sc += t[k].c;
+    }
+    const double yaw = std::atan2(sc, sb), cy = std::cos(yaw), sy = std::sin(yaw);
+    double sum = 0;
+    for (int k = 0; k < kBones; ++k) sum += std::acos(std::clamp(t[k].a + t[k].b * cy + t[k].c * sy, -1.0, 1.0));
+    best = std::min(best, sum / kBones);
+  }
+  return best * 180 / M_PI;
+}
+
+double pose_distance(const core::SnapshotDb& db, int32_t a, int32_t b) {
+  return pose_distance(joint_pose(db, a), joint_pose(db, b));
+}
+
+ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int32_t>& snapshots,
+                               const std::vector<float>& scores, const ConsensusOptions& options,
+                               double spread_temperature) {
+  size_t n = 0;
+  while (n < snapshots.size() && n < static_cast<size_t>(std::max(options.candidates, 0)) && snapshots[n] >= 0) ++n;
+  std::vector<JointPose> poses;
+  for (size_t i = 0; i < n; ++i) poses.push_back(joint_pose(db, snapshots[i]));
+  std::vector<double> d(n * n, 0.0);
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = i + 1; j < n; ++j) d[i * n + j] = d[j * n + i] = pose_distance(poses[i], poses[j]);
+  return order_by_consensus(d, n, snapshots.size(), scores, options, spread_temperature);
+}
+
+ConsensusOrder consensus_order(const std::vector<JointPose>& poses, const std::vector<float>& scores,
+                               const ConsensusOptions& options, double spread_temperature) {
+  const size_t n =
+      std::min({poses.size(), scores.size(), static_cast<size_t>(std::max(options.candidates, 0))});
+  std::vector<double> d(n * n, 0.0);
+  for (size_t i = 0; i < n; ++i)
+    for (size_t j = i + 1; j < n; ++j) d[i * n + j] = d[j * n + i] = pose_distance(poses[i], poses[j]);
+  return order_by_consensus(d, n, scores.size(), scores, options, spread_temperature);
 }
 
 double ErrorModel::estimate(double risk, double best_score) const {

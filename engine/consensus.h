@@ -21,7 +21,9 @@
 // at 0.016). It is fitted per database on that
 // database's own leave-out queries (`eval --calibrate`) and stored beside it.
 
+#include <array>
 #include <cstdint>
+#include <glm/vec3.hpp>
 #include <optional>
 #include <string>
 #include <vector>
@@ -42,6 +44,20 @@ struct ConsensusOptions {
   // of a pose that is in the database, traced closely) keeps its place too.
   double margin = 0.0015;
   double relative_margin = 0.25;
+  // Then places 2 to `diverse` go, one by one, to the candidate whose score less
+  //     diversity * max(0, 1 - d / diversity_degrees)
+  // is best, d its pose distance to the nearest result placed above it: near-copies of
+  // a pose already shown give way to the drawing's other readings (other depths, other
+  // actions). The first result stays. 0: off. Chosen on `eval --dump` of seeds 1 and 7:
+  // across subjects the same action among the first 4 rises by 1-3 points (README,
+  // ablation).
+  // The penalty is at most relative_diversity * (1 - the first's score), so that a
+  // near-exact fit (a traced pose of a clip in the database) keeps its near copies,
+  // among them usually its own clip, close behind it.
+  double diversity = 0.02;
+  double relative_diversity = 1.0;
+  double diversity_degrees = 10;
+  int diverse = 8;
 };
 
 // Mean angle in degrees between the compared bones' 3D directions of snapshots a and b,
@@ -49,9 +65,14 @@ struct ConsensusOptions {
 // (closed form), under the best of the four left/right labellings. An upper bound of
 // pose_error (engine/eval.h), within a fraction of a degree of it on similar poses.
 double pose_distance(const core::SnapshotDb& db, int32_t a, int32_t b);
+// The same for two poses given as their joints (as SnapshotDb::joint gives them).
+using JointPose = std::array<glm::vec3, core::kJoints>;
+double pose_distance(const JointPose& a, const JointPose& b);
+JointPose joint_pose(const core::SnapshotDb& db, int32_t s);
 
 // Reorders the entries among the first `candidates` whose score is within the margin of
-// the first's by ascending risk (the others follow in their order); returns the
+// the first's by ascending risk (the others follow in their order), then diversifies
+// places 2 to `diverse` among the first `candidates`; returns the
 // permutation applied (order[i] = old index of new entry i) and each new entry's risk
 // in degrees (entries past `candidates` get -1). Entries with snapshot < 0 end the list.
 // With spread_temperature > 0, `spread` holds each new entry's risk under that
@@ -64,6 +85,11 @@ struct ConsensusOrder {
 ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int32_t>& snapshots,
                                const std::vector<float>& scores, const ConsensusOptions& options,
                                double spread_temperature = 0);
+// The same for entries given by their scores (best first, no padding) and the poses of
+// at least the first options.candidates of them: how several databases' merged
+// results are re-ranked as one database's would be (app/shards.h).
+ConsensusOrder consensus_order(const std::vector<JointPose>& poses, const std::vector<float>& scores,
+                               const ConsensusOptions& options, double spread_temperature = 0);
 
 // consensus_order applied to a matcher's results (every parallel array permuted alike);
 // `risk` and `spread`, when given, receive ConsensusOrder::risk and ::spread.

@@ -186,8 +186,9 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
     const auto start = std::chrono::steady_clock::now();
     // The best of each clip re-ranked by consensus (engine/consensus.h) over at least
     // its candidates, then cut to `top`.
-    const bool consensus = mo.per_clip && options_.consensus.candidates > 1;
-    const int fetch = consensus ? std::max(request.top, options_.consensus.candidates) : request.top;
+    const bool rerankable = mo.per_clip && options_.consensus.candidates > 1;
+    const bool consensus = rerankable && request.rerank;
+    const int fetch = rerankable ? std::max(request.top, options_.consensus.candidates) : request.top;
     // A ground line rescores every snapshot (engine/ground.h), so the selection is the CPU's.
     const std::optional<GroundLine>& ground = query.poses[0].ground;
     MatchResults r;
@@ -202,8 +203,10 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
     if (consensus)
       apply_consensus(db_.snapshots, r, options_.consensus, &risk,
                       options_.error_model ? options_.error_model->temperature : 0, &spread);
-    r.resize(std::min(r.size(), static_cast<size_t>(request.top)));
+    if (request.rerank) r.resize(std::min(r.size(), static_cast<size_t>(request.top)));
     std::vector<SnapshotHit> hits = hits_of(db_.snapshots, sketch, r);
+    if (!request.rerank)
+      for (SnapshotHit& h : hits) h.pose = joint_pose(db_.snapshots, h.snapshot);
     for (size_t i = 0; i < hits.size() && i < risk.size(); ++i) {
       hits[i].risk = risk[i];
       if (options_.error_model && i < spread.size() && spread[i] >= 0)

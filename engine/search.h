@@ -51,6 +51,11 @@ struct SearchRequest {
   // Words a clip's name or description must all contain (case-insensitive, e.g. "kick"
   // or "walk slow"); empty: every clip. See clip_matches_text.
   std::string text;
+  // A one-pose query re-ranked by consensus and diversity (SearcherOptions::consensus).
+  // false: the best of each clip by score, at least consensus.candidates of them (more
+  // than `top`), each with its pose, for a re-ranking across several databases
+  // (app/shards.h re-ranks their merged list as one database's search would).
+  bool rerank = true;
 };
 
 // Whether every word of `text` (split at spaces) occurs in the clip's name or
@@ -77,6 +82,7 @@ struct SnapshotHit {
   Projection projection;
   double risk = -1;            // consensus risk, degrees (engine/consensus.h); -1: not re-ranked
   double error_estimate = -1;  // estimated pose error, degrees (SearcherOptions::error_model); -1: none
+  std::optional<JointPose> pose;  // the snapshot's joints, when SearchRequest::rerank is false
 };
 
 // A key pose matched on its own: its best `top` results, best first.

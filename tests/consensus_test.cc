@@ -49,7 +49,9 @@ TEST(ConsensusTest, TheResultTheOthersAgreeWithComesFirst) {
   ASSERT_GT(by_distance.back().first, 3 * by_distance[1].first);
   const std::vector<int32_t> snaps = {odd, b, by_distance[0].second, by_distance[1].second, -1};
   const std::vector<float> scores = {0.99f, 0.99f, 0.99f, 0.99f, 0.f};
-  const ConsensusOrder o = consensus_order(db, snaps, scores, ConsensusOptions{});
+  ConsensusOptions plain;  // consensus alone (diversity: the next test)
+  plain.diversity = 0;
+  const ConsensusOrder o = consensus_order(db, snaps, scores, plain);
   ASSERT_EQ(o.order.size(), snaps.size());
   EXPECT_NE(o.order[0], 0u);
   EXPECT_EQ(o.order[3], 0u);  // the odd pose last
@@ -78,11 +80,47 @@ TEST(ConsensusTest, TheResultTheOthersAgreeWithComesFirst) {
   r.yaw = {0.1f, 0.2f, 0.3f, 0.4f, 0.f};
   r.pitch = {1, 2, 3, 4, 0};
   r.swapped = {0, 1, 2, 3, 0};
-  apply_consensus(db, r, ConsensusOptions{});
+  apply_consensus(db, r, plain);
   for (size_t i = 0; i < snaps.size(); ++i) {
     EXPECT_EQ(r.snapshot[i], snaps[o.order[i]]);
     EXPECT_EQ(r.swapped[i], static_cast<uint8_t>(o.order[i] == 4 ? 0 : o.order[i]));
   }
+}
+
+TEST(ConsensusTest, NearCopiesOfAResultShownGiveWayToOtherReadings) {
+  const core::SnapshotDb& db = sample().snapshots;
+  // A snapshot first, two near copies of it next, and a different pose last, a little
+  // behind them: diversity moves the different pose up to second place.
+  const int32_t b = 0;
+  std::vector<std::pair<double, int32_t>> by_distance;
+  for (int32_t s = 1; s < static_cast<int32_t>(db.size()); ++s) by_distance.push_back({pose_distance(db, b, s), s});
+  std::sort(by_distance.begin(), by_distance.end());
+  const int32_t near1 = by_distance[0].second, near2 = by_distance[1].second, odd = by_distance.back().second;
+  ASSERT_LT(by_distance[1].first, 5.0);
+  for (int32_t s : {b, near1, near2}) ASSERT_GT(pose_distance(db, odd, s), 10.0);
+  const std::vector<int32_t> snaps = {b, near1, near2, odd, -1};
+  const std::vector<float> scores = {0.990f, 0.9895f, 0.989f, 0.988f, 0.f};
+  ConsensusOptions o;
+  o.candidates = 0;  // diversity alone needs the consensus stage on
+  EXPECT_EQ(consensus_order(db, snaps, scores, o).order, (std::vector<size_t>{0, 1, 2, 3, 4}));
+  o = ConsensusOptions{};
+  o.margin = 0;  // no consensus re-ranking: the first stays b
+  const ConsensusOrder d = consensus_order(db, snaps, scores, o);
+  EXPECT_EQ(d.order[0], 0u);
+  EXPECT_EQ(d.order[1], 3u);  // the different pose, second
+  EXPECT_EQ(d.order[4], 4u);  // padding untouched
+  // Each entry keeps its own risk.
+  const ConsensusOrder c = consensus_order(db, snaps, scores, [] {
+    ConsensusOptions p;
+    p.margin = 0;
+    p.diversity = 0;
+    return p;
+  }());
+  EXPECT_EQ(c.order, (std::vector<size_t>{0, 1, 2, 3, 4}));
+  for (size_t i = 0; i < 4; ++i) EXPECT_EQ(d.risk[i], c.risk[d.order[i]]) << i;
+  // A candidate far enough ahead keeps its place: the penalty is at most `diversity`.
+  const std::vector<float> apart = {0.990f, 0.989f, 0.9885f, 0.95f, 0.f};
+  EXPECT_EQ(consensus_order(db, snaps, apart, o).order[1], 1u);
 }
 
 TEST(ConsensusTest, TheErrorModelRecoversAKnownLawAndSaysHowWellItFits) {

@@ -65,6 +65,12 @@ void expect_same_results(const json& merged, const json& whole, const std::strin
     if (whole[i].contains("frame")) {
       EXPECT_EQ(merged[i]["frame"], whole[i]["frame"]) << what << " rank " << i + 1;
     }
+    // Re-ranked by consensus and diversity after the merge, as one file is.
+    EXPECT_EQ(merged[i].contains("consensus_deg"), whole[i].contains("consensus_deg")) << what << " rank " << i + 1;
+    if (whole[i].contains("consensus_deg")) {
+      EXPECT_NEAR(merged[i]["consensus_deg"].get<double>(), whole[i]["consensus_deg"].get<double>(), 1e-9)
+          << what << " rank " << i + 1;
+    }
     EXPECT_EQ(merged[i]["database_index"].get<int>(), in_a.count(clip) ? 0 : 1) << what << " " << clip;
     EXPECT_EQ(merged[i]["database"].get<std::string>(), (in_a.count(clip) ? split().a : split().b).string()) << what;
   }
@@ -96,10 +102,11 @@ TEST(ShardsTest, CombinedRankingMergedEqualsOneDatabase) {
 }
 
 // The table names each result's file by its number, since two files may hold clips of
-// the same name; the same file twice shows every clip twice, once from each.
+// the same name; the same file twice shows every clip twice, once from each (with
+// diversity off: on, a copy of a result shown gives way to other poses).
 TEST(ShardsTest, TableNumbersTheFilesAndTheSameFileTwiceIsTwoCollections) {
-  const CommandResult r =
-      run_app("query " + q(split().a) + " " + q(split().a) + " " + q(source_dir() / "data/sketches/walk.json") + " --top 2");
+  const CommandResult r = run_app("query " + q(split().a) + " " + q(split().a) + " " +
+                                  q(source_dir() / "data/sketches/walk.json") + " --top 2 --diversity 0");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("0:walk"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("1:walk"), std::string::npos) << r.output;
