@@ -8,9 +8,6 @@
 #include <mutex>
 #include <thread>
 #include <utility>
-#include <chrono>
-#include <cstdio>
-#include <cstdlib>
 
 #include "engine/cpu/kernel.h"
 #include "engine/scored.h"
@@ -124,7 +121,7 @@ class CpuMatcher final : public Matcher {
   struct Query {
     Query(const CpuMatcher& m, PreparedSketch p, const MatchOptions& options, int k)
         : m(m), prepared(std::move(p)), grids(make_grids(options.search)), k(k), per_clip(options.per_clip),
-          nb(m.blocks_.size()), results(new BlockResult[nb]), done(nb, 0), block_bound(nb, INFINITY) {}
+          nb(m.blocks_.size()), results(new BlockResult[nb]), block_bound(nb, INFINITY) {}
 
     // Every block's bound, into block_bound.
     void bound_all(const cpu::Whitening* const* whitening) {
@@ -149,7 +146,6 @@ class CpuMatcher final : public Matcher {
         for (size_t i = begin; i < end; ++i) {
           const size_t b = static_cast<size_t>(list[i]);
           m.kernel_(m.blocks_.data() + b, 1, prepared, grids, results.get() + b);
-          done[b] = 1;
         }
       });
       searched.insert(searched.end(), list, list + count);
@@ -257,7 +253,6 @@ class CpuMatcher final : public Matcher {
     // Left unwritten but for the blocks searched: at 10^7 snapshots the whole array is
     // 134 MB, which a query should not have to zero.
     std::unique_ptr<BlockResult[]> results;
-    std::vector<uint8_t> done;
     std::vector<float> block_bound;
     std::vector<int32_t> searched;  // in the order searched
     float threshold = -INFINITY;
@@ -303,7 +298,6 @@ size_t cpu_last_searched(const Matcher& m) {
   const auto* cpu = dynamic_cast<const CpuMatcher*>(&m);
   return cpu ? cpu->last_searched() : 0;
 }
-
 
 namespace cpu {
 
