@@ -33,7 +33,8 @@ json merge_lists(const std::vector<const json*>& holders, const std::vector<std:
     std::vector<engine::JointPose> poses;
     for (const Item& it : items) {
       scores.push_back(static_cast<float>(it.score));  // the file's float, exactly
-      if (poses.size() < static_cast<size_t>(consensus.candidates)) poses.push_back((*rerank)[it.file].poses.at(it.rank));
+      if (poses.size() < static_cast<size_t>(consensus.candidates))
+        poses.push_back((*rerank)[it.file].poses.at(it.rank));
     }
     // The risk each file's error model reads (its own temperature); the order is the same for all.
     const engine::ConsensusOrder order = engine::consensus_order(poses, scores, consensus);

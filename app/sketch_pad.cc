@@ -194,7 +194,8 @@ json SketchPad::search_all(const engine::Query& query, const engine::SearchReque
   std::vector<json> answers;
   std::vector<std::string> names;
   // Several files, one pose: each in score order, re-ranked after the merge (app/shards.h).
-  const bool merged_rerank = shards_.size() > 1 && query.poses.size() == 1 && query.curves.empty() && !request.all_snapshots;
+  const bool merged_rerank =
+      shards_.size() > 1 && query.poses.size() == 1 && query.curves.empty() && !request.all_snapshots;
   engine::SearchRequest each = request;
   if (merged_rerank) each.rerank = false;
   std::vector<FileRerank> rerank;

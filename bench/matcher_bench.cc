@@ -13,15 +13,15 @@
 #include <filesystem>
 #include <functional>
 
+#include "bench/corpus.h"
 #include "engine/cpu/cpu_matcher.h"
 #include "engine/cpu/kernel.h"
-#include "engine/pose_math.h"
 #include "engine/eval.h"
+#include "engine/pose_math.h"
 #include "engine/query.h"
 #include "engine/reference_matcher.h"
 #include "engine/scored.h"
 #include "engine/vulkan/vulkan_matcher.h"
-#include "bench/corpus.h"
 #include "indexer/collection.h"
 
 namespace fs = std::filesystem;
@@ -178,8 +178,8 @@ void BM_CpuBoundPass(benchmark::State& state) {
     benchmark::DoNotOptimize(out.data());
     benchmark::DoNotOptimize(whitening.data());
   }
-  state.counters["ns/snapshot"] = ns / static_cast<double>(state.iterations()) /
-                                  static_cast<double>(blocks.size() * engine::cpu::kLanes);
+  state.counters["ns/snapshot"] =
+      ns / static_cast<double>(state.iterations()) / static_cast<double>(blocks.size() * engine::cpu::kLanes);
 }
 
 // Building a matcher: the CPU backend's re-layout, the Vulkan backend's upload.

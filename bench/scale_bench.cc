@@ -137,7 +137,8 @@ void BM_ScaleCpu(benchmark::State& state) {
   const auto m = engine::make_cpu_matcher(scale().db->snapshots, scale().db->motion.clips.size());
   const auto start = std::chrono::steady_clock::now();
   m->match(scale().queries[0].sketch, 10, {});
-  state.counters["first_query_ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  state.counters["first_query_ms"] =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   size_t searched = 0;
   for (const engine::EvalQuery& q : scale().queries) {
     m->match(q.sketch, 10, {});

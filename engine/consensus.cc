@@ -78,7 +78,8 @@ ConsensusOrder order_by_consensus(const std::vector<double>& d, size_t n, size_t
                              diversity * std::max(0.0, 1.0 - nearest / options.diversity_degrees);
         if (value > best_value) best = c, best_value = value;  // ties: the earlier place
       }
-      std::rotate(out.order.begin() + static_cast<std::ptrdiff_t>(place), out.order.begin() + static_cast<std::ptrdiff_t>(best),
+      std::rotate(out.order.begin() + static_cast<std::ptrdiff_t>(place),
+                  out.order.begin() + static_cast<std::ptrdiff_t>(best),
                   out.order.begin() + static_cast<std::ptrdiff_t>(best) + 1);
     }
   }
@@ -139,8 +140,7 @@ ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int
 
 ConsensusOrder consensus_order(const std::vector<JointPose>& poses, const std::vector<float>& scores,
                                const ConsensusOptions& options, double spread_temperature) {
-  const size_t n =
-      std::min({poses.size(), scores.size(), static_cast<size_t>(std::max(options.candidates, 0))});
+  const size_t n = std::min({poses.size(), scores.size(), static_cast<size_t>(std::max(options.candidates, 0))});
   std::vector<double> d(n * n, 0.0);
   for (size_t i = 0; i < n; ++i)
     for (size_t j = i + 1; j < n; ++j) d[i * n + j] = d[j * n + i] = pose_distance(poses[i], poses[j]);

@@ -79,19 +79,19 @@ MatchResults top_k_of(const Scores& s, size_t count, const SnapshotOf& snapshot,
 
 }  // namespace
 
-MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k,
-                          bool per_clip, const std::vector<uint8_t>* excluded_clip) {
+MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k, bool per_clip,
+                          const std::vector<uint8_t>* excluded_clip) {
   const auto excluded = [&](size_t i) {
     return excluded_clip && (*excluded_clip)[static_cast<size_t>(db.clip[i])] != 0;
   };
-  return top_k_of(s, db.size(), [](size_t i) { return i; }, excluded, db, clip_count, k, per_clip);
+  return top_k_of(
+      s, db.size(), [](size_t i) { return i; }, excluded, db, clip_count, k, per_clip);
 }
 
-MatchResults select_top_k(const SparseScores& s, const core::SnapshotDb& db, size_t clip_count, int k,
-                          bool per_clip) {
+MatchResults select_top_k(const SparseScores& s, const core::SnapshotDb& db, size_t clip_count, int k, bool per_clip) {
   return top_k_of(
-      s, s.snapshot.size(), [&](size_t i) { return static_cast<size_t>(s.snapshot[i]); },
-      [](size_t) { return false; }, db, clip_count, k, per_clip);
+      s, s.snapshot.size(), [&](size_t i) { return static_cast<size_t>(s.snapshot[i]); }, [](size_t) { return false; },
+      db, clip_count, k, per_clip);
 }
 
 }  // namespace s2m::engine

@@ -37,13 +37,21 @@ inline constexpr std::array<int, kBones> kBoneParentBone = {-1, -1, -1, 2, 3, 0,
 constexpr int swap_bit(int joint) {
   using namespace core;
   switch (joint) {
-    case kLeftShoulder: case kRightShoulder: case kLeftElbow: case kRightElbow:
-    case kLeftHandDummy: case kRightHandDummy: case kLeftHand: case kRightHand:
-      return 1;
-    case kLeftHip: case kRightHip: case kLeftKnee: case kRightKnee: case kLeftFoot: case kRightFoot:
-      return 2;
-    default:
-      return 0;
+    case kLeftShoulder:
+    case kRightShoulder:
+    case kLeftElbow:
+    case kRightElbow:
+    case kLeftHandDummy:
+    case kRightHandDummy:
+    case kLeftHand:
+    case kRightHand: return 1;
+    case kLeftHip:
+    case kRightHip:
+    case kLeftKnee:
+    case kRightKnee:
+    case kLeftFoot:
+    case kRightFoot: return 2;
+    default: return 0;
   }
 }
 

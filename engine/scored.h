@@ -23,7 +23,6 @@ struct SparseScores {
 };
 
 // The same selection among the listed snapshots; the others are never chosen.
-MatchResults select_top_k(const SparseScores& s, const core::SnapshotDb& db, size_t clip_count, int k,
-                          bool per_clip);
+MatchResults select_top_k(const SparseScores& s, const core::SnapshotDb& db, size_t clip_count, int k, bool per_clip);
 
 }  // namespace s2m::engine

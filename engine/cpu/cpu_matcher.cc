@@ -120,8 +120,14 @@ class CpuMatcher final : public Matcher {
   // One match(): the blocks searched so far and their results.
   struct Query {
     Query(const CpuMatcher& m, PreparedSketch p, const MatchOptions& options, int k)
-        : m(m), prepared(std::move(p)), grids(make_grids(options.search)), k(k), per_clip(options.per_clip),
-          nb(m.blocks_.size()), results(new BlockResult[nb]), block_bound(nb, INFINITY) {}
+        : m(m),
+          prepared(std::move(p)),
+          grids(make_grids(options.search)),
+          k(k),
+          per_clip(options.per_clip),
+          nb(m.blocks_.size()),
+          results(new BlockResult[nb]),
+          block_bound(nb, INFINITY) {}
 
     // Every block's bound, into block_bound.
     void bound_all(const cpu::Whitening* const* whitening) {
@@ -161,7 +167,9 @@ class CpuMatcher final : public Matcher {
       for (size_t chunk = 8; pos < order.size(); chunk *= 2) {
         const size_t end = std::min(order.size(), pos + chunk);
         // Cut the round where the bounds drop below the threshold already known.
-        const auto reaches = [&](int32_t b) { return !(block_bound[static_cast<size_t>(b)] < threshold - kBoundMargin); };
+        const auto reaches = [&](int32_t b) {
+          return !(block_bound[static_cast<size_t>(b)] < threshold - kBoundMargin);
+        };
         const auto first = order.begin() + static_cast<std::ptrdiff_t>(pos);
         const size_t stop =
             pos + static_cast<size_t>(
@@ -198,7 +206,8 @@ class CpuMatcher final : public Matcher {
       sort_by_bound(top);
       if (rounds(top)) return;
       for (size_t b = 0; b < nb; ++b)
-        if (block_bound[b] < cut && !(block_bound[b] < threshold - kBoundMargin)) rest.push_back(static_cast<int32_t>(b));
+        if (block_bound[b] < cut && !(block_bound[b] < threshold - kBoundMargin))
+          rest.push_back(static_cast<int32_t>(b));
       sort_by_bound(rest);
       rounds(rest);
     }

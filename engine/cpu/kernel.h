@@ -77,8 +77,8 @@ void score_blocks_generic(const Block*, size_t, const PreparedSketch&, const std
 // to singular to whiten in float get +infinity (never pruned).
 struct Whitening {
   float k00[kLanes], k10[kLanes], k11[kLanes], k20[kLanes], k21[kLanes], k22[kLanes];  // K, lower triangle
-  float m10[kLanes], m11[kLanes];  // Kxz = [[k00, 0], [m10, m11]]
-  float fallback[kLanes];          // 0, or +infinity where no bound is known
+  float m10[kLanes], m11[kLanes];                                                      // Kxz = [[k00, 0], [m10, m11]]
+  float fallback[kLanes];  // 0, or +infinity where no bound is known
 };
 using InvertBlocks = void (*)(const Block* blocks, size_t count, const float* weight, Whitening* out);
 
