@@ -34,6 +34,20 @@ std::vector<Sketch2D> sketches_for(const core::SnapshotDb& db, uint32_t seed, in
   return out;
 }
 
+// `s` without the joints of `drop`: partial drawings, whose four labellings weight the
+// joints differently when the dropped parts are one-sided (one whitening each).
+Sketch2D without(Sketch2D s, std::initializer_list<int> drop) {
+  for (int j : drop) s.present[static_cast<size_t>(j)] = false;
+  return s;
+}
+
+std::vector<Sketch2D> partial_sketches(const Sketch2D& full) {
+  using namespace core;
+  return {without(full, {kLeftShoulder, kLeftElbow, kLeftHandDummy, kLeftHand}),
+          without(full, {kLeftKnee, kLeftFoot, kRightKnee, kRightFoot}),
+          without(full, {kRightKnee, kRightFoot, kLeftElbow, kLeftHandDummy, kLeftHand, kHead, kUpperNeck})};
+}
+
 std::vector<Sketch2D> example_sketches() {
   std::vector<Sketch2D> out;
   for (const auto& entry : std::filesystem::directory_iterator(testing::source_dir() / "data" / "sketches"))
@@ -112,6 +126,8 @@ TEST(CpuPruningTest, SameTopKAsExhaustiveOnSeededData) {
   const core::Database other = testing::make_synthetic_database(seed + 7, 4, 10);
   std::vector<Sketch2D> foreign;
   for (int q = 0; q < 3; ++q) foreign.push_back(make_eval_query(other.snapshots, seed, q, 0.02, 0.04, 0.1).sketch);
+  for (const Sketch2D& p : partial_sketches(make_eval_query(db.snapshots, seed, 9, 0.02, 0.04, 0.1).sketch))
+    foreign.push_back(p);
   const int pruned =
       expect_pruned_equals_exhaustive(db, sketches_for(db.snapshots, seed, 4, foreign), {1, 10, 30, 4000});
   // The comparison means something only if the bounds did skip snapshots.
@@ -145,6 +161,8 @@ TEST(CpuPruningTest, OtherCostsAndTinyDatabasesSearchEverything) {
 TEST(CpuPruningTest, BoundLiesAboveEveryScore) {
   const core::Database db = testing::make_synthetic_database(77, 20, 50);
   EXPECT_LT(worst_bound_excess(db.snapshots, sketches_for(db.snapshots, 77, 4, example_sketches())), 1e-5f);
+  EXPECT_LT(worst_bound_excess(db.snapshots, partial_sketches(make_eval_query(db.snapshots, 77, 5, 0.02, 0.04, 0.1).sketch)),
+            1e-5f);
   const core::Database& sample = testing::sample_database();
   EXPECT_LT(worst_bound_excess(sample.snapshots, sketches_for(sample.snapshots, 78, 4, example_sketches())), 1e-5f);
 }
