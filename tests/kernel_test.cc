@@ -14,6 +14,7 @@
 #include "engine/eval.h"
 #include "engine/pose_math.h"
 #include "engine/query.h"
+#include "engine/reference_matcher.h"
 #include "engine/scored.h"
 #include "indexer/collection.h"
 #include "tests/synthetic.h"
@@ -139,6 +140,46 @@ TEST(CpuPruningTest, SameTopKAsExhaustiveOnTheSample) {
   const int pruned =
       expect_pruned_equals_exhaustive(db, sketches_for(db.snapshots, 11, 4, example_sketches()), {1, 10});
   EXPECT_GT(pruned, 0) << "no query skipped a single snapshot";
+}
+
+// Leaving clips out (a text filter, eval's leave-one-subject-out) keeps the bounds and
+// returns what the exhaustive pass with the same mask returns, field for field.
+TEST(CpuPruningTest, ExcludedClipsGiveTheExhaustiveAnswerOfTheRest) {
+  const uint32_t seed = 20261220;
+  SCOPED_TRACE("database seed " + std::to_string(seed));
+  const core::Database db = testing::make_synthetic_database(seed, 40, 120);
+  const size_t clips = db.motion.clips.size();
+  const auto cpu = make_cpu_matcher(db.snapshots, clips);
+  // Every other clip, all but three, none, and all: blocks wholly and partly excluded.
+  std::vector<std::vector<uint8_t>> masks(4, std::vector<uint8_t>(clips, 0));
+  for (size_t c = 0; c < clips; ++c) masks[0][c] = c % 2, masks[1][c] = c >= 3, masks[3][c] = 1;
+  std::vector<Sketch2D> sketches = sketches_for(db.snapshots, seed, 3);
+  for (const Sketch2D& p : partial_sketches(sketches[0])) sketches.push_back(p);
+  MatchOptions opt;
+  int pruned = 0;
+  for (size_t q = 0; q < sketches.size(); ++q) {
+    const ScoredSnapshots all = cpu->score_all(sketches[q], opt);
+    for (size_t mi = 0; mi < masks.size(); ++mi)
+      for (bool per_clip : {true, false})
+        for (int k : {1, 10, 40}) {
+          SCOPED_TRACE("sketch " + std::to_string(q) + " mask " + std::to_string(mi) + " per_clip " +
+                       std::to_string(per_clip) + " k " + std::to_string(k));
+          opt.per_clip = per_clip;
+          const MatchResults want = select_top_k(all, db.snapshots, clips, k, per_clip, &masks[mi]);
+          const std::optional<MatchResults> got = cpu_match_excluding(*cpu, sketches[q], k, opt, masks[mi]);
+          ASSERT_TRUE(got.has_value());
+          pruned += cpu_last_searched(*cpu) < db.snapshots.size();
+          EXPECT_EQ(want.snapshot, got->snapshot);
+          EXPECT_EQ(want.score, got->score);
+          EXPECT_EQ(want.yaw, got->yaw);
+          EXPECT_EQ(want.pitch, got->pitch);
+          EXPECT_EQ(want.swapped, got->swapped);
+        }
+  }
+  EXPECT_GT(pruned, 0) << "no query skipped a single snapshot";
+  // Other matchers say they cannot.
+  const auto reference = make_reference_matcher(db.snapshots, clips);
+  EXPECT_FALSE(cpu_match_excluding(*reference, sketches[0], 10, opt, masks[0]).has_value());
 }
 
 TEST(CpuPruningTest, OtherCostsAndTinyDatabasesSearchEverything) {

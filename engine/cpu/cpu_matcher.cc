@@ -6,6 +6,7 @@
 #include <cmath>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 #include <utility>
 
@@ -62,9 +63,18 @@ class CpuMatcher final : public Matcher {
   // then only the blocks whose bound reaches it. A skipped snapshot's score is below a
   // score that k others reach, so the top k is the exhaustive one, bit for bit.
   MatchResults match(const Sketch2D& sketch, int k, const MatchOptions& options) const override {
+    return match_excluding(sketch, k, options, nullptr);
+  }
+
+  // match() among the clips not excluded (excluded[clip] != 0): excluded snapshots
+  // neither count towards the k-th best nor are returned, and blocks holding nothing
+  // else are not bounded.
+  MatchResults match_excluding(const Sketch2D& sketch, int k, const MatchOptions& options,
+                               const std::vector<uint8_t>* excluded) const {
     if (options.cost != Cost::kPoints || k <= 0 || db_.size() == 0)
-      return select_top_k(score_all(sketch, options), db_, clip_count_, k, options.per_clip);
+      return select_top_k(score_all(sketch, options), db_, clip_count_, k, options.per_clip, excluded);
     Query q(*this, prepare_sketch(sketch, options.cost), options, k);
+    q.excluded = excluded;
     std::array<std::shared_ptr<const WhiteningTable>, 4> tables;
     std::array<const cpu::Whitening*, 4> whitening;
     for (int c = 0; c < 4; ++c) {
@@ -141,9 +151,20 @@ class CpuMatcher final : public Matcher {
           for (size_t i = 0; i < n; ++i) {
             const float x = *std::max_element(bb[i].bound, bb[i].bound + kLanes);
             block_bound[b + i] = std::isnan(x) ? INFINITY : x;  // no bound: searched, and the sort stays ordered
+            if (excluded && all_excluded(b + i)) block_bound[b + i] = -INFINITY;  // never searched
           }
         }
       });
+    }
+
+    bool skip(size_t snapshot) const {
+      return excluded && (*excluded)[static_cast<size_t>(m.db_.clip[snapshot])] != 0;
+    }
+    bool all_excluded(size_t block) const {
+      const size_t n = m.db_.size();
+      for (size_t s = block * kLanes; s < std::min(n, (block + 1) * kLanes); ++s)
+        if (!skip(s)) return false;
+      return true;
     }
 
     // The listed blocks searched in full.
@@ -222,6 +243,7 @@ class CpuMatcher final : public Matcher {
         std::vector<float> best(m.clip_count_, -INFINITY);
         for (int32_t b : searched)
           for (size_t l = 0, s = static_cast<size_t>(b) * kLanes; l < kLanes && s < n; ++l, ++s) {
+            if (skip(s)) continue;
             float& c = best[static_cast<size_t>(m.db_.clip[s])];
             c = std::max(c, results[static_cast<size_t>(b)].score[l]);
           }
@@ -230,7 +252,7 @@ class CpuMatcher final : public Matcher {
       } else {
         for (int32_t b : searched)
           for (size_t l = 0, s = static_cast<size_t>(b) * kLanes; l < kLanes && s < n; ++l, ++s)
-            scores.push_back(results[static_cast<size_t>(b)].score[l]);
+            if (!skip(s)) scores.push_back(results[static_cast<size_t>(b)].score[l]);
       }
       if (scores.size() < static_cast<size_t>(k)) return -INFINITY;
       std::nth_element(scores.begin(), scores.begin() + (k - 1), scores.end(), std::greater<float>());
@@ -245,6 +267,7 @@ class CpuMatcher final : public Matcher {
       SparseScores s;
       for (int32_t b : searched)
         for (size_t l = 0, i = static_cast<size_t>(b) * kLanes; l < kLanes && i < n; ++l, ++i) {
+          if (skip(i)) continue;
           const BlockResult& r = results[static_cast<size_t>(b)];
           s.snapshot.push_back(static_cast<int32_t>(i));
           s.score.push_back(r.score[l]), s.yaw.push_back(r.yaw[l]), s.pitch.push_back(r.pitch[l]);
@@ -265,6 +288,7 @@ class CpuMatcher final : public Matcher {
     std::vector<float> block_bound;
     std::vector<int32_t> searched;  // in the order searched
     float threshold = -INFINITY;
+    const std::vector<uint8_t>* excluded = nullptr;  // [clip]: not searched when != 0
   };
 
   // The whitening of every block for one set of weights: kept for the four sets asked
@@ -306,6 +330,13 @@ class CpuMatcher final : public Matcher {
 size_t cpu_last_searched(const Matcher& m) {
   const auto* cpu = dynamic_cast<const CpuMatcher*>(&m);
   return cpu ? cpu->last_searched() : 0;
+}
+
+std::optional<MatchResults> cpu_match_excluding(const Matcher& m, const Sketch2D& sketch, int k,
+                                                const MatchOptions& options, const std::vector<uint8_t>& excluded_clip) {
+  const auto* cpu = dynamic_cast<const CpuMatcher*>(&m);
+  if (!cpu) return std::nullopt;
+  return cpu->match_excluding(sketch, k, options, &excluded_clip);
 }
 
 namespace cpu {
