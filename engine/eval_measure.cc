@@ -16,8 +16,8 @@
 #include "engine/eval.h"
 #include "engine/eval_protocol.h"
 #include "engine/ground.h"
-#include "engine/pose_math.h"
 #include "engine/pose_floor.h"
+#include "engine/pose_math.h"
 #include "engine/scored.h"
 
 namespace s2m::engine {

@@ -157,9 +157,7 @@ class CpuMatcher final : public Matcher {
       });
     }
 
-    bool skip(size_t snapshot) const {
-      return excluded && (*excluded)[static_cast<size_t>(m.db_.clip[snapshot])] != 0;
-    }
+    bool skip(size_t snapshot) const { return excluded && (*excluded)[static_cast<size_t>(m.db_.clip[snapshot])] != 0; }
     bool all_excluded(size_t block) const {
       const size_t n = m.db_.size();
       for (size_t s = block * kLanes; s < std::min(n, (block + 1) * kLanes); ++s)
@@ -333,7 +331,8 @@ size_t cpu_last_searched(const Matcher& m) {
 }
 
 std::optional<MatchResults> cpu_match_excluding(const Matcher& m, const Sketch2D& sketch, int k,
-                                                const MatchOptions& options, const std::vector<uint8_t>& excluded_clip) {
+                                                const MatchOptions& options,
+                                                const std::vector<uint8_t>& excluded_clip) {
   const auto* cpu = dynamic_cast<const CpuMatcher*>(&m);
   if (!cpu) return std::nullopt;
   return cpu->match_excluding(sketch, k, options, &excluded_clip);
