@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cassert>
+#include <map>
 
 namespace s2m::app {
 
@@ -42,11 +43,17 @@ json merge_lists(const std::vector<const json*>& holders, const std::vector<std:
     for (size_t i = 0; i < items.size(); ++i) reordered.push_back(items[order.order[i]]);
     risk = order.risk;
     estimate.assign(items.size(), -1);
+    std::map<double, std::vector<double>> spread;  // by the error models' temperatures
     for (size_t i = 0; i < poses.size(); ++i) {
       const std::optional<engine::ErrorModel>& model = (*rerank)[reordered[i].file].error_model;
       if (!model) continue;
-      const engine::ConsensusOrder spread = engine::consensus_order(poses, scores, consensus, model->temperature);
-      if (spread.spread[i] >= 0) estimate[i] = model->estimate(spread.spread[i], reordered[i].score);
+      auto it = spread.find(model->temperature);
+      if (it == spread.end())
+        it = spread
+                 .emplace(model->temperature,
+                          engine::consensus_order(poses, scores, consensus, model->temperature).spread)
+                 .first;
+      if (it->second[i] >= 0) estimate[i] = model->estimate(it->second[i], reordered[i].score);
     }
     items = std::move(reordered);
   }

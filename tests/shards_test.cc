@@ -8,6 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "app/shards.h"
+#include "engine/consensus.h"
 #include "tests/server_process.h"
 #include "tests/test_util.h"
 
@@ -234,3 +236,59 @@ TEST(ShardsTest, ServeRefusesOneIndexOrErrorModelForSeveralDatabases) {
 
 }  // namespace
 }  // namespace s2m::testing
+
+namespace s2m::app {
+namespace {
+
+// The merge's re-ranking of one pose's lists from two files: the order and the risks are
+// consensus_order's over the merged list, and each result's estimate comes from the
+// error model of the file it came from, read at that model's own temperature.
+TEST(ShardsTest, TheMergedListIsReRankedWithEachFilesErrorModel) {
+  const core::SnapshotDb& db = testing::sample_database().snapshots;
+  // Two "files" of four results each, interleaved by score.
+  const std::vector<int32_t> snaps[2] = {{0, 20, 40, 60}, {10, 30, 50, 70}};
+  const float scores[2][4] = {{0.990f, 0.988f, 0.986f, 0.984f}, {0.989f, 0.987f, 0.985f, 0.983f}};
+  std::vector<nlohmann::json> answers;
+  std::vector<FileRerank> rerank(2);
+  for (int f = 0; f < 2; ++f) {
+    nlohmann::json list = nlohmann::json::array();
+    for (int i = 0; i < 4; ++i) {
+      list.push_back({{"clip", "c" + std::to_string(snaps[f][i])}, {"score", scores[f][i]}, {"rank", i + 1}});
+      rerank[f].poses.push_back(engine::joint_pose(db, snaps[f][i]));
+    }
+    answers.push_back({{"poses", nlohmann::json::array({{{"results", list}, {"milliseconds", 1.0}}})}});
+  }
+  rerank[0].error_model = engine::ErrorModel{};
+  rerank[0].error_model->c0 = 1.0, rerank[0].error_model->c_risk = 0.05, rerank[0].error_model->temperature = 0.016;
+  rerank[1].error_model = engine::ErrorModel{};
+  rerank[1].error_model->c0 = 2.0, rerank[1].error_model->c_risk = 0.02, rerank[1].error_model->temperature = 0.004;
+  engine::ConsensusOptions consensus;
+  consensus.margin = 0.01;  // every result within it: re-ranked by risk
+  const nlohmann::json merged = merge_search_json(answers, {"a.s2m", "b.s2m"}, 6, &rerank, consensus);
+  const nlohmann::json& got = merged["poses"][0]["results"];
+  ASSERT_EQ(got.size(), 6u);
+
+  // The same by hand: the merged list by score, then consensus_order over its poses.
+  std::vector<std::pair<int, int>> by_score;  // (file, rank)
+  for (int i = 0; i < 4; ++i) by_score.push_back({0, i}), by_score.push_back({1, i});
+  std::vector<float> s;
+  std::vector<engine::JointPose> poses;
+  for (const auto& [f, i] : by_score) s.push_back(scores[f][i]), poses.push_back(rerank[f].poses[i]);
+  const engine::ConsensusOrder order = engine::consensus_order(poses, s, consensus);
+  const engine::ConsensusOrder warm = engine::consensus_order(poses, s, consensus, 0.016);
+  const engine::ConsensusOrder sharp = engine::consensus_order(poses, s, consensus, 0.004);
+  EXPECT_NE(order.order, (std::vector<size_t>{0, 1, 2, 3, 4, 5, 6, 7})) << "nothing was re-ranked";
+  for (size_t i = 0; i < 6; ++i) {
+    const auto [f, r] = by_score[order.order[i]];
+    SCOPED_TRACE("rank " + std::to_string(i + 1));
+    EXPECT_EQ(got[i]["clip"], "c" + std::to_string(snaps[f][r]));
+    EXPECT_EQ(got[i]["database_index"], f);
+    EXPECT_NEAR(got[i]["consensus_deg"].get<double>(), order.risk[i], 1e-12);
+    const double spread = f == 0 ? warm.spread[i] : sharp.spread[i];
+    EXPECT_NEAR(got[i]["error_estimate_deg"].get<double>(), rerank[f].error_model->estimate(spread, scores[f][r]),
+                1e-9);
+  }
+}
+
+}  // namespace
+}  // namespace s2m::app
