@@ -37,14 +37,21 @@ TEST(ConsensusTest, PoseDistanceIsZeroOnItselfAndBoundsThePoseErrorFromAbove) {
   EXPECT_LT(worst_gap, 6.0);
 }
 
+// Every other snapshot of `db` with its pose distance from `from`, nearest first.
+std::vector<std::pair<double, int32_t>> nearest_first(const core::SnapshotDb& db, int32_t from) {
+  std::vector<std::pair<double, int32_t>> out;
+  for (int32_t s = 0; s < static_cast<int32_t>(db.size()); ++s)
+    if (s != from) out.push_back({pose_distance(db, from, s), s});
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 TEST(ConsensusTest, TheResultTheOthersAgreeWithComesFirst) {
   const core::SnapshotDb& db = sample().snapshots;
   // A snapshot, the two nearest it, and the one farthest from it, all scored alike, the
   // odd one first.
   const int32_t b = 0;
-  std::vector<std::pair<double, int32_t>> by_distance;
-  for (int32_t s = 1; s < static_cast<int32_t>(db.size()); ++s) by_distance.push_back({pose_distance(db, b, s), s});
-  std::sort(by_distance.begin(), by_distance.end());
+  const std::vector<std::pair<double, int32_t>> by_distance = nearest_first(db, b);
   const int32_t odd = by_distance.back().second;
   ASSERT_GT(by_distance.back().first, 3 * by_distance[1].first);
   const std::vector<int32_t> snaps = {odd, b, by_distance[0].second, by_distance[1].second, -1};
@@ -92,9 +99,7 @@ TEST(ConsensusTest, NearCopiesOfAResultShownGiveWayToOtherReadings) {
   // A snapshot first, two near copies of it next, and a different pose last, a little
   // behind them: diversity moves the different pose up to second place.
   const int32_t b = 0;
-  std::vector<std::pair<double, int32_t>> by_distance;
-  for (int32_t s = 1; s < static_cast<int32_t>(db.size()); ++s) by_distance.push_back({pose_distance(db, b, s), s});
-  std::sort(by_distance.begin(), by_distance.end());
+  const std::vector<std::pair<double, int32_t>> by_distance = nearest_first(db, b);
   const int32_t near1 = by_distance[0].second, near2 = by_distance[1].second, odd = by_distance.back().second;
   ASSERT_LT(by_distance[1].first, 5.0);
   for (int32_t s : {b, near1, near2}) ASSERT_GT(pose_distance(db, odd, s), 10.0);

@@ -254,8 +254,8 @@ void S2M_KERNEL_NAME(const Block* blocks, size_t count, const PreparedSketch& sk
   }
 }
 
-// kernel.h's Whitening: the centred scatter of each snapshot's weighted points in double
-// from the kernel's floats, its Cholesky factor L and the inverses, stored in float.
+// kernel.h's Whitening: the centred scatter of each snapshot's weighted points, in double
+// from the block's steps (exact), its Cholesky factor L and the inverses, stored in float.
 void S2M_INVERT_NAME(const Block* blocks, size_t count, const float* weight, Whitening* out) {
   // A Cholesky pivot below this share of the scatter's trace leaves the snapshot
   // unbounded: the float inverse would amplify rounding by up to the square root of the
