@@ -4,6 +4,7 @@ add_library(s2m_core
   pose.cc
   database.cc
   mapped_file.cc
+  memory.cc
   json_text.cc
   shared_library.cc
 )

@@ -78,14 +78,15 @@ int register_range(const char* data, size_t size) {
 
 }  // namespace
 
-std::shared_ptr<const MappedFile> MappedFile::open(const std::filesystem::path& path) {
+std::shared_ptr<const MappedFile> MappedFile::open(const std::filesystem::path& path, std::string_view what) {
   const std::string file = path.string();
+  const std::string it(what);
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw InputError(file, std::string("cannot open the database (does the file exist?): ") + std::strerror(errno));
+  if (fd < 0) throw InputError(file, "cannot open " + it + " (does the file exist?): " + std::strerror(errno));
   struct stat st;
   if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
     ::close(fd);
-    throw InputError(file, "cannot open the database: not a regular file");
+    throw InputError(file, "cannot open " + it + ": not a regular file");
   }
   if (st.st_size == 0) {
     ::close(fd);
@@ -95,7 +96,7 @@ std::shared_ptr<const MappedFile> MappedFile::open(const std::filesystem::path& 
   if (p == MAP_FAILED) {
     const int error = errno;
     ::close(fd);
-    throw InputError(file, std::string("cannot map the database into memory: ") + std::strerror(error));
+    throw InputError(file, "cannot map " + it + " into memory: " + std::strerror(error));
   }
   std::shared_ptr<MappedFile> m(new MappedFile());
   m->name_ = file;
@@ -103,7 +104,7 @@ std::shared_ptr<const MappedFile> MappedFile::open(const std::filesystem::path& 
   m->data_ = static_cast<const char*>(p);
   m->size_ = static_cast<size_t>(st.st_size);
   m->slot_ = register_range(m->data_, m->size_);
-  if (m->slot_ < 0) throw InputError(file, "too many database files open at once (at most 256)");
+  if (m->slot_ < 0) throw InputError(file, "too many files mapped at once (at most 256)");
   return m;
 }
 

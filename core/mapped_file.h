@@ -15,14 +15,16 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 
 namespace s2m::core {
 
 class MappedFile {
  public:
   // Maps the whole file. Throws InputError naming the file when it cannot be opened or
-  // mapped, or is empty.
-  static std::shared_ptr<const MappedFile> open(const std::filesystem::path& path);
+  // mapped, or is empty; `what` names the file in those messages ("the database").
+  static std::shared_ptr<const MappedFile> open(const std::filesystem::path& path,
+                                                std::string_view what = "the database");
   ~MappedFile();
   MappedFile(const MappedFile&) = delete;
   MappedFile& operator=(const MappedFile&) = delete;

@@ -412,6 +412,8 @@ RawClip parse_bvh(std::string_view text, const std::string& file) {
   return clip;
 }
 
-RawClip read_bvh(const std::filesystem::path& path) { return parse_bvh(read_file(path), path.string()); }
+RawClip read_bvh(const std::filesystem::path& path) {
+  return parse_file(path, [&](std::string_view text) { return parse_bvh(text, path.string()); });
+}
 
 }  // namespace s2m::indexer

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "core/error.h"
+#include "core/memory.h"
 #include "indexer/readers.h"
 #include "indexer/resample.h"
 #include "indexer/text.h"
@@ -240,6 +241,9 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
   db.snapshots.clip.reserve(snapshots);
   db.snapshots.frame.reserve(snapshots);
   db.snapshots.time.reserve(snapshots);
+  // The two large arrays are filled once, in order: huge pages save most of their faults.
+  core::advise_huge_pages(db.motion.rotations.data(), frames * core::kJoints * sizeof(glm::quat));
+  core::advise_huge_pages(db.snapshots.positions.data(), snapshots * core::kStoredPerSnapshot * sizeof(int16_t));
   for (const auto& [slotp, i] : order) {
     Slot& slot = *slotp;
     if (!slot.ok) {

@@ -1,19 +1,48 @@
 #pragma once
-// Shared tokenising for the text readers: whole-file loading, a line cursor that
+// Shared tokenising for the text readers: whole-file loading and mapping, a line cursor that
 // tolerates CRLF/LF mixes, trailing blanks and a missing final newline, and number
 // parsing that reports file and line.
 
 #include <charconv>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <string_view>
 
 #include "core/error.h"
+#include "core/mapped_file.h"
 
 namespace s2m::indexer {
 
 // The whole file as bytes. Throws InputError when it cannot be read.
 std::string read_file(const std::filesystem::path& path);
+
+// The file memory-mapped (core/mapped_file.h), or null when it is empty. Throws
+// InputError naming the file when it cannot be opened or is not a regular file.
+std::shared_ptr<const core::MappedFile> map_text(const std::filesystem::path& path);
+
+// parse(text) on the file's bytes, mapped rather than copied: the indexer reads over
+// 100 MB of AMC text, and reading it into strings cost a sixth of `index`'s time
+// (the kernel's copy, then page faults on the fresh buffers). An empty file parses as "".
+// A file truncated while it is parsed reads as zeros past its new end instead of
+// crashing (core/mapped_file.h); whatever the parser made of that, the result is an
+// InputError that says the file changed.
+template <typename Parse>
+auto parse_file(const std::filesystem::path& path, Parse&& parse) {
+  const std::shared_ptr<const core::MappedFile> map = map_text(path);
+  if (!map) return parse(std::string_view());
+  const auto changed = [&] {
+    return core::InputError(path.string(), "the file changed (was truncated) while it was read");
+  };
+  try {
+    auto out = parse(std::string_view(map->bytes().data(), map->bytes().size()));
+    if (map->damaged()) throw changed();
+    return out;
+  } catch (const core::InputError&) {
+    if (map->damaged()) throw changed();
+    throw;
+  }
+}
 
 // Walks a text buffer line by line. Lines come back without their "\n" or "\r\n",
 // trailing blanks trimmed; line numbers count from 1.

@@ -251,6 +251,47 @@ TEST(CollectionTest, RejectsBadFilesAndIndexesTheRest) {
   EXPECT_NE(r.rejected[1].reason.find("two_02.amc:5:"), std::string::npos) << r.rejected[1].reason;
 }
 
+// Motion files are parsed from a mapping of the file (indexer/text.h): the parser sees
+// the bytes, an empty file parses as "", a folder is refused by name, and a file cut
+// short while it is parsed is an error that says so (the bytes past its new end read as
+// zeros instead of killing the indexer with SIGBUS).
+TEST(CollectionTest, MotionFilesAreParsedInPlaceAndAFileCutShortMeanwhileIsAnError) {
+  testing::TempDir dir;
+  const fs::path file = dir.path() / "f.amc";
+  const std::string text(3 * 4096 + 17, 'x');
+  testing::write_text(file, text);
+  EXPECT_EQ(parse_file(file, [](std::string_view t) { return std::string(t); }), text);
+
+  testing::write_text(dir.path() / "empty.amc", "");
+  EXPECT_EQ(parse_file(dir.path() / "empty.amc", [](std::string_view t) { return t.size(); }), 0u);
+
+  try {
+    parse_file(dir.path(), [](std::string_view t) { return t.size(); });
+    ADD_FAILURE() << "a folder was parsed";
+  } catch (const core::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not a regular file"), std::string::npos) << e.what();
+  }
+
+  // The parser truncates the file, then reads on: it sees zeros, and whatever it returns
+  // or throws, parse_file reports the change, naming the file.
+  for (bool parser_throws : {false, true}) {
+    testing::write_text(file, text);
+    try {
+      parse_file(file, [&](std::string_view t) {
+        fs::resize_file(file, 100);
+        const volatile char last = t.back();  // a page past the new end (volatile: read even when unused)
+        if (parser_throws) throw core::InputError(file.string(), "unexpected byte");
+        return last;
+      });
+      ADD_FAILURE() << "a file truncated while it was parsed was taken as read";
+    } catch (const core::InputError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("changed"), std::string::npos) << m;
+      EXPECT_NE(m.find("f.amc"), std::string::npos) << m;
+    }
+  }
+}
+
 // A rig in the wrong unit (the sample's ASF saying 0.01 inch a unit, not 0.45: a figure
 // 80 m tall) is refused with the joint, the frame and the reason, not stored wrapped
 // around the 16-bit positions of the snapshot database; the other clips are indexed.
