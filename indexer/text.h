@@ -4,6 +4,7 @@
 // parsing that reports file and line.
 
 #include <charconv>
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -85,8 +86,41 @@ inline bool parse_number(std::string_view tok, double& out) {
   const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), out);
   return ec == std::errc() && ptr == tok.data() + tok.size() && !tok.empty();
 }
+// A decimal written as [-]digits[.digits] whose digits, the point removed, make an
+// integer m of at most 2^24 with at most 10 of them after the point: m and 10^k are
+// exact floats, so the one IEEE division m / 10^k is the correctly rounded value, the
+// float std::from_chars gives (Clinger's fast path; `ParseNumberTest` compares the two on
+// a million decimals). Mocap files write nearly every value this way ("-12.3456"), and
+// it is 3-4 times faster than from_chars. False (out untouched) for anything else.
+inline bool parse_short_decimal(std::string_view tok, float& out) {
+  static constexpr float kPow10[] = {1e0f, 1e1f, 1e2f, 1e3f, 1e4f, 1e5f, 1e6f, 1e7f, 1e8f, 1e9f, 1e10f};
+  const char* p = tok.data();
+  const char* const end = p + tok.size();
+  const bool negative = p != end && *p == '-';
+  p += negative;
+  uint64_t m = 0;
+  int digits = 0, after_point = -1;  // -1: no point yet
+  for (; p != end; ++p) {
+    const unsigned d = static_cast<unsigned char>(*p) - '0';
+    if (d <= 9) {
+      if (++digits > 17) return false;
+      m = m * 10 + d;
+      after_point += after_point >= 0;
+    } else if (*p == '.' && after_point < 0 && digits > 0) {
+      after_point = 0;
+    } else {
+      return false;
+    }
+  }
+  if (digits == 0 || after_point == 0 || m > (uint64_t{1} << 24) || after_point > 10) return false;
+  const float v = static_cast<float>(m) / kPow10[after_point < 0 ? 0 : after_point];
+  out = negative ? -v : v;
+  return true;
+}
+
 inline bool parse_number(std::string_view tok, float& out) {
   if (!tok.empty() && tok.front() == '+') tok.remove_prefix(1);
+  if (parse_short_decimal(tok, out)) return true;
   const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), out);
   return ec == std::errc() && ptr == tok.data() + tok.size() && !tok.empty();
 }

@@ -3,9 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
+#include <charconv>
 #include <cmath>
 #include <glm/gtc/quaternion.hpp>
 #include <map>
+#include <random>
 #include <set>
 
 #include "core/error.h"
@@ -249,6 +252,46 @@ TEST(CollectionTest, RejectsBadFilesAndIndexesTheRest) {
   ASSERT_EQ(r.rejected.size(), 2u);
   EXPECT_NE(r.rejected[0].reason.find("no name map fits"), std::string::npos) << r.rejected[0].reason;
   EXPECT_NE(r.rejected[1].reason.find("two_02.amc:5:"), std::string::npos) << r.rejected[1].reason;
+}
+
+// The fast path of parse_number gives the float std::from_chars gives, bit for bit, on
+// every decimal it takes, and leaves the rest to from_chars.
+TEST(ParseNumberTest, TheShortDecimalPathAgreesWithFromCharsBitForBit) {
+  std::mt19937 rng(5);
+  int wrong = 0;
+  std::string first_wrong;
+  auto check = [&](const std::string& tok) {
+    float fast = 0, lib = 0, via = 0;
+    const bool took = parse_short_decimal(tok, fast);
+    const auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), lib);
+    const bool lib_ok = ec == std::errc() && ptr == tok.data() + tok.size() && !tok.empty();
+    const bool parsed = parse_number(tok, via);
+    const bool bad = (took && (!lib_ok || std::bit_cast<uint32_t>(fast) != std::bit_cast<uint32_t>(lib))) ||
+                     parsed != lib_ok || (lib_ok && std::bit_cast<uint32_t>(via) != std::bit_cast<uint32_t>(lib));
+    if (bad && wrong++ == 0) first_wrong = tok;
+    return took;
+  };
+  int taken = 0;
+  const int n = 1000000;
+  for (int i = 0; i < n; ++i) {
+    std::string tok = rng() % 2 ? "-" : "";
+    const int whole = static_cast<int>(rng() % 8), frac = static_cast<int>(rng() % 12);
+    for (int d = 0; d < std::max(1, whole); ++d) tok += static_cast<char>('0' + rng() % 10);
+    if (frac > 0) tok += '.';
+    for (int d = 0; d < frac; ++d) tok += static_cast<char>('0' + rng() % 10);
+    taken += check(tok);
+  }
+  EXPECT_EQ(wrong, 0) << "first: " << first_wrong;
+  EXPECT_GT(taken, n / 3);  // most of them: the path is used
+  // The largest mantissa taken, one past it, and forms it must leave to from_chars.
+  EXPECT_TRUE(check("16777216"));
+  EXPECT_TRUE(check("-1.6777216"));
+  EXPECT_TRUE(check("-0"));
+  EXPECT_TRUE(check("0.0000000001"));
+  for (const char* tok : {"16777217", "0.00000000001", "1e5", "1.", ".5", "-", "", "1.2.3", "1-2", "0x10", "inf",
+                          "12345678901234567890"})
+    EXPECT_FALSE(check(tok)) << tok;
+  EXPECT_EQ(wrong, 0) << "first: " << first_wrong;
 }
 
 // Motion files are parsed from a mapping of the file (indexer/text.h): the parser sees
