@@ -183,9 +183,11 @@ LimbFit fit_limb(const std::vector<glm::vec2>& limb);
 // Stroke-based skeleton extraction (section 3.3 of the method), from strokes with their
 // parts: four points evenly along the spine (pelvis, lower spine, upper spine, collar,
 // the collar chosen by collar_is_front); lower neck, upper neck and head along the head
-// stroke (a closed head stroke is a circle: head at its centre); shoulders and hips at
-// the start of the limb strokes (the end nearer the collar or pelvis; when both ends
-// are near, the first drawn point); elbows and knees by fit_limb; the hand dummy two
+// stroke (a closed head stroke is a circle: head at its centre); hips at the end of the
+// leg strokes nearer the pelvis; shoulders at the end of the arm strokes that puts the two
+// shoulders either side of the collar and near it, favouring the drawn first point (a
+// hand folded onto the chest can lie nearer the collar than its shoulder; engine/query.cc
+// orient_arms); elbows and knees by fit_limb; the hand dummy two
 // thirds of the way along the stroke from the elbow's break to the hand; hands and feet
 // at the far end. `where` prefixes error messages.
 Sketch2D extract_skeleton(const std::vector<Stroke>& strokes, const std::string& where);

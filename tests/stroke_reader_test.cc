@@ -583,6 +583,85 @@ TEST(StrokeReaderTest, ReadsTheStrokeModelsFiguresOfRealPosesInAnyOrder) {
   EXPECT_LE(refused, kFigures / 200) << first_failures;
 }
 
+// A hand folded onto the chest lies nearer the collar than its shoulder: the arm is
+// still read from the shoulder, drawn outward (the usual way) or inward from the hand,
+// because the two shoulders lie either side of the collar (engine/query.cc orient_arms).
+TEST(StrokeReaderTest, AHandOnTheChestIsNotTakenForTheShoulder) {
+  auto line = [](std::vector<glm::vec2> pts) {
+    json a = json::array();
+    for (size_t k = 0; k + 1 < pts.size(); ++k)
+      for (int t = 0; t < 10; ++t) {
+        const glm::vec2 p = pts[k] + (pts[k + 1] - pts[k]) * (t / 10.0f);
+        a.push_back({p.x, p.y});
+      }
+    a.push_back({pts.back().x, pts.back().y});
+    return a;
+  };
+  // Front view, collar (400, 200), shoulders (365, 205) and (435, 205); the left forearm
+  // folded up across the chest, its hand at (404, 230), 30 units from the collar against
+  // the shoulder's 35.
+  const std::vector<glm::vec2> left = {{365, 205}, {345, 275}, {404, 230}};
+  for (bool inward : {false, true}) {
+    std::vector<glm::vec2> drawn = left;
+    if (inward) std::reverse(drawn.begin(), drawn.end());
+    const json strokes = {{{"part", "spine"}, {"points", line({{400, 200}, {400, 340}})}},
+                          {{"part", "left_arm"}, {"points", line(drawn)}},
+                          {{"part", "right_arm"}, {"points", line({{435, 205}, {450, 280}, {460, 350}})}},
+                          {{"part", "left_leg"}, {"points", line({{388, 340}, {380, 420}, {375, 480}})}},
+                          {{"part", "right_leg"}, {"points", line({{412, 340}, {420, 420}, {425, 480}})}}};
+    const Query q = parse_query(json{{"width", 800}, {"height", 600}, {"poses", {{{"strokes", strokes}}}}}, "q.json");
+    const Sketch2D& sk = q.poses[0].skeleton;
+    // Sketch2D is y up: the canvas's y negated.
+    EXPECT_LT(glm::distance(sk.joints[core::kLeftShoulder], glm::vec2(365, -205)), 1.0f) << "drawn inward: " << inward;
+    EXPECT_LT(glm::distance(sk.joints[core::kLeftHand], glm::vec2(404, -230)), 1.0f) << "drawn inward: " << inward;
+  }
+}
+
+// On eval's stroke model (proportions 20% off, a fifth of the limbs drawn inward), the
+// arms are read from their shoulders clearly more often than by the end nearer the
+// collar alone (what legs use). Measured on 1,000 figures of the sample: 1,972 of 2,000
+// arms against 1,870 by the nearer end.
+TEST(StrokeReaderTest, ArmsAreReadFromTheirShouldersMoreOftenThanByTheNearerEnd) {
+  const core::SnapshotDb& snaps = testing::sample_database().snapshots;
+  std::mt19937_64 rng(2);
+  int right = 0, nearer_right = 0, arms = 0;
+  for (int n = 0; n < 1000; ++n) {
+    const size_t s = rng() % snaps.size();
+    std::array<glm::vec3, core::kJoints> pose;
+    for (int j = 0; j < core::kJoints; ++j) pose[j] = snaps.joint(s, j);
+    const float yaw = std::uniform_real_distribution<float>(0, 2 * glm::pi<float>())(rng);
+    const float pitch = std::uniform_real_distribution<float>(0, glm::radians(45.0f))(rng);
+    DrawOptions o;
+    o.distort = 0.2;
+    const engine::DrawnFigure fig = engine::draw_figure(pose, yaw, pitch, o, rng());
+    Sketch2D sk;
+    try {
+      sk = extract_skeleton(fig.strokes, "figure " + std::to_string(n));
+    } catch (const core::InputError&) {
+      continue;
+    }
+    const glm::vec2 collar = glm::vec2(sk.joints[core::kCollar].x, -sk.joints[core::kCollar].y);
+    for (const Stroke& st : fig.strokes) {
+      if (st.part != Part::kLeftArm && st.part != Part::kRightArm) continue;
+      const int shoulder = st.part == Part::kLeftArm ? core::kLeftShoulder : core::kRightShoulder;
+      const glm::vec2 truth = fig.drawn[static_cast<size_t>(shoulder)];
+      const glm::vec2 start_true =
+          glm::distance(st.points.front(), truth) < glm::distance(st.points.back(), truth) ? st.points.front()
+                                                                                           : st.points.back();
+      const glm::vec2 read(sk.joints[shoulder].x, -sk.joints[shoulder].y);
+      const glm::vec2 nearer = glm::distance(st.points.front(), collar) <= glm::distance(st.points.back(), collar)
+                                   ? st.points.front()
+                                   : st.points.back();
+      ++arms;
+      right += glm::distance(read, start_true) < 1e-3f;
+      nearer_right += glm::distance(nearer, start_true) < 1e-3f;
+    }
+  }
+  std::printf("arms read from their shoulders: %d of %d (the nearer end: %d)\n", right, arms, nearer_right);
+  EXPECT_GE(right, arms * 96 / 100);
+  EXPECT_GE(right, nearer_right + arms / 50);
+}
+
 TEST(StrokeReaderTest, RefusesStrokesItCannotPlaceSayingWhichAndWhy) {
   const DrawnFigure d = draw_figure(51, false);
   const std::vector<int> all = {0, 1, 2, 3, 4, 5};
