@@ -12,7 +12,6 @@
 
 #include "core/error.h"
 #include "engine/action_labels.h"
-#include "engine/cpu/cpu_matcher.h"
 #include "engine/eval.h"
 #include "engine/eval_protocol.h"
 #include "engine/ground.h"
@@ -166,11 +165,11 @@ std::optional<MatchResults> match_query(const core::Database& db, const Matcher&
       return select_top_k(scored, db.snapshots, db.motion.clips.size(), top, true, t.excluded);
     }
     if (!t.excluded) return matcher.match(sketch, top, mo);
-    // Leaving subjects out keeps the CPU backend's bounds (the same results, faster).
-    MatchOptions per_clip = mo;
-    per_clip.per_clip = true;
-    if (std::optional<MatchResults> r = cpu_match_excluding(matcher, sketch, top, per_clip, *t.excluded)) return r;
-    return select_top_k(matcher.score_all(sketch, mo), db.snapshots, db.motion.clips.size(), top, true, t.excluded);
+    // Leaving subjects out is the matcher's mask (the CPU backend keeps its bounds).
+    MatchOptions left_out = mo;
+    left_out.per_clip = true;
+    left_out.excluded_clips = t.excluded;
+    return matcher.match(sketch, top, left_out);
   } catch (const core::InputError&) {
     return std::nullopt;
   }

@@ -1,6 +1,8 @@
 #include "engine/matcher.h"
 
 #include <algorithm>
+#include <stdexcept>
+#include <string>
 
 #include "engine/pose_math.h"
 #include "engine/scored.h"
@@ -79,8 +81,15 @@ MatchResults top_k_of(const Scores& s, size_t count, const SnapshotOf& snapshot,
 
 }  // namespace
 
+void check_clip_mask(const std::vector<uint8_t>* excluded_clips, size_t clip_count) {
+  if (excluded_clips && excluded_clips->size() != clip_count)
+    throw std::invalid_argument("the mask of excluded clips has " + std::to_string(excluded_clips->size()) +
+                                " entries, the database " + std::to_string(clip_count) + " clips");
+}
+
 MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k, bool per_clip,
                           const std::vector<uint8_t>* excluded_clip) {
+  check_clip_mask(excluded_clip, clip_count);
   const auto excluded = [&](size_t i) {
     return excluded_clip && (*excluded_clip)[static_cast<size_t>(db.clip[i])] != 0;
   };

@@ -55,6 +55,11 @@ struct MatchOptions {
   Cost cost = Cost::kPoints;
   CameraSearch search;
   bool per_clip = true;  // the best snapshot of each clip, else every snapshot
+  // Clips match() leaves out (excluded_clips[clip] != 0), as a text filter or eval's
+  // leave-one-subject-out do: their snapshots neither count towards the k-th best nor
+  // are returned. Null: every clip. score_all() ignores it. The CPU backend keeps its
+  // bounds with it; the others select from their whole scoring pass.
+  const std::vector<uint8_t>* excluded_clips = nullptr;
 };
 
 // The top k, best first, padded with snapshot = -1 when there are fewer than k.
@@ -89,8 +94,8 @@ struct ScoredSnapshots {
 class Matcher {
  public:
   virtual ~Matcher() = default;
-  // Scores every snapshot against the sketch and returns the best k, best first;
-  // ties go to the lower snapshot index.
+  // Scores every snapshot against the sketch and returns the best k of the clips not
+  // excluded (options.excluded_clips), best first; ties go to the lower snapshot index.
   virtual MatchResults match(const Sketch2D& sketch, int k, const MatchOptions& options) const = 0;
   // The score and best camera of every snapshot (options.per_clip is ignored): the pass
   // match() selects from, read back whole.

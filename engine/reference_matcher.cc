@@ -12,7 +12,7 @@ class ReferenceMatcher final : public Matcher {
   ReferenceMatcher(const core::SnapshotDb& db, size_t clip_count) : db_(db), clip_count_(clip_count) {}
 
   MatchResults match(const Sketch2D& sketch, int k, const MatchOptions& options) const override {
-    return select_top_k(score_all(sketch, options), db_, clip_count_, k, options.per_clip);
+    return select_top_k(score_all(sketch, options), db_, clip_count_, k, options.per_clip, options.excluded_clips);
   }
 
   ScoredSnapshots score_all(const Sketch2D& sketch, const MatchOptions& options) const override {

@@ -10,6 +10,9 @@
 
 namespace s2m::engine {
 
+// Throws std::invalid_argument unless the mask is null or has one entry per clip.
+void check_clip_mask(const std::vector<uint8_t>* excluded_clips, size_t clip_count);
+
 // The best k (per clip or per snapshot), best first, ties to the lower snapshot index,
 // among the snapshots whose clip is not excluded (excluded_clip[clip] != 0; null: none is).
 MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k,

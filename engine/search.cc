@@ -8,7 +8,6 @@
 #include <stdexcept>
 
 #include "core/camera.h"
-#include "engine/cpu/cpu_matcher.h"
 #include "engine/ground.h"
 #include "engine/pose_math.h"
 #include "engine/scored.h"
@@ -193,17 +192,15 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
     // A ground line rescores every snapshot (engine/ground.h), so the selection is the CPU's.
     const std::optional<GroundLine>& ground = query.poses[0].ground;
     MatchResults r;
-    // A text filter alone keeps the CPU backend's bounds (cpu_match_excluding).
-    std::optional<MatchResults> bounded;
-    if (mask && !ground) bounded = cpu_match_excluding(*matcher_, sketch, fetch, mo, *mask);
-    if (bounded) {
-      r = std::move(*bounded);
-    } else if (mask || ground) {
+    if (ground) {
       ScoredSnapshots scored = matcher_->score_all(sketch, mo);
-      if (ground) apply_ground(scored, db_.snapshots, heights(), sketch, *ground);
+      apply_ground(scored, db_.snapshots, heights(), sketch, *ground);
       r = select_top_k(scored, db_.snapshots, db_.motion.clips.size(), fetch, mo.per_clip, mask);
     } else {
-      r = matcher_->match(sketch, fetch, mo);
+      // A text filter is the matcher's mask (the CPU backend keeps its bounds with it).
+      MatchOptions filtered = mo;
+      filtered.excluded_clips = mask;
+      r = matcher_->match(sketch, fetch, filtered);
     }
     std::vector<double> risk, spread;
     if (consensus)

@@ -142,14 +142,16 @@ TEST(CpuPruningTest, SameTopKAsExhaustiveOnTheSample) {
   EXPECT_GT(pruned, 0) << "no query skipped a single snapshot";
 }
 
-// Leaving clips out (a text filter, eval's leave-one-subject-out) keeps the bounds and
-// returns what the exhaustive pass with the same mask returns, field for field.
+// Leaving clips out (MatchOptions::excluded_clips: a text filter, eval's
+// leave-one-subject-out) keeps the bounds and returns what the exhaustive pass with the
+// same mask returns, field for field.
 TEST(CpuPruningTest, ExcludedClipsGiveTheExhaustiveAnswerOfTheRest) {
   const uint32_t seed = 20261220;
   SCOPED_TRACE("database seed " + std::to_string(seed));
   const core::Database db = testing::make_synthetic_database(seed, 40, 120);
   const size_t clips = db.motion.clips.size();
   const auto cpu = make_cpu_matcher(db.snapshots, clips);
+  const auto reference = make_reference_matcher(db.snapshots, clips);
   // Every other clip, all but three, none, and all: blocks wholly and partly excluded.
   std::vector<std::vector<uint8_t>> masks(4, std::vector<uint8_t>(clips, 0));
   for (size_t c = 0; c < clips; ++c) masks[0][c] = c % 2, masks[1][c] = c >= 3, masks[3][c] = 1;
@@ -165,21 +167,31 @@ TEST(CpuPruningTest, ExcludedClipsGiveTheExhaustiveAnswerOfTheRest) {
           SCOPED_TRACE("sketch " + std::to_string(q) + " mask " + std::to_string(mi) + " per_clip " +
                        std::to_string(per_clip) + " k " + std::to_string(k));
           opt.per_clip = per_clip;
+          opt.excluded_clips = &masks[mi];
           const MatchResults want = select_top_k(all, db.snapshots, clips, k, per_clip, &masks[mi]);
-          const std::optional<MatchResults> got = cpu_match_excluding(*cpu, sketches[q], k, opt, masks[mi]);
-          ASSERT_TRUE(got.has_value());
+          const MatchResults got = cpu->match(sketches[q], k, opt);
           pruned += cpu_last_searched(*cpu) < db.snapshots.size();
-          EXPECT_EQ(want.snapshot, got->snapshot);
-          EXPECT_EQ(want.score, got->score);
-          EXPECT_EQ(want.yaw, got->yaw);
-          EXPECT_EQ(want.pitch, got->pitch);
-          EXPECT_EQ(want.swapped, got->swapped);
+          EXPECT_EQ(want.snapshot, got.snapshot);
+          EXPECT_EQ(want.score, got.score);
+          EXPECT_EQ(want.yaw, got.yaw);
+          EXPECT_EQ(want.pitch, got.pitch);
+          EXPECT_EQ(want.swapped, got.swapped);
+          if (q == 0 && k == 10) {  // the reference matcher honours the mask too
+            const MatchResults ref = reference->match(sketches[q], k, opt);
+            EXPECT_EQ(select_top_k(reference->score_all(sketches[q], opt), db.snapshots, clips, k, per_clip,
+                                   &masks[mi]).snapshot,
+                      ref.snapshot);
+            for (int32_t s : ref.snapshot)
+              if (s >= 0) EXPECT_EQ(masks[mi][static_cast<size_t>(db.snapshots.clip[static_cast<size_t>(s)])], 0);
+          }
         }
   }
   EXPECT_GT(pruned, 0) << "no query skipped a single snapshot";
-  // Other matchers say they cannot.
-  const auto reference = make_reference_matcher(db.snapshots, clips);
-  EXPECT_FALSE(cpu_match_excluding(*reference, sketches[0], 10, opt, masks[0]).has_value());
+  // A mask of the wrong length is refused, not read past its end.
+  std::vector<uint8_t> short_mask(clips - 1, 0);
+  opt.excluded_clips = &short_mask;
+  EXPECT_THROW(cpu->match(sketches[0], 10, opt), std::invalid_argument);
+  EXPECT_THROW(reference->match(sketches[0], 10, opt), std::invalid_argument);
 }
 
 TEST(CpuPruningTest, OtherCostsAndTinyDatabasesSearchEverything) {

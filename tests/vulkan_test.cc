@@ -186,6 +186,35 @@ TEST_F(VulkanMatcherTest, MatchesCpuOnSmallDatabase) {
   compare_backends(db, *cpu, *gpu, seed, 3, {1, 10, 100, 1024}, {1, 10, 100, 1024});
 }
 
+// Clips left out (MatchOptions::excluded_clips): the GPU's answer is the CPU's with the
+// same mask, and no result is of a left-out clip.
+TEST_F(VulkanMatcherTest, ExcludedClipsMatchTheCpu) {
+  const uint32_t seed = test_seed(20261223);
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  std::cout << "seed " << seed << "\n";
+  const core::Database db = testing::make_synthetic_database(seed, 12, 40);
+  const size_t clips = db.motion.clips.size();
+  S2M_VULKAN_MATCHER_OR_SKIP(gpu, db.snapshots, clips);
+  const auto cpu = make_cpu_matcher(db.snapshots, clips);
+  std::vector<uint8_t> mask(clips, 0);
+  for (size_t c = 0; c < clips; c += 3) mask[c] = 1;
+  for (int qi = 0; qi < 2; ++qi) {
+    const EvalQuery query = make_eval_query(db.snapshots, seed, qi, 0.02, -1, 0);
+    MatchOptions options;
+    const std::vector<float> cpu_score = all_scores(*cpu, db.snapshots, query.sketch, options);
+    options.excluded_clips = &mask;
+    for (bool per_clip : {true, false}) {
+      options.per_clip = per_clip;
+      SCOPED_TRACE("query " + std::to_string(qi) + (per_clip ? ", per clip" : ", per snapshot"));
+      const MatchResults want = cpu->match(query.sketch, 10, options);
+      const MatchResults got = gpu->match(query.sketch, 10, options);
+      expect_same_answer(db.snapshots, query.sketch, options, want, got, cpu_score);
+      for (int32_t s : got.snapshot)
+        if (s >= 0) EXPECT_EQ(mask[static_cast<size_t>(db.snapshots.clip[static_cast<size_t>(s)])], 0) << s;
+    }
+  }
+}
+
 TEST_F(VulkanMatcherTest, RepeatedQueriesGiveTheSameAnswer) {
   const uint32_t seed = test_seed(7);
   SCOPED_TRACE("seed " + std::to_string(seed));

@@ -63,7 +63,7 @@ class CpuMatcher final : public Matcher {
   // then only the blocks whose bound reaches it. A skipped snapshot's score is below a
   // score that k others reach, so the top k is the exhaustive one, bit for bit.
   MatchResults match(const Sketch2D& sketch, int k, const MatchOptions& options) const override {
-    return match_excluding(sketch, k, options, nullptr);
+    return match_excluding(sketch, k, options, options.excluded_clips);
   }
 
   // match() among the clips not excluded (excluded[clip] != 0): excluded snapshots
@@ -71,6 +71,7 @@ class CpuMatcher final : public Matcher {
   // else are not bounded.
   MatchResults match_excluding(const Sketch2D& sketch, int k, const MatchOptions& options,
                                const std::vector<uint8_t>* excluded) const {
+    check_clip_mask(excluded, clip_count_);
     if (options.cost != Cost::kPoints || k <= 0 || db_.size() == 0)
       return select_top_k(score_all(sketch, options), db_, clip_count_, k, options.per_clip, excluded);
     Query q(*this, prepare_sketch(sketch, options.cost), options, k);
@@ -328,14 +329,6 @@ class CpuMatcher final : public Matcher {
 size_t cpu_last_searched(const Matcher& m) {
   const auto* cpu = dynamic_cast<const CpuMatcher*>(&m);
   return cpu ? cpu->last_searched() : 0;
-}
-
-std::optional<MatchResults> cpu_match_excluding(const Matcher& m, const Sketch2D& sketch, int k,
-                                                const MatchOptions& options,
-                                                const std::vector<uint8_t>& excluded_clip) {
-  const auto* cpu = dynamic_cast<const CpuMatcher*>(&m);
-  if (!cpu) return std::nullopt;
-  return cpu->match_excluding(sketch, k, options, &excluded_clip);
 }
 
 namespace cpu {

@@ -21,10 +21,5 @@ std::unique_ptr<Matcher> make_cpu_matcher(const core::SnapshotDb& db, size_t cli
 // full (the default cost skips those whose bound cannot reach the top k); else 0.
 size_t cpu_last_searched(const Matcher& m);
 
-// For a matcher make_cpu_matcher made: match() among the clips not excluded
-// (excluded_clip[clip] != 0) with its bounds, the same results as select_top_k over
-// score_all with that mask (engine/scored.h); nullopt for other matchers.
-std::optional<MatchResults> cpu_match_excluding(const Matcher& m, const Sketch2D& sketch, int k,
-                                                const MatchOptions& options, const std::vector<uint8_t>& excluded_clip);
 
 }  // namespace s2m::engine

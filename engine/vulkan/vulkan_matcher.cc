@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "engine/pose_math.h"
+#include "engine/scored.h"
 #include "engine/vulkan/context.h"
 #include "engine/vulkan/gpu_layout.h"
 #include "engine/vulkan/spirv.h"
@@ -77,7 +78,7 @@ GpuQuery make_gpu_query(const PreparedSketch& p, const CameraSearch& s, uint32_t
 class VulkanMatcher final : public Matcher {
  public:
   VulkanMatcher(const core::SnapshotDb& db, size_t clip_count, std::shared_ptr<Context> context)
-      : db_(db), ctx_(std::move(context)), limits_(ctx_->limits()) {
+      : db_(db), clip_count_(clip_count), ctx_(std::move(context)), limits_(ctx_->limits()) {
     const std::vector<GpuClipRange> ranges = clip_ranges(db, clip_count);
     snapshots_ = static_cast<uint32_t>(db.size());
     clip_candidates_ = static_cast<uint32_t>(ranges.size());
@@ -96,6 +97,10 @@ class VulkanMatcher final : public Matcher {
     if (options.search.iterations > kMaxSearchIterations)
       throw std::invalid_argument("the Vulkan matcher searches at most " + std::to_string(kMaxSearchIterations) +
                                   " camera iterations (asked for " + std::to_string(options.search.iterations) + ")");
+    // Clips left out: selected on the CPU from the GPU's whole scoring pass (a mask on the
+    // GPU would need the clip table there; the scoring is the same either way).
+    if (options.excluded_clips)
+      return select_top_k(score_all(sketch, options), db_, clip_count_, k, options.per_clip, options.excluded_clips);
     const PreparedSketch prepared = prepare_sketch(sketch, options.cost);
     MatchResults r;
     r.resize(static_cast<size_t>(std::max(k, 0)));
@@ -380,6 +385,7 @@ class VulkanMatcher final : public Matcher {
   }
 
   const core::SnapshotDb& db_;
+  size_t clip_count_;
   uint32_t snapshots_ = 0;
   uint32_t clip_candidates_ = 0;          // clips with at least one snapshot
   uint32_t region_a_ = 0, region_b_ = 0;  // first key of each top-k ping-pong region
