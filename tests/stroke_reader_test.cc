@@ -502,21 +502,24 @@ TEST(StrokeReaderTest, AStrokeLeavingTheSpineBelongsToTheHalfItLeavesFrom) {
 // The kind of part (spine, head, arm, leg): sides are the matcher's to try (matcher.h).
 int kind_of(Part p) { return p == Part::kSpine ? 0 : p == Part::kHead ? 1 : p <= Part::kRightArm ? 2 : 3; }
 
+// The points of a polyline through `pts`, ten to a segment, as a query's "points".
+json polyline(const std::vector<glm::vec2>& pts) {
+  json a = json::array();
+  for (size_t k = 0; k + 1 < pts.size(); ++k)
+    for (int t = 0; t < 10; ++t) {
+      const glm::vec2 p = pts[k] + (pts[k + 1] - pts[k]) * (t / 10.0f);
+      a.push_back({p.x, p.y});
+    }
+  a.push_back({pts.back().x, pts.back().y});
+  return a;
+}
+
 TEST(StrokeReaderTest, HandsClaspedAtThePelvisAreArms) {
   // A front view, both hands meeting in front of the pelvis (400, 340): each arm runs from
   // its shoulder to within a few units of the pelvis, whose two legs fill it. The arms
   // span the spine's two ends, so they are not refused as strokes crowded out of the
   // pelvis, in any order.
-  auto line = [](std::vector<glm::vec2> pts) {
-    json a = json::array();
-    for (size_t k = 0; k + 1 < pts.size(); ++k)
-      for (int t = 0; t < 10; ++t) {
-        const glm::vec2 p = pts[k] + (pts[k + 1] - pts[k]) * (t / 10.0f);
-        a.push_back({p.x, p.y});
-      }
-    a.push_back({pts.back().x, pts.back().y});
-    return json{{"points", a}};
-  };
+  auto line = [](const std::vector<glm::vec2>& pts) { return json{{"points", polyline(pts)}}; };
   json head = json::array();
   for (int k = 0; k <= 16; ++k)
     head.push_back({400 + 18 * std::sin(k * 3.14159265 / 8), 178 - 18 * std::cos(k * 3.14159265 / 8)});
@@ -537,6 +540,19 @@ TEST(StrokeReaderTest, HandsClaspedAtThePelvisAreArms) {
   }
 }
 
+// eval's stroke model (engine/draw_model.h) on a random snapshot of `snaps` seen from a
+// random camera (pitch 0-45 degrees), proportions 20% off.
+engine::DrawnFigure model_figure(const core::SnapshotDb& snaps, std::mt19937_64& rng) {
+  const size_t s = rng() % snaps.size();
+  std::array<glm::vec3, core::kJoints> pose;
+  for (int j = 0; j < core::kJoints; ++j) pose[j] = snaps.joint(s, j);
+  const float yaw = std::uniform_real_distribution<float>(0, 2 * glm::pi<float>())(rng);
+  const float pitch = std::uniform_real_distribution<float>(0, glm::radians(45.0f))(rng);
+  DrawOptions o;
+  o.distort = 0.2;
+  return engine::draw_figure(pose, yaw, pitch, o, rng());
+}
+
 TEST(StrokeReaderTest, ReadsTheStrokeModelsFiguresOfRealPosesInAnyOrder) {
   // eval's stroke model (engine/draw_model.h) on the sample's poses seen from random
   // cameras: limbs from the true shoulders and hips, apart from the spine, proportions 20%
@@ -550,14 +566,7 @@ TEST(StrokeReaderTest, ReadsTheStrokeModelsFiguresOfRealPosesInAnyOrder) {
   std::string first_failures;
   constexpr int kFigures = 1000;
   for (int n = 0; n < kFigures; ++n) {
-    const size_t s = rng() % snaps.size();
-    std::array<glm::vec3, core::kJoints> pose;
-    for (int j = 0; j < core::kJoints; ++j) pose[j] = snaps.joint(s, j);
-    const float yaw = std::uniform_real_distribution<float>(0, 2 * glm::pi<float>())(rng);
-    const float pitch = std::uniform_real_distribution<float>(0, glm::radians(45.0f))(rng);
-    DrawOptions o;
-    o.distort = 0.2;
-    std::vector<Stroke> strokes = engine::draw_figure(pose, yaw, pitch, o, rng()).strokes;
+    std::vector<Stroke> strokes = model_figure(snaps, rng).strokes;
     std::shuffle(strokes.begin(), strokes.end(), rng);
     std::vector<int> drawn;
     for (const Stroke& st : strokes) drawn.push_back(kind_of(st.part));
@@ -587,16 +596,7 @@ TEST(StrokeReaderTest, ReadsTheStrokeModelsFiguresOfRealPosesInAnyOrder) {
 // still read from the shoulder, drawn outward (the usual way) or inward from the hand,
 // because the two shoulders lie either side of the collar (engine/query.cc orient_arms).
 TEST(StrokeReaderTest, AHandOnTheChestIsNotTakenForTheShoulder) {
-  auto line = [](std::vector<glm::vec2> pts) {
-    json a = json::array();
-    for (size_t k = 0; k + 1 < pts.size(); ++k)
-      for (int t = 0; t < 10; ++t) {
-        const glm::vec2 p = pts[k] + (pts[k + 1] - pts[k]) * (t / 10.0f);
-        a.push_back({p.x, p.y});
-      }
-    a.push_back({pts.back().x, pts.back().y});
-    return a;
-  };
+  const auto line = polyline;
   // Front view, collar (400, 200), shoulders (365, 205) and (435, 205); the left forearm
   // folded up across the chest, its hand at (404, 230), 30 units from the collar against
   // the shoulder's 35.
@@ -626,14 +626,7 @@ TEST(StrokeReaderTest, ArmsAreReadFromTheirShouldersMoreOftenThanByTheNearerEnd)
   std::mt19937_64 rng(2);
   int right = 0, nearer_right = 0, arms = 0;
   for (int n = 0; n < 1000; ++n) {
-    const size_t s = rng() % snaps.size();
-    std::array<glm::vec3, core::kJoints> pose;
-    for (int j = 0; j < core::kJoints; ++j) pose[j] = snaps.joint(s, j);
-    const float yaw = std::uniform_real_distribution<float>(0, 2 * glm::pi<float>())(rng);
-    const float pitch = std::uniform_real_distribution<float>(0, glm::radians(45.0f))(rng);
-    DrawOptions o;
-    o.distort = 0.2;
-    const engine::DrawnFigure fig = engine::draw_figure(pose, yaw, pitch, o, rng());
+    const engine::DrawnFigure fig = model_figure(snaps, rng);
     Sketch2D sk;
     try {
       sk = extract_skeleton(fig.strokes, "figure " + std::to_string(n));
