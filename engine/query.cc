@@ -321,8 +321,8 @@ Sketch2D extract_skeleton(const std::vector<Stroke>& strokes, const std::string&
   const std::array<std::vector<glm::vec2>, 2> arm_points = orient_arms(part[2], part[3], collar, spine_len);
   for (const Limb& l : limbs) {
     if (!part[l.index]) continue;
-    const std::vector<glm::vec2> p =
-        l.index < 4 ? arm_points[static_cast<size_t>(l.index - 2)] : from_attachment(part[l.index]->points, pelvis, near);
+    const std::vector<glm::vec2> p = l.index < 4 ? arm_points[static_cast<size_t>(l.index - 2)]
+                                                 : from_attachment(part[l.index]->points, pelvis, near);
     if (length(p) <= 0) throw InputError(where, "the " + part_name(part[l.index]->part) + " stroke has zero length");
     const LimbFit fit = fit_limb(p);
     put(s, l.root, p.front());

@@ -658,9 +658,8 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
 
 RawClip read_amc(const std::filesystem::path& path, const RawSkeleton& skeleton, const std::string& skeleton_source,
                  double fps) {
-  return parse_file(path, [&](std::string_view text) {
-    return parse_amc(text, path.string(), skeleton, skeleton_source, fps);
-  });
+  return parse_file(
+      path, [&](std::string_view text) { return parse_amc(text, path.string(), skeleton, skeleton_source, fps); });
 }
 
 }  // namespace s2m::indexer

@@ -21,7 +21,8 @@ std::shared_ptr<const core::MappedFile> map_text(const std::filesystem::path& pa
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
   if (ec || !std::filesystem::exists(status)) throw core::InputError(path.string(), "cannot open the file");
-  if (!std::filesystem::is_regular_file(status)) throw core::InputError(path.string(), "cannot read the file: not a regular file");
+  if (!std::filesystem::is_regular_file(status))
+    throw core::InputError(path.string(), "cannot read the file: not a regular file");
   if (std::filesystem::file_size(path, ec) == 0 && !ec) return nullptr;
   return core::MappedFile::open(path, "the file");
 }

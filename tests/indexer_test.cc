@@ -288,8 +288,8 @@ TEST(ParseNumberTest, TheShortDecimalPathAgreesWithFromCharsBitForBit) {
   EXPECT_TRUE(check("-1.6777216"));
   EXPECT_TRUE(check("-0"));
   EXPECT_TRUE(check("0.0000000001"));
-  for (const char* tok : {"16777217", "0.00000000001", "1e5", "1.", ".5", "-", "", "1.2.3", "1-2", "0x10", "inf",
-                          "12345678901234567890"})
+  for (const char* tok :
+       {"16777217", "0.00000000001", "1e5", "1.", ".5", "-", "", "1.2.3", "1-2", "0x10", "inf", "12345678901234567890"})
     EXPECT_FALSE(check(tok)) << tok;
   EXPECT_EQ(wrong, 0) << "first: " << first_wrong;
 }

@@ -178,8 +178,8 @@ TEST(CpuPruningTest, ExcludedClipsGiveTheExhaustiveAnswerOfTheRest) {
           EXPECT_EQ(want.swapped, got.swapped);
           if (q == 0 && k == 10) {  // the reference matcher honours the mask too
             const MatchResults ref = reference->match(sketches[q], k, opt);
-            EXPECT_EQ(select_top_k(reference->score_all(sketches[q], opt), db.snapshots, clips, k, per_clip,
-                                   &masks[mi]).snapshot,
+            EXPECT_EQ(select_top_k(reference->score_all(sketches[q], opt), db.snapshots, clips, k, per_clip, &masks[mi])
+                          .snapshot,
                       ref.snapshot);
             for (int32_t s : ref.snapshot)
               if (s >= 0) EXPECT_EQ(masks[mi][static_cast<size_t>(db.snapshots.clip[static_cast<size_t>(s)])], 0);

@@ -638,9 +638,9 @@ TEST(StrokeReaderTest, ArmsAreReadFromTheirShouldersMoreOftenThanByTheNearerEnd)
       if (st.part != Part::kLeftArm && st.part != Part::kRightArm) continue;
       const int shoulder = st.part == Part::kLeftArm ? core::kLeftShoulder : core::kRightShoulder;
       const glm::vec2 truth = fig.drawn[static_cast<size_t>(shoulder)];
-      const glm::vec2 start_true =
-          glm::distance(st.points.front(), truth) < glm::distance(st.points.back(), truth) ? st.points.front()
-                                                                                           : st.points.back();
+      const glm::vec2 start_true = glm::distance(st.points.front(), truth) < glm::distance(st.points.back(), truth)
+                                       ? st.points.front()
+                                       : st.points.back();
       const glm::vec2 read(sk.joints[shoulder].x, -sk.joints[shoulder].y);
       const glm::vec2 nearer = glm::distance(st.points.front(), collar) <= glm::distance(st.points.back(), collar)
                                    ? st.points.front()

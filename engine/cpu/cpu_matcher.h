@@ -21,5 +21,4 @@ std::unique_ptr<Matcher> make_cpu_matcher(const core::SnapshotDb& db, size_t cli
 // full (the default cost skips those whose bound cannot reach the top k); else 0.
 size_t cpu_last_searched(const Matcher& m);
 
-
 }  // namespace s2m::engine
