@@ -125,7 +125,7 @@ float attach_distance(const std::vector<glm::vec2>& s, const glm::vec2& end) {
 // nearer it than its hip; arms: orient_arms).
 std::vector<glm::vec2> from_attachment(const std::vector<glm::vec2>& p, const glm::vec2& attach, float near) {
   const float d0 = glm::distance(p.front(), attach), d1 = glm::distance(p.back(), attach);
-  // Both ends near the body (a hand on the chest): the stroke was drawn outward from the shoulder.
+  // Both ends near the pelvis (a foot tucked under it): the stroke was drawn outward from the hip.
   if (d0 < near && d1 < near) return p;
   if (d1 < d0) return std::vector<glm::vec2>(p.rbegin(), p.rend());
   return p;

@@ -23,8 +23,8 @@ std::string read_file(const std::filesystem::path& path);
 std::shared_ptr<const core::MappedFile> map_text(const std::filesystem::path& path);
 
 // parse(text) on the file's bytes, mapped rather than copied: the indexer reads over
-// 100 MB of AMC text, and reading it into strings cost a sixth of `index`'s time
-// (the kernel's copy, then page faults on the fresh buffers). An empty file parses as "".
+// 100 MB of AMC text, and the kernel's copy of it into strings was 7.5% of `index`'s
+// samples (README, "Scale: indexing, mapped input"). An empty file parses as "".
 // A file truncated while it is parsed reads as zeros past its new end instead of
 // crashing (core/mapped_file.h); whatever the parser made of that, the result is an
 // InputError that says the file changed.
@@ -90,8 +90,9 @@ inline bool parse_number(std::string_view tok, double& out) {
 // integer m of at most 2^24 with at most 10 of them after the point: m and 10^k are
 // exact floats, so the one IEEE division m / 10^k is the correctly rounded value, the
 // float std::from_chars gives (Clinger's fast path; `ParseNumberTest` compares the two on
-// a million decimals). Mocap files write nearly every value this way ("-12.3456"), and
-// it is 3-4 times faster than from_chars. False (out untouched) for anything else.
+// a million decimals). Mocap files write nearly every value this way ("-12.3456"); with
+// it, one-thread `index` of the CMU sample takes 866 ms of CPU instead of 1,056. False
+// (out untouched) for anything else.
 inline bool parse_short_decimal(std::string_view tok, float& out) {
   static constexpr float kPow10[] = {1e0f, 1e1f, 1e2f, 1e3f, 1e4f, 1e5f, 1e6f, 1e7f, 1e8f, 1e9f, 1e10f};
   const char* p = tok.data();
