@@ -24,7 +24,11 @@ std::shared_ptr<const core::MappedFile> map_text(const std::filesystem::path& pa
   if (!std::filesystem::is_regular_file(status))
     throw core::InputError(path.string(), "cannot read the file: not a regular file");
   if (std::filesystem::file_size(path, ec) == 0 && !ec) return nullptr;
-  return core::MappedFile::open(path, "the file");
+  try {
+    return core::MappedFile::open(path, "the file");
+  } catch (const core::InputError&) {
+    return nullptr;  // not mappable here: the caller reads it
+  }
 }
 
 bool LineCursor::next(std::string_view& line) {

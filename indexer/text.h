@@ -18,20 +18,25 @@ namespace s2m::indexer {
 // The whole file as bytes. Throws InputError when it cannot be read.
 std::string read_file(const std::filesystem::path& path);
 
-// The file memory-mapped (core/mapped_file.h), or null when it is empty. Throws
-// InputError naming the file when it cannot be opened or is not a regular file.
+// The file memory-mapped (core/mapped_file.h), or null when it is empty or cannot be
+// mapped (a file system without mmap): read_file it then. Throws InputError naming the
+// file when it does not exist or is not a regular file.
 std::shared_ptr<const core::MappedFile> map_text(const std::filesystem::path& path);
 
 // parse(text) on the file's bytes, mapped rather than copied: the indexer reads over
 // 100 MB of AMC text, and the kernel's copy of it into strings was 7.5% of `index`'s
-// samples (README, "Scale: indexing, mapped input"). An empty file parses as "".
+// samples (README, "Scale: indexing, mapped input"). An empty file parses as "", and a
+// file that cannot be mapped is read as before.
 // A file truncated while it is parsed reads as zeros past its new end instead of
 // crashing (core/mapped_file.h); whatever the parser made of that, the result is an
 // InputError that says the file changed.
 template <typename Parse>
 auto parse_file(const std::filesystem::path& path, Parse&& parse) {
   const std::shared_ptr<const core::MappedFile> map = map_text(path);
-  if (!map) return parse(std::string_view());
+  if (!map) {
+    const std::string text = read_file(path);
+    return parse(std::string_view(text));
+  }
   const auto changed = [&] {
     return core::InputError(path.string(), "the file changed (was truncated) while it was read");
   };

@@ -12,6 +12,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/mapped_file.h"
 #include "engine/pose_math.h"
 #include "indexer/builder.h"
 #include "indexer/collection.h"
@@ -304,6 +305,17 @@ TEST(CollectionTest, MotionFilesAreParsedInPlaceAndAFileCutShortMeanwhileIsAnErr
   const std::string text(3 * 4096 + 17, 'x');
   testing::write_text(file, text);
   EXPECT_EQ(parse_file(file, [](std::string_view t) { return std::string(t); }), text);
+
+  // Every mapping slot taken (core/mapped_file.h): the file is read instead.
+  {
+    std::vector<std::shared_ptr<const core::MappedFile>> held;
+    try {
+      for (int i = 0; i < 1000; ++i) held.push_back(core::MappedFile::open(file));
+    } catch (const core::InputError&) {
+    }
+    ASSERT_LT(held.size(), 1000u);
+    EXPECT_EQ(parse_file(file, [](std::string_view t) { return std::string(t); }), text);
+  }
 
   testing::write_text(dir.path() / "empty.amc", "");
   EXPECT_EQ(parse_file(dir.path() / "empty.amc", [](std::string_view t) { return t.size(); }), 0u);
