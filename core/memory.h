@@ -1,7 +1,8 @@
 #pragma once
-// Memory hints.
+// Memory hints, and memory for batch jobs that fill many large arrays.
 
 #include <cstddef>
+#include <memory_resource>
 
 namespace s2m::core {
 
@@ -13,5 +14,15 @@ namespace s2m::core {
 // input and huge pages"). Only a hint: a kernel without THP, or with it off, ignores it,
 // and nothing else changes.
 void advise_huge_pages(const void* p, size_t bytes);
+
+// A memory resource that maps every allocation on its own, rounded up to whole 2 MiB
+// pages, 2 MiB-aligned and advised to transparent huge pages, and unmaps it when it is
+// deallocated. Meant as the upstream of a std::pmr::monotonic_buffer_resource that holds a
+// batch job's arrays until the job ends: `index` keeps each clip's rotations and stored
+// positions (70 MB on the CMU sample) in one per worker, where they took 16,000 fresh
+// 4 KiB pages from malloc, a third of the process's faults. Thread-safe (each call is an
+// mmap or munmap); throws std::bad_alloc when the mapping fails. Without THP the memory is
+// ordinary anonymous memory.
+std::pmr::memory_resource* huge_page_resource();
 
 }  // namespace s2m::core

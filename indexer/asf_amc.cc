@@ -39,6 +39,54 @@ std::string_view strip_comment(std::string_view line) {
   return line;
 }
 
+// The AMC reader's cursor: the line's tokens are read straight from the text, and the
+// line ends where a token scan meets "\n" (a "#" ends it early: the rest is a comment).
+// The lines and tokens are those of LineCursor, strip_comment and next_token.
+class AmcScanner {
+ public:
+  AmcScanner(std::string_view text, const std::string& file)
+      : p_(text.data()), end_(text.data() + text.size()), file_(file) {}
+
+  // Moves to the start of the next line, past what is left of this one; false at the end.
+  bool next_line() {
+    if (started_) {
+      while (p_ != end_ && *p_ != '\n' && *p_ != '#') ++p_;
+      if (p_ != end_ && *p_ == '#') {
+        const void* nl = std::memchr(p_, '\n', static_cast<size_t>(end_ - p_));
+        p_ = nl ? static_cast<const char*>(nl) : end_;
+      }
+      if (p_ == end_) return false;
+      ++p_;  // the "\n"
+    }
+    started_ = true;
+    if (p_ == end_) return false;
+    ++line_;
+    return true;
+  }
+  // The line's next token; empty at its end (or at a comment).
+  std::string_view token() {
+    while (p_ != end_ && is_blank(*p_)) ++p_;
+    const char* const start = p_;
+    while (p_ != end_ && !is_blank(*p_) && *p_ != '\n' && *p_ != '#') ++p_;
+    return {start, static_cast<size_t>(p_ - start)};
+  }
+  // Whether nothing but blanks or a comment is left on the line.
+  bool at_line_end() {
+    while (p_ != end_ && is_blank(*p_)) ++p_;
+    return p_ == end_ || *p_ == '\n' || *p_ == '#';
+  }
+  const char* position() const { return p_; }
+  const char* end() const { return end_; }
+  int line_number() const { return line_; }
+  [[noreturn]] void fail(const std::string& message) const { throw core::InputError(file_, line_, message); }
+
+ private:
+  const char* p_;
+  const char* end_;
+  const std::string& file_;
+  int line_ = 0;
+  bool started_ = false;
+};
 
 // Rotation about one principal axis, the same convention as raw_forward_kinematics
 // (right-handed, column vectors; glm matrices are built column by column).
@@ -537,13 +585,17 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
     if (skeleton.joints[i].channel_count > 0) ++bones_with_dof;
   }
 
-  LineCursor cur(strip_bom(text), file);
+  // One pass over the bytes: lines, comments and tokens are found by the same scan
+  // (AmcScanner), where splitting lines first read every byte twice; a line-by-line
+  // memchr was 8% of `index`'s samples on the CMU sample (README, "Scale: indexing, mapped input and huge pages").
+  AmcScanner cur(strip_bom(text), file);
   enum class Unit { kUnstated, kDegrees, kRadians } unit = Unit::kUnstated;
   int unit_line = 0;
 
   long number = 0;                  // the current frame's number as written
   int frame_line = 0;               // line of that number
   int frames = 0;                   // frames begun so far; the current one is frames - 1
+  const char* first_frame_at = nullptr;  // where the first frame's number begins
   int seen = 0;                     // bones with dofs seen in the current frame
   std::vector<int> seen_in(n, -1);  // last frame each joint's line was in
   std::vector<int> seen_line(n, 0);
@@ -561,10 +613,9 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
                                    (at_end ? " (the file ends before it)" : ""));
   };
 
-  std::string_view line;
-  while (cur.next(line)) {
-    std::string_view rest = strip_comment(line);
-    const std::string_view tok = next_token(rest);
+  while (cur.next_line()) {
+    const char* const line_start = cur.position();
+    const std::string_view tok = cur.token();
     if (tok.empty()) continue;
 
     if (tok.front() == ':') {
@@ -584,7 +635,7 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
 
     // A lone integer starts a frame; bone lines always carry a name and values.
     long n_frame;
-    if (rest.find_first_not_of(" \t\r\v\f") == std::string_view::npos && parse_int(tok, n_frame)) {
+    if (cur.at_line_end() && parse_int(tok, n_frame)) {
       finish_frame(false);
       // Bounded so that number + 1 below cannot overflow.
       if (n_frame > std::numeric_limits<int>::max() || n_frame < -std::numeric_limits<int>::max())
@@ -597,7 +648,16 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
       ++frames;
       seen = 0;
       prev = 0;
-      clip.values.resize(static_cast<size_t>(frames) * cc);  // grows geometrically
+      if (frames == 1) {
+        first_frame_at = line_start;
+      } else if (frames == 2) {
+        // Room for as many frames as the rest of the file holds at the first frame's
+        // length, and a few: growing by doubling copied and zeroed the values twice over.
+        const size_t per_frame = static_cast<size_t>(std::max<std::ptrdiff_t>(1, line_start - first_frame_at));
+        const size_t left = static_cast<size_t>(cur.end() - first_frame_at);
+        clip.values.reserve((left / per_frame + 8) * static_cast<size_t>(cc));
+      }
+      clip.values.resize(static_cast<size_t>(frames) * cc);  // within the reserve, or grows geometrically
       continue;
     }
 
@@ -624,14 +684,14 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
     float* dst = clip.values.data() + static_cast<size_t>(frame) * cc + joint.first_channel;
     int k = 0;
     for (; k < joint.channel_count; ++k) {
-      const std::string_view v = next_token(rest);
+      const std::string_view v = cur.token();
       if (v.empty()) break;
       if (!parse_number(v, dst[k]) || !std::isfinite(dst[k]))
         cur.fail("frame " + std::to_string(number) + ": bone " + joint.name + ": expected a number, found " +
                  in_quotes(v));
     }
     if (k == joint.channel_count) {
-      while (!next_token(rest).empty()) ++k;
+      while (!cur.token().empty()) ++k;
     }
     if (k != joint.channel_count)
       cur.fail("frame " + std::to_string(number) + ": bone " + joint.name + " has " + std::to_string(k) + " values, " +

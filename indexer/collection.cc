@@ -2,9 +2,14 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstring>
+#include <memory>
+#include <memory_resource>
 #include <mutex>
 #include <set>
+#include <span>
 #include <thread>
+#include <type_traits>
 
 #include "core/error.h"
 #include "core/memory.h"
@@ -17,6 +22,18 @@ namespace s2m::indexer {
 namespace fs = std::filesystem;
 
 namespace {
+
+// `v`'s elements copied into `arena`, and `v` freed: its memory is malloc's again.
+template <typename T>
+std::span<const T> keep_in(std::pmr::memory_resource& arena, std::vector<T>& v) {
+  static_assert(std::is_trivially_copyable_v<T>);
+  if (v.empty()) return {};
+  T* p = static_cast<T*>(arena.allocate(v.size() * sizeof(T), alignof(T)));
+  std::memcpy(static_cast<void*>(p), v.data(), v.size() * sizeof(T));
+  const std::span<const T> kept(p, v.size());
+  std::vector<T>().swap(v);
+  return kept;
+}
 
 std::string extension(const fs::path& p) { return lower(p.extension().string()); }
 
@@ -124,9 +141,11 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
   const auto start = std::chrono::steady_clock::now();
   struct Slot {
     bool ok = false;
-    StandardClip clip;
+    StandardClip clip;  // without its per-frame arrays, which move to the worker's arena:
+    std::span<const glm::quat> rotations;
+    std::span<const glm::vec3> root_positions;
     std::vector<int> kept;
-    std::vector<int16_t> stored;  // kept's positions as the database stores them
+    std::span<const int16_t> stored;  // kept's positions as the database stores them
     std::string error;
     std::vector<Slot> more;  // the file's further clips (an FBX's other takes), in file order
   };
@@ -163,11 +182,30 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
     }
     std::stable_sort(by_size.begin(), by_size.end(), [&](size_t a, size_t b) { return bytes[a] > bytes[b]; });
   }
+  int jobs = options.jobs > 0 ? options.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  jobs = std::min<int>(jobs, std::max<size_t>(1, files.size()));
+  // Each worker keeps its clips' arrays until they are assembled in an arena of huge
+  // pages (core/memory.h), where the clips' own vectors, kept until then, cost a fresh
+  // 4 KiB page every 4 KiB: 16,000 of the process's 24,000 page faults on the CMU sample.
+  // A vector that is freed as soon as its clip is done is malloc's again for the next one.
+  std::vector<std::unique_ptr<std::pmr::monotonic_buffer_resource>> arenas;
+  for (int t = 0; t < jobs; ++t)
+    arenas.push_back(
+        std::make_unique<std::pmr::monotonic_buffer_resource>(size_t{8} << 20, core::huge_page_resource()));
+  auto finish = [&](Slot& slot, std::pmr::memory_resource& arena) {
+    slot.kept = resample(slot.clip, options.resample);
+    std::vector<int16_t> stored = stored_positions(slot.clip, slot.kept);
+    slot.stored = keep_in(arena, stored);
+    slot.rotations = keep_in(arena, slot.clip.rotations);
+    slot.root_positions = keep_in(arena, slot.clip.root_positions);
+    slot.ok = true;
+  };
   std::atomic<size_t> next{0};
   std::mutex progress_mutex;
   Progress prog;
   prog.files_total = static_cast<int>(files.size());
-  auto worker = [&]() {
+  auto worker = [&](int w) {
+    std::pmr::memory_resource& arena = *arenas[static_cast<size_t>(w)];
     for (size_t n = next++; n < files.size(); n = next++) {
       const size_t i = by_size[n];
       Slot& slot = slots[i];
@@ -181,9 +219,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
             Slot& more = slot.more.emplace_back();
             frames += takes[t].frame_count;
             more.clip = build_standard_clip(takes[t], options.build);
-            more.kept = resample(more.clip, options.resample);
-            more.stored = stored_positions(more.clip, more.kept);
-            more.ok = true;
+            finish(more, arena);
           }
           raw = std::move(takes[0]);
         } else if (mf.skeleton.empty()) {
@@ -194,9 +230,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
         }
         frames += raw.frame_count;
         slot.clip = build_standard_clip(raw, options.build);
-        slot.kept = resample(slot.clip, options.resample);
-        slot.stored = stored_positions(slot.clip, slot.kept);
-        slot.ok = true;
+        finish(slot, arena);
       } catch (const core::InputError& e) {
         slot.error = e.what();
       } catch (const std::exception& e) {
@@ -208,11 +242,9 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
       if (progress) progress(prog);
     }
   };
-  int jobs = options.jobs > 0 ? options.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  jobs = std::min<int>(jobs, std::max<size_t>(1, files.size()));
   std::vector<std::thread> threads;
-  for (int t = 1; t < jobs; ++t) threads.emplace_back(worker);
-  worker();
+  for (int t = 1; t < jobs; ++t) threads.emplace_back(worker, t);
+  worker(0);
   for (std::thread& t : threads) t.join();
 
   IndexResult result;
@@ -231,7 +263,7 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
   // Reserve the final sizes: growing 50 MB arrays by doubling costs more than the rest.
   size_t frames = 0, snapshots = 0, clips = 0;
   for (const auto& [slotp, i] : order)
-    if (slotp->ok) frames += slotp->clip.rotations.size() / core::kJoints, snapshots += slotp->kept.size(), ++clips;
+    if (slotp->ok) frames += slotp->rotations.size() / core::kJoints, snapshots += slotp->kept.size(), ++clips;
   db.motion.clips.reserve(clips);
   db.motion.rest_offsets.reserve(clips * core::kJoints);
   db.motion.mean_pose.reserve(clips * core::kJoints);
@@ -274,8 +306,9 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
     db.motion.clips.push_back(info);
     db.motion.rest_offsets.insert(db.motion.rest_offsets.end(), c.rest_offsets.begin(), c.rest_offsets.end());
     db.motion.mean_pose.insert(db.motion.mean_pose.end(), c.mean_pose.begin(), c.mean_pose.end());
-    db.motion.rotations.insert(db.motion.rotations.end(), c.rotations.begin(), c.rotations.end());
-    db.motion.root_positions.insert(db.motion.root_positions.end(), c.root_positions.begin(), c.root_positions.end());
+    db.motion.rotations.insert(db.motion.rotations.end(), slot.rotations.begin(), slot.rotations.end());
+    db.motion.root_positions.insert(db.motion.root_positions.end(), slot.root_positions.begin(),
+                                    slot.root_positions.end());
     db.snapshots.positions.insert(db.snapshots.positions.end(), slot.stored.begin(), slot.stored.end());
     for (int f : slot.kept) {
       db.snapshots.clip.push_back(clip_index);
@@ -284,7 +317,6 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
     }
     result.frames_read += c.info.frame_count;
     c = StandardClip{};  // free the clip's arrays as we go
-    slot.stored = {};
   }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;

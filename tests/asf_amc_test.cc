@@ -421,6 +421,46 @@ TEST(AmcTest, ValuesLandInChannelSlotsWhateverTheLineOrder) {
   EXPECT_EQ(frame_values(clip, 2), kFrame2);
 }
 
+// The reader finds lines, comments and tokens in one scan (indexer/asf_amc.cc AmcScanner):
+// a comment after values or glued to one, a frame number with a comment, blank lines of
+// blanks and a form feed all read as the line-by-line reader read them, and an error
+// after them still names its own line.
+TEST(AmcTest, CommentsAndBlankLinesAnywhere) {
+  const RawSkeleton sk = parse_asf(kAsf, "test.asf");
+  std::string text = replaced(kAmc, "femur 4 5 6\n", "femur 4 5 6 # knee up\n   \t\n\f\n");
+  text = replaced(text, "2\r\n", "2 # second frame\r\n");
+  text = replaced(text, "tibia 17 18\t\n", "tibia 17 18#glued\n#\n");
+  text = replaced(text, "root 12 22 32 0 0 +0.5\n", "\t root   12\t22 32 0 0 +0.5 \r\n");
+  const RawClip clip = parse_amc(text, "walk.amc", sk, "test.asf", 120.0);
+  ASSERT_EQ(clip.frame_count, 3);
+  EXPECT_EQ(frame_values(clip, 0), kFrame0);
+  EXPECT_EQ(frame_values(clip, 1), kFrame1);
+  EXPECT_EQ(frame_values(clip, 2), kFrame2);
+  const std::string bad = replaced(text, "femur 24 25 26", "femur 24 25 x26");
+  expect_error(amc_error(bad), "bad.amc", line_of(bad, "x26"), {"frame 3", "\"x26\""});
+  const std::string extra = replaced(text, "toe 19 20 21", "toe 19 20 21 22 # one too many");
+  expect_error(amc_error(extra), "bad.amc", line_of(extra, "toe 19 20 21 22"), {"bone toe has 4 values"});
+}
+
+// Room for the values is reserved from the first frame's length in bytes; later frames
+// written longer than it (more digits) must still all be read.
+TEST(AmcTest, FramesLongerThanTheFirstAreAllRead) {
+  const RawSkeleton sk = parse_asf(kAsf, "test.asf");
+  std::string text = ":DEGREES\n1\nroot 1 2 3 4 5 6\nfemur 1 2 3\ntibia 1 2\ntoe 1 2 3\n";
+  const int frames = 500;
+  for (int f = 2; f <= frames; ++f) {
+    const std::string v = std::to_string(f) + ".12345678";
+    text += std::to_string(f) + "\nroot " + v + " " + v + " " + v + " " + v + " " + v + " " + v + "\nfemur " + v + " " +
+            v + " " + v + "\ntibia " + v + " " + v + "\ntoe " + v + " " + v + " " + v + "\n";
+  }
+  const RawClip clip = parse_amc(text, "long.amc", sk, "test.asf", 120.0);
+  ASSERT_EQ(clip.frame_count, frames);
+  ASSERT_EQ(clip.values.size(), static_cast<size_t>(frames) * kChannels);
+  EXPECT_EQ(frame_values(clip, 0), std::vector<float>({1, 2, 3, 4, 5, 6, 1, 2, 3, 1, 2, 1, 2, 3}));
+  for (int f = 2; f <= frames; ++f)
+    for (float x : frame_values(clip, f - 1)) ASSERT_FLOAT_EQ(x, static_cast<float>(f) + 0.12345678f) << "frame " << f;
+}
+
 TEST(AmcTest, RadiansConvertToTheSkeletonsUnit) {
   const RawSkeleton sk = parse_asf(kAsf, "test.asf");
   const RawClip clip = parse_amc(replaced(kAmc, ":DEGREES", ":radians"), "r.amc", sk, "test.asf", 120.0);

@@ -3,9 +3,20 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cinttypes>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <glm/gtc/quaternion.hpp>
+#include <memory_resource>
+#include <new>
 #include <random>
+#include <string>
+#include <vector>
 
+#include "core/memory.h"
 #include "core/pose.h"
 #include "core/skeleton.h"
 
@@ -71,6 +82,61 @@ TEST(AverageRotationTest, AgreesWithEulerBlindAverageOnWrappedAngles) {
                                glm::angleAxis(glm::radians(-170.0f), glm::vec3(0, 1, 0))};
   const glm::quat m = average_rotation(qs);
   EXPECT_GT(std::abs(glm::dot(m, glm::angleAxis(glm::radians(180.0f), glm::vec3(0, 1, 0)))), 1 - 1e-5);
+}
+
+// The VmFlags line of /proc/self/smaps for the mapping that holds `p`, or "" when the
+// file cannot be read.
+std::string vm_flags_of(const void* p) {
+  std::ifstream smaps("/proc/self/smaps");
+  const auto at = reinterpret_cast<uintptr_t>(p);
+  std::string line;
+  bool inside = false;
+  while (std::getline(smaps, line)) {
+    uintptr_t lo = 0, hi = 0;
+    if (std::sscanf(line.c_str(), "%" SCNxPTR "-%" SCNxPTR " ", &lo, &hi) == 2 && line.find(':') > line.find(' ')) {
+      inside = lo <= at && at < hi;
+    } else if (inside && line.rfind("VmFlags:", 0) == 0) {
+      return line;
+    }
+  }
+  return "";
+}
+
+TEST(HugePageResourceTest, AllocationsAreWholeAlignedHugePagesAdvisedToThp) {
+  std::pmr::memory_resource* r = huge_page_resource();
+  constexpr size_t kHuge = size_t{2} << 20;
+  for (size_t bytes : {size_t{0}, size_t{1}, kHuge - 1, kHuge, 3 * kHuge + 5}) {
+    char* p = static_cast<char*>(r->allocate(bytes, 64));
+    ASSERT_NE(p, nullptr);
+    EXPECT_EQ(reinterpret_cast<uintptr_t>(p) % kHuge, 0u) << bytes;
+    const size_t whole = std::max(kHuge, (bytes + kHuge - 1) / kHuge * kHuge);
+    std::memset(p, 0x5a, whole);  // every byte of the rounded size is the caller's
+    EXPECT_EQ(p[whole - 1], 0x5a);
+    const std::string flags = vm_flags_of(p);
+    if (!flags.empty()) {
+      EXPECT_NE(flags.find(" hg"), std::string::npos) << "not advised to huge pages: " << flags;
+    }
+    r->deallocate(p, bytes, 64);
+  }
+  EXPECT_THROW((void)r->allocate(16, 2 * kHuge), std::bad_alloc);
+  EXPECT_THROW((void)r->allocate(SIZE_MAX - 16, 64), std::bad_alloc);
+  EXPECT_TRUE(r->is_equal(*huge_page_resource()));
+  EXPECT_FALSE(r->is_equal(*std::pmr::new_delete_resource()));
+}
+
+// As the indexer uses it: the upstream of a monotonic arena that outgrows its first block.
+TEST(HugePageResourceTest, BacksAMonotonicArenaThatGrows) {
+  std::pmr::monotonic_buffer_resource arena(size_t{1} << 20, huge_page_resource());
+  std::vector<std::pair<uint32_t*, size_t>> arrays;
+  for (size_t i = 0; i < 40; ++i) {
+    const size_t n = 50000 + 7919 * i;  // 200 KB to 1.4 MB each, 32 MB in all
+    auto* a = static_cast<uint32_t*>(arena.allocate(n * sizeof(uint32_t), alignof(uint32_t)));
+    for (size_t k = 0; k < n; ++k) a[k] = static_cast<uint32_t>(i * 1000003 + k);
+    arrays.push_back({a, n});
+  }
+  for (size_t i = 0; i < arrays.size(); ++i)
+    for (size_t k = 0; k < arrays[i].second; k += 997)
+      ASSERT_EQ(arrays[i].first[k], static_cast<uint32_t>(i * 1000003 + k));
 }
 
 }  // namespace
