@@ -17,10 +17,11 @@ add_library(s2m_app STATIC
 target_link_libraries(s2m_app PUBLIC s2m_indexer s2m_engine s2m_viewer CLI11::CLI11 PkgConfig::HTTPLIB)
 add_executable(sketch2mocap main.cc)
 target_link_libraries(sketch2mocap PRIVATE s2m_app)
-# libs2m_render.so, loaded by `render`, and libs2m_image.so, loaded by `query --image`,
-# resolve their core, engine and viewer symbols here.
+# libs2m_render.so, loaded by `render`, libs2m_image.so, loaded by `query --image`, and
+# libs2m_assimp.so, loaded by `index` of an FBX, glTF or Collada file, resolve their core,
+# engine, indexer and viewer symbols here.
 set_target_properties(sketch2mocap PROPERTIES ENABLE_EXPORTS ON)
-add_dependencies(sketch2mocap s2m_render s2m_image)
+add_dependencies(sketch2mocap s2m_render s2m_image s2m_assimp)
 if(S2M_SANITIZE)
   target_sources(sketch2mocap PRIVATE ${PROJECT_SOURCE_DIR}/cmake/sanitizer_keep_libraries.cc)
 endif()

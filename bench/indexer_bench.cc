@@ -5,6 +5,8 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <string>
 #include <thread>
 
 #include "bench/corpus.h"
@@ -49,6 +51,27 @@ void BM_ParseAndForwardKinematics(benchmark::State& state) {
   state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_ParseAndForwardKinematics)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// One thread: the AMC reader alone (mapping, scanning, numbers), every file of the corpus.
+void BM_ParseAmc(benchmark::State& state) {
+  const auto files = amc_files();
+  std::map<std::string, indexer::RawSkeleton> skeletons;
+  for (const auto& f : files)
+    if (!skeletons.count(f.skeleton.string())) skeletons.emplace(f.skeleton.string(), indexer::read_asf(f.skeleton));
+  int64_t frames = 0, bytes = 0;
+  for (auto _ : state) {
+    for (const auto& f : files) {
+      const indexer::RawClip clip =
+          indexer::read_amc(f.motion, skeletons.at(f.skeleton.string()), f.skeleton.string(), 120);
+      benchmark::DoNotOptimize(clip.values.data());
+      frames += clip.frame_count;
+      bytes += static_cast<int64_t>(std::filesystem::file_size(f.motion));
+    }
+  }
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
+  state.counters["bytes/s"] = benchmark::Counter(static_cast<double>(bytes), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_ParseAmc)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The whole `index` pipeline (read, convert to the standard skeleton, resample,
 // assemble) over the corpus with N worker threads.

@@ -25,6 +25,7 @@
 #include <glm/mat3x3.hpp>
 
 #include "core/error.h"
+#include "indexer/assimp_library.h"
 #include "indexer/readers.h"
 #include "indexer/text.h"
 
@@ -103,14 +104,7 @@ bool below(const aiNode* n, const aiNode* ancestor) {
   return false;
 }
 
-}  // namespace
-
-bool is_assimp_extension(const std::string& ext) {
-  const std::string e = lower(ext);
-  return e == ".fbx" || e == ".gltf" || e == ".glb" || e == ".dae";
-}
-
-std::vector<RawClip> read_assimp(const std::filesystem::path& path) {
+std::vector<RawClip> read_scene(const std::filesystem::path& path) {
   const std::string file = path.string();
   Assimp::Importer importer;
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_PRESERVE_PIVOTS, false);  // pivots folded into the nodes and keys
@@ -314,4 +308,11 @@ std::vector<RawClip> read_assimp(const std::filesystem::path& path) {
   return clips;
 }
 
+}  // namespace
 }  // namespace s2m::indexer
+
+// libs2m_assimp.so's entry point (indexer/assimp_library.h).
+extern "C" const void* s2m_assimp_functions() {
+  static const s2m::indexer::AssimpFunctions table{&s2m::indexer::read_scene};
+  return &table;
+}

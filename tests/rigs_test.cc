@@ -584,6 +584,41 @@ TEST(AssimpReaderTest, GltfTakesBecomeClipsWithTheFilesPositions) {
   EXPECT_EQ(r.maps.at("builtin map mixamo"), 2);
 }
 
+// The program does not link assimp (indexer/assimp_library.h): it is loaded when an FBX,
+// glTF or Collada file is read. Without it those files are rejected with the reason and
+// the rest of the collection is indexed.
+TEST(AssimpReaderTest, TheReaderIsLoadedOnlyWhenSuchAFileIsRead) {
+  FILE* pipe = ::popen(("readelf -d '" + std::string(S2M_APP) + "' 2>&1").c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string dynamic;
+  char buf[4096];
+  for (size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;) dynamic.append(buf, n);
+  ASSERT_EQ(::pclose(pipe), 0) << dynamic;
+  EXPECT_NE(dynamic.find("(NEEDED)"), std::string::npos) << dynamic;
+  EXPECT_EQ(dynamic.find("libassimp"), std::string::npos) << dynamic;
+
+  testing::TempDir dir;
+  fs::create_directories(dir / "mixed");
+  fs::copy_file(fixture("minimal_rig.gltf"), dir / "mixed" / "minimal_rig.gltf");
+  fs::copy_file(testing::source_dir() / "data" / "sample" / "sample.asf", dir / "mixed" / "sample.asf");
+  fs::copy_file(testing::source_dir() / "data" / "sample" / "walk.amc", dir / "mixed" / "walk.amc");
+  const std::string mixed = "'" + (dir / "mixed").string() + "'";
+  const auto loaded = testing::run_app("index " + mixed + " -q -o '" + (dir / "a.s2m").string() + "'");
+  EXPECT_EQ(loaded.exit_code, 0) << loaded.output;
+  EXPECT_NE(loaded.output.find("indexed 3 clips"), std::string::npos) << loaded.output;
+
+  const std::string missing = (dir / "no" / "libs2m_assimp.so").string();
+  const auto without = testing::run_app_env("S2M_ASSIMP_LIBRARY='" + missing + "' ",
+                                            "index " + mixed + " -q -o '" + (dir / "b.s2m").string() + "'");
+  EXPECT_EQ(without.exit_code, 0) << without.output;
+  EXPECT_NE(without.output.find("indexed 1 clips"), std::string::npos) << without.output;
+  EXPECT_NE(without.output.find("rejected libs2m_assimp.so: cannot load the FBX, glTF and Collada reader (assimp); "
+                                "tried:\n  " +
+                                missing + ": "),
+            std::string::npos)
+      << without.output;
+}
+
 TEST(AssimpReaderTest, FilesWithoutMotionOrFigureAreRejectedWithTheReason) {
   auto message = [](const fs::path& p) {
     try {
