@@ -19,10 +19,10 @@ void advise_huge_pages(const void* p, size_t bytes);
 // pages, 2 MiB-aligned and advised to transparent huge pages, and unmaps it when it is
 // deallocated. Meant as the upstream of a std::pmr::monotonic_buffer_resource that holds a
 // batch job's arrays until the job ends: `index` keeps each clip's rotations and stored
-// positions (70 MB on the CMU sample) in one per worker, where they took 16,000 fresh
-// 4 KiB pages from malloc, a third of the process's faults. Thread-safe (each call is an
-// mmap or munmap); throws std::bad_alloc when the mapping fails. Without THP the memory is
-// ordinary anonymous memory.
+// positions (72 MB on the CMU sample, every frame) in one per worker, where they took
+// 16,000 fresh 4 KiB pages from malloc, two thirds of the process's page faults.
+// Thread-safe (each call is an mmap or munmap); throws std::bad_alloc when the mapping
+// fails. Without THP the memory is ordinary anonymous memory.
 std::pmr::memory_resource* huge_page_resource();
 
 }  // namespace s2m::core

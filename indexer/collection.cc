@@ -184,10 +184,10 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
   }
   int jobs = options.jobs > 0 ? options.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   jobs = std::min<int>(jobs, std::max<size_t>(1, files.size()));
-  // Each worker keeps its clips' arrays until they are assembled in an arena of huge
-  // pages (core/memory.h), where the clips' own vectors, kept until then, cost a fresh
-  // 4 KiB page every 4 KiB: 16,000 of the process's 24,000 page faults on the CMU sample.
-  // A vector that is freed as soon as its clip is done is malloc's again for the next one.
+  // Each worker keeps its finished clips' per-frame arrays in an arena of huge pages
+  // (core/memory.h) until the database is assembled. Kept in their own vectors, they took
+  // a fresh 4 KiB page every 4 KiB: 16,000 of the process's 24,600 page faults on the CMU
+  // sample. Freed as soon as its clip is done, a vector is malloc's again for the next.
   std::vector<std::unique_ptr<std::pmr::monotonic_buffer_resource>> arenas;
   for (int t = 0; t < jobs; ++t)
     arenas.push_back(
