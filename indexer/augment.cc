@@ -10,6 +10,7 @@
 #include <random>
 #include <thread>
 
+#include "core/memory.h"
 #include "core/pose.h"
 #include "indexer/builder.h"
 #include "indexer/resample.h"
@@ -35,6 +36,12 @@ std::string subject_of(const std::string& name) { return name.substr(0, name.fin
 
 // Reflection x -> -x of a rotation: conjugating by diag(-1, 1, 1) negates y and z.
 glm::quat mirror(const glm::quat& q) { return glm::quat(q.w, q.x, -q.y, -q.z); }
+
+// Frames of copy `copy` of a clip of n frames under variant v: the original keeps its n,
+// a time-warped copy plays the same span at v.speed.
+int copy_frames(int n, const Variant& v, int copy) {
+  return copy == 0 ? n : std::max(1, static_cast<int>(std::lround((n - 1) / v.speed)) + 1);
+}
 
 // One copy of one clip: the standard clip it becomes.
 StandardClip make_copy(const core::Database& base, int clip, const Variant& v, uint64_t seed, int copy) {
@@ -75,7 +82,7 @@ StandardClip make_copy(const core::Database& base, int clip, const Variant& v, u
   }
 
   const int n = info.frame_count;
-  const int frames = std::max(1, static_cast<int>(std::lround((n - 1) / v.speed)) + 1);
+  const int frames = copy_frames(n, v, copy);
   out.info.frame_count = frames;
   out.rotations.resize(static_cast<size_t>(frames) * kJoints);
   out.root_positions.resize(static_cast<size_t>(frames));
@@ -157,6 +164,36 @@ AugmentResult augment(const core::Database& base, const AugmentOptions& options,
     std::vector<int> kept;
     std::vector<int16_t> stored;  // kept's positions as the database stores them
   };
+  // The output's final frame count is known before any copy is made, and its snapshot
+  // count is about the base's share of snapshots a frame: reserved, the arrays are not
+  // grown by doubling (at x3 of every CMU frame, 22% of the samples were those copies,
+  // and the peak held both the old and the grown array), and the two large ones are
+  // advised to huge pages (core/memory.h).
+  {
+    int64_t frames = 0, snapshots = 0;
+    for (int64_t task = 0; task < tasks; ++task) {
+      const int copy = static_cast<int>(task / clips), clip = static_cast<int>(task % clips);
+      const core::ClipInfo& info = base.motion.clips[static_cast<size_t>(clip)];
+      const int n = copy_frames(info.frame_count, augment_variant(base.motion, clip, copy, options), copy);
+      frames += n;
+      // The resampling keeps about the original's share, rounded up, and a few more.
+      snapshots += copy == 0
+                       ? info.snapshot_count
+                       : (static_cast<int64_t>(info.snapshot_count) * n + info.frame_count - 1) / info.frame_count + 2;
+    }
+    db.motion.clips.reserve(static_cast<size_t>(tasks));
+    db.motion.rest_offsets.reserve(static_cast<size_t>(tasks) * kJoints);
+    db.motion.mean_pose.reserve(static_cast<size_t>(tasks) * kJoints);
+    db.motion.rotations.reserve(static_cast<size_t>(frames) * kJoints);
+    db.motion.root_positions.reserve(static_cast<size_t>(frames));
+    db.snapshots.positions.reserve(static_cast<size_t>(snapshots) * core::kStoredPerSnapshot);
+    db.snapshots.clip.reserve(static_cast<size_t>(snapshots));
+    db.snapshots.frame.reserve(static_cast<size_t>(snapshots));
+    db.snapshots.time.reserve(static_cast<size_t>(snapshots));
+    core::advise_huge_pages(db.motion.rotations.data(), static_cast<size_t>(frames) * kJoints * sizeof(glm::quat));
+    core::advise_huge_pages(db.snapshots.positions.data(),
+                            static_cast<size_t>(snapshots) * core::kStoredPerSnapshot * sizeof(int16_t));
+  }
   const int threads = options.jobs > 0 ? options.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   // Batches keep the memory to the output plus one batch of copies.
   const int64_t batch = 64;
