@@ -1,140 +1,22 @@
-// `serve`: the sketch pad. One process keeps the database loaded and the matcher warm
-// and answers the page over HTTP on loopback; the routes, limits and answers are
-// app/sketch_pad.h, this file binds, listens, logs and stops. One line per request goes
-// to stderr; SIGINT or SIGTERM stops listening and exits 0.
+// `serve`'s command line; the server is libs2m_serve.so (app/serve_library.h,
+// serve_run.cc), loaded when the command runs.
 
-#include <httplib.h>
-#include <netinet/in.h>
-#include <netinet/tcp.h>
-#include <pthread.h>
-#include <signal.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
-#include <atomic>
-#include <chrono>
-#include <cstdio>
-#include <filesystem>
 #include <memory>
-#include <thread>
+#include <string>
+#include <vector>
 
 #include "app/commands.h"
-#include "app/matching.h"
-#include "app/sketch_pad.h"
-#include "core/database.h"
+#include "app/serve_library.h"
+#include "core/shared_library.h"
 
 namespace s2m::app {
 
-namespace {
-
-namespace fs = std::filesystem;
-
-struct ServeArgs {
-  std::vector<std::string> databases;
-  std::string host = "127.0.0.1";
-  int port = 8080;
-  int threads = 16;
-  std::string web_dir;
-  EngineArgs engine;
-};
-
-// When the current request on this worker thread started; the logger prints the time.
-thread_local std::chrono::steady_clock::time_point request_start;
-thread_local bool request_started = false;
-
-int run_serve(const ServeArgs& a) {
-  // SIGINT and SIGTERM are taken by sigwait() below, in this thread only: block them
-  // before any thread starts, so every thread inherits the mask.
-  sigset_t stop_signals;
-  sigemptyset(&stop_signals);
-  sigaddset(&stop_signals, SIGINT);
-  sigaddset(&stop_signals, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
-  signal(SIGPIPE, SIG_IGN);  // a client that hangs up mid-answer must not end the server
-
-  const bool several = a.databases.size() > 1;
-  if (several && !a.engine.ann_index.empty())
-    throw core::UsageError("serve",
-                           "--ann-index names one file; with several databases each uses DATABASE.ann (--ann)");
-  if (several && !a.engine.calibration.empty() && a.engine.calibration != "none")
-    throw core::UsageError("serve",
-                           "--calibration names one file; with several databases each uses its own "
-                           "DATABASE.calibration.json (or --calibration none)");
-  // Each database with its own ANN index and error model (eval --calibrate), when it has one.
-  std::vector<core::Database> dbs;
-  std::vector<std::string> names;
-  std::vector<EngineArgs> engines;
-  for (const std::string& path : a.databases) {
-    EngineArgs engine = a.engine;
-    if (engine.ann && engine.ann_index.empty()) engine.ann_index = engine::ann_path(path).string();
-    if (engine.calibration.empty() && fs::exists(engine::calibration_path(path)))
-      engine.calibration = engine::calibration_path(path);
-    dbs.push_back(core::read_database(path));
-    names.push_back(fs::path(path).filename().string());
-    engines.push_back(engine);
-  }
-  const SketchPad pad(std::move(dbs), names, engines, a.web_dir);
-  httplib::Server svr;
-  const size_t threads = static_cast<size_t>(a.threads);
-  svr.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
-  // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, which lets a second server
-  // bind a port that is in use and share its connections instead of failing.
-  svr.set_socket_options([](socket_t sock) {
-    int yes = 1;
-    setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
-    setsockopt(sock, IPPROTO_TCP, TCP_NODELAY, &yes, sizeof yes);
-  });
-  svr.set_keep_alive_max_count(100);
-  svr.set_keep_alive_timeout(5);
-  svr.set_read_timeout(10);
-  svr.set_write_timeout(10);
-  svr.set_pre_routing_handler([](const httplib::Request&, httplib::Response&) {
-    request_start = std::chrono::steady_clock::now();
-    request_started = true;
-    return httplib::Server::HandlerResponse::Unhandled;
-  });
-  svr.set_logger([](const httplib::Request& req, const httplib::Response& res) {
-    char ms[32] = "-";
-    if (request_started)
-      std::snprintf(
-          ms, sizeof ms, "%.1f",
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - request_start).count());
-    request_started = false;
-    std::fprintf(stderr, "%s %s %d %s ms\n", req.method.c_str(), req.path.c_str(), res.status, ms);
-  });
-  pad.install(svr);
-
-  int port = a.port;
-  if (port == 0) {
-    port = svr.bind_to_any_port(a.host);
-    if (port < 0) throw std::runtime_error("cannot listen on " + a.host + " (any port)");
-  } else if (!svr.bind_to_port(a.host, port)) {
-    throw std::runtime_error("cannot listen on " + a.host + ":" + std::to_string(port) +
-                             " (in use? try --port 0 for any free port)");
-  }
-  std::string files;
-  for (const std::string& path : a.databases) files += (files.empty() ? "" : " + ") + path;
-  std::fprintf(stderr, "sketch2mocap serve: %s, %zu clips, %zu snapshots, %s backend%s\n", files.c_str(),
-               pad.clip_count(), pad.snapshot_count(), pad.matcher().name().c_str(),
-               several ? " (clips named K:NAME, K the database's place in the list)" : "");
-  std::fprintf(stderr, "serving the sketch pad at http://%s:%d/ (Ctrl-C stops)\n", a.host.c_str(), port);
-
-  std::atomic<bool> stopping{false};
-  std::thread listener([&] {
-    svr.listen_after_bind();
-    // Ended without being asked to: wake the main thread so the process exits.
-    if (!stopping) kill(getpid(), SIGTERM);
-  });
-  int sig = 0;
-  sigwait(&stop_signals, &sig);
-  stopping = true;
-  std::fprintf(stderr, "%s: stopping\n", sig == SIGINT ? "SIGINT" : "SIGTERM");
-  svr.stop();
-  listener.join();
-  return 0;
+const ServeFunctions& serve_functions() {
+  static const core::SharedLibrary lib{
+      "libs2m_serve.so", "S2M_SERVE_LIBRARY",   "app",
+      S2M_SERVE_LIBRARY, "s2m_serve_functions", "the sketch pad's server (cpp-httplib)"};
+  return *static_cast<const ServeFunctions*>(core::load_shared_library(lib));
 }
-
-}  // namespace
 
 void add_serve_command(CLI::App& app, std::vector<Command>& out) {
   auto sa_ptr = std::make_shared<ServeArgs>();
@@ -157,7 +39,7 @@ void add_serve_command(CLI::App& app, std::vector<Command>& out) {
   serve->add_option("--web", sa.web_dir,
                     "Serve the page from this folder instead of the copy built in (for editing web/)");
   add_engine_flags(serve, sa.engine, true);
-  out.push_back({serve, [sa_ptr] { return run_serve(*sa_ptr); }});
+  out.push_back({serve, [sa_ptr] { return serve_functions().run(*sa_ptr); }});
 }
 
 }  // namespace s2m::app

@@ -22,7 +22,8 @@ target_compile_definitions(s2m_bench_curve PRIVATE S2M_SHARED_MOCAP="${S2M_SHARE
                                                    S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(s2m_bench_request request_bench.cc)
-target_link_libraries(s2m_bench_request PRIVATE s2m_app benchmark::benchmark)
+target_link_libraries(s2m_bench_request PRIVATE s2m_serve s2m_app benchmark::benchmark)
+set_target_properties(s2m_bench_request PROPERTIES ENABLE_EXPORTS ON)
 target_compile_definitions(s2m_bench_request PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
                                                      S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 

@@ -2,12 +2,13 @@
 # to replay tests/fuzz_regressions/; with S2M_FUZZ (clang, scripts/fuzz.sh) also one
 # libFuzzer program per target, s2m_fuzz_<target>.
 add_library(s2m_fuzz STATIC targets.cc seeds.cc fixtures.cc)
-target_link_libraries(s2m_fuzz PUBLIC s2m_image s2m_app)
+target_link_libraries(s2m_fuzz PUBLIC s2m_image s2m_serve s2m_app)
 target_compile_definitions(s2m_fuzz PRIVATE S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(s2m_fuzz_seeds make_seeds.cc)
 target_link_libraries(s2m_fuzz_seeds PRIVATE s2m_fuzz)
-# libs2m_image.so (engine/image_library.h) resolves its core and engine symbols in them.
+# libs2m_image.so (engine/image_library.h) and libs2m_serve.so (app/serve_library.h)
+# resolve their symbols in them.
 set_target_properties(s2m_fuzz_seeds PROPERTIES ENABLE_EXPORTS ON)
 
 if(S2M_FUZZ)

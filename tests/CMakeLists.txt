@@ -8,7 +8,7 @@ target_link_libraries(s2m_tests PRIVATE s2m_app s2m_fuzz GTest::gtest GTest::gte
 # The renderers and the OpenCV the viewer tests read pictures and videos back with.
 find_package(OpenCV REQUIRED core imgproc imgcodecs videoio)
 find_package(GIF REQUIRED)
-target_link_libraries(s2m_tests PRIVATE s2m_render s2m_image s2m_assimp opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio GIF::GIF)
+target_link_libraries(s2m_tests PRIVATE s2m_render s2m_image s2m_assimp s2m_serve opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio GIF::GIF)
 set_target_properties(s2m_tests PROPERTIES ENABLE_EXPORTS ON)
 if(S2M_SANITIZE)  # see cmake/sanitizer_keep_libraries.cc
   target_sources(s2m_tests PRIVATE ${PROJECT_SOURCE_DIR}/cmake/sanitizer_keep_libraries.cc)

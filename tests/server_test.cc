@@ -15,11 +15,12 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <regex>
-#include <sstream>
 #include <set>
+#include <sstream>
 #include <thread>
 
 #include "app/timeline_io.h"
@@ -457,6 +458,34 @@ TEST_F(ServerTest, ConcurrentBurstIsAnsweredCorrectly) {
        logged() < static_cast<size_t>(kQueries) && std::chrono::steady_clock::now() < deadline;)
     std::this_thread::sleep_for(20ms);
   EXPECT_EQ(logged(), static_cast<size_t>(kQueries));
+}
+
+// The program does not link cpp-httplib and OpenSSL (app/serve_library.h): they load with
+// libs2m_serve.so when `serve` runs. Without the library, `serve` says which file it
+// tried and why it did not load, and the other commands do not need it.
+TEST(ServerLibraryTest, TheServerIsLoadedOnlyWhenServeRuns) {
+  FILE* pipe = ::popen(("readelf -d '" + std::string(S2M_APP) + "' 2>&1").c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string dynamic;
+  char buf[4096];
+  for (size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;) dynamic.append(buf, n);
+  ASSERT_EQ(::pclose(pipe), 0) << dynamic;
+  EXPECT_NE(dynamic.find("(NEEDED)"), std::string::npos) << dynamic;
+  for (const char* lib : {"httplib", "libssl", "libcrypto", "brotli"})
+    EXPECT_EQ(dynamic.find(lib), std::string::npos) << lib << " in " << dynamic;
+
+  testing::TempDir dir;
+  const std::string missing = (dir / "no" / "libs2m_serve.so").string();
+  const std::string env = "S2M_SERVE_LIBRARY='" + missing + "' ";
+  const std::string db = "'" + sample_db().string() + "'";
+  const auto info = testing::run_app_env(env, "info " + db);
+  EXPECT_EQ(info.exit_code, 0) << info.output;
+  const auto serve = testing::run_app_env(env, "serve " + db + " --port 0");
+  EXPECT_EQ(serve.exit_code, 1) << serve.output;
+  EXPECT_NE(serve.output.find("libs2m_serve.so: cannot load the sketch pad's server (cpp-httplib); tried:\n  " +
+                              missing + ": "),
+            std::string::npos)
+      << serve.output;
 }
 
 TEST(ServerWebDirTest, AFolderOnDiskServesOnlyWhatIsInside) {
