@@ -7,8 +7,9 @@
 namespace s2m::indexer {
 
 const AssimpFunctions& assimp_functions() {
-  static const core::SharedLibrary lib{"libs2m_assimp.so",     "S2M_ASSIMP_LIBRARY", "indexer", S2M_ASSIMP_LIBRARY,
-                                       "s2m_assimp_functions", "the FBX, glTF and Collada reader (assimp)"};
+  static const core::SharedLibrary lib{
+      "libs2m_assimp.so", "S2M_ASSIMP_LIBRARY",   "indexer",
+      S2M_ASSIMP_LIBRARY, "s2m_assimp_functions", "the FBX, glTF and Collada reader (assimp)"};
   return *static_cast<const AssimpFunctions*>(core::load_shared_library(lib));
 }
 
