@@ -3,7 +3,7 @@
 // and the embedded page), lives in its own shared library, libs2m_serve.so, which the
 // program loads when `serve` starts: linked in, cpp-httplib and what it needs (OpenSSL,
 // brotli) were about 250 of the page faults of every command's start (README "Scale:
-// indexing at 320,000-330,000 frames/s"). Tests, benchmarks and the fuzz targets link the
+// indexing at 320,000-340,000 frames/s"). Tests, benchmarks and the fuzz targets link the
 // library directly.
 
 #include <string>
