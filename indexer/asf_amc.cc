@@ -587,7 +587,8 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
 
   // One pass over the bytes: lines, comments and tokens are found by the same scan
   // (AmcScanner), where splitting lines first read every byte twice; a line-by-line
-  // memchr was 8% of `index`'s samples on the CMU sample (README, "Scale: indexing, mapped input and huge pages").
+  // memchr was 8% of `index`'s samples on the CMU sample (README, "Scale: indexing at
+  // 320,000-340,000 frames/s").
   AmcScanner cur(strip_bom(text), file);
   enum class Unit { kUnstated, kDegrees, kRadians } unit = Unit::kUnstated;
   int unit_line = 0;
@@ -653,6 +654,8 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
       } else if (frames == 2) {
         // Room for as many frames as the rest of the file holds at the first frame's
         // length, and a few: growing by doubling copied and zeroed the values twice over.
+        // The first frame is complete here (finish_frame), at least two bytes a value,
+        // so this is at most about twice the file's size, however the file lies.
         const size_t per_frame = static_cast<size_t>(std::max<std::ptrdiff_t>(1, line_start - first_frame_at));
         const size_t left = static_cast<size_t>(cur.end() - first_frame_at);
         clip.values.reserve((left / per_frame + 8) * static_cast<size_t>(cc));
