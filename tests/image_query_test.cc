@@ -238,14 +238,9 @@ TEST(ImageQueryTest, UnreadableFilesSayWhy) {
 TEST(ImageQueryTest, TheImageReaderIsLoadedOnlyWhenADrawingIsRead) {
   // The program does not link OpenCV's image codecs (engine/image_library.h): they and
   // GDAL's 140 libraries would load at every start of every command.
-  FILE* pipe = ::popen(("readelf -d '" + std::string(S2M_APP) + "' 2>&1").c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string dynamic;
-  std::array<char, 4096> buf;
-  for (size_t n; (n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0;) dynamic.append(buf.data(), n);
-  ASSERT_EQ(::pclose(pipe), 0) << dynamic;
-  EXPECT_NE(dynamic.find("(NEEDED)"), std::string::npos) << dynamic;
-  EXPECT_EQ(dynamic.find("libopencv"), std::string::npos) << dynamic;
+  const std::string needed = testing::needed_libraries();
+  ASSERT_FALSE(needed.empty());
+  EXPECT_EQ(needed.find("libopencv"), std::string::npos) << needed;
 
   testing::TempDir dir;
   const SketchFigure& fig = figures().back();

@@ -588,14 +588,9 @@ TEST(AssimpReaderTest, GltfTakesBecomeClipsWithTheFilesPositions) {
 // glTF or Collada file is read. Without it those files are rejected with the reason and
 // the rest of the collection is indexed.
 TEST(AssimpReaderTest, TheReaderIsLoadedOnlyWhenSuchAFileIsRead) {
-  FILE* pipe = ::popen(("readelf -d '" + std::string(S2M_APP) + "' 2>&1").c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string dynamic;
-  char buf[4096];
-  for (size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;) dynamic.append(buf, n);
-  ASSERT_EQ(::pclose(pipe), 0) << dynamic;
-  EXPECT_NE(dynamic.find("(NEEDED)"), std::string::npos) << dynamic;
-  EXPECT_EQ(dynamic.find("libassimp"), std::string::npos) << dynamic;
+  const std::string needed = testing::needed_libraries();
+  ASSERT_FALSE(needed.empty());
+  EXPECT_EQ(needed.find("libassimp"), std::string::npos) << needed;
 
   testing::TempDir dir;
   fs::create_directories(dir / "mixed");

@@ -464,15 +464,10 @@ TEST_F(ServerTest, ConcurrentBurstIsAnsweredCorrectly) {
 // libs2m_serve.so when `serve` runs. Without the library, `serve` says which file it
 // tried and why it did not load, and the other commands do not need it.
 TEST(ServerLibraryTest, TheServerIsLoadedOnlyWhenServeRuns) {
-  FILE* pipe = ::popen(("readelf -d '" + std::string(S2M_APP) + "' 2>&1").c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string dynamic;
-  char buf[4096];
-  for (size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;) dynamic.append(buf, n);
-  ASSERT_EQ(::pclose(pipe), 0) << dynamic;
-  EXPECT_NE(dynamic.find("(NEEDED)"), std::string::npos) << dynamic;
+  const std::string needed = testing::needed_libraries();
+  ASSERT_FALSE(needed.empty());
   for (const char* lib : {"httplib", "libssl", "libcrypto", "brotli"})
-    EXPECT_EQ(dynamic.find(lib), std::string::npos) << lib << " in " << dynamic;
+    EXPECT_EQ(needed.find(lib), std::string::npos) << lib << " in " << needed;
 
   testing::TempDir dir;
   const std::string missing = (dir / "no" / "libs2m_serve.so").string();

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <stdexcept>
 
 namespace s2m::testing {
@@ -56,6 +57,27 @@ CommandResult run_app_env(const std::string& env, const std::string& args) {
   const int status = ::pclose(pipe);
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   return r;
+}
+
+std::string needed_libraries() {
+  FILE* pipe = ::popen(("readelf -d '" + std::string(S2M_APP) + "' 2>&1").c_str(), "r");
+  if (!pipe) {
+    ADD_FAILURE() << "cannot run readelf";
+    return "";
+  }
+  std::string dynamic;
+  std::array<char, 4096> buf;
+  for (size_t n; (n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0;) dynamic.append(buf.data(), n);
+  if (::pclose(pipe) != 0) {
+    ADD_FAILURE() << "readelf -d failed: " << dynamic;
+    return "";
+  }
+  std::string needed;
+  std::istringstream lines(dynamic);
+  for (std::string line; std::getline(lines, line);)
+    if (line.find("(NEEDED)") != std::string::npos) needed += line.substr(line.find('[')) + "\n";
+  EXPECT_FALSE(needed.empty()) << dynamic;
+  return needed;
 }
 
 const std::filesystem::path& sample_database_file() {

@@ -47,6 +47,9 @@ struct CommandResult {
 CommandResult run_app(const std::string& args);
 // The same with environment assignments ("NAME=value ...") in front.
 CommandResult run_app_env(const std::string& env, const std::string& args);
+// The shared libraries the sketch2mocap binary names as NEEDED (`readelf -d`), one
+// "[libname.so.N]" a line; adds a test failure and returns "" when readelf fails.
+std::string needed_libraries();
 
 }  // namespace s2m::testing
 
