@@ -180,7 +180,9 @@ TEST(CurveTest, SubWindowsCoverEveryLengthAndStart) {
       int32_t length = 0, start = 0;
       ASSERT_TRUE(sub_window_at(l, 40, anchor, i, length, start));
       EXPECT_LE(start + length, 40);
-      if (anchor >= 0) EXPECT_TRUE(start <= anchor && anchor < start + length) << anchor;
+      if (anchor >= 0) {
+        EXPECT_TRUE(start <= anchor && anchor < start + length) << anchor;
+      }
       seen.insert({length, start});
     }
     EXPECT_EQ(static_cast<int32_t>(seen.size()), n);
@@ -458,7 +460,9 @@ TEST(CombineTest, DynamicProgrammeEqualsBruteForce) {
     // The picks are in order and give the total they claim.
     double claimed = 0;
     for (int j = 0; j < poses; ++j) {
-      if (j > 0) ASSERT_GE(s.pick[static_cast<size_t>(j)], s.pick[static_cast<size_t>(j - 1)]);
+      if (j > 0) {
+        ASSERT_GE(s.pick[static_cast<size_t>(j)], s.pick[static_cast<size_t>(j - 1)]);
+      }
       claimed += scores[static_cast<size_t>(j)][static_cast<size_t>(s.pick[static_cast<size_t>(j)])] *
                  s.weight[static_cast<size_t>(j)];
     }
@@ -518,7 +522,9 @@ TEST(CurveSearchTest, ACurveLiftsTheTrueClipAndScoresAreConsistent) {
     const ClipMatch& m = r[i];
     EXPECT_NEAR(m.score, 0.5f * m.pose_score + 0.5f * m.curve_score, 1e-6f);
     EXPECT_EQ(m.curve_score, m.curves[0].score);
-    if (i > 0) EXPECT_GE(r[i - 1].score, m.score);
+    if (i > 0) {
+      EXPECT_GE(r[i - 1].score, m.score);
+    }
     // The per-clip pose score is the clip's best snapshot, as match() finds it.
     EXPECT_EQ(db.snapshots.clip[static_cast<size_t>(m.poses[0].snapshot)], m.clip);
   }

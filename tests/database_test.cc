@@ -176,7 +176,7 @@ void touch_all(const Database& db) {
   for (const glm::quat& q : db.motion.rotations) sum += q.w;
   for (const glm::vec3& v : db.motion.root_positions) sum += v.y;
   for (const glm::quat& q : db.motion.mean_pose) sum += q.x;
-  static volatile float sink;
+  [[maybe_unused]] static volatile float sink;
   sink = sum;  // the reads are the point: kept, whatever the optimiser sees
 }
 
@@ -388,8 +388,12 @@ TEST(DatabaseTest, TheClipAndTimeOfASnapshotAreDerivedAndCheckedBeforeWriting) {
   write_database(db, dir / "a.s2m");
   // The SIDX section is the frames alone: 4 bytes a snapshot; SPOS 120.
   for (const SectionSize& s : section_sizes(db)) {
-    if (s.tag == "SIDX") EXPECT_EQ(s.bytes, db.snapshots.size() * 4);
-    if (s.tag == "SPOS") EXPECT_EQ(s.bytes, db.snapshots.size() * 120);
+    if (s.tag == "SIDX") {
+      EXPECT_EQ(s.bytes, db.snapshots.size() * 4);
+    }
+    if (s.tag == "SPOS") {
+      EXPECT_EQ(s.bytes, db.snapshots.size() * 120);
+    }
   }
   const Database back = read_database(dir / "a.s2m");
   EXPECT_EQ(back.snapshots.clip, db.snapshots.clip);

@@ -182,7 +182,9 @@ TEST(CpuPruningTest, ExcludedClipsGiveTheExhaustiveAnswerOfTheRest) {
                           .snapshot,
                       ref.snapshot);
             for (int32_t s : ref.snapshot)
-              if (s >= 0) EXPECT_EQ(masks[mi][static_cast<size_t>(db.snapshots.clip[static_cast<size_t>(s)])], 0);
+              if (s >= 0) {
+                EXPECT_EQ(masks[mi][static_cast<size_t>(db.snapshots.clip[static_cast<size_t>(s)])], 0);
+              }
           }
         }
   }

@@ -13,6 +13,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/error.h"
@@ -167,6 +168,8 @@ std::string write_bvh(const std::vector<J>& rig, bool six, int frames, const Tur
 
 // What a standard joint should be on a rig: a joint (or "X_End" end site), or a point part way.
 struct Want {
+  Want() = default;
+  Want(std::string f, std::string t = {}, float a = 0) : from(std::move(f)), toward(std::move(t)), at(a) {}  // NOLINT
   std::string from, toward;
   float at = 0;
 };

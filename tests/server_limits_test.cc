@@ -296,8 +296,9 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
   // Latency depends on what else the machine runs (ctest runs tests two at a time, CI
   // machines are shared): the ratio is printed always and asserted when measuring it on a
   // quiet machine (S2M_CHECK_LATENCY=1), as the README's figures were.
-  if (const char* check = std::getenv("S2M_CHECK_LATENCY"); check && std::string(check) == "1")
+  if (const char* check = std::getenv("S2M_CHECK_LATENCY"); check && std::string(check) == "1") {
     EXPECT_LE(worst, 10 * median);
+  }
   EXPECT_EQ(server.interrupt(), 0) << server.log();
 #ifdef S2M_ASAN
   std::printf("memory not compared: AddressSanitizer's quarantine holds freed memory (the release build checks it)\n");

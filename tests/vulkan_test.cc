@@ -210,7 +210,9 @@ TEST_F(VulkanMatcherTest, ExcludedClipsMatchTheCpu) {
       const MatchResults got = gpu->match(query.sketch, 10, options);
       expect_same_answer(db.snapshots, query.sketch, options, want, got, cpu_score);
       for (int32_t s : got.snapshot)
-        if (s >= 0) EXPECT_EQ(mask[static_cast<size_t>(db.snapshots.clip[static_cast<size_t>(s)])], 0) << s;
+        if (s >= 0) {
+          EXPECT_EQ(mask[static_cast<size_t>(db.snapshots.clip[static_cast<size_t>(s)])], 0) << s;
+        }
     }
   }
 }
