@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <glm/gtc/quaternion.hpp>
 #include <memory_resource>
@@ -112,8 +113,10 @@ TEST(HugePageResourceTest, AllocationsAreWholeAlignedHugePagesAdvisedToThp) {
     const size_t whole = std::max(kHuge, (bytes + kHuge - 1) / kHuge * kHuge);
     std::memset(p, 0x5a, whole);  // every byte of the rounded size is the caller's
     EXPECT_EQ(p[whole - 1], 0x5a);
+    // A kernel built without THP refuses the advice (and has no such folder); the memory
+    // is then ordinary memory, which the lines above checked.
     const std::string flags = vm_flags_of(p);
-    if (!flags.empty()) {
+    if (!flags.empty() && std::filesystem::exists("/sys/kernel/mm/transparent_hugepage")) {
       EXPECT_NE(flags.find(" hg"), std::string::npos) << "not advised to huge pages: " << flags;
     }
     r->deallocate(p, bytes, 64);
