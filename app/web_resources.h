@@ -1,6 +1,6 @@
 #pragma once
-// The sketch pad's page (web/), embedded in the binary at build time by
-// cmake/embed_files.cmake, so `serve` needs no files on disk.
+// The sketch pad's page (web/), embedded at build time by cmake/embed_files.cmake into
+// libs2m_serve.so (app/serve_library.h), so `serve` needs no files on disk.
 
 #include <span>
 #include <string_view>
