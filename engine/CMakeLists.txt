@@ -33,6 +33,9 @@ target_compile_options(s2m_engine PRIVATE -O3 -fno-math-errno -fno-trapping-math
 # One copy of the matching kernel for AVX2 + FMA, picked at run time (cpu/kernel.h).
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|i.86")
   set_source_files_properties(cpu/kernel_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  # The generic copy passes 32-byte vector types between functions of its own anonymous
+  # namespace, where GCC's note that AVX would change their calling convention is moot.
+  set_source_files_properties(cpu/kernel_generic.cc PROPERTIES COMPILE_OPTIONS "-Wno-psabi")
 endif()
 # The Vulkan backend (engine/vulkan) is the only code that includes Vulkan headers.
 include(vulkan/vulkan.cmake)
