@@ -1,5 +1,5 @@
-// Indexer throughput: parsing plus forward kinematics, and whole-collection indexing,
-// in frames per second. Runs on ../shared/mocap when it is there, else on data/sample.
+// Indexer throughput: parsing, parsing plus forward kinematics, whole-collection indexing
+// and the scale corpus's copies, in frames per second. Runs on ../shared/mocap when it is there, else on data/sample.
 
 #include <benchmark/benchmark.h>
 
@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "bench/corpus.h"
+#include "indexer/augment.h"
 #include "indexer/builder.h"
 #include "indexer/collection.h"
 #include "indexer/readers.h"
@@ -90,6 +91,27 @@ void BM_IndexCollection(benchmark::State& state) {
   state.counters["snapshots"] = static_cast<double>(snapshots);
 }
 BENCHMARK(BM_IndexCollection)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// `augment` (the scale corpus, README "Scale: corpus, cost and ANN"): copies of every clip
+// of the corpus indexed at every frame, the original included, with all cores.
+void BM_Augment(benchmark::State& state) {
+  indexer::IndexOptions opt;
+  opt.resample.method = core::ResampleMethod::kTime;
+  opt.resample.snapshot_rate = 120;
+  std::vector<indexer::Rejected> rejected;
+  const indexer::IndexResult base =
+      indexer::index_files(indexer::find_motion_files({corpus()}, opt, rejected), opt, {});
+  indexer::AugmentOptions a;
+  a.factor = static_cast<int>(state.range(0));
+  int64_t frames = 0;
+  for (auto _ : state) {
+    const indexer::AugmentResult r = indexer::augment(base.database, a, "corpus");
+    frames += r.frames;
+    benchmark::DoNotOptimize(r.database.snapshots.positions.data());
+  }
+  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Augment)->Arg(3)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 
