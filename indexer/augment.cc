@@ -164,6 +164,11 @@ AugmentResult augment(const core::Database& base, const AugmentOptions& options,
     std::vector<int> kept;
     std::vector<int16_t> stored;  // kept's positions as the database stores them
   };
+  // Each task's variant, drawn once: the reserve below and the workers read it.
+  std::vector<Variant> variants(static_cast<size_t>(tasks));
+  for (int64_t task = 0; task < tasks; ++task)
+    variants[static_cast<size_t>(task)] =
+        augment_variant(base.motion, static_cast<int>(task % clips), static_cast<int>(task / clips), options);
   // The output's final frame count is known before any copy is made, and its snapshot
   // count is about the base's share of snapshots a frame: reserved, the arrays are not
   // grown by doubling (at x3 of every CMU frame, 22% of the samples were those copies,
@@ -174,7 +179,7 @@ AugmentResult augment(const core::Database& base, const AugmentOptions& options,
     for (int64_t task = 0; task < tasks; ++task) {
       const int copy = static_cast<int>(task / clips), clip = static_cast<int>(task % clips);
       const core::ClipInfo& info = base.motion.clips[static_cast<size_t>(clip)];
-      const int n = copy_frames(info.frame_count, augment_variant(base.motion, clip, copy, options), copy);
+      const int n = copy_frames(info.frame_count, variants[static_cast<size_t>(task)], copy);
       frames += n;
       // The resampling keeps about the original's share, rounded up, and a few more.
       snapshots += copy == 0
@@ -209,7 +214,7 @@ AugmentResult augment(const core::Database& base, const AugmentOptions& options,
           const int64_t task = first + i;
           const int copy = static_cast<int>(task / clips), clip = static_cast<int>(task % clips);
           Slot& s = slots[static_cast<size_t>(i)];
-          s.clip = make_copy(base, clip, augment_variant(base.motion, clip, copy, options), options.seed, copy);
+          s.clip = make_copy(base, clip, variants[static_cast<size_t>(task)], options.seed, copy);
           if (copy == 0) {  // the original keeps its snapshots exactly
             const core::ClipInfo& info = base.motion.clips[static_cast<size_t>(clip)];
             s.clip.info.name = info.name;

@@ -61,16 +61,11 @@ class CpuMatcher final : public Matcher {
   // the whitening of its scatter kept from earlier queries that drew the same joints),
   // then the blocks with the best bounds searched in full to find a k-th best score,
   // then only the blocks whose bound reaches it. A skipped snapshot's score is below a
-  // score that k others reach, so the top k is the exhaustive one, bit for bit.
+  // score that k others reach, so the top k is the exhaustive one, bit for bit. Clips
+  // left out (options.excluded_clips) neither count towards the k-th best nor are
+  // returned, and blocks holding nothing else are not bounded.
   MatchResults match(const Sketch2D& sketch, int k, const MatchOptions& options) const override {
-    return match_excluding(sketch, k, options, options.excluded_clips);
-  }
-
-  // match() among the clips not excluded (excluded[clip] != 0): excluded snapshots
-  // neither count towards the k-th best nor are returned, and blocks holding nothing
-  // else are not bounded.
-  MatchResults match_excluding(const Sketch2D& sketch, int k, const MatchOptions& options,
-                               const std::vector<uint8_t>* excluded) const {
+    const std::vector<uint8_t>* excluded = options.excluded_clips;
     check_clip_mask(excluded, clip_count_);
     if (options.cost != Cost::kPoints || k <= 0 || db_.size() == 0)
       return select_top_k(score_all(sketch, options), db_, clip_count_, k, options.per_clip, excluded);
