@@ -18,6 +18,25 @@ json errors_json(const engine::ErrorSummary& e) {
   return {{"median_deg", e.median}, {"share_under_15_deg", e.under_15}, {"share_under_20_deg", e.under_20}};
 }
 
+json interval_json(const engine::Interval& i) {
+  if (!std::isfinite(i.lo) || !std::isfinite(i.hi)) return nullptr;
+  return json::array({i.lo, i.hi});
+}
+
+json intervals_json(const engine::RowIntervals& c) {
+  return {{"resamples", engine::kBootstrapResamples},
+          {"top1_median_deg", interval_json(c.top1_median)},
+          {"top1_share_under_15_deg", interval_json(c.top1_under_15)},
+          {"top1_share_under_20_deg", interval_json(c.top1_under_20)},
+          {"best_of_8_median_deg", interval_json(c.best8_median)},
+          {"best_of_8_share_under_20_deg", interval_json(c.best8_under_20)},
+          {"top1_over_floor", interval_json(c.top1_ratio)},
+          {"best_of_8_over_floor", interval_json(c.best8_ratio)},
+          {"action_first", interval_json(c.action_first)},
+          {"action_first_4", interval_json(c.action_first4)},
+          {"own_clip_first", interval_json(c.own_clip_first)}};
+}
+
 json label_json(const engine::LabelScore& l) {
   return {{"queries", l.queries}, {"first", l.top1}, {"first_4", l.top4}, {"chance", l.chance}};
 }
@@ -97,7 +116,8 @@ json eval_json(const EvalRun& run, const std::vector<engine::EvalRow>& rows) {
          {"top1_over_floor", number_or_null(r.top1_ratio)},
          {"best_of_8_over_floor", number_or_null(r.best8_ratio)},
          {"action", action},
-         {"unreadable", r.unreadable}});
+         {"unreadable", r.unreadable},
+         {"intervals_95", intervals_json(r.ci)}});
   }
   return out;
 }
@@ -124,6 +144,15 @@ std::string ratio(double x) {
   char b[32];
   std::snprintf(b, sizeof b, std::isfinite(x) ? "%.2fx" : "-", x);
   return b;
+}
+
+// An interval as "lo-hi" with `format` for each end (scaled by `scale`), "-" when it is NaN.
+std::string span(const engine::Interval& i, const char* format, double scale = 1) {
+  if (!std::isfinite(i.lo) || !std::isfinite(i.hi)) return "-";
+  char lo[32], hi[32];
+  std::snprintf(lo, sizeof lo, format, scale * i.lo);
+  std::snprintf(hi, sizeof hi, format, scale * i.hi);
+  return std::string(lo) + "-" + hi;
 }
 
 }  // namespace
@@ -179,18 +208,31 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
                 100 * r.best8.under_20, r.floor.median, 100 * r.floor.under_15, 100 * r.floor.under_20,
                 ratio(r.top1_ratio).c_str(), ratio(r.best8_ratio).c_str());
   }
+  std::printf(
+      "\n95%% intervals of those figures (bootstrap: %d resamples of each row's queries; compare settings "
+      "on one seed)\n",
+      engine::kBootstrapResamples);
+  key_header(curves);
+  std::printf("  %11s  %13s  %11s  %13s  %11s  %11s\n", "top-1", "<20", "best-8", "<20", "1/floor", "8/floor");
+  for (const engine::EvalRow& r : rows) {
+    row_key(r, curves);
+    std::printf("  %11s  %13s  %11s  %13s  %11s  %11s\n", span(r.ci.top1_median, "%.1f").c_str(),
+                span(r.ci.top1_under_20, "%.1f%%", 100).c_str(), span(r.ci.best8_median, "%.1f").c_str(),
+                span(r.ci.best8_under_20, "%.1f%%", 100).c_str(), span(r.ci.top1_ratio, "%.2f").c_str(),
+                span(r.ci.best8_ratio, "%.2f").c_str());
+  }
   bool any_success = false;
   for (const engine::EvalRow& r : rows) any_success |= r.own_clip_searched;
   if (any_success) {
     std::printf("\nown clip among the first n clips\n");
     key_header(curves);
     for (int n : engine::kSuccessRanks) std::printf("  top-%-3d", n);
-    std::printf("\n");
+    std::printf("  %13s\n", "top-1 95%");
     for (const engine::EvalRow& r : rows) {
       if (!r.own_clip_searched) continue;
       row_key(r, curves);
       for (double s : r.success) std::printf("  %5.1f%% ", 100 * s);
-      std::printf("\n");
+      std::printf("  %13s\n", span(r.ci.own_clip_first, "%.1f%%", 100).c_str());
     }
   }
   bool any_label = false;
@@ -201,12 +243,12 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
         "of the first %d has their label; chance: share of the searched clips with it\n",
         engine::kActionRanks);
     key_header(curves);
-    std::printf("  %8s  %6s %7s %7s\n", "labelled", "first", "first-4", "chance");
+    std::printf("  %8s  %6s %7s %7s  %13s\n", "labelled", "first", "first-4", "chance", "first-4 95%");
     for (const engine::EvalRow& r : rows) {
       if (r.action.queries == 0) continue;
       row_key(r, curves);
-      std::printf("  %8d  %5.1f%%  %5.1f%%  %5.1f%%\n", r.action.queries, 100 * r.action.top1, 100 * r.action.top4,
-                  100 * r.action.chance);
+      std::printf("  %8d  %5.1f%%  %5.1f%%  %5.1f%%  %13s\n", r.action.queries, 100 * r.action.top1,
+                  100 * r.action.top4, 100 * r.action.chance, span(r.ci.action_first4, "%.1f%%", 100).c_str());
       for (size_t l = 0; l < r.per_label.size(); ++l) {
         const engine::LabelScore& s = r.per_label[l];
         if (s.queries == 0) continue;

@@ -7,6 +7,7 @@
 
 #include "core/pose.h"
 #include "engine/combine.h"
+#include "engine/eval_protocol.h"
 #include "engine/pose_floor.h"
 #include "engine/pose_math.h"
 
@@ -175,7 +176,8 @@ double best_of(const core::SnapshotDb& db, const std::vector<const ClipMatch*>& 
 }
 
 void finish_row(EvalRow& row, std::vector<double>& errors, std::vector<double>& best8, std::vector<double>& floor,
-                int queries) {
+                std::vector<int8_t> own_first, int queries, uint64_t seed) {
+  row.ci = bootstrap_intervals({errors, best8, floor, {}, {}, std::move(own_first)}, seed);
   for (double& s : row.success) s /= queries;
   row.queries = queries;
   row.top1 = summarise_errors(errors);
@@ -208,6 +210,7 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
       plain.jitter = with.jitter = jitter;
       with.curve_joint = options.curve_joint;
       std::vector<double> plain_errors, with_errors, plain_best, with_best, floors;
+      std::vector<int8_t> plain_own, with_own;
       for (int i = 0; i < options.queries; ++i) {
         const EvalQuery q = make_eval_query(db.snapshots, options.seed, i, jitter, options.extremity_jitter,
                                             options.distort);
@@ -234,6 +237,8 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
           plain.success[n] += r_plain <= kSuccessRanks[n];
           with.success[n] += r_with <= kSuccessRanks[n];
         }
+        plain_own.push_back(r_plain == 1);
+        with_own.push_back(r_with == 1);
         plain_errors.push_back(by_pose.empty() ? 180.0 : pose_error(db.snapshots, q.snapshot, by_pose[0]->poses[0].snapshot));
         with_errors.push_back(by_final.empty() ? 180.0 : pose_error(db.snapshots, q.snapshot, by_final[0]->poses[0].snapshot));
         plain_best.push_back(best_of(db.snapshots, by_pose, q.snapshot));
@@ -242,8 +247,9 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
         floors.push_back(f.error);
       }
       std::vector<double> floors2 = floors;
-      finish_row(plain, plain_errors, plain_best, floors, options.queries);
-      finish_row(with, with_errors, with_best, floors2, options.queries);
+      const uint64_t seed = eval_seed(options.seed, rows.size(), 500);
+      finish_row(plain, plain_errors, plain_best, floors, plain_own, options.queries, seed);
+      finish_row(with, with_errors, with_best, floors2, with_own, options.queries, seed);
       rows.push_back(plain);
       rows.push_back(with);
     }

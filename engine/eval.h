@@ -19,6 +19,7 @@
 // database has against the query's true pose, i.e. the best the library allows.
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <glm/vec3.hpp>
@@ -128,6 +129,24 @@ struct ErrorSummary {
   double under_20 = 0;
 };
 
+// A 95% interval of a row's figure: the 2.5th and 97.5th percentiles of it over
+// kBootstrapResamples resamples of the row's queries, drawn with replacement (the same
+// queries for every figure of a resample, so the ratios pair each query's top result
+// with its own floor). It says how far the figure could move with other queries of the
+// same kind; compare two settings on the same seed, whose queries are the same.
+struct Interval {
+  double lo = NAN, hi = NAN;
+};
+inline constexpr int kBootstrapResamples = 1000;
+
+struct RowIntervals {
+  Interval top1_median, top1_under_15, top1_under_20;
+  Interval best8_median, best8_under_20;
+  Interval top1_ratio, best8_ratio;
+  Interval action_first, action_first4;  // over the queries of labelled clips
+  Interval own_clip_first;               // in-database rows only
+};
+
 struct LabelScore {
   int queries = 0;    // queries of clips with this label
   double top1 = 0;    // share whose first result has the label
@@ -155,6 +174,7 @@ struct EvalRow {
   LabelScore action;
   std::vector<LabelScore> per_label;  // [action_labels() index]
   int unreadable = 0;                 // stroke queries the extractor rejected: 180 degrees, no label match
+  RowIntervals ci;                    // 95% bootstrap intervals of the figures above
 };
 
 // Clip name -> subject: CMU naming by default (the name up to its first '_', the whole
@@ -169,6 +189,20 @@ ClipSubjects clip_subjects(const core::MotionDb& motion, const std::string& rege
 
 // Median and shares under 15 and 20 degrees of `errors` (sorted in place).
 ErrorSummary summarise_errors(std::vector<double>& errors);
+
+// One row's measures per query, in query order, for bootstrap_intervals.
+struct QueryMeasures {
+  std::vector<double> top1, best8, floor;  // pose errors, degrees; the same length
+  // Action retrieval: -1 when the query's clip has no label, else whether the first
+  // result / any of the first kActionRanks has it (0 or 1).
+  std::vector<int8_t> first, first4;
+  std::vector<int8_t> own_first;  // -1: not measured (leave-out), else whether the own clip came first
+};
+
+// The 95% intervals (Interval) of the figures of a row with measures `m`, from
+// kBootstrapResamples resamples drawn from `seed`; an interval is NaN where the row has
+// no such figure (no labelled query, no own clip, a floor under kMinFloorForRatio).
+RowIntervals bootstrap_intervals(const QueryMeasures& m, uint64_t seed);
 
 // Joint positions of one pose of the standard skeleton, [joint], metres, y up, any origin.
 using Pose3D = std::array<glm::vec3, core::kJoints>;

@@ -37,15 +37,95 @@ ErrorSummary summarise_errors(std::vector<double>& errors) {
 
 namespace {
 
+double median_of(std::vector<double>& v) {
+  const size_t m = v.size() / 2;
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
+  const double hi = v[m];
+  if (v.size() % 2) return hi;
+  return 0.5 * (*std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m)) + hi);
+}
+
+// The 2.5th and 97.5th percentiles of `samples` (NaN ones left out, as when a resample
+// drew no labelled query); NaN when more than half are NaN.
+Interval percentiles(std::vector<double>& samples) {
+  const size_t n = samples.size();
+  samples.erase(std::remove_if(samples.begin(), samples.end(), [](double x) { return std::isnan(x); }), samples.end());
+  if (samples.empty() || samples.size() * 2 < n) return {};
+  std::sort(samples.begin(), samples.end());
+  const auto at = [&](double q) {
+    const double x = q * static_cast<double>(samples.size() - 1);
+    const size_t i = static_cast<size_t>(x);
+    const double f = x - static_cast<double>(i);
+    return i + 1 < samples.size() ? samples[i] * (1 - f) + samples[i + 1] * f : samples[i];
+  };
+  return {at(0.025), at(0.975)};
+}
+
+}  // namespace
+
+RowIntervals bootstrap_intervals(const QueryMeasures& m, uint64_t seed) {
+  const size_t n = m.top1.size();
+  RowIntervals out;
+  if (n == 0) return out;
+  if (m.best8.size() != n || m.floor.size() != n || (!m.first.empty() && m.first.size() != n) ||
+      (!m.first4.empty() && m.first4.size() != n) || (!m.own_first.empty() && m.own_first.size() != n))
+    throw std::invalid_argument("bootstrap_intervals: measures of different lengths");
+  enum { kTop1, kTop1Under15, kTop1Under20, kBest8, kBest8Under20, kTop1Ratio, kBest8Ratio, kFirst, kFirst4, kOwn, kN };
+  std::array<std::vector<double>, kN> samples;
+  for (auto& v : samples) v.reserve(kBootstrapResamples);
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<size_t> pick(0, n - 1);
+  std::vector<double> top1(n), best8(n), floor(n);
+  for (int b = 0; b < kBootstrapResamples; ++b) {
+    double under15 = 0, under20 = 0, best_under20 = 0;
+    double first = 0, first4 = 0, labelled = 0, own = 0, own_n = 0;
+    for (size_t k = 0; k < n; ++k) {
+      const size_t i = pick(rng);
+      top1[k] = m.top1[i], best8[k] = m.best8[i], floor[k] = m.floor[i];
+      under15 += m.top1[i] < 15.0, under20 += m.top1[i] < 20.0, best_under20 += m.best8[i] < 20.0;
+      if (!m.first.empty() && m.first[i] >= 0) labelled += 1, first += m.first[i], first4 += m.first4[i];
+      if (!m.own_first.empty() && m.own_first[i] >= 0) own_n += 1, own += m.own_first[i];
+    }
+    const double t = median_of(top1), e = median_of(best8), f = median_of(floor);
+    const double dn = static_cast<double>(n);
+    samples[kTop1].push_back(t);
+    samples[kTop1Under15].push_back(under15 / dn);
+    samples[kTop1Under20].push_back(under20 / dn);
+    samples[kBest8].push_back(e);
+    samples[kBest8Under20].push_back(best_under20 / dn);
+    samples[kTop1Ratio].push_back(f >= kMinFloorForRatio ? t / f : NAN);
+    samples[kBest8Ratio].push_back(f >= kMinFloorForRatio ? e / f : NAN);
+    samples[kFirst].push_back(labelled > 0 ? first / labelled : NAN);
+    samples[kFirst4].push_back(labelled > 0 ? first4 / labelled : NAN);
+    samples[kOwn].push_back(own_n > 0 ? own / own_n : NAN);
+  }
+  out.top1_median = percentiles(samples[kTop1]);
+  out.top1_under_15 = percentiles(samples[kTop1Under15]);
+  out.top1_under_20 = percentiles(samples[kTop1Under20]);
+  out.best8_median = percentiles(samples[kBest8]);
+  out.best8_under_20 = percentiles(samples[kBest8Under20]);
+  out.top1_ratio = percentiles(samples[kTop1Ratio]);
+  out.best8_ratio = percentiles(samples[kBest8Ratio]);
+  out.action_first = percentiles(samples[kFirst]);
+  out.action_first4 = percentiles(samples[kFirst4]);
+  out.own_clip_first = percentiles(samples[kOwn]);
+  return out;
+}
+
+namespace {
+
 // A row being filled.
 struct Tally {
   EvalRow row;
   std::vector<double> top1, best8, floor;
   std::vector<LabelScore> labels = std::vector<LabelScore>(action_labels().size());
+  QueryMeasures measures;  // per query, for the intervals
 };
 
-void finish(Tally& t) {
+void finish(Tally& t, uint64_t seed) {
   EvalRow& r = t.row;
+  t.measures.top1 = t.top1, t.measures.best8 = t.best8, t.measures.floor = t.floor;
+  r.ci = bootstrap_intervals(t.measures, seed);
   r.queries = static_cast<int>(t.top1.size());
   for (double& s : r.success) s /= std::max(r.queries, 1);
   r.top1 = summarise_errors(t.top1);
@@ -186,6 +266,10 @@ void tally_query(Tally& tl, const core::SnapshotDb& snaps, const EvalProtocol& p
     score->queries += 1;
     score->chance += protocol.chance(t.mask, label);
   }
+  QueryMeasures& m = tl.measures;
+  m.first.push_back(score ? 0 : -1);
+  m.first4.push_back(score ? 0 : -1);
+  m.own_first.push_back(t.excluded ? -1 : 0);
   if (!r) {
     ++tl.row.unreadable;
     tl.top1.push_back(180.0);
@@ -201,6 +285,7 @@ void tally_query(Tally& tl, const core::SnapshotDb& snaps, const EvalProtocol& p
       if (r->snapshot[k] >= 0 && snaps.clip[static_cast<size_t>(r->snapshot[k])] == t.clip)
         rank = static_cast<int>(k) + 1;
     for (size_t n = 0; n < kSuccessRanks.size(); ++n) tl.row.success[n] += rank <= kSuccessRanks[n];
+    m.own_first.back() = rank == 1;
   }
   double top1 = 180.0, best = 180.0;
   bool hit1 = false, hit4 = false;
@@ -216,7 +301,10 @@ void tally_query(Tally& tl, const core::SnapshotDb& snaps, const EvalProtocol& p
   tl.best8.push_back(best);
   trace.top1 = top1;
   trace.best8 = best;
-  if (score) score->top1 += hit1, score->top4 += hit4;
+  if (score) {
+    score->top1 += hit1, score->top4 += hit4;
+    m.first.back() = hit1, m.first4.back() = hit4;
+  }
 }
 
 }  // namespace
@@ -273,7 +361,7 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
       }
     }
     for (Tally& t : tally) {
-      finish(t);
+      finish(t, eval_seed(o.seed, rows.size(), 500));
       rows.push_back(std::move(t.row));
     }
   }

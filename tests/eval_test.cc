@@ -534,6 +534,101 @@ TEST(EvalProtocolTest, SameSeedSameRows) {
   EXPECT_NE(a[0].floor.median, c[0].floor.median);
 }
 
+// ---- bootstrap intervals ------------------------------------------------------------
+
+TEST(BootstrapTest, ConstantMeasuresHaveNoSpread) {
+  QueryMeasures m;
+  m.top1.assign(50, 18.0), m.best8.assign(50, 15.0), m.floor.assign(50, 12.0);
+  const RowIntervals c = bootstrap_intervals(m, 3);
+  EXPECT_EQ(c.top1_median.lo, 18.0);
+  EXPECT_EQ(c.top1_median.hi, 18.0);
+  EXPECT_EQ(c.top1_under_20.lo, 1.0);
+  EXPECT_EQ(c.top1_under_15.hi, 0.0);
+  EXPECT_DOUBLE_EQ(c.top1_ratio.lo, 1.5);
+  EXPECT_DOUBLE_EQ(c.best8_ratio.hi, 1.25);
+  // Nothing was measured for actions or the own clip: no interval, not a made-up one.
+  EXPECT_TRUE(std::isnan(c.action_first4.lo));
+  EXPECT_TRUE(std::isnan(c.own_clip_first.hi));
+}
+
+TEST(BootstrapTest, ASharesIntervalIsTheBinomialOne) {
+  // 400 queries, half of them under 20 degrees: the normal approximation gives
+  // 0.5 +- 1.96 sqrt(0.25 / 400) = 0.451-0.549.
+  QueryMeasures m;
+  for (int i = 0; i < 400; ++i) {
+    m.top1.push_back(i % 2 ? 25.0 : 10.0);
+    m.best8.push_back(10.0);
+    m.floor.push_back(8.0);
+    m.first.push_back(i % 4 == 0 ? -1 : i % 2);  // 300 labelled, 200 of them found first
+    m.first4.push_back(i % 4 == 0 ? -1 : 1);
+    m.own_first.push_back(-1);
+  }
+  const RowIntervals c = bootstrap_intervals(m, 11);
+  EXPECT_NEAR(c.top1_under_20.lo, 0.451, 0.012);
+  EXPECT_NEAR(c.top1_under_20.hi, 0.549, 0.012);
+  EXPECT_LT(c.top1_median.lo, c.top1_median.hi);
+  EXPECT_GE(c.top1_median.lo, 10.0);
+  EXPECT_LE(c.top1_median.hi, 25.0);
+  // 2/3 +- 1.96 sqrt(2/9 / 300) = 0.613-0.720, over the labelled queries only.
+  EXPECT_NEAR(c.action_first.lo, 0.613, 0.014);
+  EXPECT_NEAR(c.action_first.hi, 0.720, 0.014);
+  EXPECT_EQ(c.action_first4.lo, 1.0);
+  EXPECT_TRUE(std::isnan(c.own_clip_first.lo));
+  // The same seed resamples the same queries.
+  const RowIntervals again = bootstrap_intervals(m, 11);
+  EXPECT_EQ(again.top1_under_20.lo, c.top1_under_20.lo);
+  EXPECT_EQ(again.action_first.hi, c.action_first.hi);
+}
+
+TEST(BootstrapTest, RatiosPairEachQueryWithItsOwnFloor) {
+  // Every query's top result is exactly 1.2 times its own floor, the floors spread
+  // widely: paired resamples give 1.2 every time, unpaired ones would not.
+  QueryMeasures m;
+  for (int i = 0; i < 200; ++i) {
+    const double floor = 5.0 + i * 0.1;
+    m.floor.push_back(floor);
+    m.top1.push_back(1.2 * floor);
+    m.best8.push_back(floor);
+  }
+  const RowIntervals c = bootstrap_intervals(m, 5);
+  EXPECT_NEAR(c.top1_ratio.lo, 1.2, 1e-9);
+  EXPECT_NEAR(c.top1_ratio.hi, 1.2, 1e-9);
+  EXPECT_NEAR(c.best8_ratio.lo, 1.0, 1e-9);
+  EXPECT_GT(c.top1_median.hi - c.top1_median.lo, 1.0);
+}
+
+TEST(BootstrapTest, MismatchedMeasuresAreRefused) {
+  QueryMeasures m;
+  m.top1 = {1, 2, 3}, m.best8 = {1, 2}, m.floor = {1, 2, 3};
+  EXPECT_THROW(bootstrap_intervals(m, 1), std::invalid_argument);
+  EXPECT_TRUE(std::isnan(bootstrap_intervals(QueryMeasures{}, 1).top1_median.lo));
+}
+
+TEST(EvalProtocolTest, RowsCarryIntervalsAroundTheirFigures) {
+  const core::Database& db = sample();
+  const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
+  EvalOptions o = small_run(EvalInput::kStrokes);
+  o.leave_out.each = true;
+  const std::vector<EvalRow> rows = evaluate(db, *matcher, o);
+  ASSERT_FALSE(rows.empty());
+  for (const EvalRow& r : rows) {
+    EXPECT_LE(r.ci.top1_median.lo, r.top1.median);
+    EXPECT_GE(r.ci.top1_median.hi, r.top1.median);
+    EXPECT_LE(r.ci.best8_median.lo, r.best8.median);
+    EXPECT_GE(r.ci.best8_median.hi, r.best8.median);
+    EXPECT_LE(r.ci.top1_under_20.lo, r.top1.under_20);
+    EXPECT_GE(r.ci.top1_under_20.hi, r.top1.under_20);
+    EXPECT_TRUE(std::isnan(r.ci.own_clip_first.lo)) << "no own clip under leave-out";
+  }
+  o.leave_out.each = false;
+  o.input = EvalInput::kJoints;
+  for (const EvalRow& r : evaluate(db, *matcher, o)) {
+    const double own = r.success[0];
+    EXPECT_LE(r.ci.own_clip_first.lo, own);
+    EXPECT_GE(r.ci.own_clip_first.hi, own);
+  }
+}
+
 TEST(EvalProtocolTest, BadOptionsAreNamed) {
   const core::Database& db = sample();
   const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
