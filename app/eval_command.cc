@@ -42,6 +42,7 @@ struct EvalArgs {
   std::string subject_of;
   double hub_weight = 0;
   int hub_references = 128;
+  int vary_actions = 0;
   std::string input = "joints";
   std::string trace;  // CSV file of every query, empty: none
   std::string dump;   // JSON lines of every query's results for ranking research, empty: none
@@ -123,6 +124,7 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
   opt.consensus.candidates = a.engine.consensus;
   opt.consensus.margin = a.engine.consensus_margin;
   opt.consensus.diversity = a.engine.diversity;
+  opt.vary_actions = a.vary_actions;
   return opt;
 }
 
@@ -332,6 +334,13 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
                    "reference drawings of the searched clips (> 0 suppresses hubs as CSLS does, < 0 favours typical "
                    "poses); 0: off")
       ->check(CLI::Range(-2.0, 2.0))
+      ->capture_default_str();
+  eval->add_option(
+          "--vary-actions", ea.vary_actions,
+          "Places 2 to N of a one-pose query's results go, each, to the best of the first 32 clips whose action "
+          "(read from its description: engine/action_labels.h) none above it has, so the first results show "
+          "the drawing's different actions (engine/consensus.h, action variety); 0: off")
+      ->check(CLI::Range(0, engine::kVaryPool))
       ->capture_default_str();
   eval->add_flag("--calibrate", ea.calibrate,
                  "Fit the estimate of a result's pose error on these (leave-out) queries and write it beside the "

@@ -190,7 +190,8 @@ int run_query(QueryArgs& a) {
     consensus = options.consensus;
     if (merged_rerank) rerank.push_back(file_rerank(result, options));
   }
-  json merged = merge_search_json(answers, a.databases, a.top, merged_rerank ? &rerank : nullptr, consensus);
+  json merged = merge_search_json(answers, a.databases, a.top, merged_rerank ? &rerank : nullptr, consensus,
+                                  a.request.vary_actions);
   if (!a.request.text.empty() && !a.json)
     std::printf("clips described by \"%s\": %d of %zu\n", a.request.text.c_str(), merged["clips_searched"].get<int>(),
                 searched.clips);
@@ -246,6 +247,14 @@ void add_query_command(CLI::App& app, std::vector<Command>& out) {
   query->add_option("--text", qa->request.text,
                     "Only clips whose name or description contains every one of these words (any case), e.g. "
                     "--text kick or --text \"walk slow\"");
+  query
+      ->add_option(
+          "--vary-actions", qa->request.vary_actions,
+          "Places 2 to N of a one-pose query's results go, each, to the best of the first 32 clips whose action "
+          "(read from its description: engine/action_labels.h) none above it has, so the first results show "
+          "the drawing's different actions (engine/consensus.h, action variety); 0: off")
+      ->check(CLI::Range(0, engine::kVaryPool))
+      ->capture_default_str();
   add_curve_weight_flags(query, qa->request.curve_weight, qa->request.curve_window);
   add_engine_flags(query, qa->engine, true);
   out.push_back({query, [qa] { return run_query(*qa); }});

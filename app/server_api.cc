@@ -253,6 +253,11 @@ QueryRequest parse_query_request(const json& body) {
                                           " bytes: words the clips' descriptions must contain");
     q.request.text = body["text"].get<std::string>();
   }
+  if (body.is_object() && body.contains("vary_actions") && !body["vary_actions"].is_number_integer())
+    throw core::InputError("query", "\"vary_actions\" must be a whole number from 0 to " +
+                                        std::to_string(engine::kVaryPool) +
+                                        ": the first results that go to actions not yet shown");
+  q.request.vary_actions = static_cast<int>(body_number(body, "vary_actions", 0, 0, engine::kVaryPool));
   return q;
 }
 

@@ -4,6 +4,8 @@
 #include <cassert>
 #include <map>
 
+#include "engine/action_labels.h"
+
 namespace s2m::app {
 
 namespace {
@@ -12,7 +14,7 @@ using nlohmann::json;
 
 // The lists `key` of every file's answer (`at` picks the object holding it), merged.
 json merge_lists(const std::vector<const json*>& holders, const std::vector<std::string>& databases, int top,
-                 const std::vector<FileRerank>* rerank, const engine::ConsensusOptions& consensus) {
+                 const std::vector<FileRerank>* rerank, const engine::ConsensusOptions& consensus, int vary_actions) {
   struct Item {
     double score;
     size_t file, rank;
@@ -57,6 +59,19 @@ json merge_lists(const std::vector<const json*>& holders, const std::vector<std:
     }
     items = std::move(reordered);
   }
+  if (rerank && vary_actions > 1 && items.size() > 1) {
+    std::vector<int> labels;
+    for (const Item& it : items) labels.push_back(engine::action_label(it.value->value("description", "")));
+    const std::vector<size_t> order = engine::vary_actions_order(labels, vary_actions);
+    auto permute = [&](auto& v) {
+      if (v.size() != order.size()) return;
+      auto copy = v;
+      for (size_t i = 0; i < order.size(); ++i) v[i] = copy[order[i]];
+    };
+    permute(items);
+    permute(risk);
+    permute(estimate);
+  }
   if (items.size() > static_cast<size_t>(top)) items.resize(static_cast<size_t>(top));
   json out = json::array();
   for (size_t i = 0; i < items.size(); ++i) {
@@ -85,7 +100,8 @@ FileRerank file_rerank(const engine::SearchResult& result, const engine::Searche
 }
 
 json merge_search_json(const std::vector<json>& per_database, const std::vector<std::string>& databases, int top,
-                       const std::vector<FileRerank>* rerank, const engine::ConsensusOptions& consensus) {
+                       const std::vector<FileRerank>* rerank, const engine::ConsensusOptions& consensus,
+                       int vary_actions) {
   assert(per_database.size() == databases.size() && !per_database.empty());
   if (per_database.size() == 1) return per_database[0];
   json out = per_database[0];
@@ -103,7 +119,8 @@ json merge_search_json(const std::vector<json>& per_database, const std::vector<
     }
     // Only a one-pose query is re-ranked (as engine::Searcher::search does).
     const bool one_pose = out.at("poses").size() == 1 && !out.contains("results");
-    out["poses"][p]["results"] = merge_lists(holders, databases, top, one_pose ? rerank : nullptr, consensus);
+    out["poses"][p]["results"] =
+        merge_lists(holders, databases, top, one_pose ? rerank : nullptr, consensus, vary_actions);
     out["poses"][p]["milliseconds"] = ms;
   }
   if (out.contains("results")) {
@@ -113,7 +130,7 @@ json merge_search_json(const std::vector<json>& per_database, const std::vector<
       holders.push_back(&d);
       ms += d.at("milliseconds").get<double>();
     }
-    out["results"] = merge_lists(holders, databases, top, nullptr, consensus);
+    out["results"] = merge_lists(holders, databases, top, nullptr, consensus, 0);
     out["milliseconds"] = ms;
   }
   out["databases"] = databases;

@@ -38,10 +38,13 @@ FileRerank file_rerank(const engine::SearchResult& result, const engine::Searche
 
 // With `rerank` (one per file) and a one-pose query, the merged list's first
 // `consensus.candidates` are re-ranked before the cut, and their "consensus_deg" and
-// "error_estimate_deg" (from the error model of the file each comes from) set anew.
+// "error_estimate_deg" (from the error model of the file each comes from) set anew;
+// then, with vary_actions > 1, places 2 to vary_actions go to actions not yet shown
+// (engine/consensus.h, action variety; each result's action read from its
+// "description"), as one file's search with SearchRequest::vary_actions does.
 nlohmann::json merge_search_json(const std::vector<nlohmann::json>& per_database,
                                  const std::vector<std::string>& databases, int top,
                                  const std::vector<FileRerank>* rerank = nullptr,
-                                 const engine::ConsensusOptions& consensus = {});
+                                 const engine::ConsensusOptions& consensus = {}, int vary_actions = 0);
 
 }  // namespace s2m::app

@@ -206,7 +206,7 @@ json SketchPad::search_all(const engine::Query& query, const engine::SearchReque
     if (merged_rerank) rerank.push_back(file_rerank(result, s->searcher->options()));
   }
   json out = merge_search_json(answers, names, request.top, merged_rerank ? &rerank : nullptr,
-                               shards_.front()->searcher->options().consensus);
+                               shards_.front()->searcher->options().consensus, request.vary_actions);
   if (shards_.size() > 1) {
     auto rename = [&](json& list) {
       for (json& x : list) x["clip"] = api_name(x["database_index"].get<size_t>(), x["clip"].get<std::string>());
@@ -278,6 +278,15 @@ void SketchPad::query_image(const httplib::Request& req, httplib::Response& res)
     request.text = req.get_param_value("text");
     if (request.text.size() > kMaxTextBytes)
       throw HttpError(400, "?text= may hold at most " + std::to_string(kMaxTextBytes) + " bytes");
+  }
+  if (req.has_param("vary_actions")) {
+    const std::string t = req.get_param_value("vary_actions");
+    char* end = nullptr;
+    const long v = std::strtol(t.c_str(), &end, 10);
+    if (t.empty() || *end != '\0' || v < 0 || v > engine::kVaryPool)
+      throw HttpError(400, "?vary_actions= must be a whole number from 0 to " + std::to_string(engine::kVaryPool) +
+                               ", found \"" + t + "\"");
+    request.vary_actions = static_cast<int>(v);
   }
   const engine::ImageReading read = engine::image_functions().read_bytes(req.body, "image");
   const engine::ImageStrokes& traced = read.traced;

@@ -17,6 +17,7 @@
 
 #include "core/error.h"
 #include "core/json_text.h"
+#include "engine/action_labels.h"
 #include "engine/pose_floor.h"
 #include "engine/pose_math.h"
 
@@ -236,6 +237,58 @@ void apply_consensus(const core::SnapshotDb& db, MatchResults& r, const Consensu
   permute(r.swapped);
   if (risk) *risk = o.risk;
   if (spread) *spread = o.spread;
+}
+
+std::vector<size_t> vary_actions_order(const std::vector<int>& labels, int places, int pool) {
+  const size_t n = labels.size();
+  std::vector<size_t> order;
+  order.reserve(n);
+  std::vector<char> taken(n, 0);
+  std::vector<int> shown;
+  const size_t in_pool = std::min(n, static_cast<size_t>(std::max(pool, 0)));
+  for (size_t slot = 0; slot < n; ++slot) {
+    size_t pick = n;
+    if (slot > 0 && slot < static_cast<size_t>(places))
+      for (size_t k = 0; k < in_pool && pick == n; ++k)
+        if (!taken[k] && labels[k] >= 0 && std::find(shown.begin(), shown.end(), labels[k]) == shown.end()) pick = k;
+    if (pick == n)
+      for (size_t k = 0; k < n && pick == n; ++k)
+        if (!taken[k]) pick = k;
+    taken[pick] = 1;
+    shown.push_back(labels[pick]);
+    order.push_back(pick);
+  }
+  return order;
+}
+
+std::vector<int> clip_action_labels(const core::MotionDb& motion) {
+  std::vector<int> out;
+  out.reserve(motion.clips.size());
+  for (const core::ClipInfo& c : motion.clips) out.push_back(action_label(c.description));
+  return out;
+}
+
+void apply_action_variety(const core::SnapshotDb& db, const std::vector<int>& clip_label, MatchResults& r, int places,
+                          std::vector<double>* risk, std::vector<double>* spread) {
+  if (places < 2) return;
+  size_t n = 0;  // entries up to the padding
+  while (n < r.size() && r.snapshot[n] >= 0) ++n;
+  std::vector<int> labels(n);
+  for (size_t i = 0; i < n; ++i)
+    labels[i] = clip_label.at(static_cast<size_t>(db.clip[static_cast<size_t>(r.snapshot[i])]));
+  const std::vector<size_t> order = vary_actions_order(labels, places);
+  auto permute = [&](auto& v) {
+    if (v.size() < n) return;
+    auto copy = v;
+    for (size_t i = 0; i < n; ++i) v[i] = copy[order[i]];
+  };
+  permute(r.snapshot);
+  permute(r.score);
+  permute(r.yaw);
+  permute(r.pitch);
+  permute(r.swapped);
+  if (risk) permute(*risk);
+  if (spread) permute(*spread);
 }
 
 std::string calibration_path(const std::string& database) { return database + ".calibration.json"; }

@@ -97,6 +97,30 @@ void apply_consensus(const core::SnapshotDb& db, MatchResults& results, const Co
                      std::vector<double>* risk = nullptr, double spread_temperature = 0,
                      std::vector<double>* spread = nullptr);
 
+// Action variety (SearchRequest::vary_actions; off by default). A drawing is often
+// several actions' pose at once (a raised knee: a kick, a step of a dance, a jump's
+// take-off), and a library where one action has most of the clips fills the first
+// results with it. With variety, places 2 to `places` each go to the first entry, in
+// the ranking's order and among its first `pool`, whose action (engine/action_labels.h,
+// read from its clip's description) none of the entries above it has; when every
+// action among them is shown, the next in order. Unlabelled entries are never sought
+// and keep their order. The first entry stays. Measured (README, ablation): across
+// subjects, at characteristic poses, the same action among the first 4 rises from
+// 59.0-61.8% to 69.5-70.8% (73-76% with a ground line), while the best of the first 8 keeps its pose
+// error; in the method's in-database test the own clip among the first 4 falls from 85%
+// to 77%, as it gives way to other actions.
+inline constexpr int kVaryPool = 32;
+// The permutation (order[i] = old index of new entry i) for entries with these labels
+// (best first; -1: unlabelled).
+std::vector<size_t> vary_actions_order(const std::vector<int>& labels, int places, int pool = kVaryPool);
+// Every clip's action label (engine/action_labels.h), -1 for none.
+std::vector<int> clip_action_labels(const core::MotionDb& motion);
+// vary_actions_order applied to a matcher's per-clip results (every parallel array
+// permuted alike), the label of a result that of its snapshot's clip; `risk` and
+// `spread`, when given and not empty, are permuted with them.
+void apply_action_variety(const core::SnapshotDb& db, const std::vector<int>& clip_label, MatchResults& results,
+                          int places, std::vector<double>* risk = nullptr, std::vector<double>* spread = nullptr);
+
 // log(estimated error) = c0 + c_risk * risk + c_fit * log(1 - best score), risk under
 // `temperature` (the spread); least squares over calibration queries (log, because errors spread more the larger they
 // are). `within_5` is the share of the calibration queries whose estimate came within 5

@@ -108,6 +108,9 @@ struct EvalOptions {
   // Results re-ranked by consensus as the Searcher does (engine/consensus.h);
   // candidates <= 1: the matcher's order.
   ConsensusOptions consensus;
+  // Then places 2 to vary_actions go to actions not yet shown (engine/consensus.h,
+  // action variety); 0 or 1: off.
+  int vary_actions = 0;
   HubnessOptions hub;
   // Strokes only: each query also draws a ground line under the support foot
   // (engine/ground.h; the model in eval_measure.cc draw_ground), and the search uses it.

@@ -131,7 +131,7 @@ Projection project_match(const core::SnapshotDb& db, const Sketch2D& sketch, int
 }
 
 Searcher::Searcher(const core::Database& db, const SearcherOptions& options, NoteSink note)
-    : db_(db), options_(options), note_(std::move(note)) {
+    : db_(db), options_(options), note_(std::move(note)), clip_labels_(clip_action_labels(db.motion)) {
   std::string message;
   matcher_ = make_matcher(db.snapshots, db.motion, options.backend, &message, options.max_results);
   if (!message.empty() && note_) note_(message);
@@ -188,7 +188,9 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
     // its candidates, then cut to `top`.
     const bool rerankable = mo.per_clip && options_.consensus.candidates > 1;
     const bool consensus = rerankable && request.rerank;
-    const int fetch = rerankable ? std::max(request.top, options_.consensus.candidates) : request.top;
+    const bool vary = mo.per_clip && request.vary_actions > 1;
+    int fetch = rerankable ? std::max(request.top, options_.consensus.candidates) : request.top;
+    if (vary) fetch = std::max(fetch, kVaryPool);
     // A ground line rescores every snapshot (engine/ground.h), so the selection is the CPU's.
     const std::optional<GroundLine>& ground = query.poses[0].ground;
     MatchResults r;
@@ -206,6 +208,8 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
     if (consensus)
       apply_consensus(db_.snapshots, r, options_.consensus, &risk,
                       options_.error_model ? options_.error_model->temperature : 0, &spread);
+    if (vary && request.rerank)
+      apply_action_variety(db_.snapshots, clip_labels_, r, request.vary_actions, &risk, &spread);
     if (request.rerank) r.resize(std::min(r.size(), static_cast<size_t>(request.top)));
     std::vector<SnapshotHit> hits = hits_of(db_.snapshots, sketch, r);
     if (!request.rerank)

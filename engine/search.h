@@ -56,6 +56,10 @@ struct SearchRequest {
   // than `top`), each with its pose, for a re-ranking across several databases
   // (app/shards.h re-ranks their merged list as one database's search would).
   bool rerank = true;
+  // A one-pose query: places 2 to vary_actions go to actions not yet shown among the
+  // first kVaryPool clips (engine/consensus.h, action variety); 0 or 1: off. Applied
+  // after consensus, with rerank.
+  int vary_actions = 0;
 };
 
 // Whether every word of `text` (split at spaces) occurs in the clip's name or
@@ -140,6 +144,7 @@ class Searcher {
   mutable std::unique_ptr<JointTracks> tracks_;
   mutable std::unique_ptr<CurveMatcher> curves_;
   mutable std::vector<float> heights_;
+  std::vector<int> clip_labels_;  // each clip's action label (clip_action_labels)
 };
 
 // How much of the figure a sketch gives the matcher: the compared points (the pelvis

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <numeric>
 #include <random>
 
 #include "core/error.h"
@@ -235,6 +236,86 @@ TEST(ConsensusTest, TheSearcherReRanksOnePoseAndEstimatesItsError) {
     EXPECT_DOUBLE_EQ(h.error_estimate, m.estimate(spread[i], h.score));
   }
   EXPECT_NE(spread[0], risk[0]);
+}
+
+TEST(ActionVarietyTest, PlacesAfterTheFirstGoToActionsNotYetShown) {
+  // Labels best first; -1: unlabelled.
+  const std::vector<int> labels = {0, 0, 0, 1, 0, 2, -1};
+  EXPECT_EQ(vary_actions_order(labels, 4), (std::vector<size_t>{0, 3, 5, 1, 2, 4, 6}));
+  // Only the first places are varied; the rest keep their order.
+  EXPECT_EQ(vary_actions_order(labels, 2), (std::vector<size_t>{0, 3, 1, 2, 4, 5, 6}));
+  // Off.
+  EXPECT_EQ(vary_actions_order(labels, 0), (std::vector<size_t>{0, 1, 2, 3, 4, 5, 6}));
+  EXPECT_EQ(vary_actions_order(labels, 1), (std::vector<size_t>{0, 1, 2, 3, 4, 5, 6}));
+  // Unlabelled results are never sought, and an unlabelled first result shows no action.
+  EXPECT_EQ(vary_actions_order({-1, -1, 0, -1}, 3), (std::vector<size_t>{0, 2, 1, 3}));
+  // Every action already shown: the next in order.
+  EXPECT_EQ(vary_actions_order({3, 3, 3}, 3), (std::vector<size_t>{0, 1, 2}));
+  EXPECT_TRUE(vary_actions_order({}, 4).empty());
+}
+
+TEST(ActionVarietyTest, OnlyTheFirstPoolResultsAreSought) {
+  std::vector<int> labels(40, 0);
+  labels[35] = 1;  // past the first kVaryPool
+  std::vector<size_t> same(40);
+  std::iota(same.begin(), same.end(), size_t{0});
+  EXPECT_EQ(vary_actions_order(labels, 4), same);
+  labels[20] = 1;
+  const std::vector<size_t> o = vary_actions_order(labels, 4);
+  EXPECT_EQ(o[0], 0u);
+  EXPECT_EQ(o[1], 20u);
+  EXPECT_EQ(o[2], 1u);
+}
+
+TEST(ActionVarietyTest, TheSearcherShowsOtherActionsAndKeepsTheFirst) {
+  const core::Database& db = sample();
+  const std::vector<int> clip_label = clip_action_labels(db.motion);
+  ASSERT_EQ(clip_label.size(), db.motion.clips.size());
+  int labelled = 0;
+  for (int l : clip_label) labelled += l >= 0;
+  ASSERT_GE(labelled, 4) << "the sample's descriptions name their actions";
+  SearcherOptions o;
+  o.backend = Backend::kCpu;
+  o.max_results = 32;
+  const Searcher s(db, o);
+  int varied = 0;
+  for (int i = 0; i < 12; ++i) {
+    Query q;
+    q.poses.push_back({});
+    q.poses[0].skeleton = make_eval_query(db.snapshots, 5, i, 0.03, -1, 0.1).sketch;
+    SearchRequest plain;
+    plain.top = 6;
+    SearchRequest vary = plain;
+    vary.vary_actions = 4;
+    const SearchResult a = s.search(q, plain), b = s.search(q, vary);
+    ASSERT_EQ(a.poses[0].hits.size(), b.poses[0].hits.size());
+    EXPECT_EQ(a.poses[0].hits[0].snapshot, b.poses[0].hits[0].snapshot) << "query " << i << ": the first stays";
+    // The varied first 4 hold as many distinct actions as the first 4 of the plain
+    // order, or more, and as many as the clips allow.
+    auto distinct = [&](const SearchResult& r) {
+      std::vector<int> seen;
+      for (size_t k = 0; k < 4 && k < r.poses[0].hits.size(); ++k) {
+        const int l = clip_label[static_cast<size_t>(r.poses[0].hits[k].clip)];
+        if (l >= 0 && std::find(seen.begin(), seen.end(), l) == seen.end()) seen.push_back(l);
+      }
+      return seen.size();
+    };
+    EXPECT_GE(distinct(b), distinct(a)) << "query " << i;
+    EXPECT_GE(distinct(b), 3u) << "query " << i << ": the sample's 8 clips hold 7 actions";
+    varied += distinct(b) > distinct(a);
+    // The same hits with their own risk, in another order.
+    SearchRequest all = plain;
+    all.top = 32;
+    const SearchResult c = s.search(q, all);
+    for (const SnapshotHit& h : b.poses[0].hits) {
+      const auto g = std::find_if(c.poses[0].hits.begin(), c.poses[0].hits.end(),
+                                  [&](const SnapshotHit& x) { return x.snapshot == h.snapshot; });
+      ASSERT_NE(g, c.poses[0].hits.end())
+          << "query " << i << ": snapshot " << h.snapshot << " is not among the first 32";
+      EXPECT_DOUBLE_EQ(g->risk, h.risk);
+    }
+  }
+  EXPECT_GT(varied, 0) << "variety never changed the first 4";
 }
 
 }  // namespace

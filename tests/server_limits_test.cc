@@ -80,6 +80,18 @@ TEST(QueryLimitsTest, ACoordinateBeyondAFloatIsABadField) {
             std::string::npos);
 }
 
+TEST(QueryLimitsTest, VaryActionsIsAWholeNumberOfPlaces) {
+  json q = sketch("walk.json");
+  EXPECT_EQ(app::parse_query_request(q).request.vary_actions, 0) << "off unless asked for";
+  q["vary_actions"] = 4;
+  EXPECT_EQ(app::parse_query_request(q).request.vary_actions, 4);
+  for (const json bad : {json(2.5), json("4"), json(-1), json(33)}) {
+    q["vary_actions"] = bad;
+    EXPECT_NE(error_of([&] { app::parse_query_request(q); }).find("\"vary_actions\" must be a "), std::string::npos)
+        << bad.dump() << ": " << error_of([&] { app::parse_query_request(q); });
+  }
+}
+
 // ---- request limits ---------------------------------------------------------------
 
 // `error_of` for RequestTooLarge: the limit's name, or "" when the request passed.

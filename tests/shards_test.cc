@@ -80,7 +80,7 @@ void expect_same_results(const json& merged, const json& whole, const std::strin
 
 TEST(ShardsTest, OnePoseMergedEqualsOneDatabase) {
   const std::string ab = q(split().a) + " " + q(split().b);
-  for (const std::string flags : {"--top 5", "--top 3 --all-snapshots", "--top 8"}) {
+  for (const std::string flags : {"--top 5", "--top 3 --all-snapshots", "--top 8", "--top 6 --vary-actions 4"}) {
     const json merged = query_json(ab, "walk.json", flags);
     const json whole = query_json(q(split().all), "walk.json", flags);
     ASSERT_TRUE(merged.contains("poses")) << merged.dump();

@@ -7,6 +7,8 @@
 const $ = (id) => document.getElementById(id);
 const W = 800, H = 600;  // the query's canvas units, y down
 const TOP = 12;          // matches asked for per key pose unless the page's "show" asks for more
+// Places 2 to 4 of a one-pose query go to actions not yet shown (engine/consensus.h).
+const VARY_ACTIONS = 4;
 const resultCount = () => Number(document.getElementById('result-count')?.value) || TOP;
 const FPS = 30;          // timeline and blend frames per second
 const TRANSITION = 0.4;  // seconds of overlap between a new range and the previous one
@@ -419,6 +421,7 @@ $('undo').onclick = undo;
 let filterTimer = null;
 $('text-filter').oninput = () => { clearTimeout(filterTimer); filterTimer = setTimeout(runQuery, 250); };
 $('result-count').onchange = () => runQuery();
+$('vary-actions').onchange = () => runQuery();
 $('free-order').onchange = () => runQuery();
 $('clear').onclick = () => { pose().items = []; pose().backdrop = null; state.nextSlot = null; renderAll(); runQuery(); };
 
@@ -439,6 +442,7 @@ async function readDrawing(file) {
   const params = new URLSearchParams({ top: String(resultCount()) });
   const text = $('text-filter').value.trim();
   if (text) params.set('text', text);
+  if ($('vary-actions').checked) params.set('vary_actions', String(VARY_ACTIONS));
   $('query-status').textContent = 'reading the drawing…';
   let answer;
   try {
@@ -514,6 +518,7 @@ function buildQuery() {
   const body = { width: W, height: H, top: resultCount(), poses };
   const text = $('text-filter').value.trim();
   if (text) body.text = text;
+  if ($('vary-actions').checked) body.vary_actions = VARY_ACTIONS;
   if (curves.length) body.curves = curves;
   return { sent, body };
 }
