@@ -360,6 +360,19 @@ TEST(ImageQueryRouteTest, AnswersTheStrokesReadAndTheQueryOfThem) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 400);
   EXPECT_NE(r->body.find("?top= must be a whole number from 1 to 100"), std::string::npos) << r->body;
+  for (const char* bad : {"x", "33", "-1", ""}) {
+    r = c.Post(std::string("/api/query-image?vary_actions=") + bad, std::string(png.begin(), png.end()), "image/png");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << bad;
+    EXPECT_NE(r->body.find("?vary_actions= must be a whole number from 0 to 32"), std::string::npos) << r->body;
+  }
+  // Action variety keeps the first result and the same results, in another order.
+  r = c.Post("/api/query-image?top=8&vary_actions=4", std::string(png.begin(), png.end()), "image/png");
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  const nlohmann::json v = nlohmann::json::parse(r->body);
+  EXPECT_EQ(v["poses"][0]["results"][0]["clip"], j["poses"][0]["results"][0]["clip"]);
+  EXPECT_EQ(v["poses"][0]["results"].size(), 8u);
   r = c.Get("/api/query-image");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 405);
