@@ -213,11 +213,13 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
       "on one seed)\n",
       engine::kBootstrapResamples);
   key_header(curves);
-  std::printf("  %11s  %13s  %11s  %13s  %11s  %11s\n", "top-1", "<20", "best-8", "<20", "1/floor", "8/floor");
+  std::printf("  %11s  %13s  %13s  %11s  %13s  %11s  %11s\n", "top-1", "<15", "<20", "best-8", "<20", "1/floor",
+              "8/floor");
   for (const engine::EvalRow& r : rows) {
     row_key(r, curves);
-    std::printf("  %11s  %13s  %11s  %13s  %11s  %11s\n", span(r.ci.top1_median, "%.1f").c_str(),
-                span(r.ci.top1_under_20, "%.1f%%", 100).c_str(), span(r.ci.best8_median, "%.1f").c_str(),
+    std::printf("  %11s  %13s  %13s  %11s  %13s  %11s  %11s\n", span(r.ci.top1_median, "%.1f").c_str(),
+                span(r.ci.top1_under_15, "%.1f%%", 100).c_str(), span(r.ci.top1_under_20, "%.1f%%", 100).c_str(),
+                span(r.ci.best8_median, "%.1f").c_str(),
                 span(r.ci.best8_under_20, "%.1f%%", 100).c_str(), span(r.ci.top1_ratio, "%.2f").c_str(),
                 span(r.ci.best8_ratio, "%.2f").c_str());
   }
