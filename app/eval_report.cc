@@ -219,9 +219,8 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
     row_key(r, curves);
     std::printf("  %11s  %13s  %13s  %11s  %13s  %11s  %11s\n", span(r.ci.top1_median, "%.1f").c_str(),
                 span(r.ci.top1_under_15, "%.1f%%", 100).c_str(), span(r.ci.top1_under_20, "%.1f%%", 100).c_str(),
-                span(r.ci.best8_median, "%.1f").c_str(),
-                span(r.ci.best8_under_20, "%.1f%%", 100).c_str(), span(r.ci.top1_ratio, "%.2f").c_str(),
-                span(r.ci.best8_ratio, "%.2f").c_str());
+                span(r.ci.best8_median, "%.1f").c_str(), span(r.ci.best8_under_20, "%.1f%%", 100).c_str(),
+                span(r.ci.top1_ratio, "%.2f").c_str(), span(r.ci.best8_ratio, "%.2f").c_str());
   }
   bool any_success = false;
   for (const engine::EvalRow& r : rows) any_success |= r.own_clip_searched;

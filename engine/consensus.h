@@ -104,11 +104,11 @@ void apply_consensus(const core::SnapshotDb& db, MatchResults& results, const Co
 // the ranking's order and among its first `pool`, whose action (engine/action_labels.h,
 // read from its clip's description) none of the entries above it has; when every
 // action among them is shown, the next in order. Unlabelled entries are never sought
-// and keep their order. The first entry stays. Measured (README, ablation): across
-// subjects, at characteristic poses, the same action among the first 4 rises from
-// 59.0-61.8% to 69.5-70.8% (73-76% with a ground line), while the best of the first 8 keeps its pose
-// error; in the method's in-database test the own clip among the first 4 falls from 85%
-// to 77%, as it gives way to other actions.
+// and lose places to those sought. The first entry stays. Measured (README, "Cross-subject
+// ranking", action variety): across subjects, at characteristic poses, the same action among the first
+// 4 rises from 59.0-61.8% to 70.2-70.8% (74.0-76.0% with a ground line), while the best
+// of the first 8 keeps its pose error; in the method's in-database test the own clip
+// among the first 4 falls from 85% to 78%, as it gives way to other actions.
 inline constexpr int kVaryPool = 32;
 // The permutation (order[i] = old index of new entry i) for entries with these labels
 // (best first; -1: unlabelled).
