@@ -25,6 +25,15 @@ namespace s2m::engine {
 
 namespace {
 
+// v[i] = old v[order[i]] for the first order.size() entries; nothing when v is shorter
+// (an array the caller did not fill).
+template <class V>
+void permute_front(V& v, const std::vector<size_t>& order) {
+  if (v.size() < order.size()) return;
+  const V copy = v;
+  for (size_t i = 0; i < order.size(); ++i) v[i] = copy[order[i]];
+}
+
 std::array<glm::vec3, kBones> bone_directions(const JointPose& pose, int combo) {
   std::array<glm::vec3, kBones> d;
   for (int k = 0; k < kBones; ++k) {
@@ -226,15 +235,11 @@ uint64_t database_fingerprint(const core::SnapshotDb& db) {
 void apply_consensus(const core::SnapshotDb& db, MatchResults& r, const ConsensusOptions& options,
                      std::vector<double>* risk, double spread_temperature, std::vector<double>* spread) {
   const ConsensusOrder o = consensus_order(db, r.snapshot, r.score, options, spread_temperature);
-  auto permute = [&](auto& v) {
-    auto copy = v;
-    for (size_t i = 0; i < o.order.size() && i < v.size(); ++i) v[i] = copy[o.order[i]];
-  };
-  permute(r.snapshot);
-  permute(r.score);
-  permute(r.yaw);
-  permute(r.pitch);
-  permute(r.swapped);
+  permute_front(r.snapshot, o.order);
+  permute_front(r.score, o.order);
+  permute_front(r.yaw, o.order);
+  permute_front(r.pitch, o.order);
+  permute_front(r.swapped, o.order);
   if (risk) *risk = o.risk;
   if (spread) *spread = o.spread;
 }
@@ -277,18 +282,13 @@ void apply_action_variety(const core::SnapshotDb& db, const std::vector<int>& cl
   for (size_t i = 0; i < n; ++i)
     labels[i] = clip_label.at(static_cast<size_t>(db.clip[static_cast<size_t>(r.snapshot[i])]));
   const std::vector<size_t> order = vary_actions_order(labels, places);
-  auto permute = [&](auto& v) {
-    if (v.size() < n) return;
-    auto copy = v;
-    for (size_t i = 0; i < n; ++i) v[i] = copy[order[i]];
-  };
-  permute(r.snapshot);
-  permute(r.score);
-  permute(r.yaw);
-  permute(r.pitch);
-  permute(r.swapped);
-  if (risk) permute(*risk);
-  if (spread) permute(*spread);
+  permute_front(r.snapshot, order);
+  permute_front(r.score, order);
+  permute_front(r.yaw, order);
+  permute_front(r.pitch, order);
+  permute_front(r.swapped, order);
+  if (risk) permute_front(*risk, order);
+  if (spread) permute_front(*spread, order);
 }
 
 std::string calibration_path(const std::string& database) { return database + ".calibration.json"; }
