@@ -258,6 +258,7 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
   ASSERT_EQ(sent["poses"][0]["strokes"].size(), out["drawn"].size());
   EXPECT_EQ(sent["width"].get<int>(), 800);
   EXPECT_EQ(sent["height"].get<int>(), 600);
+  EXPECT_EQ(sent.value("vary_actions", 0), 4) << "the add-on's \"Vary actions\" is on by default";
   for (size_t s = 0; s < out["drawn"].size(); ++s) {
     const json& a = out["drawn"][s];
     const json& b = sent["poses"][0]["strokes"][s];

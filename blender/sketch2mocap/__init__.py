@@ -24,6 +24,11 @@ from . import client, preview, retarget, strokes
 _cache = {}  # per server address: /api/skeleton's parents, /api/name_maps
 
 
+# Results 2 to 4 of a search go to actions not yet shown when "Vary actions" is on
+# (the server's "vary_actions"; README, query --vary-actions).
+VARY_ACTIONS = 4
+
+
 def server_url(context):
     return context.preferences.addons[__package__].preferences.server.rstrip("/")
 
@@ -79,6 +84,9 @@ class S2M_State(bpy.types.PropertyGroup):
     active: IntProperty(update=_on_pick)
     top: IntProperty(name="Results", default=10, min=1, max=100)
     text: StringProperty(name="Words", description="Only clips whose description holds these words (kick, walk)")
+    vary: BoolProperty(name="Vary actions", default=True,
+                       description="Results 2 to 4 go to the best matches of actions not yet shown, read from the "
+                                   "clips' descriptions (as the sketch pad's \"vary actions\")")
     through: EnumProperty(name="Through", items=[
         ('AUTO', "Auto", "The 3D view, or the active camera when looking through it or run without a view"),
         ('CAMERA', "Camera", "The active camera: its render frame is the canvas"),
@@ -110,6 +118,8 @@ class S2M_OT_search(bpy.types.Operator):
             body["top"] = state.top
             if state.text.strip():
                 body["text"] = state.text.strip()
+            if state.vary:
+                body["vary_actions"] = VARY_ACTIONS
             answer = client.query(url, body)
         except (strokes.NothingDrawn, client.ServerError) as e:
             state.status = str(e)
@@ -237,6 +247,7 @@ class S2M_PT_panel(bpy.types.Panel):
         row = col.row(align=True)
         row.prop(state, "top")
         row.prop(state, "text", text="")
+        col.prop(state, "vary")
         col.operator(S2M_OT_search.bl_idname, icon='VIEWZOOM')
         col.template_list("S2M_UL_results", "", state, "results", state, "active", rows=5)
         if 0 <= state.active < len(state.results):

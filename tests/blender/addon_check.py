@@ -114,6 +114,8 @@ other.shutdown()
 prefs.server = url
 body, seen = sketch2mocap.strokes.sketch(bpy.context, 'CAMERA')
 body["top"] = state.top
+if state.vary:  # on by default, as the sketch pad's "vary actions"
+    body["vary_actions"] = sketch2mocap.VARY_ACTIONS
 out["sent"] = body
 out["search"] = run(lambda: bpy.ops.sketch2mocap.search())
 out["results"] = [{"clip": r.clip, "description": r.description, "score": r.score, "time": r.time, "error": r.error}
