@@ -301,7 +301,7 @@ TEST(ActionVarietyTest, TheSearcherShowsOtherActionsAndKeepsTheFirst) {
       return seen.size();
     };
     EXPECT_GE(distinct(b), distinct(a)) << "query " << i;
-    EXPECT_GE(distinct(b), 3u) << "query " << i << ": the sample's 8 clips hold 7 actions";
+    EXPECT_GE(distinct(b), 3u) << "query " << i << ": the sample's 8 clips hold 6 actions";
     varied += distinct(b) > distinct(a);
     // The same hits with their own risk, in another order.
     SearchRequest all = plain;
