@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "engine/action_labels.h"
 #include "engine/pose_math.h"
 
 namespace s2m::app {
@@ -9,6 +10,12 @@ namespace s2m::app {
 namespace {
 
 using nlohmann::json;
+
+// The clip's action (engine/action_labels.h, read from its description), null when none.
+json action_json(const core::ClipInfo& clip) {
+  const int label = engine::action_label(clip.description);
+  return label < 0 ? json(nullptr) : json(engine::action_labels()[static_cast<size_t>(label)]);
+}
 
 // Round to 0.1 mm (0.0001 canvas units) so the JSON stays short.
 double round4(double x) { return std::round(x * 1e4) / 1e4; }
@@ -50,6 +57,7 @@ json pose_json(const core::Database& db, const engine::Query& query, const engin
     json r = {{"rank", i + 1},
               {"clip", clip.name},
               {"description", clip.description},
+              {"action", action_json(clip)},
               {"snapshot", h.snapshot},
               {"frame", db.snapshots.frame[s]},
               {"time", db.snapshots.time[s]},
@@ -104,6 +112,7 @@ json clip_json(const core::Database& db, const engine::RankedClip& rc, size_t ra
   return {{"rank", rank},
           {"clip", clip.name},
           {"description", clip.description},
+          {"action", action_json(clip)},
           {"score", m.score},
           {"pose_score", m.pose_score},
           {"curve_score", any_curve ? json(m.curve_score) : json(nullptr)},

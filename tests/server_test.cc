@@ -17,6 +17,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
@@ -26,10 +27,11 @@
 #include "app/timeline_io.h"
 #include "core/database.h"
 #include "core/pose.h"
+#include "engine/action_labels.h"
 #include "engine/combine.h"
+#include "engine/consensus.h"
 #include "engine/curve.h"
 #include "engine/curve_matcher.h"
-#include "engine/consensus.h"
 #include "engine/matcher.h"
 #include "engine/pose_math.h"
 #include "engine/query.h"
@@ -217,6 +219,17 @@ TEST_F(ServerTest, QueryAnswersAsTheEngineWithTheMatchedPoseOverTheSketch) {
     EXPECT_EQ(compare(db, want, got), "") << name;
     const std::string stem = std::filesystem::path(name).stem().string();
     EXPECT_EQ(got["poses"][0]["results"][0]["clip"], stem) << name;
+    // Each result names its clip's action, read from the description (null for none).
+    for (const json& res : got["poses"][0]["results"]) {
+      const int label = engine::action_label(res["description"].get<std::string>());
+      if (label < 0) {
+        EXPECT_TRUE(res["action"].is_null()) << res;
+      } else {
+        EXPECT_EQ(res["action"], engine::action_labels()[static_cast<size_t>(label)]) << res;
+      }
+    }
+    const std::map<std::string, json> action_of = {{"walk", "walk"}, {"wave", nullptr}, {"squat", "sit"}};
+    EXPECT_EQ(got["poses"][0]["results"][0]["action"], action_of.at(stem)) << name;
     // The top result's snapshot through its camera, in metres, as camera_axes projects it.
     const json& top = got["poses"][0]["results"][0];
     const auto s = top["snapshot"].get<size_t>();
