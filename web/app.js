@@ -585,17 +585,10 @@ function viewResults() {
     const hit = r.poses[k];
     const curves = r.curves.map((h) => `${h.joint.replace('_', ' ')} ${h.score.toFixed(2)}`).join(', ');
     return {
-      ...hit,
-      rank: r.rank,
-      clip: r.clip,
-      description: r.description,
-      action: r.action,
-      score: r.score,
-      pose: state.active,
-      poseScore: hit.score,
-      times: r.poses.map((h) => h.time),
+      ...hit, rank: r.rank, clip: r.clip, description: r.description, action: r.action, score: r.score,
+      pose: state.active, poseScore: hit.score, times: r.poses.map((h) => h.time),
       extra: `pose ${r.pose_score.toFixed(3)}${r.curve_score !== null ? ` · curve ${r.curve_score.toFixed(3)}` : ''}` +
-          (curves ? ` (${curves})` : ''),
+        (curves ? ` (${curves})` : ''),
     };
   });
 }
@@ -624,10 +617,10 @@ function resultCard(p, r) {
   const info = document.createElement('div');
   const swapped = [r.arms_swapped && 'arms', r.legs_swapped && 'legs'].filter(Boolean).join(', ');
   const at = r.extra ? `this pose ${r.poseScore.toFixed(3)} at ${r.time.toFixed(2)} s` : `at ${r.time.toFixed(2)} s`;
+  // The clip's action, read from its description (engine/action_labels.h); none: nothing.
+  const action = r.action ? ` <span class="action">${escapeHtml(r.action)}</span>` : '';
   info.innerHTML = `
-    <div class="name"><span>${escapeHtml(r.clip)}${
-      r.action ? ` <span class="action">${escapeHtml(r.action)}</span>` :
-                 ''}</span><span class="rank">#${r.rank}</span></div>
+    <div class="name"><span>${escapeHtml(r.clip)}${action}</span><span class="rank">#${r.rank}</span></div>
     <div class="desc">${escapeHtml(r.description || '')}</div>
     <div class="meta">score ${r.score.toFixed(3)} · ${at}</div>
     ${r.extra ? `<div class="meta">${escapeHtml(r.extra)}</div>` : ''}
