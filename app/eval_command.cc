@@ -168,8 +168,7 @@ int run_eval(const EvalArgs& a) {
     // so that a re-ranking can be tried offline. The first line lists the clips' labels.
     dump_out.open(a.dump);
     if (!dump_out) throw core::InputError(a.dump, "cannot write the dump");
-    nlohmann::json labels = nlohmann::json::array();
-    for (const core::ClipInfo& c : db.motion.clips) labels.push_back(engine::action_label(c.description));
+    const nlohmann::json labels = engine::clip_action_labels(db.motion);
     dump_out << nlohmann::json{{"labels", labels}, {"names", engine::action_labels()}}.dump() << '\n';
     auto previous = opt.trace;
     opt.trace = [&, previous](const engine::EvalTrace& t) {

@@ -74,6 +74,13 @@ int action_label(std::string_view description) {
   return -1;
 }
 
+std::vector<int> clip_action_labels(const core::MotionDb& motion) {
+  std::vector<int> out;
+  out.reserve(motion.clips.size());
+  for (const core::ClipInfo& c : motion.clips) out.push_back(action_label(c.description));
+  return out;
+}
+
 std::vector<int32_t> characteristic_frames(const core::MotionDb& motion, int32_t clip, int label) {
   const std::string& name = action_labels().at(static_cast<size_t>(label));
   if (name == "dance") return {};

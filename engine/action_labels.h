@@ -54,6 +54,9 @@ const std::vector<std::string>& action_labels();
 // Index into action_labels() of the first rule that matches `description`, or -1.
 int action_label(std::string_view description);
 
+// action_label of every clip's description, [clip].
+std::vector<int> clip_action_labels(const core::MotionDb& motion);
+
 // The characteristic frames of clip `clip` for label `label` (an index into
 // action_labels()), ascending; empty for a label without a measure (dance).
 std::vector<int32_t> characteristic_frames(const core::MotionDb& motion, int32_t clip, int label);

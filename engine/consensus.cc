@@ -17,7 +17,6 @@
 
 #include "core/error.h"
 #include "core/json_text.h"
-#include "engine/action_labels.h"
 #include "engine/pose_floor.h"
 #include "engine/pose_math.h"
 
@@ -264,13 +263,6 @@ std::vector<size_t> vary_actions_order(const std::vector<int>& labels, int place
     order.push_back(pick);
   }
   return order;
-}
-
-std::vector<int> clip_action_labels(const core::MotionDb& motion) {
-  std::vector<int> out;
-  out.reserve(motion.clips.size());
-  for (const core::ClipInfo& c : motion.clips) out.push_back(action_label(c.description));
-  return out;
 }
 
 void apply_action_variety(const core::SnapshotDb& db, const std::vector<int>& clip_label, MatchResults& r, int places,

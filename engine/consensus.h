@@ -113,10 +113,9 @@ inline constexpr int kVaryPool = 32;
 // The permutation (order[i] = old index of new entry i) for entries with these labels
 // (best first; -1: unlabelled).
 std::vector<size_t> vary_actions_order(const std::vector<int>& labels, int places, int pool = kVaryPool);
-// Every clip's action label (engine/action_labels.h), -1 for none.
-std::vector<int> clip_action_labels(const core::MotionDb& motion);
 // vary_actions_order applied to a matcher's per-clip results (every parallel array
-// permuted alike), the label of a result that of its snapshot's clip; `risk` and
+// permuted alike), the label of a result clip_label[its snapshot's clip]
+// (clip_action_labels, engine/action_labels.h); `risk` and
 // `spread`, when given and not empty, are permuted with them.
 void apply_action_variety(const core::SnapshotDb& db, const std::vector<int>& clip_label, MatchResults& results,
                           int places, std::vector<double>* risk = nullptr, std::vector<double>* spread = nullptr);

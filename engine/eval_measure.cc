@@ -314,7 +314,6 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
   const PoseFloor floor(db.snapshots);
   TypicalCache typical;
   const std::vector<float> heights = o.ground ? pelvis_heights(db) : std::vector<float>{};
-  const std::vector<int> clip_labels = clip_action_labels(db.motion);
   const std::vector<double>& levels = drawn_input(o.input) ? o.wobble : o.jitter;
   std::vector<EvalRow> rows;
   for (EvalPoses kind : o.poses) {
@@ -349,7 +348,7 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
               trace.risk = risk.empty() ? -1 : risk[0];
               trace.spread = spread.empty() ? -1 : spread[0];
             }
-            apply_action_variety(db.snapshots, clip_labels, *r, o.vary_actions);
+            apply_action_variety(db.snapshots, protocol.labels(), *r, o.vary_actions);
             trace.score = r->score[0];
           }
           trace.row = rows.size() + l * o.costs.size() + c;

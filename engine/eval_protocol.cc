@@ -68,7 +68,7 @@ std::string join(const std::vector<std::string>& v) {
 
 EvalProtocol::EvalProtocol(const core::Database& db, const EvalOptions& o) : db_(db), o_(o) {
   const core::MotionDb& m = db.motion;
-  for (const core::ClipInfo& c : m.clips) label_.push_back(action_label(c.description));
+  label_ = clip_action_labels(m);
   std::vector<uint8_t> queried(m.clips.size(), 1);
   if (o.leave_out.active()) {
     subjects_ = clip_subjects(m, o.subject_regex);

@@ -46,6 +46,7 @@ class EvalProtocol {
   bool leave_out() const { return !masks_.empty(); }
   // The clip's action label (index into action_labels()), -1: unlabelled.
   int label(int32_t clip) const { return label_[static_cast<size_t>(clip)]; }
+  const std::vector<int>& labels() const { return label_; }  // [clip], as label()
   // The share of the clips searched under mask `mask` (TestPose::mask) that have `label`.
   double chance(int mask, int label) const { return chance_[static_cast<size_t>(mask)][static_cast<size_t>(label)]; }
 

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "core/camera.h"
+#include "engine/action_labels.h"
 #include "engine/ground.h"
 #include "engine/pose_math.h"
 #include "engine/scored.h"
@@ -131,7 +132,7 @@ Projection project_match(const core::SnapshotDb& db, const Sketch2D& sketch, int
 }
 
 Searcher::Searcher(const core::Database& db, const SearcherOptions& options, NoteSink note)
-    : db_(db), options_(options), note_(std::move(note)), clip_labels_(clip_action_labels(db.motion)) {
+    : db_(db), options_(options), note_(std::move(note)) {
   std::string message;
   matcher_ = make_matcher(db.snapshots, db.motion, options.backend, &message, options.max_results);
   if (!message.empty() && note_) note_(message);
@@ -208,8 +209,10 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
     if (consensus)
       apply_consensus(db_.snapshots, r, options_.consensus, &risk,
                       options_.error_model ? options_.error_model->temperature : 0, &spread);
-    if (vary && request.rerank)
+    if (vary && request.rerank) {
+      if (clip_labels_.size() != db_.motion.clips.size()) clip_labels_ = clip_action_labels(db_.motion);
       apply_action_variety(db_.snapshots, clip_labels_, r, request.vary_actions, &risk, &spread);
+    }
     if (request.rerank) r.resize(std::min(r.size(), static_cast<size_t>(request.top)));
     std::vector<SnapshotHit> hits = hits_of(db_.snapshots, sketch, r);
     if (!request.rerank)

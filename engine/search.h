@@ -144,7 +144,9 @@ class Searcher {
   mutable std::unique_ptr<JointTracks> tracks_;
   mutable std::unique_ptr<CurveMatcher> curves_;
   mutable std::vector<float> heights_;
-  std::vector<int> clip_labels_;  // each clip's action label (clip_action_labels)
+  // Each clip's action label (clip_action_labels), made on the first query asking for
+  // action variety: off the path of every other query.
+  mutable std::vector<int> clip_labels_;
 };
 
 // How much of the figure a sketch gives the matcher: the compared points (the pelvis

@@ -9,6 +9,7 @@
 #include <random>
 
 #include "core/error.h"
+#include "engine/action_labels.h"
 #include "engine/consensus.h"
 #include "engine/eval.h"
 #include "engine/search.h"
