@@ -37,14 +37,6 @@ ErrorSummary summarise_errors(std::vector<double>& errors) {
 
 namespace {
 
-double median_of(std::vector<double>& v) {
-  const size_t m = v.size() / 2;
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m), v.end());
-  const double hi = v[m];
-  if (v.size() % 2) return hi;
-  return 0.5 * (*std::max_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(m)) + hi);
-}
-
 // The 2.5th and 97.5th percentiles of `samples` (NaN ones left out, as when a resample
 // drew no labelled query); NaN when more than half are NaN.
 Interval percentiles(std::vector<double>& samples) {
@@ -77,24 +69,23 @@ RowIntervals bootstrap_intervals(const QueryMeasures& m, uint64_t seed) {
   std::uniform_int_distribution<size_t> pick(0, n - 1);
   std::vector<double> top1(n), best8(n), floor(n);
   for (int b = 0; b < kBootstrapResamples; ++b) {
-    double under15 = 0, under20 = 0, best_under20 = 0;
     double first = 0, first4 = 0, labelled = 0, own = 0, own_n = 0;
     for (size_t k = 0; k < n; ++k) {
       const size_t i = pick(rng);
       top1[k] = m.top1[i], best8[k] = m.best8[i], floor[k] = m.floor[i];
-      under15 += m.top1[i] < 15.0, under20 += m.top1[i] < 20.0, best_under20 += m.best8[i] < 20.0;
       if (!m.first.empty() && m.first[i] >= 0) labelled += 1, first += m.first[i], first4 += m.first4[i];
       if (!m.own_first.empty() && m.own_first[i] >= 0) own_n += 1, own += m.own_first[i];
     }
-    const double t = median_of(top1), e = median_of(best8), f = median_of(floor);
-    const double dn = static_cast<double>(n);
-    samples[kTop1].push_back(t);
-    samples[kTop1Under15].push_back(under15 / dn);
-    samples[kTop1Under20].push_back(under20 / dn);
-    samples[kBest8].push_back(e);
-    samples[kBest8Under20].push_back(best_under20 / dn);
-    samples[kTop1Ratio].push_back(f >= kMinFloorForRatio ? t / f : NAN);
-    samples[kBest8Ratio].push_back(f >= kMinFloorForRatio ? e / f : NAN);
+    // The row's own summaries (finish), of the resample.
+    const ErrorSummary t = summarise_errors(top1), e = summarise_errors(best8), f = summarise_errors(floor);
+    samples[kTop1].push_back(t.median);
+    samples[kTop1Under15].push_back(t.under_15);
+    samples[kTop1Under20].push_back(t.under_20);
+    samples[kBest8].push_back(e.median);
+    samples[kBest8Under20].push_back(e.under_20);
+    const bool ratio = f.median >= kMinFloorForRatio;
+    samples[kTop1Ratio].push_back(ratio ? t.median / f.median : NAN);
+    samples[kBest8Ratio].push_back(ratio ? e.median / f.median : NAN);
     samples[kFirst].push_back(labelled > 0 ? first / labelled : NAN);
     samples[kFirst4].push_back(labelled > 0 ? first4 / labelled : NAN);
     samples[kOwn].push_back(own_n > 0 ? own / own_n : NAN);
