@@ -42,6 +42,16 @@ double body_number(const json& body, const char* key, double fallback, double lo
   return body[key].get<double>();
 }
 
+// Optional whole-number field of the request body within [lo, hi].
+int body_whole_number(const json& body, const char* key, int fallback, int lo, int hi) {
+  if (!body.is_object() || !body.contains(key)) return fallback;
+  const json& v = body[key];
+  if (!v.is_number_integer() || v.get<int64_t>() < lo || v.get<int64_t>() > hi)
+    throw core::InputError("query", std::string("\"") + key + "\" must be a whole number from " + std::to_string(lo) +
+                                        " to " + std::to_string(hi));
+  return static_cast<int>(v.get<int64_t>());
+}
+
 // The request's size against the limits, counted on the JSON before anything is
 // computed; a body of the wrong shape is left to parse_query to name.
 void check_limits(const json& body) {
@@ -232,9 +242,7 @@ json name_maps_json() {
 QueryRequest parse_query_request(const json& body) {
   check_limits(body);
   QueryRequest q;
-  if (body.is_object() && body.contains("top") && !body["top"].is_number_integer())
-    throw core::InputError("query", "\"top\" must be a whole number from 1 to " + std::to_string(kMaxTop));
-  q.request.top = static_cast<int>(body_number(body, "top", 10, 1, kMaxTop));
+  q.request.top = body_whole_number(body, "top", 10, 1, kMaxTop);
   if (body.is_object() && body.contains("all_snapshots")) {
     if (!body["all_snapshots"].is_boolean()) throw core::InputError("query", "\"all_snapshots\" must be true or false");
     q.request.all_snapshots = body["all_snapshots"].get<bool>();
@@ -253,11 +261,8 @@ QueryRequest parse_query_request(const json& body) {
                                           " bytes: words the clips' descriptions must contain");
     q.request.text = body["text"].get<std::string>();
   }
-  if (body.is_object() && body.contains("vary_actions") && !body["vary_actions"].is_number_integer())
-    throw core::InputError("query", "\"vary_actions\" must be a whole number from 0 to " +
-                                        std::to_string(engine::kVaryPool) +
-                                        ": the first results that go to actions not yet shown");
-  q.request.vary_actions = static_cast<int>(body_number(body, "vary_actions", 0, 0, engine::kVaryPool));
+  // Places 2 to N go to actions not yet shown (engine/consensus.h, action variety).
+  q.request.vary_actions = body_whole_number(body, "vary_actions", 0, 0, engine::kVaryPool);
   return q;
 }
 

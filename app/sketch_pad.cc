@@ -266,27 +266,23 @@ void SketchPad::query(const httplib::Request& req, httplib::Response& res) const
 void SketchPad::query_image(const httplib::Request& req, httplib::Response& res) const {
   if (req.body.empty()) throw HttpError(400, "the request has no body; send the image file (PNG or JPEG)");
   engine::SearchRequest request;
-  if (req.has_param("top")) {
-    const std::string t = req.get_param_value("top");
+  // ?NAME=N, a whole number within [lo, hi]; `fallback` when absent.
+  auto whole_param = [&](const char* name, int fallback, int lo, int hi) {
+    if (!req.has_param(name)) return fallback;
+    const std::string t = req.get_param_value(name);
     char* end = nullptr;
-    const long top = std::strtol(t.c_str(), &end, 10);
-    if (t.empty() || *end != '\0' || top < 1 || top > kMaxTop)
-      throw HttpError(400, "?top= must be a whole number from 1 to " + std::to_string(kMaxTop) + ", found \"" + t + "\"");
-    request.top = static_cast<int>(top);
-  }
+    const long v = std::strtol(t.c_str(), &end, 10);
+    if (t.empty() || *end != '\0' || v < lo || v > hi)
+      throw HttpError(400, std::string("?") + name + "= must be a whole number from " + std::to_string(lo) + " to " +
+                               std::to_string(hi) + ", found \"" + t + "\"");
+    return static_cast<int>(v);
+  };
+  request.top = whole_param("top", request.top, 1, kMaxTop);
+  request.vary_actions = whole_param("vary_actions", 0, 0, engine::kVaryPool);
   if (req.has_param("text")) {
     request.text = req.get_param_value("text");
     if (request.text.size() > kMaxTextBytes)
       throw HttpError(400, "?text= may hold at most " + std::to_string(kMaxTextBytes) + " bytes");
-  }
-  if (req.has_param("vary_actions")) {
-    const std::string t = req.get_param_value("vary_actions");
-    char* end = nullptr;
-    const long v = std::strtol(t.c_str(), &end, 10);
-    if (t.empty() || *end != '\0' || v < 0 || v > engine::kVaryPool)
-      throw HttpError(400, "?vary_actions= must be a whole number from 0 to " + std::to_string(engine::kVaryPool) +
-                               ", found \"" + t + "\"");
-    request.vary_actions = static_cast<int>(v);
   }
   const engine::ImageReading read = engine::image_functions().read_bytes(req.body, "image");
   const engine::ImageStrokes& traced = read.traced;
