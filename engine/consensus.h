@@ -104,19 +104,20 @@ void apply_consensus(const core::SnapshotDb& db, MatchResults& results, const Co
 // the ranking's order and among its first `pool`, whose action (engine/action_labels.h,
 // read from its clip's description) none of the entries above it has; when every
 // action among them is shown, the next in order. Unlabelled entries are never sought
-// and lose places to those sought. The first entry stays. Measured (README, "Cross-subject
-// ranking", action variety): across subjects, at characteristic poses, the same action among the first
-// 4 rises from 59.0-61.8% to 70.2-70.8% (74.0-76.0% with a ground line), while the best
-// of the first 8 keeps its pose error; in the method's in-database test the own clip
-// among the first 4 falls from 85% to 78%, as it gives way to other actions.
+// and lose places to those sought. The first entry stays. Measured (README,
+// "Cross-subject ranking", action variety): across subjects, at characteristic poses,
+// the same action among the first 4 rises from 59.0-61.8% to 70.2-70.8% (74.0-76.0%
+// with a ground line), while the best of the first 8 keeps its pose error; in the
+// method's in-database test the own clip among the first 4 falls from 85% to 78%, as
+// it gives way to other actions.
 inline constexpr int kVaryPool = 32;
 // The permutation (order[i] = old index of new entry i) for entries with these labels
 // (best first; -1: unlabelled).
 std::vector<size_t> vary_actions_order(const std::vector<int>& labels, int places, int pool = kVaryPool);
 // vary_actions_order applied to a matcher's per-clip results (every parallel array
-// permuted alike), the label of a result clip_label[its snapshot's clip]
-// (clip_action_labels, engine/action_labels.h); `risk` and
-// `spread`, when given and not empty, are permuted with them.
+// permuted alike); a result's label is clip_label[its snapshot's clip]
+// (clip_action_labels, engine/action_labels.h). `risk` and `spread`, when given and
+// not shorter, are permuted with them.
 void apply_action_variety(const core::SnapshotDb& db, const std::vector<int>& clip_label, MatchResults& results,
                           int places, std::vector<double>* risk = nullptr, std::vector<double>* spread = nullptr);
 
