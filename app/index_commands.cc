@@ -22,7 +22,6 @@ namespace s2m::app {
 
 namespace {
 
-
 // --ann and its parameters, shared by `index` and `augment`.
 struct AnnArgs {
   bool build = false;
@@ -40,7 +39,9 @@ void add_ann_flags(CLI::App* cmd, AnnArgs& a) {
   cmd->add_option("--ann-algorithm", a.algorithm, "kdtree (randomised kd-tree forest) or kmeans (hierarchical k-means)")
       ->check(CLI::IsMember({"kdtree", "kmeans"}))
       ->capture_default_str();
-  cmd->add_option("--ann-yaws", a.yaws, "ANN cameras around the vertical axis")->check(CLI::Range(1, 72))->capture_default_str();
+  cmd->add_option("--ann-yaws", a.yaws, "ANN cameras around the vertical axis")
+      ->check(CLI::Range(1, 72))
+      ->capture_default_str();
   cmd->add_option("--ann-pitches", a.pitches, "ANN camera pitches between 0 and 40 degrees")
       ->check(CLI::Range(1, 9))
       ->capture_default_str();
@@ -53,7 +54,9 @@ void add_ann_flags(CLI::App* cmd, AnnArgs& a) {
       ->check(CLI::Range(1, 4096))
       ->capture_default_str();
   cmd->add_option("--ann-trees", a.trees, "kd-trees in the forest")->check(CLI::Range(1, 64))->capture_default_str();
-  cmd->add_option("--ann-branching", a.branching, "k-means branching factor")->check(CLI::Range(2, 4096))->capture_default_str();
+  cmd->add_option("--ann-branching", a.branching, "k-means branching factor")
+      ->check(CLI::Range(2, 4096))
+      ->capture_default_str();
 }
 
 void write_ann(const core::Database& db, const std::string& database, const AnnArgs& a) {
@@ -68,9 +71,12 @@ void write_ann(const core::Database& db, const std::string& database, const AnnA
   index.save(path);
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::error_code ec;
-  std::printf("built the ANN index (%s, %zu runs of %zu snapshots x %d views = %zu descriptors, %.0f MB in memory) in %.2f s; wrote %s (%.1f MB)\n",
-              engine::to_string(p.algorithm), index.runs(), db.snapshots.size(), p.views(), index.runs() * static_cast<size_t>(p.views()),
-              index.memory_bytes() / 1e6, secs, path.c_str(), fs::file_size(path, ec) / 1e6);
+  std::printf(
+      "built the ANN index (%s, %zu runs of %zu snapshots x %d views = %zu descriptors, %.0f MB in memory) in %.2f s; "
+      "wrote %s (%.1f MB)\n",
+      engine::to_string(p.algorithm), index.runs(), db.snapshots.size(), p.views(),
+      index.runs() * static_cast<size_t>(p.views()), index.memory_bytes() / 1e6, secs, path.c_str(),
+      fs::file_size(path, ec) / 1e6);
 }
 
 struct IndexArgs {
@@ -88,6 +94,7 @@ struct IndexArgs {
   int jobs = 0;
   bool strict = false;
   bool quiet = false;
+  bool explain = false;
   AnnArgs ann;
 };
 
@@ -111,10 +118,11 @@ int run_index(const IndexArgs& a) {
   opt.amc_fps = a.fps;
   opt.jobs = a.jobs;
   opt.skeleton = a.skeleton;
+  opt.explain = a.explain;
   static const std::map<std::string, indexer::BvhUnits> units = {
-      {"auto", indexer::BvhUnits::kAuto},        {"m", indexer::BvhUnits::kMetres},
-      {"cm", indexer::BvhUnits::kCentimetres},   {"mm", indexer::BvhUnits::kMillimetres},
-      {"inch", indexer::BvhUnits::kInches},      {"cmu", indexer::BvhUnits::kCmu}};
+      {"auto", indexer::BvhUnits::kAuto},      {"m", indexer::BvhUnits::kMetres},
+      {"cm", indexer::BvhUnits::kCentimetres}, {"mm", indexer::BvhUnits::kMillimetres},
+      {"inch", indexer::BvhUnits::kInches},    {"cmu", indexer::BvhUnits::kCmu}};
   opt.build.bvh_units = units.at(a.bvh_units);
   indexer::NameMap user_map;
   if (!a.map.empty()) {
@@ -141,6 +149,12 @@ int run_index(const IndexArgs& a) {
   rejected.insert(rejected.end(), r.rejected.begin(), r.rejected.end());
   for (const indexer::Rejected& x : rejected) std::fprintf(stderr, "rejected %s\n", x.reason.c_str());
   for (const auto& [how, n] : r.maps) std::printf("name map: %s: %d clips\n", how.c_str(), n);
+  for (const auto& n : r.notes) std::fprintf(stderr, "note: %s: %s\n", n.file.c_str(), n.text.c_str());
+  for (const auto& e : r.explained) {
+    std::printf("clip %s (%s): %s\n", e.clip.c_str(), e.file.c_str(), e.map_how.c_str());
+    for (int j = 0; j < core::kJoints; ++j)
+      std::printf("  %-17s <- %s\n", core::kJointName[j].data(), e.joints[j].c_str());
+  }
 
   const size_t clips = r.database.motion.clips.size();
   std::printf("indexed %zu clips, %lld frames, %zu snapshots in %.2f s (%.0f frames/s, %d jobs); rejected %zu files\n",
@@ -179,7 +193,6 @@ int run_augment(const AugmentArgs& a) {
   write_ann(r.database, a.output, a.ann);
   return 0;
 }
-
 
 int run_info(const std::string& path, bool json, bool clips_table) {
   // The clip table and the snapshot index only: info reads no pose (the other sections
@@ -239,8 +252,8 @@ int run_info(const std::string& path, bool json, bool clips_table) {
   if (clips_table) {
     std::printf("\n  %-16s %8s %6s %9s %9s  %s\n", "clip", "frames", "fps", "seconds", "snapshots", "description");
     for (const core::ClipInfo& c : db.motion.clips)
-      std::printf("  %-16s %8d %6g %9.2f %9d  %s\n", c.name.c_str(), c.frame_count, c.fps, c.span(),
-                  c.snapshot_count, c.description.c_str());
+      std::printf("  %-16s %8d %6g %9.2f %9d  %s\n", c.name.c_str(), c.frame_count, c.fps, c.span(), c.snapshot_count,
+                  c.description.c_str());
   }
   return 0;
 }
@@ -250,23 +263,29 @@ int run_info(const std::string& path, bool json, bool clips_table) {
 void add_index_commands(CLI::App& app, std::vector<Command>& out) {
   auto ia_ptr = std::make_shared<IndexArgs>();
   IndexArgs& ia = *ia_ptr;
-  CLI::App* index = app.add_subcommand(
-      "index", "Read ASF/AMC and BVH files into one database (motion sequences and snapshots)");
-  index->add_option("paths", ia.paths, "Motion files (.amc, .bvh, .fbx, .gltf, .glb, .dae) and folders, searched recursively")->required();
+  CLI::App* index =
+      app.add_subcommand("index", "Read ASF/AMC and BVH files into one database (motion sequences and snapshots)");
+  index
+      ->add_option("paths", ia.paths,
+                   "Motion files (.amc, .bvh, .fbx, .gltf, .glb, .dae) and folders, searched recursively")
+      ->required();
   index->add_option("-o,--output", ia.output, "Database file to write")->required();
   index->add_option("--resample", ia.resample, "Snapshot resampling: time (Algorithm 1) or angle (Algorithm 2)")
       ->check(CLI::IsMember({"time", "angle"}))
       ->capture_default_str();
-  index->add_option("--snapshot-rate", ia.snapshot_rate,
-                    "Poses per second: snapshots for --resample time, candidates for angle")
+  index
+      ->add_option("--snapshot-rate", ia.snapshot_rate,
+                   "Poses per second: snapshots for --resample time, candidates for angle")
       ->check(CLI::Range(0.1, 1000.0))
       ->capture_default_str();
-  index->add_option("--angle-threshold", ia.angle_threshold,
-                    "Degrees any weighted bone must turn before a new pose is kept (angle)")
+  index
+      ->add_option("--angle-threshold", ia.angle_threshold,
+                   "Degrees any weighted bone must turn before a new pose is kept (angle)")
       ->check(CLI::Range(0.1, 180.0))
       ->capture_default_str();
-  index->add_option("--time-threshold", ia.time_threshold,
-                    "Seconds after which a pose that moved at least a sixth of the angle threshold is kept (angle)")
+  index
+      ->add_option("--time-threshold", ia.time_threshold,
+                   "Seconds after which a pose that moved at least a sixth of the angle threshold is kept (angle)")
       ->check(CLI::Range(0.0, 3600.0))
       ->capture_default_str();
   index->add_option("--fps", ia.fps, "Frame rate of AMC files, which do not state it (CMU: 120)")
@@ -275,9 +294,12 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
   index->add_option("--map", ia.map,
                     "JSON name map from standard joints to your skeleton's names (default: the builtin maps "
                     "cmu-asf, cmu-bvh-cgspeed, cmu-bvh-3dsmax, mixamo, chosen by the names found)");
-  index->add_option("--bvh-units", ia.bvh_units,
-                    "Length unit of BVH files: auto (CMU unit for CMU conversions, else guessed from the "
-                    "figure's height), m, cm, mm, inch, cmu")
+  index
+      ->add_option("--units,--bvh-units", ia.bvh_units,
+                   "Length unit of the files' numbers, whatever they state: auto (the unit an ASF, FBX or glTF "
+                   "states; for BVH, CMU's unit for CMU conversions, else guessed from the figure's height; then a "
+                   "figure not 0.5-3 m tall is rescaled to the unit that makes it closest to 1.7 m, with a note), "
+                   "m, cm, mm, inch, cmu")
       ->check(CLI::IsMember({"auto", "m", "cm", "mm", "inch", "cmu"}))
       ->capture_default_str();
   index->add_option("--skeleton", ia.skeleton, "ASF skeleton for AMC files whose folder has none to pair with");
@@ -288,6 +310,9 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
   index->add_option("-j,--jobs", ia.jobs, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
   index->add_flag("--strict", ia.strict, "Fail, writing nothing, when any file is rejected");
   index->add_flag("-q,--quiet", ia.quiet, "No progress bar");
+  index->add_flag("--explain", ia.explain,
+                  "Print, per clip, which source point became each standard joint and why (name, a shipped map, "
+                  "geometry, between two points, added)");
 
   add_ann_flags(index, ia.ann);
   out.push_back({index, [ia_ptr] { return run_index(*ia_ptr); }});
@@ -306,7 +331,8 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
       ->check(CLI::Range(0.0, 30.0))
       ->capture_default_str();
   augment->add_option("--seed", aa->options.seed, "Seed of the copies' choices and noise")->capture_default_str();
-  augment->add_option("-j,--jobs", aa->options.jobs, "Worker threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  augment->add_option("-j,--jobs", aa->options.jobs, "Worker threads (default: all cores)")
+      ->check(CLI::NonNegativeNumber);
   add_ann_flags(augment, aa->ann);
   out.push_back({augment, [aa] { return run_augment(*aa); }});
   struct InfoArgs {

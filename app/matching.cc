@@ -101,7 +101,8 @@ engine::SearcherOptions searcher_options(const EngineArgs& e, int max_results, c
 }
 
 engine::NoteSink stderr_notes(bool quiet) {
-  if (quiet) return {};
+  // A sink that drops the notes, never an empty one: callers call it without checking.
+  if (quiet) return [](const std::string&) {};
   return [](const std::string& note) { std::fprintf(stderr, "note: %s\n", note.c_str()); };
 }
 
@@ -111,7 +112,8 @@ std::unique_ptr<engine::Matcher> open_matcher(const core::Database& db, const En
   std::string note;
   auto m = engine::make_matcher(db.snapshots, db.motion, o.backend, &note, max_results);
   if (!note.empty()) stderr_notes(quiet)(note);
-  if (ann) m = engine::make_ann_matcher(db.snapshots, db.motion.clips.size(), std::move(ann), e.ann_search, std::move(m));
+  if (ann)
+    m = engine::make_ann_matcher(db.snapshots, db.motion.clips.size(), std::move(ann), e.ann_search, std::move(m));
   return m;
 }
 

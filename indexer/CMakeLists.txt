@@ -5,6 +5,7 @@ add_library(s2m_indexer
   bvh.cc
   name_map.cc
   auto_map.cc
+  named_map.cc
   assimp_library.cc
   builder.cc
   resample.cc

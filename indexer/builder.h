@@ -23,11 +23,16 @@ struct BuildOptions {
 struct StandardClip {
   core::ClipInfo info;  // name, source, fps, frame_count (ranges are set when added to a database)
   std::string map_name;
-  std::string map_how;  // ChosenMap::how: which map was chosen or built, and from what
+  std::string map_how;                                  // ChosenMap::how: which map was chosen or built, and from what
   std::array<glm::vec3, core::kJoints> rest_offsets{};  // metres, bone vectors in the rest pose
-  std::vector<glm::quat> rotations;       // [frame * kJoints + joint], as in core::MotionDb
-  std::vector<glm::vec3> root_positions;  // [frame], metres
+  std::vector<glm::quat> rotations;                     // [frame * kJoints + joint], as in core::MotionDb
+  std::vector<glm::vec3> root_positions;                // [frame], metres
   std::array<glm::quat, core::kJoints> mean_pose{};
+  // What a user should know about how the file was read: a unit assumed, points added, a
+  // rest pose taken from the first frame, bones repaired ("index" prints them).
+  std::vector<std::string> notes;
+  // Per standard joint, the source point it was read from and why (`index --explain`).
+  std::array<std::string, core::kJoints> explain;
 
   // World joint positions of one frame (metres): forward kinematics of the standard
   // skeleton, i.e. exactly what the motion database replays.
@@ -40,7 +45,9 @@ struct StandardClip {
 double bvh_metres_per_unit(const RawClip& raw, const NameMap& map, BvhUnits units, double rest_height);
 
 // Throws InputError naming raw.source when no name map fits, a weighted standard bone
-// has zero length, or the motion has non-finite values.
+// has zero length that cannot be repaired, or the motion has non-finite values.
+// `bvh_units` (--units) gives the unit of every format's numbers, overriding what a file
+// states and the guess.
 StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options);
 
 }  // namespace s2m::indexer

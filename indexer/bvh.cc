@@ -367,14 +367,33 @@ void read_frames(LineCursor& cur, RawClip& clip, int frame_count, int frames_lin
       }
     }
   }
-  // Data past the last frame means Frames: or the hierarchy is wrong; reading on or
-  // stopping silently would both hide that.
+  // Data past the last frame: whole frames, one a line, are frames that Frames: did not
+  // count (exporters that write N+1 frames; Blender reads them all), read with a note.
+  // Anything else means Frames: or the hierarchy is wrong, and stopping silently would
+  // hide that.
+  int extra = 0;
+  std::vector<float> frame;
   while (cur.next(line)) {
     std::string_view rest = line;
-    if (!next_token(rest).empty()) {
+    std::string_view tok = next_token(rest);
+    if (tok.empty()) continue;
+    frame.clear();
+    bool whole = true;
+    for (; !tok.empty() && whole; tok = next_token(rest)) {
+      float v;
+      whole = parse_value(tok, v) && std::isfinite(v) && static_cast<int>(frame.size()) < n;
+      if (whole) frame.push_back(v);
+    }
+    if (!whole || static_cast<int>(frame.size()) != n || frame_count + extra == INT_MAX)
       cur.fail("more frame values than Frames: " + std::to_string(frame_count) + " says (the hierarchy needs " +
                std::to_string(n) + " per frame)");
-    }
+    clip.values.insert(clip.values.end(), frame.begin(), frame.end());
+    ++extra;
+  }
+  if (extra > 0) {
+    clip.frame_count = frame_count + extra;
+    clip.notes.push_back("Frames: says " + std::to_string(frame_count) + " (line " + std::to_string(frames_line) +
+                         ") but " + std::to_string(frame_count + extra) + " whole frames follow; all are read");
   }
 }
 

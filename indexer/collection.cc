@@ -316,6 +316,8 @@ IndexResult index_files(const std::vector<MotionFile>& files, const IndexOptions
       db.snapshots.time.push_back(core::snapshot_time(f, c.info.fps));
     }
     result.frames_read += c.info.frame_count;
+    for (const std::string& n : c.notes) result.notes.push_back({info.name, files[i].motion.string(), n});
+    if (options.explain) result.explained.push_back({info.name, files[i].motion.string(), c.map_how, c.explain});
     c = StandardClip{};  // free the clip's arrays as we go
   }
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -3,6 +3,7 @@
 // converts them on all cores, and assembles one database. A file that cannot be read
 // is reported with its reason and the rest are indexed.
 
+#include <array>
 #include <atomic>
 #include <filesystem>
 #include <functional>
@@ -24,13 +25,14 @@ struct MotionFile {
 struct IndexOptions {
   BuildOptions build;
   core::ResampleParams resample;
-  double amc_fps = 120.0;          // AMC files carry no rate
-  int jobs = 0;                    // worker threads; 0 = all cores
-  std::filesystem::path skeleton;  // ASF for AMC files whose folder has none to pair with
+  double amc_fps = 120.0;                           // AMC files carry no rate
+  int jobs = 0;                                     // worker threads; 0 = all cores
+  std::filesystem::path skeleton;                   // ASF for AMC files whose folder has none to pair with
   std::map<std::string, std::string> descriptions;  // clip name -> description; wins over found files
   // Describe clips from the description files (kDescriptionFiles) found next to each
   // motion file or in any folder above it (DescriptionFinder).
   bool find_descriptions = true;
+  bool explain = false;  // keep every clip's StandardClip::explain in IndexResult::explained
 };
 
 // The files a folder may describe its clips in, in order of precedence.
@@ -51,8 +53,21 @@ struct IndexResult {
   core::Database database;
   std::vector<Rejected> rejected;
   int64_t frames_read = 0;
-  double seconds = 0;  // wall time of reading, converting and resampling
+  double seconds = 0;               // wall time of reading, converting and resampling
   std::map<std::string, int> maps;  // how each clip's name map was found (ChosenMap::how) -> clips
+  struct Note {
+    std::string clip;  // the clip's final name
+    std::string file;
+    std::string text;
+  };
+  std::vector<Note> notes;  // StandardClip::notes of every clip, in clip order
+  struct Explained {
+    std::string clip;
+    std::string file;
+    std::string map_how;
+    std::array<std::string, core::kJoints> joints;  // StandardClip::explain
+  };
+  std::vector<Explained> explained;  // every clip's, in clip order, when IndexOptions::explain
 };
 
 // Expands files and folders (recursively) into motion files, pairing each AMC with the

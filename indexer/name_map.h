@@ -22,14 +22,18 @@
 namespace s2m::indexer {
 
 struct MapPoint {
-  std::string from;     // source point name
-  std::string toward;   // empty, or a descendant point: the joint lies on from -> toward
-  float at = 0.0f;      // fraction of the way from `from` to `toward`
+  std::string from;    // source point name
+  std::string toward;  // empty, or a descendant point: the joint lies on from -> toward
+  float at = 0.0f;     // fraction of the way from `from` to `toward`
 };
 
 struct NameMap {
   std::string name;
   bool cmu_units = false;  // a CMU conversion: BVH lengths are in CMU's 0.45-inch unit
+  // Names the skeleton must also have for the map to be taken (a release's own joints,
+  // such as cgspeed's LHipJoint and LowerBack), so that a rig that merely shares some
+  // names with a release gets a map built from its own names instead.
+  std::vector<std::string> signature;
   std::array<MapPoint, core::kJoints> joints;
 };
 
@@ -55,16 +59,41 @@ using ResolvedMap = std::array<ResolvedPoint, core::kJoints>;
 // Resolves `map` on `skeleton`, or returns nullopt and lists the missing names.
 std::optional<ResolvedMap> resolve(const NameMap& map, const RawSkeleton& skeleton, std::vector<std::string>* missing);
 
-// The map a skeleton is converted with, and how it was found.
-struct ChosenMap {
-  NameMap map;          // a copy of the user's or builtin map, or the one built for this skeleton
-  ResolvedMap resolved;
-  std::string how;      // "map FILE (--map)", "builtin map mixamo", "built from ... " (what decided each part)
-  bool built = false;   // made by build_name_map
+// A point the file lacks that a map needs (a head without an end site or leaf bone, a
+// hand without fingers): an end point added below `parent`, continuing the bone from
+// `along` (an ancestor of `parent`) to `parent` by `length` in the rest pose, in the
+// skeleton's units. It moves with `parent`'s own rotation, as an end site does.
+struct AddedPoint {
+  std::string name;  // "Head (top added)"
+  int parent = -1;
+  int along = -1;
+  float length = 0.0f;
 };
 
+// The map a skeleton is converted with, and how it was found.
+struct ChosenMap {
+  NameMap map;           // a copy of the user's or builtin map, or the one built for this skeleton
+  ResolvedMap resolved;  // may refer to added points: skeleton.joints.size() + k is added[k]
+  std::string how;       // "map FILE (--map)", "builtin map mixamo", "built from ... " (what decided each part)
+  bool built = false;    // made by map_by_names or build_name_map
+  std::vector<AddedPoint> added;
+  // Per standard joint, why it is where it is (`index --explain`): "name", "geometry", ...
+  std::array<std::string, core::kJoints> why;
+};
+
+// Builds a map from what the joints' names say, for skeletons whose points are joint
+// origins (BVH, FBX, glTF): the hands, forearms and upper arms, the feet, shins and thighs
+// of each side, and the head, named in any of the common conventions (Mixamo, Unity,
+// Unreal, Biovision, MotionBuilder, Poser and Second Life, CMU's ASF names, ...). The
+// pelvis is where the legs meet, the chest where the arms meet, the collar the neck's base;
+// the rest pose is used only for what names leave open (coincident points, the head's
+// top, the hand's end), never for "up", so a rest pose that is not a standing figure
+// does not matter. Returns nullopt and sets `why_not` when the names do not tell.
+std::optional<ChosenMap> map_by_names(const RawSkeleton& skeleton, std::string* why_not);
+
 // `user` when given (it must fit: --map wins), else the first builtin map that resolves on
-// `skeleton`, else one built from its names and hierarchy (build_name_map). Throws
+// `skeleton`, else one built from its names (map_by_names), else from its hierarchy's
+// geometry (build_name_map). Throws
 // InputError naming `file`, the closest map's missing names and why no map could be built.
 ChosenMap choose_name_map(const RawSkeleton& skeleton, const NameMap* user, const std::string& file);
 

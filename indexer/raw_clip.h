@@ -31,19 +31,19 @@ struct RawRotation {
 };
 
 struct RawJoint {
-  std::string name;            // bone (ASF) or joint (BVH) name; BVH end sites are "<parent>_End"
-  int parent = -1;             // index into RawSkeleton::joints, always smaller than this joint's
-  glm::vec3 offset{0.0f};      // source units: ASF direction * length, BVH OFFSET
-  glm::mat3 pre{1.0f};         // ASF: the bone's `axis` rotation C; BVH: identity
-  glm::mat3 post{1.0f};        // ASF: C^-1; BVH: identity
+  std::string name;                      // bone (ASF) or joint (BVH) name; BVH end sites are "<parent>_End"
+  int parent = -1;                       // index into RawSkeleton::joints, always smaller than this joint's
+  glm::vec3 offset{0.0f};                // source units: ASF direction * length, BVH OFFSET
+  glm::mat3 pre{1.0f};                   // ASF: the bone's `axis` rotation C; BVH: identity
+  glm::mat3 post{1.0f};                  // ASF: C^-1; BVH: identity
   bool carried_by_own_rotation = false;  // true for ASF bones, false for BVH joints
-  int first_channel = 0;       // index of this joint's first value in a frame
-  int channel_count = 0;       // values this joint takes per frame
+  int first_channel = 0;                 // index of this joint's first value in a frame
+  int channel_count = 0;                 // values this joint takes per frame
   // Rotation channels in matrix-product order, left to right: M = Ra(v_a) * Rb(v_b) * ...
   // (BVH "Zrotation Yrotation Xrotation" and ASF "dof rx ry rz" both give Rz * Ry * Rx.)
   std::vector<RawRotation> rotations;
   std::array<int, 3> translation_slot{-1, -1, -1};  // slot of tx, ty, tz among the channels, or -1
-  int length_slot = -1;        // ASF `l`: added to the bone length along `offset`
+  int length_slot = -1;                             // ASF `l`: added to the bone length along `offset`
   // BVH: the position channels are the translation from the parent in place of the
   // OFFSET (as Blender reads them; an axis without a channel is 0), not added to it.
   bool translation_replaces_offset = false;
@@ -61,8 +61,8 @@ struct RawSkeleton {
 };
 
 struct RawClip {
-  std::string name;          // file stem, e.g. "131_01"
-  std::string source;        // motion file path (AMC or BVH)
+  std::string name;             // file stem, e.g. "131_01"
+  std::string source;           // motion file path (AMC or BVH)
   std::string skeleton_source;  // ASF path for AMC clips, the BVH itself otherwise
   double fps = 120.0;
   RawSkeleton skeleton;
@@ -70,6 +70,7 @@ struct RawClip {
   // [frame * skeleton.channel_count + channel], in the file's units (angles already
   // in degrees or radians as skeleton.degrees says).
   std::vector<float> values;
+  std::vector<std::string> notes;  // what the reader let pass and a user should know (StandardClip::notes)
 };
 
 // The channel values of the rest pose: every channel 0, but position channels that

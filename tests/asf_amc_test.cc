@@ -585,8 +585,10 @@ std::filesystem::path cmu_asf(const std::string& subject) {
 
 TEST(AsfTest, ReadsEveryCmuSkeleton) {
   S2M_REQUIRE_SHARED_MOCAP();
-  int subjects = 0;
+  int subjects = 0, folders = 0;
   for (const auto& entry : std::filesystem::directory_iterator(testing::shared_mocap() / "cmu")) {
+    if (!entry.is_directory()) continue;
+    ++folders;
     const std::string subject = entry.path().filename().string();
     SCOPED_TRACE(subject);
     const RawSkeleton sk = read_asf(cmu_asf(subject));
@@ -610,7 +612,9 @@ TEST(AsfTest, ReadsEveryCmuSkeleton) {
       channels += sk.joints[i].channel_count;
     }
   }
-  EXPECT_EQ(subjects, 16);
+  // Every subject folder of the corpus has its skeleton read (16 in the first release, 23 now).
+  EXPECT_EQ(subjects, folders);
+  EXPECT_GE(subjects, 16);
 }
 
 TEST(AmcTest, ReadsCmuSubjects) {

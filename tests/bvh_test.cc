@@ -372,9 +372,25 @@ TEST(BvhTest, FewerFramesThanFramesSays) {
   expect_error(first_lines(18), "file.bvh:17:", {"Frames: says 2", "ends after 0 frames"});
 }
 
+// Whole frames past the count, one a line, are read with a note (exporters that write one
+// more than they count; Blender reads them all); anything else past the count is an error.
 TEST(BvhTest, MoreFramesThanFramesSays) {
-  expect_error(with_line(17, "Frames: 1"), "file.bvh:20:", {"more frame values than Frames: 1"});
-  expect_error(with_line(17, "Frames: 0"), "file.bvh:19:", {"more frame values than Frames: 0"});
+  for (const char* count : {"Frames: 1", "Frames: 0"}) {
+    SCOPED_TRACE(count);
+    const RawClip clip = parse_bvh(with_line(17, count), "file.bvh");
+    EXPECT_EQ(clip.frame_count, 2);
+    ASSERT_EQ(clip.values.size(), 18u);
+    EXPECT_EQ(clip.values[9], 9.0f);
+    ASSERT_EQ(clip.notes.size(), 1u);
+    EXPECT_NE(clip.notes[0].find(std::string(count) == "Frames: 1" ? "says 1 (line 17) but 2 whole frames" : "says 0"),
+              std::string::npos)
+        << clip.notes[0];
+  }
+  expect_error(with_line(20, "9 10 11 12 13 14 15 16 17\n1 2 3"), "file.bvh:21:", {"more frame values than Frames: 2"});
+  expect_error(with_line(17, "Frames: 1") + "1 2 3 4 5 6 7 8 9 10\n",
+               "file.bvh:21:", {"more frame values than Frames: 1"});
+  expect_error(with_line(17, "Frames: 1") + "1 2 x 4 5 6 7 8 9\n",
+               "file.bvh:21:", {"more frame values than Frames: 1"});
 }
 
 TEST(BvhTest, NonFiniteOrNonNumericValues) {

@@ -5,6 +5,8 @@
 #include <nlohmann/json.hpp>
 
 #include <fstream>
+#include <string>
+#include <vector>
 
 #include "tests/test_util.h"
 
@@ -75,8 +77,9 @@ TEST(CliTest, QueryFindsTheSampleWalk) {
       run_app("query " + q(sample_db()) + " " + q(source_dir() / "data" / "sketches" / "walk.json") + " --backend cpu");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("     1  walk "), std::string::npos) << r.output;
-  const CommandResult json = run_app("query " + q(sample_db()) + " " +
-                                     q(source_dir() / "data" / "sketches" / "wave.json") + " --backend cpu --json -k 3");
+  const CommandResult json =
+      run_app("query " + q(sample_db()) + " " + q(source_dir() / "data" / "sketches" / "wave.json") +
+              " --backend cpu --json -k 3");
   ASSERT_EQ(json.exit_code, 0) << json.output;
   EXPECT_NE(json.output.find("\"clip\": \"wave\""), std::string::npos) << json.output;
 }
@@ -110,6 +113,39 @@ TEST(CliTest, EvalRunsOnTheSample) {
   EXPECT_NE(bad.exit_code, 0);
   const CommandResult missing = run_app("eval /nonexistent.s2m");
   EXPECT_NE(missing.exit_code, 0);
+}
+
+// Every command that prints JSON, with its common flag combinations and the default
+// backend (auto: a note about the device is dropped under --json, never called empty),
+// prints only JSON that parses: `eval --json` once died of a bad_function_call here.
+TEST(CliTest, EveryJsonOutputParsesOnTheSample) {
+  const std::string db = q(sample_db());
+  const std::string walk = q(source_dir() / "data" / "sketches" / "walk.json");
+  const std::string two = q(source_dir() / "data" / "sketches" / "two_poses.json");
+  const std::string curve = q(source_dir() / "data" / "sketches" / "walk_with_hand_curve.json");
+  const std::vector<std::string> commands = {
+      "info " + db + " --json",
+      "query " + db + " " + walk + " --json",
+      "query " + db + " " + walk + " --json --top 3 --vary-actions 4",
+      "query " + db + " " + walk + " --json --backend cpu --cost angle",
+      "query " + db + " " + two + " --json",
+      "query " + db + " " + curve + " --json",
+      "query " + db + " " + db + " " + walk + " --json",
+      "eval " + db + " --json --queries 5",
+      "eval " + db + " --json --queries 5 --cost both",
+      "eval " + db + " --json --queries 4 --leave-out each",
+      "eval " + db + " --json --queries 4 --leave-out each --input strokes --poses random,characteristic",
+      "eval " + db + " --json --queries 4 --leave-out each --vary-actions 4",
+      "eval " + db + " --json --queries 5 --with-curve right_hand",
+  };
+  for (const std::string& c : commands) {
+    SCOPED_TRACE(c);
+    const CommandResult r = run_app(c);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    nlohmann::json j;
+    EXPECT_NO_THROW(j = nlohmann::json::parse(r.output)) << r.output.substr(0, 2000);
+    EXPECT_TRUE(j.is_object() || j.is_array()) << r.output.substr(0, 2000);
+  }
 }
 
 TEST(CliTest, EvalLeavesSubjectsOutAndDrawsStrokes) {

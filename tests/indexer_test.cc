@@ -6,6 +6,7 @@
 #include <bit>
 #include <charconv>
 #include <cmath>
+#include <fstream>
 #include <glm/gtc/quaternion.hpp>
 #include <map>
 #include <random>
@@ -39,8 +40,8 @@ constexpr char kTwoBoneAsf[] =
 
 TEST(ForwardKinematicsTest, AsfChainAgainstHandComputedPositions) {
   const RawSkeleton sk = parse_asf(kTwoBoneAsf, "two.asf");
-  const RawClip clip = parse_amc(":FULLY-SPECIFIED\n:DEGREES\n1\nroot 1 2 3 0 0 0\na 90\nb 90\n", "two.amc", sk,
-                                 "two.asf", 120);
+  const RawClip clip =
+      parse_amc(":FULLY-SPECIFIED\n:DEGREES\n1\nroot 1 2 3 0 0 0\na 90\nb 90\n", "two.amc", sk, "two.asf", 120);
   std::vector<glm::vec3> pos;
   std::vector<glm::mat3> car;
   raw_forward_kinematics(clip, 0, pos, car);
@@ -57,7 +58,8 @@ TEST(ForwardKinematicsTest, AsfChainAgainstHandComputedPositions) {
 
 TEST(ForwardKinematicsTest, BvhChainAgainstHandComputedPositions) {
   const RawClip clip = parse_bvh(
-      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n"
+      "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation "
+      "Xrotation\n"
       " JOINT Knee\n {\n  OFFSET 0 -10 0\n  CHANNELS 3 Zrotation Yrotation Xrotation\n"
       "  End Site\n  {\n   OFFSET 0 -5 0\n  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.5\n"
       "1 2 3 0 90 0 0 0 90\n",
@@ -153,7 +155,8 @@ TEST(CmuTest, BvhAndAsfAmcOfTheSameTrialAgree) {
   // bone is allowed the thorax's own turn, about 11 degrees at worst in this trial.
   for (int b = 0; b < engine::kBones; ++b) {
     const int j = engine::kBoneJoint[b];
-    EXPECT_LT(worst[b], j == core::kCollar ? 12.0 : 3.0) << "bone " << core::kJointName[j] << ": degrees apart at worst";
+    EXPECT_LT(worst[b], j == core::kCollar ? 12.0 : 3.0)
+        << "bone " << core::kJointName[j] << ": degrees apart at worst";
   }
   // Both land at the same place in metres: the BVH's unit is recognised as CMU's.
   EXPECT_LT(glm::distance(amc.root_positions[500], bvh.root_positions[500]), 0.01f);
@@ -222,11 +225,35 @@ TEST(CollectionTest, IndexesAllOfTheSharedCorpus) {
   std::vector<Rejected> rejected;
   const auto files = find_motion_files({testing::shared_mocap()}, opt, rejected);
   EXPECT_TRUE(rejected.empty());
-  EXPECT_EQ(files.size(), 114u);  // 111 AMC + 3 BVH
+  // What the corpus holds, counted here without the readers: every AMC (a frame is a line
+  // holding one whole number) and every BVH (its Frames: line) is a clip.
+  size_t amc = 0, bvh = 0;
+  int64_t frames = 0;
+  for (const auto& e : fs::recursive_directory_iterator(testing::shared_mocap())) {
+    const std::string ext = e.path().extension().string();
+    if (ext != ".amc" && ext != ".bvh") continue;
+    std::ifstream in(e.path());
+    std::string line;
+    if (ext == ".amc") {
+      ++amc;
+      while (std::getline(in, line))
+        if (!line.empty() && line.find_first_not_of("0123456789\r") == std::string::npos) ++frames;
+    } else {
+      ++bvh;
+      while (std::getline(in, line))
+        if (line.rfind("Frames:", 0) == 0) {
+          frames += std::stoll(line.substr(7));
+          break;
+        }
+    }
+  }
+  EXPECT_GE(amc, 111u);  // the first release's 111; 152 with SOURCES-2.md's subjects
+  EXPECT_GE(bvh, 3u);
+  EXPECT_EQ(files.size(), amc + bvh);
   const IndexResult r = index_files(files, opt, {});
   for (const Rejected& x : r.rejected) ADD_FAILURE() << x.reason;
-  EXPECT_EQ(r.database.motion.clips.size(), 114u);
-  EXPECT_EQ(r.frames_read, 154635 + 994 + 1247 + 1102);
+  EXPECT_EQ(r.database.motion.clips.size(), amc + bvh);
+  EXPECT_EQ(r.frames_read, frames);
   // Names stay unique: the BVH copies of 131_01..03 are told apart by their extension.
   std::set<std::string> names;
   for (const auto& c : r.database.motion.clips) EXPECT_TRUE(names.insert(c.name).second) << c.name;
@@ -348,8 +375,10 @@ TEST(CollectionTest, MotionFilesAreParsedInPlaceAndAFileCutShortMeanwhileIsAnErr
 }
 
 // A rig in the wrong unit (the sample's ASF saying 0.01 inch a unit, not 0.45: a figure
-// 80 m tall) is refused with the joint, the frame and the reason, not stored wrapped
-// around the 16-bit positions of the snapshot database; the other clips are indexed.
+// 0.04 m tall) is rescaled to the unit that makes a person, with a note; forced to a unit
+// that makes it too large (--units m: 17 m), it is refused with the joint, the frame and
+// the reason, not stored wrapped around the 16-bit positions of the snapshot database,
+// and the other clips are indexed.
 TEST(CollectionTest, AFigureTooLargeForTheSnapshotPositionsIsRejectedNamingTheJoint) {
   testing::TempDir dir;
   const fs::path sample = testing::source_dir() / "data" / "sample";
@@ -361,7 +390,15 @@ TEST(CollectionTest, AFigureTooLargeForTheSnapshotPositionsIsRejectedNamingTheJo
   testing::write_text(dir.path() / "big" / "walk.amc", read_file(sample / "walk.amc"));
   fs::copy(sample / "sample.asf", dir.path() / "sample.asf");
   fs::copy(sample / "run.amc", dir.path() / "run.amc");
-  const IndexResult r = index_folder(dir.path(), 2);
+  const IndexResult rescaled = index_folder(dir.path(), 2);
+  EXPECT_TRUE(rescaled.rejected.empty());
+  ASSERT_EQ(rescaled.notes.size(), 1u);
+  EXPECT_NE(rescaled.notes[0].file.find("walk.amc"), std::string::npos);
+  EXPECT_NE(rescaled.notes[0].text.find("taken as"), std::string::npos) << rescaled.notes[0].text;
+  IndexOptions metres;
+  metres.build.bvh_units = BvhUnits::kMetres;
+  std::vector<Rejected> unpaired;
+  const IndexResult r = index_files(find_motion_files({dir.path()}, metres, unpaired), metres, {});
   ASSERT_EQ(r.rejected.size(), 1u);
   const std::string& why = r.rejected[0].reason;
   EXPECT_NE(why.find("walk.amc"), std::string::npos) << why;

@@ -383,7 +383,8 @@ TEST(AutoMapTest, EveryConventionGetsTheJointsItsNamesMean) {
       const RawClip raw = parse_bvh(write_bvh(rig, six, 3, limb_turns(n)), n.convention + ".bvh");
       const ChosenMap chosen = choose_name_map(raw.skeleton, nullptr, raw.source);
       EXPECT_TRUE(chosen.built) << chosen.how;
-      EXPECT_NE(chosen.how.find("built from the hierarchy"), std::string::npos) << chosen.how;
+      // Every one of these conventions names its joints: the map comes from the names.
+      EXPECT_NE(chosen.how.find("built from the names"), std::string::npos) << chosen.how;
       const std::array<Want, kJoints> want = expected_map(n);
       for (int j = 0; j < kJoints; ++j) {
         const MapPoint& got = chosen.map.joints[static_cast<size_t>(j)];
@@ -394,7 +395,7 @@ TEST(AutoMapTest, EveryConventionGetsTheJointsItsNamesMean) {
       // The clip lands on those points in every frame: the legs and arms bend and the
       // root moves, and the standard skeleton replays it.
       const StandardClip clip = build_standard_clip(raw, {});
-      EXPECT_EQ(clip.map_name, "auto");
+      EXPECT_EQ(clip.map_name, "names");
       std::vector<glm::vec3> pos;
       std::vector<glm::mat3> car;
       for (int f = 0; f < raw.frame_count; ++f) {
