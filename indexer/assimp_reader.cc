@@ -247,7 +247,11 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
     const aiAnimation* anim = scene->mAnimations[a];
     const std::string take = anim->mName.length ? anim->mName.C_Str() : "take " + std::to_string(a + 1);
     std::vector<const aiNodeAnim*> channel(nodes.size(), nullptr);
+    // The frame step is the smallest spacing of the channels' keys that is at least half
+    // their median: keys twice at nearly one time (Mixamo's hips in three.js's mixamo.fbx:
+    // 999 keys over 505 ticks, some 1e-7 apart) must not make a millionfold frame rate.
     double t0 = INFINITY, t1 = -INFINITY, step = INFINITY;
+    std::vector<double> spacing;
     for (unsigned c = 0; c < anim->mNumChannels; ++c) {
       const aiNodeAnim* ch = anim->mChannels[c];
       for (size_t i = 0; i < nodes.size(); ++i)
@@ -255,13 +259,20 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
       auto times = [&](const auto* keys, unsigned n) {
         for (unsigned i = 0; i < n; ++i) {
           t0 = std::min(t0, keys[i].mTime), t1 = std::max(t1, keys[i].mTime);
-          if (i > 0 && keys[i].mTime > keys[i - 1].mTime) step = std::min(step, keys[i].mTime - keys[i - 1].mTime);
+          if (i > 0 && keys[i].mTime > keys[i - 1].mTime) spacing.push_back(keys[i].mTime - keys[i - 1].mTime);
         }
       };
       times(ch->mPositionKeys, ch->mNumPositionKeys);
       times(ch->mRotationKeys, ch->mNumRotationKeys);
     }
     if (!std::isfinite(t0)) throw core::InputError(file, "animation \"" + take + "\" has no position or rotation keys");
+    if (!spacing.empty()) {
+      std::nth_element(spacing.begin(), spacing.begin() + static_cast<std::ptrdiff_t>(spacing.size() / 2),
+                       spacing.end());
+      const double median = spacing[spacing.size() / 2];
+      for (double d : spacing)  // the smallest spacing that is no near-duplicate key
+        if (d >= 0.5 * median) step = std::min(step, d);
+    }
     const double tps = anim->mTicksPerSecond > 0 ? anim->mTicksPerSecond : 25.0;
     if (!std::isfinite(step)) step = tps / 30.0;  // a single pose: one frame
     RawClip clip;

@@ -194,6 +194,9 @@ std::optional<ChosenMap> map_by_names(const RawSkeleton& sk, std::string* why_no
   ChosenMap out;
   out.built = true;
   out.map.name = "names";
+  // A CMU skeleton (its hip joints kept as CMU's ASF has them), such as Blender's FBX of a
+  // cgspeed BVH without leaf bones: its lengths may be in CMU's unit.
+  out.map.cmu_units = sk.find("LHipJoint") >= 0 || sk.find("lhipjoint") >= 0;
   const int n = static_cast<int>(sk.joints.size());
   auto add_point = [&](const std::string& name, int parent, int along, float length) {
     out.added.push_back({name, parent, along, length});

@@ -388,7 +388,7 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
                        {"LeftUpLeg", "LeftLeg", kLeftHip, kLeftKnee},
                        {"RightLeg", "RightFoot", kRightKnee, kRightFoot},
                        {"LeftUpLeg", "RightUpLeg", kLeftHip, kRightHip},
-                       {"Spine", "Spine1", kLowerSpine, kUpperSpine},
+                       {"Spine", "Spine1", kLowerSpine, kCollar},  // Spine1 is the collar; the upper spine half way up
                        {"Neck", "Neck1", kCollar, kLowerNeck},
                        {"Head", "Head@tail", kUpperNeck, kHead}},
                       "cmu-bvh-cgspeed");

@@ -374,11 +374,11 @@ TEST(CollectionTest, MotionFilesAreParsedInPlaceAndAFileCutShortMeanwhileIsAnErr
   }
 }
 
-// A rig in the wrong unit (the sample's ASF saying 0.01 inch a unit, not 0.45: a figure
-// 0.04 m tall) is rescaled to the unit that makes a person, with a note; forced to a unit
-// that makes it too large (--units m: 17 m), it is refused with the joint, the frame and
-// the reason, not stored wrapped around the 16-bit positions of the snapshot database,
-// and the other clips are indexed.
+// A rig in the wrong unit (the sample's ASF saying a unit is 0.01 of an inch's 1/0.45,
+// not 1: a figure 80 m tall) is rescaled to the unit that makes a person, with a note, and
+// the other clip is indexed beside it; forced to a unit that makes it too large (--units
+// m: 17 m), it is refused with the joint, the frame and the reason, not stored wrapped
+// around the 16-bit positions of the snapshot database.
 TEST(CollectionTest, AFigureTooLargeForTheSnapshotPositionsIsRejectedNamingTheJoint) {
   testing::TempDir dir;
   const fs::path sample = testing::source_dir() / "data" / "sample";
@@ -398,14 +398,17 @@ TEST(CollectionTest, AFigureTooLargeForTheSnapshotPositionsIsRejectedNamingTheJo
   IndexOptions metres;
   metres.build.bvh_units = BvhUnits::kMetres;
   std::vector<Rejected> unpaired;
+  // --units m applies to both files (their numbers are the same; only big.asf's stated unit differs).
   const IndexResult r = index_files(find_motion_files({dir.path()}, metres, unpaired), metres, {});
-  ASSERT_EQ(r.rejected.size(), 1u);
-  const std::string& why = r.rejected[0].reason;
-  EXPECT_NE(why.find("walk.amc"), std::string::npos) << why;
-  EXPECT_NE(why.find("frame 1: joint "), std::string::npos) << why;
-  EXPECT_NE(why.find("farther than the 4.0 m a snapshot can hold"), std::string::npos) << why;
-  ASSERT_EQ(r.database.motion.clips.size(), 1u);
-  EXPECT_EQ(r.database.motion.clips[0].name, "run");
+  ASSERT_EQ(r.rejected.size(), 2u);
+  for (const Rejected& x : r.rejected) {
+    const std::string& why = x.reason;
+    EXPECT_NE(why.find(".amc"), std::string::npos) << why;
+    EXPECT_NE(why.find("frame 1: joint "), std::string::npos) << why;
+    EXPECT_NE(why.find("farther than the 4.0 m a snapshot can hold"), std::string::npos) << why;
+  }
+  EXPECT_TRUE(r.database.motion.clips.empty());
+  ASSERT_EQ(rescaled.database.motion.clips.size(), 2u);
 }
 
 TEST(CollectionTest, DescriptionsComeFromTheFolderOrAnyAbove) {

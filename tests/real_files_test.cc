@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -34,7 +35,6 @@ const std::map<std::string, std::string> kRefused = {
     {"khronos-glb/Fox.glb", "no name map fits"},                     // a quadruped
     {"khronos-glb/BrainStem.glb", "move no node of the scene"},      // joints outside the scene's tree
     {"ascii-fbx-xsi/xsi_man_skinning.fbx", "is scaled"},             // a face bone scaled 0.1
-    {"mixamo-fbx/mixamo.fbx", "usable frame rate"},                  // assimp reads its keys 0 ticks apart
     {"threejs-glb/RobotExpressive.glb", "no name map fits"},         // legs on "Body", IK bones, no foot names
 };
 
@@ -48,9 +48,13 @@ const std::map<std::string, BlenderSays> kNotStandingAtFrame1 = {
     // (CMU units, 0.0254 / 0.45 m).
     {"cmu-like-24fps-bvh/TARZAN.bvh", {12.54f * 0.0254f / 0.45f, 6.10f * 0.0254f / 0.45f}},
 };
+// Indexed but wrong, with the note that says so ("" where no note can: the reader gets
+// too little from assimp to know).
 const std::map<std::string, std::string> kKnownWrong = {
     // 5.7 m tall through assimp (Blender's Collada import of it is broken as well); the note says so.
     {"collada/stormtrooper.dae", "no unit (m, cm, mm, inch) makes it"},
+    // assimp 5.2 gives one key per channel for its take (keys from frame 89); Blender reads 488 frames.
+    {"unity-stdassets-fbx/HumanoidRun.fbx", ""},
 };
 
 fs::path shared_rigs() {
@@ -187,10 +191,11 @@ void check_folder(const fs::path& root, bool cmu, int& indexed, int& refused, st
         const StandardClip c = build_standard_clip(raw, {});
         ++seen.takes;
         if (const auto wrong = kKnownWrong.find(rel); wrong != kKnownWrong.end()) {
-          bool said = false;
+          bool said = wrong->second.empty();
           for (const std::string& n : c.notes) said = said || n.find(wrong->second) != std::string::npos;
           EXPECT_TRUE(said) << "a note says what is wrong";
-          seen.map = "known wrong: " + wrong->second;
+          if (wrong->second.empty()) EXPECT_EQ(c.info.frame_count, 1) << "what assimp gives; fixed? then check it";
+          seen.map = "known wrong: " + (wrong->second.empty() ? std::string("1 frame (assimp)") : wrong->second);
           continue;
         }
         bool stands = true;
@@ -233,8 +238,8 @@ TEST(RealFilesTest, EveryRigOfOtherToolsIsReadAsAPersonOrRefusedWithItsReason) {
   check_folder(rigs, false, indexed, refused, table);
   print_table(table);
   std::printf("rigs: %d files indexed, %d refused\n", indexed, refused);
-  // 26 humanoid files and 2 negatives: at least 90% of the humanoid ones index.
-  EXPECT_GE(indexed, 22);
+  // 26 humanoid files and 2 negatives; 23 index, 2 of them wrong (kKnownWrong).
+  EXPECT_GE(indexed, 23);
 }
 
 TEST(RealFilesTest, EveryCmuBvhOfTheReleaseStandsAtAnAdultsHeight) {
@@ -247,6 +252,54 @@ TEST(RealFilesTest, EveryCmuBvhOfTheReleaseStandsAtAnAdultsHeight) {
   print_table(table);
   EXPECT_EQ(refused, 0);
   EXPECT_GE(indexed, 25);
+}
+
+// Blender 3.4 imports a CMU BVH of the cgspeed release and writes it as FBX with its
+// default settings (leaf bones added) and without leaf bones; both index with the BVH's
+// frames, its figure's height and hips within a centimetre of the BVH's own.
+TEST(RealFilesTest, BlendersFbxOfACmuBvhIndexesWithAndWithoutLeafBones) {
+  S2M_REQUIRE_SHARED_MOCAP();
+  const fs::path bvh = testing::shared_mocap() / "bvh" / "12_01.bvh";
+  if (!fs::exists(bvh)) GTEST_SKIP() << "skipped: ../shared/mocap/bvh/12_01.bvh is absent";
+  if (std::system("command -v blender >/dev/null 2>&1") != 0) {
+    if (std::getenv("S2M_REQUIRE_BLENDER")) FAIL() << "blender is not on PATH (scripts/install-deps.sh installs it)";
+    GTEST_SKIP() << "skipped: blender is not on PATH";
+  }
+  testing::TempDir dir;
+  const std::string script = R"(
+import bpy, json, sys
+# Debian 12's Blender 3.4 opens BVH files with mode 'rU', which Python 3.11 refuses.
+import builtins, io_anim_bvh.import_bvh as import_bvh
+import_bvh.open = lambda file, mode='r', *a, **k: builtins.open(file, mode.replace('U', ''), *a, **k)
+src, leaf, noleaf = sys.argv[-3:]
+bpy.ops.wm.read_factory_settings(use_empty=True)
+bpy.ops.import_anim.bvh(filepath=src, update_scene_fps=True, update_scene_duration=True)
+bpy.ops.export_scene.fbx(filepath=leaf)
+bpy.ops.export_scene.fbx(filepath=noleaf, add_leaf_bones=False)
+arm = [o for o in bpy.context.scene.objects if o.type == 'ARMATURE'][0]
+print('S2M_BLENDER ' + json.dumps({'frames': arm.animation_data.action.frame_range[:]}))
+)";
+  const nlohmann::json r = testing::run_blender(
+      dir, script,
+      "'" + bvh.string() + "' '" + (dir / "leaf.fbx").string() + "' '" + (dir / "noleaf.fbx").string() + "'");
+  ASSERT_FALSE(r.is_null());
+  const RawClip raw = read_bvh(bvh);
+  const StandardClip want = build_standard_clip(raw, {});
+  for (const char* name : {"leaf.fbx", "noleaf.fbx"}) {
+    SCOPED_TRACE(name);
+    const std::vector<RawClip> takes = read_assimp(dir / name);
+    ASSERT_EQ(takes.size(), 1u);
+    const StandardClip got = build_standard_clip(takes[0], {});
+    EXPECT_EQ(got.info.frame_count, raw.frame_count);
+    Seen seen;
+    check_clip(takes[0], got, true, true, seen);
+    EXPECT_NEAR(
+        seen.hips,
+        want.pose(0)[core::kPelvis].y - std::min(want.pose(0)[core::kLeftFoot].y, want.pose(0)[core::kRightFoot].y),
+        0.01);
+    std::printf("%s: %d frames (BVH %d), hips %.3f m over the feet at frame 1, %s\n", name, got.info.frame_count,
+                raw.frame_count, seen.hips, got.map_how.c_str());
+  }
 }
 
 }  // namespace

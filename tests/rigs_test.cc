@@ -29,6 +29,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using core::kJoints;
+using testing::run_blender;
 using testing::TempDir;
 using testing::write_text;
 
@@ -383,8 +384,10 @@ TEST(AutoMapTest, EveryConventionGetsTheJointsItsNamesMean) {
       const RawClip raw = parse_bvh(write_bvh(rig, six, 3, limb_turns(n)), n.convention + ".bvh");
       const ChosenMap chosen = choose_name_map(raw.skeleton, nullptr, raw.source);
       EXPECT_TRUE(chosen.built) << chosen.how;
-      // Every one of these conventions names its joints: the map comes from the names.
-      EXPECT_NE(chosen.how.find("built from the names"), std::string::npos) << chosen.how;
+      // Named conventions get their map from the names, meaningless names from the geometry.
+      const bool named = n.convention.find("meaningless") == std::string::npos;
+      EXPECT_NE(chosen.how.find(named ? "built from the names" : "built from the hierarchy"), std::string::npos)
+          << chosen.how;
       const std::array<Want, kJoints> want = expected_map(n);
       for (int j = 0; j < kJoints; ++j) {
         const MapPoint& got = chosen.map.joints[static_cast<size_t>(j)];
@@ -395,7 +398,7 @@ TEST(AutoMapTest, EveryConventionGetsTheJointsItsNamesMean) {
       // The clip lands on those points in every frame: the legs and arms bend and the
       // root moves, and the standard skeleton replays it.
       const StandardClip clip = build_standard_clip(raw, {});
-      EXPECT_EQ(clip.map_name, "names");
+      EXPECT_EQ(clip.map_name, named ? "names" : "auto");
       std::vector<glm::vec3> pos;
       std::vector<glm::mat3> car;
       for (int f = 0; f < raw.frame_count; ++f) {
@@ -642,26 +645,6 @@ TEST(AssimpReaderTest, FilesWithoutMotionOrFigureAreRejectedWithTheReason) {
   EXPECT_NE(message(dir / "empty.gltf").find("not a readable"), std::string::npos);
 }
 
-// Runs Blender's Python `script` with `args`; the line it prints after "S2M_BLENDER " as JSON.
-nlohmann::json run_blender(const TempDir& dir, const std::string& script, const std::string& args) {
-  write_text(dir / "script.py", script);
-  const std::string cmd = "blender --background --factory-startup --python-exit-code 1 --python '" +
-                          (dir / "script.py").string() + "' -- " + args + " 2>&1";
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  if (!pipe) return nullptr;
-  std::string output;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) output.append(buf, n);
-  const int rc = ::pclose(pipe);
-  const size_t at = output.find("S2M_BLENDER ");
-  if (rc != 0 || at == std::string::npos) {
-    ADD_FAILURE() << "blender failed:\n" << output;
-    return nullptr;
-  }
-  return nlohmann::json::parse(output.substr(at + 12, output.find('\n', at) - at - 12));
-}
-
 // One Blender run: import a Unity-style BVH with 6 channels on every joint (whose
 // position channels are 0.9 times the OFFSETs, so reading them as Blender does and
 // adding them to the OFFSET differ by the figure's height), report where Blender puts
@@ -747,7 +730,7 @@ print('S2M_BLENDER ' + json.dumps(out))
   for (const RawClip& t : takes) {
     SCOPED_TRACE(t.name);
     const StandardClip fbx = build_standard_clip(t, {});
-    EXPECT_TRUE(fbx.map_how.find("built from the hierarchy") != std::string::npos) << fbx.map_how;
+    EXPECT_TRUE(fbx.map_how.find("built from the names") != std::string::npos) << fbx.map_how;
     ASSERT_GE(fbx.info.frame_count, 4);
     EXPECT_NEAR(fbx.info.fps, bvh.info.fps, 0.01);
     // The second take is the first moved by 0.5 m (along the root bone's own x axis).

@@ -28,8 +28,8 @@ std::filesystem::path source_dir() { return S2M_SOURCE_DIR; }
 
 TempDir::TempDir() {
   std::random_device rd;
-  path_ = std::filesystem::temp_directory_path() /
-          ("s2m-test-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
+  path_ =
+      std::filesystem::temp_directory_path() / ("s2m-test-" + std::to_string(::getpid()) + "-" + std::to_string(rd()));
   std::filesystem::create_directories(path_);
 }
 
@@ -104,6 +104,25 @@ const core::Database& sample_database() {
     return std::move(r.database);
   }();
   return db;
+}
+
+nlohmann::json run_blender(const TempDir& dir, const std::string& script, const std::string& args) {
+  write_text(dir / "script.py", script);
+  const std::string cmd = "blender --background --factory-startup --python-exit-code 1 --python '" +
+                          (dir / "script.py").string() + "' -- " + args + " 2>&1";
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  if (!pipe) return nullptr;
+  std::string output;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) output.append(buf, n);
+  const int rc = ::pclose(pipe);
+  const size_t at = output.find("S2M_BLENDER ");
+  if (rc != 0 || at == std::string::npos) {
+    ADD_FAILURE() << "blender failed:\n" << output;
+    return nullptr;
+  }
+  return nlohmann::json::parse(output.substr(at + 12, output.find('\n', at) - at - 12));
 }
 
 }  // namespace s2m::testing

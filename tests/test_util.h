@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <string>
 
+#include <nlohmann/json.hpp>
+
 #include "core/database.h"
 
 namespace s2m::testing {
@@ -51,10 +53,15 @@ CommandResult run_app_env(const std::string& env, const std::string& args);
 // "[libname.so.N]" a line; adds a test failure and returns "" when readelf fails.
 std::string needed_libraries();
 
+// Runs Blender's Python `script` (written into `dir`) with `args`, headless; the JSON the
+// script prints on a line after "S2M_BLENDER ", or null (and a test failure) when Blender
+// fails or prints none.
+nlohmann::json run_blender(const TempDir& dir, const std::string& script, const std::string& args);
+
 }  // namespace s2m::testing
 
-#define S2M_REQUIRE_SHARED_MOCAP()                                                                      \
-  do {                                                                                                  \
-    if (::s2m::testing::shared_mocap().empty())                                                         \
-      GTEST_SKIP() << "skipped: the CMU corpus ../shared/mocap is not there (set S2M_SHARED_MOCAP)";    \
+#define S2M_REQUIRE_SHARED_MOCAP()                                                                   \
+  do {                                                                                               \
+    if (::s2m::testing::shared_mocap().empty())                                                      \
+      GTEST_SKIP() << "skipped: the CMU corpus ../shared/mocap is not there (set S2M_SHARED_MOCAP)"; \
   } while (0)
