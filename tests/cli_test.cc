@@ -27,6 +27,17 @@ TEST(CliTest, IndexAndInfoOnTheSample) {
   EXPECT_NE(json.output.find("\"snapshot_count\""), std::string::npos);
 }
 
+// --explain names, for every clip, the source point of each standard joint and why.
+TEST(CliTest, IndexExplainsWhichSourcePointBecameEachJoint) {
+  TempDir dir;
+  const CommandResult r =
+      run_app("index " + q(source_dir() / "data" / "sample") + " -o " + q(dir / "s.s2m") + " -q --explain");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("clip walk ("), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("pelvis            <- root (builtin map cmu-asf)"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("right_hand        <- rwrist (builtin map cmu-asf)"), std::string::npos) << r.output;
+}
+
 TEST(CliTest, IndexReportsRejectedFilesAndHonoursStrict) {
   TempDir dir;
   std::filesystem::copy(source_dir() / "data" / "sample", dir / "c");
