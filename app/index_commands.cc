@@ -121,7 +121,7 @@ int run_index(const IndexArgs& a) {
   opt.explain = a.explain;
   static const std::map<std::string, indexer::BvhUnits> units = {
       {"auto", indexer::BvhUnits::kAuto},      {"m", indexer::BvhUnits::kMetres},
-      {"cm", indexer::BvhUnits::kCentimetres}, {"mm", indexer::BvhUnits::kMillimetres},
+      {"dm", indexer::BvhUnits::kDecimetres}, {"cm", indexer::BvhUnits::kCentimetres}, {"mm", indexer::BvhUnits::kMillimetres},
       {"inch", indexer::BvhUnits::kInches},    {"cmu", indexer::BvhUnits::kCmu}};
   opt.build.bvh_units = units.at(a.bvh_units);
   indexer::NameMap user_map;
@@ -149,7 +149,10 @@ int run_index(const IndexArgs& a) {
   rejected.insert(rejected.end(), r.rejected.begin(), r.rejected.end());
   for (const indexer::Rejected& x : rejected) std::fprintf(stderr, "rejected %s\n", x.reason.c_str());
   for (const auto& [how, n] : r.maps) std::printf("name map: %s: %d clips\n", how.c_str(), n);
-  for (const auto& n : r.notes) std::fprintf(stderr, "note: %s: %s\n", n.file.c_str(), n.text.c_str());
+  // A file's takes share their notes: each is said once.
+  std::set<std::pair<std::string, std::string>> said;
+  for (const auto& n : r.notes)
+    if (said.insert({n.file, n.text}).second) std::fprintf(stderr, "note: %s: %s\n", n.file.c_str(), n.text.c_str());
   for (const auto& e : r.explained) {
     std::printf("clip %s (%s): %s\n", e.clip.c_str(), e.file.c_str(), e.map_how.c_str());
     for (int j = 0; j < core::kJoints; ++j)
@@ -299,8 +302,8 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
                    "Length unit of the files' numbers, whatever they state: auto (the unit an ASF, FBX or glTF "
                    "states; for BVH, CMU's unit for CMU conversions, else guessed from the figure's height; then a "
                    "figure not 0.5-3 m tall is rescaled to the unit that makes it closest to 1.7 m, with a note), "
-                   "m, cm, mm, inch, cmu")
-      ->check(CLI::IsMember({"auto", "m", "cm", "mm", "inch", "cmu"}))
+                   "m, dm, cm, mm, inch, cmu")
+      ->check(CLI::IsMember({"auto", "m", "dm", "cm", "mm", "inch", "cmu"}))
       ->capture_default_str();
   index->add_option("--skeleton", ia.skeleton, "ASF skeleton for AMC files whose folder has none to pair with");
   index->add_option("--descriptions", ia.descriptions,

@@ -204,6 +204,10 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
   std::vector<const aiNode*> nodes;
   std::vector<glm::mat3> rest_rotation;
   std::vector<glm::vec3> rest_translation;
+  // A node below the root may have a constant uniform scale (an XSI rig's face bones at
+  // 0.1): it scales every translation below it, which is baked into their offsets and
+  // keys (`scale_above`: the product of the scales above each joint, root excluded).
+  std::vector<float> scale_above, own_scale;
   // Depth first, parents before children, as RawSkeleton wants.
   std::vector<std::pair<const aiNode*, int>> stack = {{root, -1}};
   while (!stack.empty()) {
@@ -219,13 +223,26 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
     n->mTransformation.Decompose(s, r, t);
     glm::mat3 r0 = to_mat3(r);
     glm::vec3 t0 = to_vec3(t);
+    float own = 1.0f;
+    const float above_me = parent < 0 ? 1.0f : scale_above[static_cast<size_t>(parent)] * own_scale[static_cast<size_t>(parent)];
     if (parent < 0) {
       r0 = q_above * r0, t0 = (c_above + q_above * t0) / rs;
     } else if (std::abs(s.x - 1) > 1e-3f || std::abs(s.y - 1) > 1e-3f || std::abs(s.z - 1) > 1e-3f) {
-      throw core::InputError(file, "skeleton node " + j.name + " is scaled (" + std::to_string(s.x) + ", " +
-                                       std::to_string(s.y) + ", " + std::to_string(s.z) +
-                                       "); only the skeleton's root may be");
+      own = (s.x + s.y + s.z) / 3.0f;
+      // A node's scale moves only what lies below it: on a node without children (a face
+      // rig's teeth) any scale is harmless, and none is baked.
+      bool has_children = false;
+      for (unsigned c = 0; c < n->mNumChildren; ++c) has_children = has_children || n->mChildren[c]->mNumMeshes == 0;
+      if (!has_children) own = 1.0f;
+      if (has_children && (!(own > 0) || std::abs(s.x - own) > 1e-3f * own || std::abs(s.y - own) > 1e-3f * own ||
+                           std::abs(s.z - own) > 1e-3f * own))
+        throw core::InputError(file, "skeleton node " + j.name + " is scaled unevenly (" + std::to_string(s.x) + ", " +
+                                         std::to_string(s.y) + ", " + std::to_string(s.z) +
+                                         "); only a uniform scale is supported");
     }
+    t0 *= above_me;
+    scale_above.push_back(above_me);
+    own_scale.push_back(own);
     j.offset = t0;
     j.pre = r0;
     j.first_channel = sk.channel_count;
@@ -240,6 +257,28 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
     for (unsigned i = n->mNumChildren; i-- > 0;) stack.push_back({n->mChildren[i], index});
   }
   if (sk.joints.size() > 100000) throw core::InputError(file, "more than 100000 skeleton nodes");
+  // A scale that changes over a take cannot be baked: refused, naming the node.
+  for (unsigned a = 0; a < scene->mNumAnimations; ++a)
+    for (unsigned c = 0; c < scene->mAnimations[a]->mNumChannels; ++c) {
+      const aiNodeAnim* ch = scene->mAnimations[a]->mChannels[c];
+      for (size_t i = 0; i < nodes.size(); ++i) {
+        if (nodes[i]->mName != ch->mNodeName || i == 0) continue;
+        bool has_children = false;  // as above: a childless node's scale moves nothing
+        for (unsigned m = 0; m < nodes[i]->mNumChildren; ++m)
+          has_children = has_children || nodes[i]->mChildren[m]->mNumMeshes == 0;
+        if (!has_children) continue;
+        for (unsigned k = 0; k < ch->mNumScalingKeys; ++k) {
+          const aiVector3D& v = ch->mScalingKeys[k].mValue;
+          const float o = own_scale[i];
+          if (std::abs(v.x - o) > 1e-3f * o || std::abs(v.y - o) > 1e-3f * o || std::abs(v.z - o) > 1e-3f * o)
+            throw core::InputError(file, "skeleton node " + sk.joints[i].name + " is scaled to (" +
+                                             std::to_string(v.x) + ", " + std::to_string(v.y) + ", " +
+                                             std::to_string(v.z) + ") in animation \"" +
+                                             scene->mAnimations[a]->mName.C_Str() +
+                                             "\"; only a constant scale below the root is supported");
+        }
+      }
+    }
 
   std::vector<RawClip> clips;
   const std::string stem = path.stem().string();
@@ -297,7 +336,8 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
         const RawJoint& j = sk.joints[i];
         glm::vec3 tr = j.offset;
         glm::mat3 rot = rest_rotation[i];
-        if (ch->mNumPositionKeys > 0) tr = to_vec3(sample(ch->mPositionKeys, ch->mNumPositionKeys, t));
+        if (ch->mNumPositionKeys > 0)
+          tr = scale_above[i] * to_vec3(sample(ch->mPositionKeys, ch->mNumPositionKeys, t));
         if (ch->mNumRotationKeys > 0) rot = to_mat3(sample(ch->mRotationKeys, ch->mNumRotationKeys, t));
         if (j.parent < 0) {
           if (ch->mNumPositionKeys > 0) tr = (c_above + q_above * tr) / rs;

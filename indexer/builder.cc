@@ -36,6 +36,7 @@ double bvh_metres_per_unit(const RawClip& raw, const NameMap& map, BvhUnits unit
   switch (units) {
     case BvhUnits::kMetres: return 1.0;
     case BvhUnits::kCentimetres: return 0.01;
+    case BvhUnits::kDecimetres: return 0.1;
     case BvhUnits::kMillimetres: return 0.001;
     case BvhUnits::kInches: return 0.0254;
     case BvhUnits::kCmu: return 0.0254 / 0.45;
@@ -65,6 +66,7 @@ struct UnitChoice {
   const char* name;
 };
 constexpr UnitChoice kUnits[] = {{BvhUnits::kMetres, 1.0, "metres"},
+                                 {BvhUnits::kDecimetres, 0.1, "decimetres (Softimage's unit)"},
                                  {BvhUnits::kCentimetres, 0.01, "centimetres"},
                                  {BvhUnits::kMillimetres, 0.001, "millimetres"},
                                  {BvhUnits::kInches, 0.0254, "inches"},
@@ -327,7 +329,8 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
 
   // Units: BVH files state none, so the unit is guessed from the rest pose's height (CMU
   // conversions: CMU's unit). Whatever a file states, a figure that does not come out
-  // 1 to 2.5 m tall is rescaled to the unit that makes it closest to 1.7 m. --units wins.
+  // 1 to 2.5 m tall is rescaled to the unit (m, dm, cm, mm, inch; CMU's for CMU
+  // skeletons) that makes it closest to 1.7 m. --units wins.
   double scale = 1.0;
   const double raw_height = standing_height(rest_pose);
   if (options.bvh_units != BvhUnits::kAuto) {
@@ -356,7 +359,7 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
         scale = best->metres / sk.metres_per_unit;
       } else {
         out.notes.push_back("the figure stands " + metres_text(height) +
-                            " tall and no unit (m, cm, mm, inch) makes it a person's height; kept as the file says "
+                            " tall and no unit (m, dm, cm, mm, inch) makes it a person's height; kept as the file says "
                             "(--units overrides)");
       }
     }

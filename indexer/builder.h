@@ -13,7 +13,7 @@
 
 namespace s2m::indexer {
 
-enum class BvhUnits { kAuto, kMetres, kCentimetres, kMillimetres, kInches, kCmu };
+enum class BvhUnits { kAuto, kMetres, kDecimetres, kCentimetres, kMillimetres, kInches, kCmu };
 
 struct BuildOptions {
   const NameMap* user_map = nullptr;  // overrides the builtin maps when set

@@ -46,6 +46,8 @@ void classify(const std::string& name, int& side, std::string& part) {
   part.clear();
   for (char c : raw_part)
     if (!std::isdigit(static_cast<unsigned char>(c))) part += c;
+  // "FootBone1", "Thigh_bone": the word "bone" says nothing of the part.
+  if (part.size() > 4 && part.compare(part.size() - 4, 4, "bone") == 0) part.resize(part.size() - 4);
 }
 
 bool is_known_part(const std::string& p) {
@@ -166,14 +168,32 @@ struct Skeleton {
 // A limb's three joints by name: upper (hip, shoulder), middle (knee, elbow), lower
 // (ankle, wrist), the lower one the side's shallowest joint so named whose nearest named
 // ancestors are a middle and then an upper joint, all at distinct places.
+// When no joint below a named middle one is named as the lower one (a robot whose feet
+// are IK bones off the legs, hands whose palms carry no "hand"), the lower joint is the
+// middle one's child reaching farthest, thumbs aside. `lower_by_name` says which.
 bool limb_by_names(const Skeleton& s, int side, const std::set<std::string>& upper, const std::set<std::string>& middle,
-                   const std::set<std::string>& lower, int out[3]) {
+                   const std::set<std::string>& lower, int out[3], bool& lower_by_name) {
   for (int l : s.named(lower, side)) {
     const int m = s.ancestor_named(l, middle);
     if (m < 0) continue;
     const int u = s.ancestor_named(m, upper);
     if (u < 0 || s.same_place(u, m) || s.same_place(m, l)) continue;
     out[0] = u, out[1] = m, out[2] = l;
+    lower_by_name = true;
+    return true;
+  }
+  static const char* const kThumb[] = {"thumb"};
+  for (int m : s.named(middle, side)) {
+    const int u = s.ancestor_named(m, upper);
+    if (u < 0 || s.same_place(u, m)) continue;
+    int l = -1;
+    for (int c : s.children[static_cast<size_t>(m)])
+      if (!s.same_place(c, m) && !s.name_has_any(c, kThumb, 1) && s.side[static_cast<size_t>(c)] != 1 - side &&
+          (l < 0 || s.reach(c) > s.reach(l)))
+        l = c;
+    if (l < 0) continue;
+    out[0] = u, out[1] = m, out[2] = l;
+    lower_by_name = false;
     return true;
   }
   return false;
@@ -214,14 +234,15 @@ std::optional<ChosenMap> map_by_names(const RawSkeleton& sk, std::string* why_no
 
   // Limbs.
   int leg[2][3], arm[2][3];
+  bool foot_by_name[2], hand_by_name[2];
   for (int side = 0; side < 2; ++side) {
     const char* side_name = side ? "right" : "left";
-    if (!limb_by_names(s, side, kThighNames, kShinNames, kFootNames, leg[side]))
-      return fail(std::string("no ") + side_name + " foot (foot, ankle) below a shin (leg, shin, calf, knee) below a " +
-                  "thigh (upleg, thigh, hip) by name");
-    if (!limb_by_names(s, side, kUpperArmNames, kForearmNames, kHandNames, arm[side]))
-      return fail(std::string("no ") + side_name + " hand (hand, wrist) below a forearm (forearm, lowerarm, elbow) " +
-                  "below an upper arm (arm, upperarm, shoulder) by name");
+    if (!limb_by_names(s, side, kThighNames, kShinNames, kFootNames, leg[side], foot_by_name[side]))
+      return fail(std::string("no ") + side_name + " shin (leg, shin, calf, knee) below a thigh (upleg, thigh, hip) " +
+                  "by name");
+    if (!limb_by_names(s, side, kUpperArmNames, kForearmNames, kHandNames, arm[side], hand_by_name[side]))
+      return fail(std::string("no ") + side_name + " forearm (forearm, lowerarm, elbow) below an upper arm (arm, " +
+                  "upperarm, shoulder) by name");
   }
   const int pelvis = s.common_ancestor(leg[0][0], leg[1][0]);
   const int chest = s.common_ancestor(arm[0][0], arm[1][0]);
@@ -341,10 +362,12 @@ std::optional<ChosenMap> map_by_names(const RawSkeleton& sk, std::string* why_no
     const int* a = arm[side];
     set(side ? core::kRightHip : core::kLeftHip, l[0], "name");
     set(side ? core::kRightKnee : core::kLeftKnee, l[1], "name");
-    set(side ? core::kRightFoot : core::kLeftFoot, l[2], "name");
+    set(side ? core::kRightFoot : core::kLeftFoot, l[2],
+        foot_by_name[side] ? "name" : "the shin's child reaching farthest (no foot by name below the shin)");
     set(side ? core::kRightShoulder : core::kLeftShoulder, a[0], "name");
     set(side ? core::kRightElbow : core::kLeftElbow, a[1], "name");
-    set(side ? core::kRightHandDummy : core::kLeftHandDummy, a[2], "name (the wrist)");
+    set(side ? core::kRightHandDummy : core::kLeftHandDummy, a[2],
+        hand_by_name[side] ? "name (the wrist)" : "the forearm's child reaching farthest (no hand by name below it)");
     int end = -1;
     std::string end_by;
     // Children of the wrist, and below a child at the wrist's own place (cgspeed's

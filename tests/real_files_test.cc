@@ -34,8 +34,6 @@ const std::map<std::string, std::string> kRefused = {
     {"assimp-fbx/animation_with_skeleton.fbx", "no name map fits"},  // a bone chain, no humanoid
     {"khronos-glb/Fox.glb", "no name map fits"},                     // a quadruped
     {"khronos-glb/BrainStem.glb", "move no node of the scene"},      // joints outside the scene's tree
-    {"ascii-fbx-xsi/xsi_man_skinning.fbx", "is scaled"},             // a face bone scaled 0.1
-    {"threejs-glb/RobotExpressive.glb", "no name map fits"},         // legs on "Body", IK bones, no foot names
 };
 
 // Files whose figure is read as the file says but is no standing person at the first
@@ -52,9 +50,17 @@ const std::map<std::string, BlenderSays> kNotStandingAtFrame1 = {
 // too little from assimp to know).
 const std::map<std::string, std::string> kKnownWrong = {
     // 5.7 m tall through assimp (Blender's Collada import of it is broken as well); the note says so.
-    {"collada/stormtrooper.dae", "no unit (m, cm, mm, inch) makes it"},
+    {"collada/stormtrooper.dae", "no unit (m, dm, cm, mm, inch) makes it"},
     // assimp 5.2 gives one key per channel for its take (keys from frame 89); Blender reads 488 frames.
     {"unity-stdassets-fbx/HumanoidRun.fbx", ""},
+};
+
+// Humanoid but no person: a cartoon's size and proportions (checked: it stands, left is
+// left, and a note says its size is the file's), with the note's words.
+const std::map<std::string, std::string> kStylised = {
+    // Quaternius's robot: 4 m in the file, a head a third of its height, forearms longer
+    // than upper arms, feet as IK bones off the legs (the shins' ends are its ankles).
+    {"threejs-glb/RobotExpressive.glb", "no unit (m, dm, cm, mm, inch) makes it"},
 };
 
 fs::path shared_rigs() {
@@ -93,8 +99,9 @@ struct Seen {
 };
 
 // The checks of one converted clip; `cmu` asks for an adult's hips at the first frame;
-// `stands`: it stands at frame 1 (all but kNotStandingAtFrame1).
-void check_clip(const RawClip& raw, const StandardClip& c, bool cmu, bool stands, Seen& seen) {
+// `stands`: it stands at frame 1 (all but kNotStandingAtFrame1); `person`: it has a
+// person's size and proportions (all but kStylised).
+void check_clip(const RawClip& raw, const StandardClip& c, bool cmu, bool stands, Seen& seen, bool person = true) {
   EXPECT_EQ(c.info.frame_count, raw.frame_count) << "every frame of the file is kept";
   ASSERT_GT(c.info.frame_count, 0);
   // The rest pose's standing height: head top over the lower foot.
@@ -103,15 +110,17 @@ void check_clip(const RawClip& raw, const StandardClip& c, bool cmu, bool stands
   std::array<glm::vec3, kJoints> rest;
   core::forward_kinematics(c.rest_offsets, identity, glm::vec3(0.0f), rest);
   const float height = rest[core::kHead].y - std::min(rest[core::kLeftFoot].y, rest[core::kRightFoot].y);
-  EXPECT_GE(height, 1.0f) << "standing height, metres";
-  EXPECT_LE(height, 2.3f) << "standing height, metres";
+  if (person) {
+    EXPECT_GE(height, 1.0f) << "standing height, metres";
+    EXPECT_LE(height, 2.3f) << "standing height, metres";
+  }
 
   // Upright at the first frame, hips at a standing height over the feet.
   const auto p = c.pose(0);
   const float hips = p[core::kPelvis].y - std::min(p[core::kLeftFoot].y, p[core::kRightFoot].y);
   if (stands) {
-    EXPECT_GE(hips, cmu ? 0.75f : 0.5f) << "hips over the feet at frame 1, metres";
-    EXPECT_LE(hips, cmu ? 1.15f : 1.25f) << "hips over the feet at frame 1, metres";
+    EXPECT_GE(hips, person ? (cmu ? 0.75f : 0.5f) : 0.2f * height) << "hips over the feet at frame 1, metres";
+    EXPECT_LE(hips, person ? (cmu ? 1.15f : 1.25f) : 0.7f * height) << "hips over the feet at frame 1, metres";
     const glm::vec3 spine = p[core::kCollar] - p[core::kPelvis];
     EXPECT_GT(glm::normalize(spine).y, 0.7f) << "the spine stands up at frame 1";
     EXPECT_GT(p[core::kHead].y, p[core::kUpperNeck].y) << "the head's top above its base at frame 1";
@@ -121,7 +130,7 @@ void check_clip(const RawClip& raw, const StandardClip& c, bool cmu, bool stands
 
   // Proportions, from the rest offsets (metres).
   auto len = [&](int j) { return glm::length(c.rest_offsets[j]); };
-  for (int s = 0; s < 2; ++s) {
+  for (int s = 0; s < 2 && person; ++s) {
     SCOPED_TRACE(s ? "right" : "left");
     const int knee = s ? core::kRightKnee : core::kLeftKnee, foot = s ? core::kRightFoot : core::kLeftFoot;
     const int elbow = s ? core::kRightElbow : core::kLeftElbow,
@@ -140,8 +149,10 @@ void check_clip(const RawClip& raw, const StandardClip& c, bool cmu, bool stands
     EXPECT_NEAR(len(elbow) / len(core::kMirror[elbow]), 1.0f, 0.15f) << "left and right upper arms";
   }
   const float head = dist(rest[core::kHead], rest[core::kUpperNeck]);
-  EXPECT_GT(head, 0.05f) << "head top over the skull's base, metres";
-  EXPECT_LT(head, 0.4f) << "head top over the skull's base, metres";
+  if (person) {
+    EXPECT_GT(head, 0.05f) << "head top over the skull's base, metres";
+    EXPECT_LT(head, 0.4f) << "head top over the skull's base, metres";
+  }
 
   // Sides: over the clip, thigh x shin (a knee bending forward) points to the figure's
   // left, which is where the left hip must be. Frames with the knees near straight say little.
@@ -206,7 +217,13 @@ void check_folder(const fs::path& root, bool cmu, int& indexed, int& refused, st
           EXPECT_NEAR(p[core::kUpperNeck].y, blender->second.head, 0.02) << "head at frame 1, as Blender puts it";
           stands = false;
         }
-        check_clip(raw, c, cmu, stands, seen);
+        const auto stylised = kStylised.find(rel);
+        if (stylised != kStylised.end()) {
+          bool said = false;
+          for (const std::string& n : c.notes) said = said || n.find(stylised->second) != std::string::npos;
+          EXPECT_TRUE(said) << "a note says its size is the file's";
+        }
+        check_clip(raw, c, cmu, stands, seen, stylised == kStylised.end());
       }
       if (file.extension() == ".bvh") EXPECT_GE(seen.frames, stated_frames(file));
       EXPECT_TRUE(refusal == kRefused.end()) << "indexed, though listed as refused";
@@ -238,8 +255,9 @@ TEST(RealFilesTest, EveryRigOfOtherToolsIsReadAsAPersonOrRefusedWithItsReason) {
   check_folder(rigs, false, indexed, refused, table);
   print_table(table);
   std::printf("rigs: %d files indexed, %d refused\n", indexed, refused);
-  // 26 humanoid files and 2 negatives; 23 index, 2 of them wrong (kKnownWrong).
-  EXPECT_GE(indexed, 23);
+  // 26 humanoid files and 2 negatives; 25 index, 2 of them wrong (kKnownWrong), 1 a
+  // cartoon (kStylised).
+  EXPECT_GE(indexed, 25);
 }
 
 TEST(RealFilesTest, EveryCmuBvhOfTheReleaseStandsAtAnAdultsHeight) {
