@@ -197,10 +197,12 @@ int run_augment(const AugmentArgs& a) {
   return 0;
 }
 
-int run_info(const std::string& path, bool json, bool clips_table) {
+int run_info(const std::string& path, bool json, bool clips_table, bool check) {
   // The clip table and the snapshot index only: info reads no pose (the other sections
-  // are mapped, not read, and not checked).
-  const core::Database db = core::open_database(path, core::Sections::kIndex);
+  // are mapped, not read, and not checked), unless --check asks for every section's hash
+  // and every value (core::validate).
+  const core::Database db = core::open_database(path, check ? core::Sections::kAll : core::Sections::kIndex);
+  if (check) core::validate(db, path);
   const auto sizes = core::section_sizes(db);
   uint64_t snapshot_bytes = 0;
   for (const auto& s : sizes)
@@ -227,6 +229,7 @@ int run_info(const std::string& path, bool json, bool clips_table) {
                      {"angle_threshold", db.params.angle_threshold},
                      {"time_threshold", db.params.time_threshold}};
     for (const auto& s : sizes) j["sections"][s.tag] = s.bytes;
+    j["checked"] = check ? "every section's hash and values" : "the clip table and snapshot index";
     j["clips"] = nlohmann::json::array();
     for (const core::ClipInfo& c : db.motion.clips)
       j["clips"].push_back({{"name", c.name},
@@ -251,7 +254,8 @@ int run_info(const std::string& path, bool json, bool clips_table) {
               snapshot_bytes / 1e6, n ? static_cast<double>(snapshot_bytes) / n : 0.0);
   std::printf("  sections   ");
   for (const auto& s : sizes) std::printf(" %s %.2f MB", s.tag.c_str(), s.bytes / 1e6);
-  std::printf("\n");
+  std::printf("\n  checked     %s\n", check ? "every section's hash and every value (--check)"
+                                           : "the clip table and snapshot index (--check: every section)");
   if (clips_table) {
     std::printf("\n  %-16s %8s %6s %9s %9s  %s\n", "clip", "frames", "fps", "seconds", "snapshots", "description");
     for (const core::ClipInfo& c : db.motion.clips)
@@ -340,7 +344,7 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
   out.push_back({augment, [aa] { return run_augment(*aa); }});
   struct InfoArgs {
     std::string path;
-    bool json = false, clips = false;
+    bool json = false, clips = false, check = false;
   };
   auto info_args = std::make_shared<InfoArgs>();
   std::string& info_path = info_args->path;
@@ -350,8 +354,11 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
   info->add_option("database", info_path, "Database file written by `index`")->required();
   info->add_flag("--json", info_json, "Print the same as JSON, with every clip");
   info->add_flag("--clips", info_clips, "Also list every clip");
+  info->add_flag("--check", info_args->check,
+                 "Check every section's hash and every value, not only the clip table and snapshot index "
+                 "(reads the whole file)");
 
-  out.push_back({info, [info_args] { return run_info(info_args->path, info_args->json, info_args->clips); }});
+  out.push_back({info, [info_args] { return run_info(info_args->path, info_args->json, info_args->clips, info_args->check); }});
 }
 
 }  // namespace s2m::app

@@ -64,7 +64,7 @@ TEST(CliTest, IndexFailsWhenNothingCanBeIndexed) {
 
 // info reads the clip table and the snapshot index only: a flipped byte in the clip
 // table (META, the first section, at 4096) fails it; one in the rotations (the middle of
-// the file) does not, and fails the commands that read them.
+// the file) does not, and fails the commands that read them, and info --check.
 TEST(CliTest, InfoRejectsACorruptedDatabase) {
   TempDir dir;
   std::ifstream in(sample_db(), std::ios::binary);
@@ -78,6 +78,13 @@ TEST(CliTest, InfoRejectsACorruptedDatabase) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("bad.s2m: corrupted: checksum of section META"), std::string::npos) << r.output;
   EXPECT_EQ(run_app("info " + q(dir / "rots.s2m")).exit_code, 0);
+  // --check reads every section: the flipped rotation is found there too.
+  const CommandResult checked = run_app("info " + q(dir / "rots.s2m") + " --check");
+  EXPECT_EQ(checked.exit_code, 1) << checked.output;
+  EXPECT_NE(checked.output.find("rots.s2m: corrupted: checksum of section ROTS"), std::string::npos) << checked.output;
+  const CommandResult good = run_app("info " + q(sample_db()) + " --check");
+  EXPECT_EQ(good.exit_code, 0) << good.output;
+  EXPECT_NE(good.output.find("every section's hash and every value"), std::string::npos) << good.output;
   const CommandResult b = run_app("blend " + q(dir / "rots.s2m") + " --clip walk:0-1 -o " + q(dir / "w.bvh"));
   EXPECT_EQ(b.exit_code, 1) << b.output;
   EXPECT_NE(b.output.find("rots.s2m: corrupted: checksum of section ROTS"), std::string::npos) << b.output;
@@ -136,6 +143,7 @@ TEST(CliTest, EveryJsonOutputParsesOnTheSample) {
   const std::string curve = q(source_dir() / "data" / "sketches" / "walk_with_hand_curve.json");
   const std::vector<std::string> commands = {
       "info " + db + " --json",
+      "info " + db + " --json --check",
       "query " + db + " " + walk + " --json",
       "query " + db + " " + walk + " --json --top 3 --vary-actions 4",
       "query " + db + " " + walk + " --json --backend cpu --cost angle",
