@@ -31,6 +31,7 @@ inline constexpr size_t kMaxKeyPoses = 8;
 inline constexpr size_t kMaxCurves = 8;
 inline constexpr size_t kMaxStrokePoints = 5000;  // per stroke or curve
 inline constexpr size_t kMaxPoints = 20000;       // per request
+inline constexpr size_t kMaxRigBones = 2000;      // bones of an armature sent to /api/rig_map
 
 // A request over one of the limits: the sketch pad answers 413 with the message, the
 // limit's name ("key_poses", "curves", "stroke_points", "points", "ranges") and its value.
@@ -63,6 +64,17 @@ nlohmann::json blend_positions_json(const viewer::Animation& anim);
 // the bone of that name, as in CMU's ASF) and "joints": {standard joint: name, or
 // {"between": [a, b], "at": f}}.
 nlohmann::json name_maps_json();
+
+// POST /api/rig_map: the indexer's map for an armature no shipped map fits (the Blender
+// add-on asks it for an Unreal mannequin or a Mixamo import whose head has no end bone).
+// The body: {"bones": [{"name", "parent" (a name or null), "head": [x, y, z], "tail":
+// [x, y, z]}]}, world positions, y up. Each bone is a joint at its head; a bone without
+// children ends at its tail, as an end site "NAME_End". The answer: "map", "how" (as
+// `index` prints), and "joints": {standard joint: a bone name (its head), {"tail": bone}
+// (that bone's tail: an end site, or a head top added along the head bone) or
+// {"between": [a, b], "at": f}}. Throws core::InputError naming the field for a bad
+// body, or why no map fits.
+nlohmann::json rig_map_json(const nlohmann::json& body);
 
 // POST /api/query: the query and the request's options ("top", "all_snapshots",
 // "time_sigma", "curve_weight", "curve_window", "text"). Throws RequestTooLarge for a

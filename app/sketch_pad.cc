@@ -227,11 +227,15 @@ void SketchPad::install(httplib::Server& svr) const {
   svr.Get("/api/skeleton",
           guarded([this](const auto&, auto& r) { r.set_content(skeleton_json_, "application/json"); }));
   svr.Get("/api/name_maps", guarded([](const auto&, auto& r) { send_json(r, name_maps_json()); }));
-  for (const char* path : {"/api/query", "/api/blend", "/api/query-image"})
+  svr.Post("/api/rig_map", guarded([](const auto& q, auto& r) {
+             if (q.body.empty()) throw HttpError(400, "the request has no body; send {\"bones\": [...]}");
+             send_json(r, rig_map_json(core::parse_json(q.body, "rig_map")));
+           }));
+  for (const char* path : {"/api/query", "/api/blend", "/api/query-image", "/api/rig_map"})
     svr.Get(path, guarded([](const auto&, auto&) -> void { throw HttpError(405, "use POST with a body"); }));
   svr.Get("/api/.*", guarded([](const auto& q, auto&) -> void {
             throw HttpError(404, "no such API endpoint: " + q.path +
-                                     " (query, query-image, clip, blend, database, skeleton, name_maps: see the "
+                                     " (query, query-image, clip, blend, database, skeleton, name_maps, rig_map: see the "
                                      "README)");
           }));
   svr.Get("/.*", guarded([this](const auto& q, auto& r) { page(q, r); }));

@@ -14,6 +14,7 @@ packages=(
   nlohmann-json3-dev libcli11-dev libcpp-httplib-dev
   chromium   # the sketch pad's browser test (tests/e2e)
   blender    # the BVH export's import test (tests/viewer_test.cc, BvhExportTest.ImportsIntoBlender)
+  python3-numpy  # Blender's glTF importer (tests/blender_addon_test.cc imports three.js's Soldier.glb)
   libassimp-dev  # FBX, glTF and Collada input (indexer/assimp_reader.cc)
   liblz4-dev # FLANN serialises its index with LZ4 (engine/ann.cc links it)
   libxxhash-dev  # the database's section checksums (XXH3, header-only use)

@@ -105,6 +105,78 @@ TEST(BlenderAddonApiTest, BlendAsJsonIsTheAnimationsJointPositions) {
   EXPECT_EQ(r->status, 404) << r->body;
 }
 
+// /api/rig_map: the indexer's map for an armature no shipped map fits (an Unreal-named
+// mannequin in a T-pose, y up), and a 4xx naming the fault for bodies that are not one.
+TEST(BlenderAddonApiTest, RigMapMapsAnArmatureByItsNamesAndRefusesBadBodies) {
+  ServerProcess server(sample_file());
+  ASSERT_GT(server.port(), 0) << server.log();
+  json bones = json::array();
+  auto add = [&](const std::string& name, const char* parent, glm::vec3 head, glm::vec3 tail) {
+    bones.push_back({{"name", name}, {"parent", parent ? json(parent) : json(nullptr)},
+                     {"head", {head.x, head.y, head.z}}, {"tail", {tail.x, tail.y, tail.z}}});
+  };
+  add("root", nullptr, {0, 0, 0}, {0, 0.1f, 0});
+  add("pelvis", "root", {0, 0.95f, 0}, {0, 1.05f, 0});
+  add("spine_01", "pelvis", {0, 1.05f, 0}, {0, 1.2f, 0});
+  add("spine_02", "spine_01", {0, 1.2f, 0}, {0, 1.35f, 0});
+  add("spine_03", "spine_02", {0, 1.35f, 0}, {0, 1.45f, 0});
+  add("neck_01", "spine_03", {0, 1.45f, 0}, {0, 1.55f, 0});
+  add("head", "neck_01", {0, 1.55f, 0}, {0, 1.75f, 0});
+  for (int side = 0; side < 2; ++side) {
+    const float x = side ? -1.0f : 1.0f;
+    const std::string s = side ? "_r" : "_l";
+    add("clavicle" + s, "spine_03", {0.03f * x, 1.42f, 0}, {0.17f * x, 1.42f, 0});
+    add("upperarm" + s, ("clavicle" + s).c_str(), {0.17f * x, 1.42f, 0}, {0.45f * x, 1.42f, 0});
+    add("lowerarm" + s, ("upperarm" + s).c_str(), {0.45f * x, 1.42f, 0}, {0.7f * x, 1.42f, 0});
+    add("hand" + s, ("lowerarm" + s).c_str(), {0.7f * x, 1.42f, 0}, {0.8f * x, 1.42f, 0});
+    add("thigh" + s, "pelvis", {0.1f * x, 0.93f, 0}, {0.1f * x, 0.5f, 0});
+    add("calf" + s, ("thigh" + s).c_str(), {0.1f * x, 0.5f, 0}, {0.1f * x, 0.08f, 0});
+    add("foot" + s, ("calf" + s).c_str(), {0.1f * x, 0.08f, 0}, {0.1f * x, 0.02f, 0.12f});
+  }
+  auto post = [&](const json& body) { return server.client().Post("/api/rig_map", body.dump(), "application/json"); };
+  auto r = post({{"bones", bones}});
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  const json got = json::parse(r->body);
+  EXPECT_EQ(got["map"], "names") << got;
+  EXPECT_EQ(got["joints"]["pelvis"], "pelvis");
+  EXPECT_EQ(got["joints"]["left_knee"], "calf_l");
+  EXPECT_EQ(got["joints"]["right_foot"], "foot_r");
+  EXPECT_EQ(got["joints"]["collar"], "neck_01");
+  EXPECT_EQ(got["joints"]["head"], json({{"tail", "head"}})) << "a head bone without children ends at its tail";
+  EXPECT_EQ(got["joints"]["left_hand"], json({{"tail", "hand_l"}}));
+  EXPECT_EQ(got["joints"]["lower_neck"]["between"], json({"neck_01", "head"}));
+
+  // Bad bodies: each a 4xx that says what is wrong.
+  const std::vector<std::pair<json, std::string>> bad = {
+      {json::object(), "the body is {"},  // the answer is JSON: the quotes come escaped
+      {{{"bones", json::array()}}, "bones\\\" is empty"},
+      {{{"bones", {{{"name", "a"}, {"parent", "b"}, {"head", {0, 0, 0}}, {"tail", {0, 1, 0}}}}}}, "no bone named b"},
+      {{{"bones", {{{"name", "a"}, {"parent", "b"}, {"head", {0, 0, 0}}, {"tail", {0, 1, 0}}},
+                   {{"name", "b"}, {"parent", "a"}, {"head", {0, 0, 0}}, {"tail", {0, 1, 0}}}}}},
+       "no bone is a root"},
+      {{{"bones", {{{"name", "a"}, {"head", {0, "x", 0}}, {"tail", {0, 1, 0}}}}}}, "bones[0].head must be three numbers"},
+      {{{"bones", {{{"name", "a"}, {"head", {0, 1e30, 0}}, {"tail", {0, 1, 0}}}}}}, "within 10 km"},
+      {{{"bones", {{{"name", "Bone"}, {"head", {0, 0, 0}}, {"tail", {0, 1, 0}}}}}}, "no name map fits"},
+  };
+  for (const auto& [body, words] : bad) {
+    SCOPED_TRACE(body.dump());
+    r = post(body);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << r->body;
+    EXPECT_NE(r->body.find(words), std::string::npos) << r->body;
+  }
+  json many = json::array();
+  for (size_t i = 0; i <= app::kMaxRigBones; ++i)
+    many.push_back({{"name", "b" + std::to_string(i)}, {"head", {0, 0, 0}}, {"tail", {0, 1, 0}}});
+  r = post({{"bones", many}});
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413) << r->body;
+  r = server.client().Get("/api/rig_map");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 405) << r->body;
+}
+
 TEST(BlenderAddonApiTest, NameMapsAndApiVersion) {
   ServerProcess server(sample_file());
   ASSERT_GT(server.port(), 0) << server.log();
@@ -190,6 +262,38 @@ void expect_limbs_follow(const json& rec, const json& anim, const std::vector<Li
   std::printf("%s: largest limb direction error over %d frames: %.3f degrees\n", what, frames, worst);
 }
 
+// Runs tests/blender/SCRIPT in Blender with the add-on's zip, as a user gets it, installed
+// into user folders of `dir`'s: `ZIP args...`; Blender's output (a test failure when it fails).
+std::string run_addon_script(const TempDir& dir, const std::string& script, const std::string& args) {
+  auto run = [](const std::string& cmd, int& rc) {
+    std::string output;
+    FILE* pipe = ::popen((cmd + " 2>&1").c_str(), "r");
+    if (pipe == nullptr) return output;
+    char buf[4096];
+    size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) output.append(buf, n);
+    rc = ::pclose(pipe);
+    return output;
+  };
+  int rc = -1;
+  const std::string zip =
+      run("bash " + q(source_dir() / "scripts" / "blender-addon.sh") + " " + q(dir / "sketch2mocap.zip"), rc);
+  EXPECT_EQ(rc, 0) << zip;
+  const std::string output = run("BLENDER_USER_CONFIG=" + q(dir / "config") + " BLENDER_USER_SCRIPTS=" +
+                                     q(dir / "scripts") + " blender --background --factory-startup --python-exit-code 1 " +
+                                     "--python " + q(source_dir() / "tests" / "blender" / script) + " -- " +
+                                     q(dir / "sketch2mocap.zip") + " " + args,
+                                 rc);
+  EXPECT_EQ(rc, 0) << output;
+  return output;
+}
+
+bool blender_or_skip() {
+  if (std::system("command -v blender >/dev/null 2>&1") == 0) return true;
+  if (std::getenv("S2M_REQUIRE_BLENDER")) ADD_FAILURE() << "blender is not on PATH (scripts/install-deps.sh installs it)";
+  return false;
+}
+
 TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArmature) {
   // scripts/install-deps.sh installs Debian's Blender; CI sets S2M_REQUIRE_BLENDER so that
   // a missing one fails instead of skipping.
@@ -200,33 +304,9 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
   ServerProcess server(sample_file());
   ASSERT_GT(server.port(), 0) << server.log();
   TempDir dir;
-  // The zip as a user gets it, installed into a Blender whose user folders are this test's.
-  const CommandResult zip = [&] {
-    CommandResult r;
-    const std::string cmd =
-        "bash " + q(source_dir() / "scripts" / "blender-addon.sh") + " " + q(dir / "sketch2mocap.zip") + " 2>&1";
-    FILE* pipe = ::popen(cmd.c_str(), "r");
-    char buf[4096];
-    size_t n;
-    while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) r.output.append(buf, n);
-    r.exit_code = ::pclose(pipe);
-    return r;
-  }();
-  ASSERT_EQ(zip.exit_code, 0) << zip.output;
   const std::filesystem::path sketch = source_dir() / "data" / "sketches" / "walk.json";
   const std::string url = "http://127.0.0.1:" + std::to_string(server.port());
-  const std::string cmd = "BLENDER_USER_CONFIG=" + q(dir / "config") + " BLENDER_USER_SCRIPTS=" + q(dir / "scripts") +
-                          " blender --background --factory-startup --python-exit-code 1 --python " +
-                          q(source_dir() / "tests" / "blender" / "addon_check.py") + " -- " +
-                          q(dir / "sketch2mocap.zip") + " " + url + " " + q(sketch) + " " + q(dir / "out.json") +
-                          " 2>&1";
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  ASSERT_NE(pipe, nullptr);
-  std::string output;
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, pipe)) > 0) output.append(buf, n);
-  ASSERT_EQ(::pclose(pipe), 0) << output;
+  const std::string output = run_addon_script(dir, "addon_check.py", url + " " + q(sketch) + " " + q(dir / "out.json"));
   ASSERT_NE(output.find("S2M_ADDON_CHECK done"), std::string::npos) << output;
   const json out = json::parse(slurp(dir / "out.json"));
 
@@ -411,6 +491,85 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
                        {"lower_spine", "upper_spine", kLowerSpine, kUpperSpine},
                        {"upper_neck", "head", kUpperNeck, kHead}},
                       "sketch2mocap");
+}
+
+// The characters users import, as Blender's importers bring them in: Mixamo's FBX (the
+// armature object turned 90 degrees about x at scale 0.01), three.js's Soldier glTF (its
+// HeadTop_End an Empty, not a bone: no shipped map fits) and Unreal's mannequin FBX (no
+// shipped map: the server's /api/rig_map maps it). Apply puts the searched walk on each,
+// upright at the character's own height (hips over the feet within 15% of its rest), its
+// left foot on the walk's left.
+TEST(BlenderAddonTest, AppliesTheWalkOntoCharactersAsBlenderImportsThem) {
+  if (!blender_or_skip()) GTEST_SKIP() << "skipped: blender is not on PATH (install Blender to test the add-on)";
+  if (shared_mocap().empty()) GTEST_SKIP() << "skipped: ../shared is absent (the rigs are ../shared/rigs)";
+  const std::filesystem::path rigs = shared_mocap().parent_path() / "rigs";
+  struct Rig {
+    std::string file;
+    std::vector<std::string> hips, head, left_foot, right_foot;  // bone names, any of
+  };
+  const std::vector<Rig> want = {
+      {"mixamo-fbx/Samba Dancing.fbx", {"mixamorig:Hips"}, {"mixamorig:Head"}, {"mixamorig:LeftFoot"},
+       {"mixamorig:RightFoot"}},
+      {"threejs-glb/Soldier.glb", {"mixamorig:Hips", "mixamorigHips"}, {"mixamorig:Head", "mixamorigHead"},
+       {"mixamorig:LeftFoot", "mixamorigLeftFoot"}, {"mixamorig:RightFoot", "mixamorigRightFoot"}},
+      {"unreal-fbx/ThirdPersonWalk.FBX", {"pelvis"}, {"head"}, {"foot_l"}, {"foot_r"}},
+  };
+  std::string files;
+  for (const Rig& r : want) {
+    if (!std::filesystem::exists(rigs / r.file)) GTEST_SKIP() << "skipped: " << (rigs / r.file) << " is absent";
+    files += " " + q(rigs / r.file);
+  }
+  ServerProcess server(sample_file());
+  ASSERT_GT(server.port(), 0) << server.log();
+  TempDir dir;
+  const std::string url = "http://127.0.0.1:" + std::to_string(server.port());
+  const std::string output =
+      run_addon_script(dir, "addon_real_rigs.py",
+                       url + " " + q(source_dir() / "data" / "sketches" / "walk.json") + " " + q(dir / "out.json") + files);
+  ASSERT_NE(output.find("S2M_ADDON_RIGS done"), std::string::npos) << output;
+  const json out = json::parse(slurp(dir / "out.json"));
+  ASSERT_FALSE(out["timeline"]["ranges"].empty()) << out["search"];
+
+  for (const Rig& rig : want) {
+    SCOPED_TRACE(rig.file);
+    const json& rec = out["rigs"][(rigs / rig.file).string()];
+    ASSERT_TRUE(rec.is_object()) << out["rigs"].dump().substr(0, 2000);
+    // The walk as the server blends it at the scene's rate then: its feet, to compare sides with.
+    auto r = server.client().Post("/api/blend?format=json", rec["timeline"].dump(), "application/json");
+    ASSERT_TRUE(r && r->status == 200) << (r ? r->body : "no answer");
+    const json anim = json::parse(r->body);
+    EXPECT_NE(rec["status"].get<std::string>().find("retargeted onto"), std::string::npos) << rec["status"];
+    ASSERT_EQ(rec["frames"].size(), anim["positions"].size()) << rec["status"];
+    auto bone = [&](const json& pose, const std::vector<std::string>& names) {
+      for (const std::string& n : names)
+        if (pose.contains(n)) return head(pose, n.c_str());
+      ADD_FAILURE() << "no bone " << names[0] << " in " << pose.dump().substr(0, 400);
+      return glm::vec3(NAN);
+    };
+    const json& rest = rec["rest"];
+    const float rest_hips = bone(rest, rig.hips).z - std::min(bone(rest, rig.left_foot).z, bone(rest, rig.right_foot).z);
+    EXPECT_GT(rest_hips, 0.7f) << "the imported character's hips over its feet at rest, metres";
+    float lo = INFINITY, hi = -INFINITY;
+    int left_on_left = 0;
+    const size_t frames = rec["frames"].size();
+    for (size_t f = 0; f < frames; ++f) {
+      const json& p = rec["frames"][f];
+      const glm::vec3 hips = bone(p, rig.hips), lf = bone(p, rig.left_foot), rf = bone(p, rig.right_foot);
+      EXPECT_GT(bone(p, rig.head).z, hips.z + 0.3f * rest_hips) << "upright at frame " << f;
+      const float over = hips.z - std::min(lf.z, rf.z);
+      lo = std::min(lo, over), hi = std::max(hi, over);
+      // The walk's left-minus-right foot, in Blender's axes (the armature's heading is the world's).
+      const json& a = anim["positions"][f];
+      const glm::vec3 d = joint(a, core::kLeftFoot) - joint(a, core::kRightFoot);
+      const glm::vec3 walk(d.x, -d.z, d.y), got = lf - rf;
+      if (glm::dot(glm::vec2(walk), glm::vec2(got)) > 0) ++left_on_left;
+    }
+    EXPECT_GT(lo, 0.85f * rest_hips) << "hips over the feet, metres (rest " << rest_hips << ")";
+    EXPECT_LT(hi, 1.15f * rest_hips) << "hips over the feet, metres (rest " << rest_hips << ")";
+    EXPECT_GE(left_on_left, static_cast<int>(0.9 * frames)) << "frames with the left foot on the walk's left";
+    std::printf("%s: %s; hips over the feet %.3f-%.3f m (rest %.3f m), left foot on the left in %d of %zu frames\n",
+                rig.file.c_str(), rec["status"].get<std::string>().c_str(), lo, hi, rest_hips, left_on_left, frames);
+  }
 }
 
 }  // namespace

@@ -185,12 +185,21 @@ class S2M_OT_apply(bpy.types.Operator):
         try:
             client.database(url)
             if onto:
-                name, heads, tails = retarget.choose_map(target, _name_maps(url))
+                try:
+                    name, heads, tails = retarget.choose_map(target, _name_maps(url))
+                    how = "%s names" % name
+                except retarget.MapError as shipped:
+                    # No shipped map: the indexer's own, from the bones' names and places.
+                    try:
+                        name, heads, tails = retarget.map_from_server(client.rig_map(url, retarget.bones_json(target)))
+                    except client.ServerError as e:
+                        raise retarget.MapError("%s; the server could not map it either: %s" % (shipped, e))
+                    how = "the indexer's map, %s" % name
                 anim = client.blend_positions(url, timeline)
                 action = retarget.retarget(target, anim["joints"], anim["positions"],
                                            {b: j for j, b in heads.items()}, {b: j for j, b in tails.items()},
                                            context.scene.frame_start)
-                what = "retargeted onto '%s' (%s names)" % (target.name, name)
+                what = "retargeted onto '%s' (%s)" % (target.name, how)
             else:
                 arm = _import_bvh(client.blend_bvh(url, timeline), context)
                 action = arm.animation_data.action

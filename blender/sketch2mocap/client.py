@@ -86,3 +86,8 @@ def blend_positions(url, timeline):
 
 def name_maps(url):
     return _request(url, "/api/name_maps")["maps"]
+
+
+def rig_map(url, bones):
+    """The indexer's own map for an armature no shipped map fits (POST /api/rig_map)."""
+    return _request(url, "/api/rig_map", {"bones": bones})

@@ -10,8 +10,11 @@ shoulders) by the rotation that aligns the frame of the middle one and the left-
 line. Bones between joints (Spine1, LeftShoulder, fingers) keep their rest pose relative
 to their parent. The rest pose (edit bones) is never changed; the root bone moves with
 the pelvis, scaled by the ratio of the armature's legs to the animation's. The motion is
-in the armature's own space (the object may be moved, turned or scaled; its origin is
-the floor), so the action plays the same on a copy placed elsewhere.
+in the armature's own space, stood up along the world's up as the object's rotation
+carries it there (a Mixamo FBX import is turned 90 degrees about x and scaled 0.01: its
+armature space is y up, in centimetres) and keeping its heading relative to the armature
+(an object turned about the world's up turns the walk with it); the object's origin is the
+floor, and a copy placed elsewhere plays the same.
 Positions come y up (the server's world) and are turned into Blender's z up: (x, y, z) -> (x, -z, y).
 """
 
@@ -64,6 +67,31 @@ def choose_map(armature, maps):
 
 def _to_blender(p):
     return Vector((p[0], -p[2], p[1]))
+
+
+def _from_blender(v):
+    return [v[0], v[2], -v[1]]
+
+
+def bones_json(armature):
+    """The armature's bones as /api/rig_map takes them: names, parents, and heads and tails in
+    world space, y up (metres when the scene's unit is)."""
+    m = armature.matrix_world
+    return [{"name": b.name, "parent": b.parent.name if b.parent else None,
+             "head": _from_blender(m @ b.head_local), "tail": _from_blender(m @ b.tail_local)}
+            for b in armature.data.bones]
+
+
+def map_from_server(answer):
+    """(map name, heads, tails) from /api/rig_map's answer: a joint at a bone's head (a name),
+    at a bone's tail ({"tail": name}); points between two bones are not driven."""
+    heads, tails = {}, {}
+    for joint, point in answer["joints"].items():
+        if isinstance(point, str):
+            heads[joint] = point
+        elif isinstance(point, dict) and "tail" in point:
+            tails[joint] = point["tail"]
+    return answer["map"], heads, tails
 
 
 def _frame(primary, lateral):
@@ -134,10 +162,15 @@ def retarget(armature, joints, frames, joint_of_bone, tail_joint_of_bone=None, f
     index = {j: i for i, j in enumerate(joints)}
     bone_of_joint = {j: b for b, j in joint_of_bone.items()}
     rest_points = {j: armature.data.bones[b].head_local for j, b in bone_of_joint.items()}
+    # The world's up in the armature's space (+y for a Mixamo FBX import), and the least
+    # rotation that carries z there: the motion stands up in the armature's space, and keeps
+    # its heading relative to the armature (turned with the object about the world's up).
+    up = armature.matrix_world.to_quaternion().inverted() @ Vector((0.0, 0.0, 1.0))
+    to_armature = Vector((0.0, 0.0, 1.0)).rotation_difference(up)
 
     def pos(frame, j):
         i = 3 * index[j]
-        return _to_blender(frame[i:i + 3])
+        return to_armature @ _to_blender(frame[i:i + 3])
     # The motion is in the armature's space (its object may be moved, turned, scaled),
     # its floor at the armature's origin, scaled by the legs (our size when not mapped).
     legs = [j for j in ("left_hip", "left_knee", "left_foot") if j in rest_points]
@@ -179,8 +212,12 @@ def retarget(armature, joints, frames, joint_of_bone, tail_joint_of_bone=None, f
                     q = -q
                 rot[x.name].append(q)
         if root is not None:
+            # Across the floor: the rest head moved as the pelvis moves; up: the pelvis's
+            # height over the floor (the plane through the origin across `up`).
             p, p0 = pos(frame, "pelvis"), pos(frames[0], "pelvis")
-            want = Vector((root.head.x + scale * (p.x - p0.x), root.head.y + scale * (p.y - p0.y), scale * p.z))
+            moved = p - p0
+            across = moved - moved.dot(up) * up
+            want = root.head - root.head.dot(up) * up + scale * across + scale * p.dot(up) * up
             loc.append(root.rest.inverted() @ (want - root.head))
 
     def curves(path, group, values, width):
