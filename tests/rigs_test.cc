@@ -10,6 +10,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <glm/gtc/matrix_transform.hpp>
+#define GLM_ENABLE_EXPERIMENTAL
+#include <glm/gtx/euler_angles.hpp>
+#include <glm/gtx/quaternion.hpp>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -412,6 +415,110 @@ TEST(AutoMapTest, EveryConventionGetsTheJointsItsNamesMean) {
       EXPECT_NEAR(clip.pose(0)[core::kHead].y - clip.pose(0)[core::kLeftFoot].y, 1.8 - 0.06, 1e-3);
     }
   }
+}
+
+// A studio's BVH release as Unity/Maya exporters write it: a joint_Root above the hips,
+// 6 channels on every joint, and every joint's first child's OFFSET along the joint's own
+// x axis, so the rest pose (every channel zero) lies flat along x and only the first
+// frame's rotations make the figure stand. The map comes from the names, the rest from
+// the first frame, and every frame lands where the same motion written the usual way does.
+TEST(AutoMapTest, AStudioReleaseWithEveryBoneAlongXIsReadByItsNamesFromTheFirstFrame) {
+  const Names names = unity_names();
+  const std::vector<J> rig = make_rig(names);
+  const int frames = 4;
+  const RawClip usual = parse_bvh(write_bvh(rig, true, frames, limb_turns(names)), "usual.bvh");
+  const StandardClip want = build_standard_clip(usual, {});
+
+  // The world rotation of every joint at every frame, from the usual file's channels.
+  const RawSkeleton& sk = usual.skeleton;
+  const size_t n = sk.joints.size();
+  std::vector<std::vector<glm::mat3>> world(static_cast<size_t>(frames), std::vector<glm::mat3>(n));
+  for (int f = 0; f < frames; ++f)
+    for (size_t i = 0; i < n; ++i) {
+      const RawJoint& j = sk.joints[i];
+      const float* v = usual.values.data() + static_cast<size_t>(f * sk.channel_count + j.first_channel);
+      glm::mat3 local(1.0f);
+      for (const RawRotation& r : j.rotations) {
+        glm::vec3 axis(0.0f);
+        axis[r.axis] = 1.0f;
+        local = local * glm::mat3(glm::rotate(glm::mat4(1.0f), glm::radians(v[r.slot]), axis));
+      }
+      world[static_cast<size_t>(f)][i] = j.parent < 0 ? local : world[static_cast<size_t>(f)][static_cast<size_t>(j.parent)] * local;
+    }
+  // Each joint's rest turn Q takes x onto its first child's offset; the studio's joint is
+  // the usual one turned by Q (world' = world Q), so its children's OFFSETs are Q^T offset.
+  std::vector<glm::mat3> q(n, glm::mat3(1.0f));
+  std::vector<int> first_child(n, -1);
+  for (size_t i = n; i-- > 1;) first_child[static_cast<size_t>(sk.joints[i].parent)] = static_cast<int>(i);
+  for (size_t i = 0; i < n; ++i) {
+    const int c = first_child[i];
+    if (c >= 0 && glm::length(sk.joints[static_cast<size_t>(c)].offset) > 0)
+      q[i] = glm::mat3_cast(glm::rotation(glm::vec3(1, 0, 0), glm::normalize(sk.joints[static_cast<size_t>(c)].offset)));
+    else if (sk.joints[i].parent >= 0)
+      q[i] = q[static_cast<size_t>(sk.joints[i].parent)];
+  }
+  std::string text = "HIERARCHY\n";
+  std::vector<int> depth(n, 0);
+  std::vector<size_t> order;
+  auto emit = [&](auto&& self, size_t i) -> void {
+    const RawJoint& j = sk.joints[i];
+    const std::string pad(static_cast<size_t>(depth[i]) * 2, ' ');
+    const glm::vec3 off = j.parent < 0 ? glm::vec3(0.0f) : glm::transpose(q[static_cast<size_t>(j.parent)]) * j.offset;
+    char line[160];
+    std::snprintf(line, sizeof line, "OFFSET %.6f %.6f %.6f\n", off.x, off.y, off.z);
+    const bool end = j.name.size() > 4 && j.name.compare(j.name.size() - 4, 4, "_End") == 0 && j.channel_count == 0;
+    if (end) {
+      text += pad + "End Site\n" + pad + "{\n" + pad + "  " + line + pad + "}\n";
+      return;
+    }
+    text += pad + (j.parent < 0 ? "ROOT " : "JOINT ") + j.name + "\n" + pad + "{\n" + pad + "  " + line + pad +
+            "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n";
+    order.push_back(i);
+    for (size_t k = i + 1; k < n; ++k)
+      if (sk.joints[k].parent == static_cast<int>(i)) depth[k] = depth[i] + 1, self(self, k);
+    text += pad + "}\n";
+  };
+  emit(emit, 0);
+  text += "MOTION\nFrames: " + std::to_string(frames) + "\nFrame Time: 0.0333333\n";
+  for (int f = 0; f < frames; ++f) {
+    for (size_t i : order) {
+      const RawJoint& j = sk.joints[i];
+      const float* v = usual.values.data() + static_cast<size_t>(f * sk.channel_count + j.first_channel);
+      const glm::vec3 t = j.parent < 0 ? glm::vec3(v[0], v[1], v[2])
+                                       : glm::transpose(q[static_cast<size_t>(j.parent)]) * glm::vec3(v[0], v[1], v[2]);
+      const glm::mat3 parent_world =
+          j.parent < 0 ? glm::mat3(1.0f) : world[static_cast<size_t>(f)][static_cast<size_t>(j.parent)] * q[static_cast<size_t>(j.parent)];
+      const glm::mat3 local = glm::transpose(parent_world) * (world[static_cast<size_t>(f)][i] * q[i]);
+      float z, x, y;  // local = Rz(z) Rx(x) Ry(y), the CHANNELS' order
+      glm::extractEulerAngleZXY(glm::mat4(local), z, x, y);
+      char vals[256];
+      std::snprintf(vals, sizeof vals, "%.6f %.6f %.6f %.6f %.6f %.6f ", t.x, t.y, t.z, glm::degrees(z), glm::degrees(x),
+                    glm::degrees(y));
+      text += vals;
+    }
+    text += "\n";
+  }
+  const RawClip studio = parse_bvh(text, "studio.bvh");
+  const StandardClip got = build_standard_clip(studio, {});
+  EXPECT_NE(got.map_how.find("built from the names"), std::string::npos) << got.map_how;
+  bool first_frame_rest = false;
+  for (const std::string& note : got.notes) first_frame_rest |= note.find("the first frame is the rest") != std::string::npos;
+  EXPECT_TRUE(first_frame_rest) << "a note says the rest pose came from the first frame";
+  // The zero pose really lies flat: the hips' first child (the spine) along x.
+  std::vector<glm::vec3> pos;
+  std::vector<glm::mat3> car;
+  RawClip zero = studio;
+  zero.frame_count = 1;
+  zero.values.assign(static_cast<size_t>(studio.skeleton.channel_count), 0.0f);
+  raw_forward_kinematics(zero, 0, pos, car);
+  EXPECT_LT(std::abs(pos[static_cast<size_t>(studio.skeleton.find("Spine"))].y - pos[static_cast<size_t>(studio.skeleton.find("Hips"))].y), 1e-3f);
+  double worst = 0;
+  for (int f = 0; f < frames; ++f) {
+    const auto a = want.pose(f), b = got.pose(f);
+    for (int j = 0; j < kJoints; ++j) worst = std::max<double>(worst, glm::distance(a[j], b[j]));
+  }
+  EXPECT_LT(worst, 1e-4) << "metres, largest over every joint and frame";
+  std::printf("studio BVH (every bone along x, 6 channels): standard joints within %.2g m of the usual file's\n", worst);
 }
 
 TEST(AutoMapTest, SideMarkersAndPartsAreReadFromNames) {
