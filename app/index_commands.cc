@@ -121,8 +121,9 @@ int run_index(const IndexArgs& a) {
   opt.explain = a.explain;
   static const std::map<std::string, indexer::BvhUnits> units = {
       {"auto", indexer::BvhUnits::kAuto},      {"m", indexer::BvhUnits::kMetres},
-      {"dm", indexer::BvhUnits::kDecimetres}, {"cm", indexer::BvhUnits::kCentimetres}, {"mm", indexer::BvhUnits::kMillimetres},
-      {"inch", indexer::BvhUnits::kInches},    {"cmu", indexer::BvhUnits::kCmu}};
+      {"dm", indexer::BvhUnits::kDecimetres},  {"cm", indexer::BvhUnits::kCentimetres},
+      {"mm", indexer::BvhUnits::kMillimetres}, {"inch", indexer::BvhUnits::kInches},
+      {"cmu", indexer::BvhUnits::kCmu}};
   opt.build.bvh_units = units.at(a.bvh_units);
   indexer::NameMap user_map;
   if (!a.map.empty()) {
@@ -255,7 +256,7 @@ int run_info(const std::string& path, bool json, bool clips_table, bool check) {
   std::printf("  sections   ");
   for (const auto& s : sizes) std::printf(" %s %.2f MB", s.tag.c_str(), s.bytes / 1e6);
   std::printf("\n  checked     %s\n", check ? "every section's hash and every value (--check)"
-                                           : "the clip table and snapshot index (--check: every section)");
+                                            : "the clip table and snapshot index (--check: every section)");
   if (clips_table) {
     std::printf("\n  %-16s %8s %6s %9s %9s  %s\n", "clip", "frames", "fps", "seconds", "snapshots", "description");
     for (const core::ClipInfo& c : db.motion.clips)
@@ -358,7 +359,8 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
                  "Check every section's hash and every value, not only the clip table and snapshot index "
                  "(reads the whole file)");
 
-  out.push_back({info, [info_args] { return run_info(info_args->path, info_args->json, info_args->clips, info_args->check); }});
+  out.push_back(
+      {info, [info_args] { return run_info(info_args->path, info_args->json, info_args->clips, info_args->check); }});
 }
 
 }  // namespace s2m::app

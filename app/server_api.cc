@@ -4,10 +4,10 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <glm/vec3.hpp>
 #include <map>
 #include <string>
 #include <vector>
-#include <glm/vec3.hpp>
 
 #include "core/error.h"
 #include "core/pose.h"
@@ -249,9 +249,9 @@ json rig_map_json(const json& body) {
   const json& bones = body["bones"];
   if (bones.empty()) throw core::InputError(where, "\"bones\" is empty");
   if (bones.size() > kMaxRigBones)
-    throw RequestTooLarge(where, "bones", kMaxRigBones,
-                          "an armature of " + std::to_string(bones.size()) + " bones; at most " +
-                              std::to_string(kMaxRigBones));
+    throw RequestTooLarge(
+        where, "bones", kMaxRigBones,
+        "an armature of " + std::to_string(bones.size()) + " bones; at most " + std::to_string(kMaxRigBones));
   struct Bone {
     std::string name, parent;
     glm::vec3 head, tail;
@@ -330,15 +330,15 @@ json rig_map_json(const json& body) {
   auto bone_point = [&](int j) -> json {
     if (j >= n) return {{"tail", sk.joints[static_cast<size_t>(chosen.added[static_cast<size_t>(j - n)].parent)].name}};
     const indexer::RawJoint& r = sk.joints[static_cast<size_t>(j)];
-    if (r.parent > 0 && r.name == sk.joints[static_cast<size_t>(r.parent)].name + "_End" &&
-        !by_name.count(r.name))
+    if (r.parent > 0 && r.name == sk.joints[static_cast<size_t>(r.parent)].name + "_End" && !by_name.count(r.name))
       return {{"tail", sk.joints[static_cast<size_t>(r.parent)].name}};
     return r.name;
   };
   json joints = json::object();
   for (int j = 0; j < core::kJoints; ++j) {
     const indexer::ResolvedPoint& r = chosen.resolved[static_cast<size_t>(j)];
-    if (r.from == 0) throw core::InputError(where, "the map puts " + std::string(core::kJointName[j]) + " at the origin");
+    if (r.from == 0)
+      throw core::InputError(where, "the map puts " + std::string(core::kJointName[j]) + " at the origin");
     if (r.toward < 0)
       joints[core::kJointName[j]] = bone_point(r.from);
     else

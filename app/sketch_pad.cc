@@ -234,9 +234,10 @@ void SketchPad::install(httplib::Server& svr) const {
   for (const char* path : {"/api/query", "/api/blend", "/api/query-image", "/api/rig_map"})
     svr.Get(path, guarded([](const auto&, auto&) -> void { throw HttpError(405, "use POST with a body"); }));
   svr.Get("/api/.*", guarded([](const auto& q, auto&) -> void {
-            throw HttpError(404, "no such API endpoint: " + q.path +
-                                     " (query, query-image, clip, blend, database, skeleton, name_maps, rig_map: see the "
-                                     "README)");
+            throw HttpError(404,
+                            "no such API endpoint: " + q.path +
+                                " (query, query-image, clip, blend, database, skeleton, name_maps, rig_map: see the "
+                                "README)");
           }));
   svr.Get("/.*", guarded([this](const auto& q, auto& r) { page(q, r); }));
 

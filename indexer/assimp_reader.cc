@@ -224,7 +224,8 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
     glm::mat3 r0 = to_mat3(r);
     glm::vec3 t0 = to_vec3(t);
     float own = 1.0f;
-    const float above_me = parent < 0 ? 1.0f : scale_above[static_cast<size_t>(parent)] * own_scale[static_cast<size_t>(parent)];
+    const float above_me =
+        parent < 0 ? 1.0f : scale_above[static_cast<size_t>(parent)] * own_scale[static_cast<size_t>(parent)];
     if (parent < 0) {
       r0 = q_above * r0, t0 = (c_above + q_above * t0) / rs;
     } else if (std::abs(s.x - 1) > 1e-3f || std::abs(s.y - 1) > 1e-3f || std::abs(s.z - 1) > 1e-3f) {
@@ -336,8 +337,7 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
         const RawJoint& j = sk.joints[i];
         glm::vec3 tr = j.offset;
         glm::mat3 rot = rest_rotation[i];
-        if (ch->mNumPositionKeys > 0)
-          tr = scale_above[i] * to_vec3(sample(ch->mPositionKeys, ch->mNumPositionKeys, t));
+        if (ch->mNumPositionKeys > 0) tr = scale_above[i] * to_vec3(sample(ch->mPositionKeys, ch->mNumPositionKeys, t));
         if (ch->mNumRotationKeys > 0) rot = to_mat3(sample(ch->mRotationKeys, ch->mNumRotationKeys, t));
         if (j.parent < 0) {
           if (ch->mNumPositionKeys > 0) tr = (c_above + q_above * tr) / rs;

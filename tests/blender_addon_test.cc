@@ -112,8 +112,10 @@ TEST(BlenderAddonApiTest, RigMapMapsAnArmatureByItsNamesAndRefusesBadBodies) {
   ASSERT_GT(server.port(), 0) << server.log();
   json bones = json::array();
   auto add = [&](const std::string& name, const char* parent, glm::vec3 head, glm::vec3 tail) {
-    bones.push_back({{"name", name}, {"parent", parent ? json(parent) : json(nullptr)},
-                     {"head", {head.x, head.y, head.z}}, {"tail", {tail.x, tail.y, tail.z}}});
+    bones.push_back({{"name", name},
+                     {"parent", parent ? json(parent) : json(nullptr)},
+                     {"head", {head.x, head.y, head.z}},
+                     {"tail", {tail.x, tail.y, tail.z}}});
   };
   add("root", nullptr, {0, 0, 0}, {0, 0.1f, 0});
   add("pelvis", "root", {0, 0.95f, 0}, {0, 1.05f, 0});
@@ -152,10 +154,12 @@ TEST(BlenderAddonApiTest, RigMapMapsAnArmatureByItsNamesAndRefusesBadBodies) {
       {json::object(), "the body is {"},  // the answer is JSON: the quotes come escaped
       {{{"bones", json::array()}}, "bones\\\" is empty"},
       {{{"bones", {{{"name", "a"}, {"parent", "b"}, {"head", {0, 0, 0}}, {"tail", {0, 1, 0}}}}}}, "no bone named b"},
-      {{{"bones", {{{"name", "a"}, {"parent", "b"}, {"head", {0, 0, 0}}, {"tail", {0, 1, 0}}},
-                   {{"name", "b"}, {"parent", "a"}, {"head", {0, 0, 0}}, {"tail", {0, 1, 0}}}}}},
+      {{{"bones",
+         {{{"name", "a"}, {"parent", "b"}, {"head", {0, 0, 0}}, {"tail", {0, 1, 0}}},
+          {{"name", "b"}, {"parent", "a"}, {"head", {0, 0, 0}}, {"tail", {0, 1, 0}}}}}},
        "no bone is a root"},
-      {{{"bones", {{{"name", "a"}, {"head", {0, "x", 0}}, {"tail", {0, 1, 0}}}}}}, "bones[0].head must be three numbers"},
+      {{{"bones", {{{"name", "a"}, {"head", {0, "x", 0}}, {"tail", {0, 1, 0}}}}}},
+       "bones[0].head must be three numbers"},
       {{{"bones", {{{"name", "a"}, {"head", {0, 1e30, 0}}, {"tail", {0, 1, 0}}}}}}, "within 10 km"},
       {{{"bones", {{{"name", "Bone"}, {"head", {0, 0, 0}}, {"tail", {0, 1, 0}}}}}}, "no name map fits"},
   };
@@ -279,18 +283,19 @@ std::string run_addon_script(const TempDir& dir, const std::string& script, cons
   const std::string zip =
       run("bash " + q(source_dir() / "scripts" / "blender-addon.sh") + " " + q(dir / "sketch2mocap.zip"), rc);
   EXPECT_EQ(rc, 0) << zip;
-  const std::string output = run("BLENDER_USER_CONFIG=" + q(dir / "config") + " BLENDER_USER_SCRIPTS=" +
-                                     q(dir / "scripts") + " blender --background --factory-startup --python-exit-code 1 " +
-                                     "--python " + q(source_dir() / "tests" / "blender" / script) + " -- " +
-                                     q(dir / "sketch2mocap.zip") + " " + args,
-                                 rc);
+  const std::string output =
+      run("BLENDER_USER_CONFIG=" + q(dir / "config") + " BLENDER_USER_SCRIPTS=" + q(dir / "scripts") +
+              " blender --background --factory-startup --python-exit-code 1 " + "--python " +
+              q(source_dir() / "tests" / "blender" / script) + " -- " + q(dir / "sketch2mocap.zip") + " " + args,
+          rc);
   EXPECT_EQ(rc, 0) << output;
   return output;
 }
 
 bool blender_or_skip() {
   if (std::system("command -v blender >/dev/null 2>&1") == 0) return true;
-  if (std::getenv("S2M_REQUIRE_BLENDER")) ADD_FAILURE() << "blender is not on PATH (scripts/install-deps.sh installs it)";
+  if (std::getenv("S2M_REQUIRE_BLENDER"))
+    ADD_FAILURE() << "blender is not on PATH (scripts/install-deps.sh installs it)";
   return false;
 }
 
@@ -508,10 +513,16 @@ TEST(BlenderAddonTest, AppliesTheWalkOntoCharactersAsBlenderImportsThem) {
     std::vector<std::string> hips, head, left_foot, right_foot;  // bone names, any of
   };
   const std::vector<Rig> want = {
-      {"mixamo-fbx/Samba Dancing.fbx", {"mixamorig:Hips"}, {"mixamorig:Head"}, {"mixamorig:LeftFoot"},
+      {"mixamo-fbx/Samba Dancing.fbx",
+       {"mixamorig:Hips"},
+       {"mixamorig:Head"},
+       {"mixamorig:LeftFoot"},
        {"mixamorig:RightFoot"}},
-      {"threejs-glb/Soldier.glb", {"mixamorig:Hips", "mixamorigHips"}, {"mixamorig:Head", "mixamorigHead"},
-       {"mixamorig:LeftFoot", "mixamorigLeftFoot"}, {"mixamorig:RightFoot", "mixamorigRightFoot"}},
+      {"threejs-glb/Soldier.glb",
+       {"mixamorig:Hips", "mixamorigHips"},
+       {"mixamorig:Head", "mixamorigHead"},
+       {"mixamorig:LeftFoot", "mixamorigLeftFoot"},
+       {"mixamorig:RightFoot", "mixamorigRightFoot"}},
       {"unreal-fbx/ThirdPersonWalk.FBX", {"pelvis"}, {"head"}, {"foot_l"}, {"foot_r"}},
   };
   std::string files;
@@ -523,9 +534,9 @@ TEST(BlenderAddonTest, AppliesTheWalkOntoCharactersAsBlenderImportsThem) {
   ASSERT_GT(server.port(), 0) << server.log();
   TempDir dir;
   const std::string url = "http://127.0.0.1:" + std::to_string(server.port());
-  const std::string output =
-      run_addon_script(dir, "addon_real_rigs.py",
-                       url + " " + q(source_dir() / "data" / "sketches" / "walk.json") + " " + q(dir / "out.json") + files);
+  const std::string output = run_addon_script(
+      dir, "addon_real_rigs.py",
+      url + " " + q(source_dir() / "data" / "sketches" / "walk.json") + " " + q(dir / "out.json") + files);
   ASSERT_NE(output.find("S2M_ADDON_RIGS done"), std::string::npos) << output;
   const json out = json::parse(slurp(dir / "out.json"));
   ASSERT_FALSE(out["timeline"]["ranges"].empty()) << out["search"];
@@ -547,7 +558,8 @@ TEST(BlenderAddonTest, AppliesTheWalkOntoCharactersAsBlenderImportsThem) {
       return glm::vec3(NAN);
     };
     const json& rest = rec["rest"];
-    const float rest_hips = bone(rest, rig.hips).z - std::min(bone(rest, rig.left_foot).z, bone(rest, rig.right_foot).z);
+    const float rest_hips =
+        bone(rest, rig.hips).z - std::min(bone(rest, rig.left_foot).z, bone(rest, rig.right_foot).z);
     EXPECT_GT(rest_hips, 0.7f) << "the imported character's hips over its feet at rest, metres";
     float lo = INFINITY, hi = -INFINITY;
     int left_on_left = 0;

@@ -443,7 +443,8 @@ TEST(AutoMapTest, AStudioReleaseWithEveryBoneAlongXIsReadByItsNamesFromTheFirstF
         axis[r.axis] = 1.0f;
         local = local * glm::mat3(glm::rotate(glm::mat4(1.0f), glm::radians(v[r.slot]), axis));
       }
-      world[static_cast<size_t>(f)][i] = j.parent < 0 ? local : world[static_cast<size_t>(f)][static_cast<size_t>(j.parent)] * local;
+      world[static_cast<size_t>(f)][i] =
+          j.parent < 0 ? local : world[static_cast<size_t>(f)][static_cast<size_t>(j.parent)] * local;
     }
   // Each joint's rest turn Q takes x onto its first child's offset; the studio's joint is
   // the usual one turned by Q (world' = world Q), so its children's OFFSETs are Q^T offset.
@@ -453,7 +454,8 @@ TEST(AutoMapTest, AStudioReleaseWithEveryBoneAlongXIsReadByItsNamesFromTheFirstF
   for (size_t i = 0; i < n; ++i) {
     const int c = first_child[i];
     if (c >= 0 && glm::length(sk.joints[static_cast<size_t>(c)].offset) > 0)
-      q[i] = glm::mat3_cast(glm::rotation(glm::vec3(1, 0, 0), glm::normalize(sk.joints[static_cast<size_t>(c)].offset)));
+      q[i] =
+          glm::mat3_cast(glm::rotation(glm::vec3(1, 0, 0), glm::normalize(sk.joints[static_cast<size_t>(c)].offset)));
     else if (sk.joints[i].parent >= 0)
       q[i] = q[static_cast<size_t>(sk.joints[i].parent)];
   }
@@ -486,14 +488,15 @@ TEST(AutoMapTest, AStudioReleaseWithEveryBoneAlongXIsReadByItsNamesFromTheFirstF
       const float* v = usual.values.data() + static_cast<size_t>(f * sk.channel_count + j.first_channel);
       const glm::vec3 t = j.parent < 0 ? glm::vec3(v[0], v[1], v[2])
                                        : glm::transpose(q[static_cast<size_t>(j.parent)]) * glm::vec3(v[0], v[1], v[2]);
-      const glm::mat3 parent_world =
-          j.parent < 0 ? glm::mat3(1.0f) : world[static_cast<size_t>(f)][static_cast<size_t>(j.parent)] * q[static_cast<size_t>(j.parent)];
+      const glm::mat3 parent_world = j.parent < 0 ? glm::mat3(1.0f)
+                                                  : world[static_cast<size_t>(f)][static_cast<size_t>(j.parent)] *
+                                                        q[static_cast<size_t>(j.parent)];
       const glm::mat3 local = glm::transpose(parent_world) * (world[static_cast<size_t>(f)][i] * q[i]);
       float z, x, y;  // local = Rz(z) Rx(x) Ry(y), the CHANNELS' order
       glm::extractEulerAngleZXY(glm::mat4(local), z, x, y);
       char vals[256];
-      std::snprintf(vals, sizeof vals, "%.6f %.6f %.6f %.6f %.6f %.6f ", t.x, t.y, t.z, glm::degrees(z), glm::degrees(x),
-                    glm::degrees(y));
+      std::snprintf(vals, sizeof vals, "%.6f %.6f %.6f %.6f %.6f %.6f ", t.x, t.y, t.z, glm::degrees(z),
+                    glm::degrees(x), glm::degrees(y));
       text += vals;
     }
     text += "\n";
@@ -502,7 +505,8 @@ TEST(AutoMapTest, AStudioReleaseWithEveryBoneAlongXIsReadByItsNamesFromTheFirstF
   const StandardClip got = build_standard_clip(studio, {});
   EXPECT_NE(got.map_how.find("built from the names"), std::string::npos) << got.map_how;
   bool first_frame_rest = false;
-  for (const std::string& note : got.notes) first_frame_rest |= note.find("the first frame is the rest") != std::string::npos;
+  for (const std::string& note : got.notes)
+    first_frame_rest |= note.find("the first frame is the rest") != std::string::npos;
   EXPECT_TRUE(first_frame_rest) << "a note says the rest pose came from the first frame";
   // The zero pose really lies flat: the hips' first child (the spine) along x.
   std::vector<glm::vec3> pos;
@@ -511,14 +515,17 @@ TEST(AutoMapTest, AStudioReleaseWithEveryBoneAlongXIsReadByItsNamesFromTheFirstF
   zero.frame_count = 1;
   zero.values.assign(static_cast<size_t>(studio.skeleton.channel_count), 0.0f);
   raw_forward_kinematics(zero, 0, pos, car);
-  EXPECT_LT(std::abs(pos[static_cast<size_t>(studio.skeleton.find("Spine"))].y - pos[static_cast<size_t>(studio.skeleton.find("Hips"))].y), 1e-3f);
+  EXPECT_LT(std::abs(pos[static_cast<size_t>(studio.skeleton.find("Spine"))].y -
+                     pos[static_cast<size_t>(studio.skeleton.find("Hips"))].y),
+            1e-3f);
   double worst = 0;
   for (int f = 0; f < frames; ++f) {
     const auto a = want.pose(f), b = got.pose(f);
     for (int j = 0; j < kJoints; ++j) worst = std::max<double>(worst, glm::distance(a[j], b[j]));
   }
   EXPECT_LT(worst, 1e-4) << "metres, largest over every joint and frame";
-  std::printf("studio BVH (every bone along x, 6 channels): standard joints within %.2g m of the usual file's\n", worst);
+  std::printf("studio BVH (every bone along x, 6 channels): standard joints within %.2g m of the usual file's\n",
+              worst);
 }
 
 TEST(AutoMapTest, SideMarkersAndPartsAreReadFromNames) {
