@@ -113,11 +113,15 @@ int repair_zero_bone(int j, ChosenMap& chosen, const RawSkeleton& sk, const std:
   auto name = [&](int i) {
     return i < n ? sk.joints[static_cast<size_t>(i)].name : chosen.added[static_cast<size_t>(i - n)].name;
   };
-  if (is_end && rj.toward < 0) {
-    // Breadth first below the joint: the first point away from it.
-    std::vector<int> todo = {rj.from};
-    for (size_t q = 0; q < todo.size(); ++q) {
-      const int k = todo[q];
+  if (is_end && rj.toward < 0 && rj.from < n) {
+    // Below the joint, in file order (parents come before children: one pass marks the
+    // descendants), the first point away from it.
+    std::vector<char> below(static_cast<size_t>(n), 0);
+    below[static_cast<size_t>(rj.from)] = 1;
+    for (int k = rj.from + 1; k < n; ++k) {
+      const int up = sk.joints[static_cast<size_t>(k)].parent;
+      if (up < 0 || !below[static_cast<size_t>(up)]) continue;
+      below[static_cast<size_t>(k)] = 1;
       if (glm::distance(pos[static_cast<size_t>(k)], point(chosen.resolved[static_cast<size_t>(p)])) > tolerance) {
         chosen.why[static_cast<size_t>(j)] = name(rj.from) + " coincides with " +
                                              chosen.map.joints[static_cast<size_t>(p)].from + ": moved on to " +
@@ -126,8 +130,6 @@ int repair_zero_bone(int j, ChosenMap& chosen, const RawSkeleton& sk, const std:
         chosen.map.joints[static_cast<size_t>(j)].from = name(k);
         return j;
       }
-      for (int c = 0; c < n; ++c)
-        if (sk.joints[static_cast<size_t>(c)].parent == k) todo.push_back(c);
     }
     return -1;
   }
@@ -172,12 +174,17 @@ void add_missing_ends(ChosenMap& chosen, const RawSkeleton& sk, const std::vecto
     ResolvedPoint& r = chosen.resolved[static_cast<size_t>(j)];
     const int p = core::kParent[j];
     if (r.toward >= 0 || r.from < 0 || r.from >= n || !(glm::distance(at(j), at(p)) <= tolerance)) continue;
-    bool beyond = false;  // a descendant away from it: repair_zero_bone moves the joint there
-    for (int k = r.from + 1; k < n && !beyond; ++k)
-      for (int a = sk.joints[static_cast<size_t>(k)].parent; a >= 0 && !beyond;
-           a = sk.joints[static_cast<size_t>(a)].parent)
-        if (a == r.from)
-          beyond = glm::distance(pos[static_cast<size_t>(k)], pos[static_cast<size_t>(r.from)]) > tolerance;
+    // A descendant away from it (parents come before children: one pass marks them):
+    // repair_zero_bone moves the joint there.
+    bool beyond = false;
+    std::vector<char> below(static_cast<size_t>(n), 0);
+    below[static_cast<size_t>(r.from)] = 1;
+    for (int k = r.from + 1; k < n && !beyond; ++k) {
+      const int up = sk.joints[static_cast<size_t>(k)].parent;
+      if (up < 0 || !below[static_cast<size_t>(up)]) continue;
+      below[static_cast<size_t>(k)] = 1;
+      beyond = glm::distance(pos[static_cast<size_t>(k)], pos[static_cast<size_t>(r.from)]) > tolerance;
+    }
     if (beyond) continue;
     int along = sk.joints[static_cast<size_t>(r.from)].parent;
     while (along >= 0 && glm::distance(pos[static_cast<size_t>(along)], pos[static_cast<size_t>(r.from)]) <= tolerance)

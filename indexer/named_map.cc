@@ -208,6 +208,10 @@ std::optional<ChosenMap> map_by_names(const RawSkeleton& sk, std::string* why_no
   };
   if (sk.joints.empty() || sk.joints[0].carried_by_own_rotation)
     return fail("its points are bone ends (ASF), which names of joint origins do not place");
+  // Humanoid rigs have tens to a few hundred joints (MocapNET's with face and fingers: 165);
+  // some of what follows walks chains within chains.
+  if (sk.joints.size() > 5000)
+    return fail("it has " + std::to_string(sk.joints.size()) + " joints, more than a humanoid rig's 5000");
   const Skeleton s(sk);
   if (!(s.size > 0)) return fail("its rest pose has no extent");
 
