@@ -61,12 +61,7 @@ struct Builder {
   std::string how;
 
   explicit Builder(const RawSkeleton& s) : sk(s) {
-    RawClip rest;  // no frames: position channels that replace an OFFSET take it
-    rest.skeleton = sk;
-    rest.values = rest_values(rest);
-    rest.frame_count = 1;
-    std::vector<glm::mat3> car;
-    raw_forward_kinematics(rest, 0, pos, car);
+    pos = rest_positions(sk);
     const size_t n = sk.joints.size();
     children.resize(n);
     sub_min = pos;

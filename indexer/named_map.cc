@@ -68,12 +68,7 @@ struct Skeleton {
   float size = 0;                 // the rest pose's largest extent, for "coincident"
 
   explicit Skeleton(const RawSkeleton& s) : sk(s) {
-    RawClip rest;
-    rest.skeleton = sk;
-    rest.values = rest_values(rest);
-    rest.frame_count = 1;
-    std::vector<glm::mat3> car;
-    raw_forward_kinematics(rest, 0, pos, car);
+    pos = rest_positions(sk);
     const size_t n = sk.joints.size();
     children.resize(n);
     depth.assign(n, 0);

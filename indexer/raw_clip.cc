@@ -41,6 +41,18 @@ std::vector<float> rest_values(const RawClip& clip) {
   return v;
 }
 
+std::vector<glm::vec3> rest_positions(const RawSkeleton& skeleton) {
+  std::vector<float> values(static_cast<size_t>(skeleton.channel_count), 0.0f);
+  for (const RawJoint& j : skeleton.joints)
+    if (j.translation_replaces_offset)
+      for (int a = 0; a < 3; ++a)
+        if (j.translation_slot[a] >= 0) values[static_cast<size_t>(j.first_channel + j.translation_slot[a])] = j.offset[a];
+  std::vector<glm::vec3> pos;
+  std::vector<glm::mat3> car;
+  RawPoser(skeleton).pose(values.data(), pos, car);
+  return pos;
+}
+
 RawPoser::RawPoser(const RawSkeleton& skeleton, const std::vector<int>& wanted)
     : skeleton_(&skeleton),
       to_rad_(skeleton.degrees ? static_cast<float>(M_PI / 180.0) : 1.0f),

@@ -79,6 +79,10 @@ struct RawClip {
 // OFFSET when there is no frame.
 std::vector<float> rest_values(const RawClip& clip);
 
+// World positions (metres) of every joint in the rest pose of a skeleton without frames:
+// every channel zero, position channels that replace an OFFSET taking it.
+std::vector<glm::vec3> rest_positions(const RawSkeleton& skeleton);
+
 // World positions (metres, y up) and the carrying rotations C_i of every raw joint for
 // one frame; `positions` and `carriers` are resized to the joint count.
 void raw_forward_kinematics(const RawClip& clip, int frame, std::vector<glm::vec3>& positions,

@@ -12,9 +12,11 @@ cmake -S . -B build-sanitize -DCMAKE_BUILD_TYPE=Debug -DCMAKE_CXX_FLAGS_DEBUG="-
   -DS2M_SANITIZE=address,undefined -DS2M_BUILD_BENCH=OFF >/dev/null
 cmake --build build-sanitize -j"$(nproc)"
 cd build-sanitize
-# LeakSanitizer is on, with no suppressions (lavapipe and the validation layer leak nothing
-# it sees); the programs the tests start (sketch2mocap) run under the same options.
+# LeakSanitizer is on (lavapipe and the validation layer leak nothing it sees), with one
+# suppression: assimp's own leak on one real FBX (scripts/lsan-suppressions.txt says
+# which); the programs the tests start (sketch2mocap) run under the same options.
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1:detect_stack_use_after_return=1"
+export LSAN_OPTIONS="suppressions=$PWD/../scripts/lsan-suppressions.txt:print_suppressions=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 # The whole unit program in one process per core (gtest shards), not one process per test
 # as CTest runs it: every test process would index the sample again at sanitizer speed.
