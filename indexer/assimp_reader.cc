@@ -15,7 +15,12 @@
 #include <assimp/Importer.hpp>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <set>
 #include <string>
@@ -104,6 +109,49 @@ bool below(const aiNode* n, const aiNode* ancestor) {
   return false;
 }
 
+// An FBX take's own time span (its AnimationStack's LocalStart and LocalStop) with both
+// set to 0, which assimp reads as "no span: every key": a span that misses the keys (Unity's
+// HumanoidRun.fbx: frames 1-24 for keys at 89-576) would leave one key per curve. Blender
+// reads the keys whatever the span says. Binary FBX: a property record's name string is
+// followed by its type strings and, for a KTime, an 'L' and 8 bytes; ASCII FBX: `P:
+// "LocalStart", "KTime", "Time", "",N`. Returns false when the file has no such span.
+bool clear_take_spans(std::string& bytes) {
+  bool changed = false;
+  const bool binary = bytes.rfind("Kaydara FBX Binary", 0) == 0;
+  for (const std::string key : {"LocalStart", "LocalStop"}) {
+    for (size_t at = bytes.find(key); at != std::string::npos; at = bytes.find(key, at + key.size())) {
+      size_t k = at + key.size();
+      if (binary) {
+        // The name is a string record: 'S', its length, the bytes; then 3 more ("KTime",
+        // "Time", "") and the value.
+        if (at < 5 || bytes[at - 5] != 'S') continue;
+        bool ok = true;
+        for (int i = 0; i < 3 && ok; ++i) {
+          if (k + 5 > bytes.size() || bytes[k] != 'S') {
+            ok = false;
+            break;
+          }
+          uint32_t n;
+          std::memcpy(&n, bytes.data() + k + 1, 4);
+          k += 5 + n;
+        }
+        if (!ok || k + 9 > bytes.size() || bytes[k] != 'L') continue;
+        std::memset(bytes.data() + k + 1, 0, 8);
+        changed = true;
+      } else {
+        const std::string tail = "\", \"KTime\", \"Time\", \"\",";
+        if (at == 0 || bytes[at - 1] != '"' || bytes.compare(k, tail.size(), tail) != 0) continue;
+        size_t v = k + tail.size(), e = v;
+        while (e < bytes.size() && (std::isdigit(static_cast<unsigned char>(bytes[e])) || bytes[e] == '-')) ++e;
+        if (e == v) continue;
+        bytes.replace(v, e - v, "0");
+        changed = true;
+      }
+    }
+  }
+  return changed;
+}
+
 std::vector<RawClip> read_scene(const std::filesystem::path& path) {
   const std::string file = path.string();
   Assimp::Importer importer;
@@ -112,7 +160,15 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_TEXTURES, false);
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_CAMERAS, false);
   importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_LIGHTS, false);
-  const aiScene* scene = importer.ReadFile(file, 0);
+  const aiScene* scene = nullptr;
+  std::string fbx;
+  if (lower(path.extension().string()) == ".fbx") {
+    std::ifstream in(path, std::ios::binary);
+    fbx.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    if (!in.bad() && !fbx.empty() && clear_take_spans(fbx))
+      scene = importer.ReadFileFromMemory(fbx.data(), fbx.size(), 0, "fbx");
+  }
+  if (scene == nullptr && importer.GetErrorString()[0] == '\0') scene = importer.ReadFile(file, 0);
   if (!scene || !scene->mRootNode) {
     const std::string why = importer.GetErrorString();
     throw core::InputError(file,

@@ -8,9 +8,12 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <string>
 #include <vector>
@@ -47,12 +50,10 @@ const std::map<std::string, BlenderSays> kNotStandingAtFrame1 = {
     {"cmu-like-24fps-bvh/TARZAN.bvh", {12.54f * 0.0254f / 0.45f, 6.10f * 0.0254f / 0.45f}},
 };
 // Indexed but wrong, with the note that says so ("" where no note can: the reader gets
-// too little from assimp to know).
+// too little from assimp to know: its frame count then is 1, asserted).
 const std::map<std::string, std::string> kKnownWrong = {
     // 5.7 m tall through assimp (Blender's Collada import of it is broken as well); the note says so.
     {"collada/stormtrooper.dae", "no unit (m, dm, cm, mm, inch) makes it"},
-    // assimp 5.2 gives one key per channel for its take (keys from frame 89); Blender reads 488 frames.
-    {"unity-stdassets-fbx/HumanoidRun.fbx", ""},
 };
 
 // Humanoid but no person: a cartoon's size and proportions (checked: it stands, left is
@@ -61,6 +62,16 @@ const std::map<std::string, std::string> kStylised = {
     // Quaternius's robot: 4 m in the file, a head a third of its height, forearms longer
     // than upper arms, feet as IK bones off the legs (the shins' ends are its ankles).
     {"threejs-glb/RobotExpressive.glb", "no unit (m, dm, cm, mm, inch) makes it"},
+};
+
+// Frames Blender 3.4's importer reads from FBX files (../shared/rigs/README.md), where the
+// rate is the same as ours. HumanoidRun's take spans frames 1-24 while its keys lie at
+// 89-576: assimp alone keeps one key of each curve; the reader clears the span first.
+const std::map<std::string, int> kBlenderFrames = {
+    {"mixamo-fbx/Samba Dancing.fbx", 595},
+    {"mixamo-fbx/mixamo.fbx", 506},
+    {"unity-stdassets-fbx/HumanoidRun.fbx", 488},
+    {"unitychan-fbx/unitychan_WALK00_F.fbx", 42},
 };
 
 fs::path shared_rigs() {
@@ -226,6 +237,8 @@ void check_folder(const fs::path& root, bool cmu, int& indexed, int& refused, st
         check_clip(raw, c, cmu, stands, seen, stylised == kStylised.end());
       }
       if (file.extension() == ".bvh") EXPECT_GE(seen.frames, stated_frames(file));
+      if (const auto blender = kBlenderFrames.find(rel); blender != kBlenderFrames.end())
+        EXPECT_EQ(seen.frames, blender->second) << "frames, as Blender reads them";
       EXPECT_TRUE(refusal == kRefused.end()) << "indexed, though listed as refused";
       ++indexed;
     } catch (const core::InputError& e) {
@@ -255,7 +268,7 @@ TEST(RealFilesTest, EveryRigOfOtherToolsIsReadAsAPersonOrRefusedWithItsReason) {
   check_folder(rigs, false, indexed, refused, table);
   print_table(table);
   std::printf("rigs: %d files indexed, %d refused\n", indexed, refused);
-  // 26 humanoid files and 2 negatives; 25 index, 2 of them wrong (kKnownWrong), 1 a
+  // 26 humanoid files and 2 negatives; 25 index, 1 of them wrong (kKnownWrong), 1 a
   // cartoon (kStylised).
   EXPECT_GE(indexed, 25);
 }
@@ -318,6 +331,34 @@ print('S2M_BLENDER ' + json.dumps({'frames': arm.animation_data.action.frame_ran
     std::printf("%s: %d frames (BVH %d), hips %.3f m over the feet at frame 1, %s\n", name, got.info.frame_count,
                 raw.frame_count, seen.hips, got.map_how.c_str());
   }
+  // The same FBX with its take's span cut to its first 2 frames (LocalStop, a KTime: the
+  // 8 bytes after the 'L' that follows the property's name and type strings), as Unity's
+  // HumanoidRun.fbx has one that misses its keys: every key is still read.
+  // Every LocalStop: the template's in Definitions and the take's own.
+  std::ifstream in(dir / "leaf.fbx", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  int cut = 0;
+  for (size_t stop = bytes.find("LocalStop"); stop != std::string::npos; stop = bytes.find("LocalStop", stop + 9)) {
+    size_t k = stop + 9;
+    for (int i = 0; i < 3; ++i) {
+      ASSERT_EQ(bytes[k], 'S');
+      uint32_t n;
+      std::memcpy(&n, bytes.data() + k + 1, 4);
+      k += 5 + n;
+    }
+    ASSERT_EQ(bytes[k], 'L');
+    const int64_t two_frames = 2 * 46186158000LL / 120;  // FBX ticks per second: 46186158000
+    std::memcpy(bytes.data() + k + 1, &two_frames, 8);
+    ++cut;
+  }
+  ASSERT_GE(cut, 1);
+  {
+    std::ofstream outf(dir / "short_span.fbx", std::ios::binary);
+    outf << bytes;
+  }
+  const std::vector<RawClip> takes = read_assimp(dir / "short_span.fbx");
+  ASSERT_EQ(takes.size(), 1u);
+  EXPECT_EQ(takes[0].frame_count, raw.frame_count) << "every key, whatever the take's span says";
 }
 
 }  // namespace
