@@ -33,6 +33,9 @@ void add_serve_command(CLI::App& app, std::vector<Command>& out) {
       ->capture_default_str();
   serve->add_option("--host", sa.host, "Address to listen on (0.0.0.0 opens the sketch pad to the network)")
       ->capture_default_str();
+  serve->add_option("--allowed-host", sa.allowed_hosts,
+                    "A Host name to answer besides localhost, 127.0.0.1, [::1] and --host (repeatable): a page of "
+                    "another site that points its name at this machine (DNS rebinding) is answered 403");
   serve->add_option("--threads", sa.threads, "Connections served at once")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();

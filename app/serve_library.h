@@ -19,6 +19,7 @@ struct ServeArgs {
   int port = 8080;
   int threads = 16;
   std::string web_dir;
+  std::vector<std::string> allowed_hosts;  // --allowed-host: Host names served besides loopback and --host
   EngineArgs engine;
 };
 

@@ -34,6 +34,23 @@ namespace fs = std::filesystem;
 thread_local std::chrono::steady_clock::time_point request_start;
 thread_local bool request_started = false;
 
+// The request line's words as a log line may hold them: control bytes (a decoded "%0a"
+// would start a false line) and backslashes as \xNN, at most 300 bytes.
+std::string printable(const std::string& s) {
+  std::string out;
+  for (unsigned char c : s.substr(0, 300)) {
+    if (c < 0x20 || c == 0x7f || c == '\\') {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\x%02x", c);
+      out += b;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  if (s.size() > 300) out += "...";
+  return out;
+}
+
 int run_serve(const ServeArgs& a) {
   // SIGINT and SIGTERM are taken by sigwait() below, in this thread only: block them
   // before any thread starts, so every thread inherits the mask.
@@ -65,7 +82,9 @@ int run_serve(const ServeArgs& a) {
     names.push_back(fs::path(path).filename().string());
     engines.push_back(engine);
   }
-  const SketchPad pad(std::move(dbs), names, engines, a.web_dir);
+  SketchPad pad(std::move(dbs), names, engines, a.web_dir);
+  pad.allow_host(a.host);
+  for (const std::string& h : a.allowed_hosts) pad.allow_host(h);
   httplib::Server svr;
   const size_t threads = static_cast<size_t>(a.threads);
   svr.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
@@ -80,10 +99,12 @@ int run_serve(const ServeArgs& a) {
   svr.set_keep_alive_timeout(5);
   svr.set_read_timeout(10);
   svr.set_write_timeout(10);
-  svr.set_pre_routing_handler([](const httplib::Request&, httplib::Response&) {
+  pad.install(svr);
+  // The pad's admission (Host, headers, content type), timed from here.
+  svr.set_pre_routing_handler([&pad](const httplib::Request& req, httplib::Response& res) {
     request_start = std::chrono::steady_clock::now();
     request_started = true;
-    return httplib::Server::HandlerResponse::Unhandled;
+    return pad.admit(req, res);
   });
   svr.set_logger([](const httplib::Request& req, const httplib::Response& res) {
     char ms[32] = "-";
@@ -92,9 +113,9 @@ int run_serve(const ServeArgs& a) {
           ms, sizeof ms, "%.1f",
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - request_start).count());
     request_started = false;
-    std::fprintf(stderr, "%s %s %d %s ms\n", req.method.c_str(), req.path.c_str(), res.status, ms);
+    std::fprintf(stderr, "%s %s %d %s ms\n", printable(req.method).c_str(), printable(req.path).c_str(), res.status,
+                 ms);
   });
-  pad.install(svr);
 
   int port = a.port;
   if (port == 0) {

@@ -32,6 +32,8 @@ inline constexpr size_t kMaxCurves = 8;
 inline constexpr size_t kMaxStrokePoints = 5000;  // per stroke or curve
 inline constexpr size_t kMaxPoints = 20000;       // per request
 inline constexpr size_t kMaxRigBones = 2000;      // bones of an armature sent to /api/rig_map
+inline constexpr size_t kMaxHeaders = 100;        // header lines of one request
+inline constexpr double kMaxBlendFrames = 36000;  // a blend's frames (20 minutes at 30 fps): its answer's size
 
 // A request over one of the limits: the sketch pad answers 413 with the message, the
 // limit's name ("key_poses", "curves", "stroke_points", "points", "ranges") and its value.

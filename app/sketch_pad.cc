@@ -1,6 +1,8 @@
 #include "app/sketch_pad.h"
 
 #include <algorithm>
+#include <cctype>
+#include <cstdio>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -59,27 +61,75 @@ std::string content_type(const std::string& path) {
   return "application/octet-stream";
 }
 
-// Turns HttpError and bad input into a 4xx JSON answer (an unknown clip is 404, a request
-// over a limit 413); anything else is our bug: 500.
+// Runs a handler, turning HttpError and bad input into a 4xx JSON answer (an unknown clip
+// is 404, a request over a limit 413); anything else is our bug: 500.
+template <class F>
+void answer(F& f, const httplib::Request& req, httplib::Response& res) {
+  try {
+    f(req, res);
+  } catch (const HttpError& e) {
+    send_json(res, {{"error", e.what()}}, e.status);
+  } catch (const core::UnknownClipError& e) {
+    send_json(res, {{"error", e.what()}}, 404);
+  } catch (const RequestTooLarge& e) {
+    send_json(res, {{"error", e.what()}, {"limit", e.limit}, {"max", e.max}}, 413);
+  } catch (const core::InputError& e) {
+    send_json(res, {{"error", e.what()}}, 400);
+  } catch (const std::invalid_argument& e) {
+    send_json(res, {{"error", e.what()}}, 400);
+  } catch (const std::exception& e) {
+    send_json(res, {{"error", std::string("internal error: ") + e.what()}}, 500);
+  }
+}
+
 template <class F>
 httplib::Server::Handler guarded(F f) {
-  return [f](const httplib::Request& req, httplib::Response& res) {
-    try {
-      f(req, res);
-    } catch (const HttpError& e) {
-      send_json(res, {{"error", e.what()}}, e.status);
-    } catch (const core::UnknownClipError& e) {
-      send_json(res, {{"error", e.what()}}, 404);
-    } catch (const RequestTooLarge& e) {
-      send_json(res, {{"error", e.what()}, {"limit", e.limit}, {"max", e.max}}, 413);
-    } catch (const core::InputError& e) {
-      send_json(res, {{"error", e.what()}}, 400);
-    } catch (const std::invalid_argument& e) {
-      send_json(res, {{"error", e.what()}}, 400);
-    } catch (const std::exception& e) {
-      send_json(res, {{"error", std::string("internal error: ") + e.what()}}, 500);
-    }
+  return [f](const httplib::Request& req, httplib::Response& res) mutable { answer(f, req, res); };
+}
+
+// A POST route whose body is read here, as it arrives, up to kMaxBodyBytes whatever its
+// framing: httplib refuses a Content-Length over the limit itself, but reads a chunked
+// body whole (Debian's cpp-httplib 0.11.4). Over the limit the read stops and the answer
+// is 413; the handler sees the request with its body.
+template <class F>
+httplib::Server::HandlerWithContentReader guarded_body(F f) {
+  return [f](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& read) mutable {
+    auto with_body = [&f, &read](const httplib::Request& r, httplib::Response& out) {
+      std::string body;
+      bool over = false;
+      const bool whole = read([&](const char* data, size_t n) {
+        if (body.size() + n > kMaxBodyBytes) {
+          over = true;
+          return false;
+        }
+        body.append(data, n);
+        return true;
+      });
+      // A Content-Length over the limit: httplib skips the body and sets 413 itself.
+      if (over || (!whole && out.status == 413))
+        throw RequestTooLarge("request", "body_bytes", kMaxBodyBytes,
+                              "the request body is larger than the limit of " + std::to_string(kMaxBodyBytes) +
+                                  " bytes");
+      if (!whole) throw HttpError(400, "the request body could not be read to its end");
+      httplib::Request with = r;
+      with.body = std::move(body);
+      f(with, out);
+    };
+    answer(with_body, req, res);
   };
+}
+
+// The Host header's name: "name", "name:port" or "[v6]:port" -> "name" / "v6", lower case.
+std::string host_name(const std::string& host) {
+  std::string h = host;
+  if (!h.empty() && h[0] == '[') {
+    const size_t close = h.find(']');
+    h = close == std::string::npos ? h.substr(1) : h.substr(1, close - 1);
+  } else if (const size_t colon = h.find(':'); colon != std::string::npos && h.find(':', colon + 1) == std::string::npos) {
+    h = h.substr(0, colon);
+  }
+  for (char& c : h) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return h;
 }
 
 std::vector<core::Database> just(core::Database db) {
@@ -218,16 +268,16 @@ json SketchPad::search_all(const engine::Query& query, const engine::SearchReque
 }
 
 void SketchPad::install(httplib::Server& svr) const {
-  svr.Post("/api/query", guarded([this](const auto& q, auto& r) { query(q, r); }));
-  svr.Post("/api/query-image", guarded([this](const auto& q, auto& r) { query_image(q, r); }));
-  svr.Post("/api/blend", guarded([this](const auto& q, auto& r) { blend(q, r); }));
+  svr.Post("/api/query", guarded_body([this](const auto& q, auto& r) { query(q, r); }));
+  svr.Post("/api/query-image", guarded_body([this](const auto& q, auto& r) { query_image(q, r); }));
+  svr.Post("/api/blend", guarded_body([this](const auto& q, auto& r) { blend(q, r); }));
   svr.Get("/api/clip", guarded([this](const auto& q, auto& r) { clip(q, r); }));
   svr.Get("/api/database",
           guarded([this](const auto&, auto& r) { r.set_content(database_json_, "application/json"); }));
   svr.Get("/api/skeleton",
           guarded([this](const auto&, auto& r) { r.set_content(skeleton_json_, "application/json"); }));
   svr.Get("/api/name_maps", guarded([](const auto&, auto& r) { send_json(r, name_maps_json()); }));
-  svr.Post("/api/rig_map", guarded([](const auto& q, auto& r) {
+  svr.Post("/api/rig_map", guarded_body([](const auto& q, auto& r) {
              if (q.body.empty()) throw HttpError(400, "the request has no body; send {\"bones\": [...]}");
              send_json(r, rig_map_json(core::parse_json(q.body, "rig_map")));
            }));
@@ -242,6 +292,7 @@ void SketchPad::install(httplib::Server& svr) const {
   svr.Get("/.*", guarded([this](const auto& q, auto& r) { page(q, r); }));
 
   svr.set_payload_max_length(kMaxBodyBytes);
+  svr.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) { return admit(req, res); });
   // Answers httplib gives itself (413, 400 for a broken request line) get a message too.
   svr.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
@@ -258,6 +309,46 @@ void SketchPad::install(httplib::Server& svr) const {
   svr.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
     send_json(res, {{"error", "internal error"}}, 500);
   });
+}
+
+void SketchPad::allow_host(const std::string& name) {
+  const std::string h = host_name(name);
+  if (!h.empty() && std::find(allowed_hosts_.begin(), allowed_hosts_.end(), h) == allowed_hosts_.end())
+    allowed_hosts_.push_back(h);
+}
+
+httplib::Server::HandlerResponse SketchPad::admit(const httplib::Request& req, httplib::Response& res) const {
+  auto refuse = [&](int status, const std::string& message) {
+    send_json(res, {{"error", message}}, status);
+    return httplib::Server::HandlerResponse::Handled;
+  };
+  if (req.headers.size() > kMaxHeaders)
+    return refuse(431, "the request has " + std::to_string(req.headers.size()) + " headers; at most " +
+                           std::to_string(kMaxHeaders) + " are read");
+  // No Host (HTTP/1.0 tools) is no browser's request: served.
+  if (req.has_header("Host")) {
+    const std::string host = host_name(req.get_header_value("Host"));
+    if (std::find(allowed_hosts_.begin(), allowed_hosts_.end(), host) == allowed_hosts_.end()) {
+      std::string names;
+      for (const std::string& h : allowed_hosts_) names += (names.empty() ? "" : ", ") + h;
+      return refuse(403, "this sketch pad answers to " + names + ", not to the Host \"" + host.substr(0, 100) +
+                             "\" (serve --allowed-host NAME adds a name)");
+    }
+  }
+  if (req.method == "POST") {
+    std::string type = req.get_header_value("Content-Type");
+    type = type.substr(0, type.find(';'));
+    for (char& c : type) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    while (!type.empty() && type.back() == ' ') type.pop_back();
+    const bool image = req.path == "/api/query-image";
+    const bool ok = image ? (type.rfind("image/", 0) == 0 || type == "application/octet-stream") : type == "application/json";
+    if (!ok && req.path.rfind("/api/", 0) == 0)
+      return refuse(415, req.path + " takes Content-Type: " +
+                             (image ? std::string("image/png, image/jpeg or application/octet-stream")
+                                    : std::string("application/json")) +
+                             ", not \"" + type.substr(0, 100) + "\"");
+  }
+  return httplib::Server::HandlerResponse::Unhandled;
 }
 
 void SketchPad::query(const httplib::Request& req, httplib::Response& res) const {
@@ -345,10 +436,19 @@ void SketchPad::blend(const httplib::Request& req, httplib::Response& res) const
   std::vector<viewer::ResolvedRange> ranges = viewer::resolve_timeline(t, *motion, *t.fps, *t.transition);
   double end = 0;
   for (const auto& r : ranges) end = std::max(end, r.out_end());
-  if (end > kMaxBlendSeconds)
-    throw HttpError(400, "the blend would last " + std::to_string(static_cast<int>(end)) +
-                             " s; the sketch pad makes at most " + std::to_string(static_cast<int>(kMaxBlendSeconds)) +
-                             " s");
+  // The answer's size: its length and its frames (a high fps makes a short blend long).
+  char length[64];
+  std::snprintf(length, sizeof length, "%.4g s at %.4g fps", end, *t.fps);
+  if (!(end <= kMaxBlendSeconds))
+    throw RequestTooLarge("timeline", "blend_seconds", static_cast<size_t>(kMaxBlendSeconds),
+                          std::string("the blend would last ") + length + "; the sketch pad makes at most " +
+                              std::to_string(static_cast<int>(kMaxBlendSeconds)) + " s");
+  if (!(end * *t.fps <= kMaxBlendFrames))
+    throw RequestTooLarge("timeline", "blend_frames", static_cast<size_t>(kMaxBlendFrames),
+                          "the blend would have " +
+                              std::to_string(static_cast<long long>(std::min(end * *t.fps, 1e15))) + " frames (" +
+                              length + "); the sketch pad makes at most " +
+                              std::to_string(static_cast<int>(kMaxBlendFrames)));
   const viewer::Animation anim = viewer::blend_timeline(*motion, t);
   if (format == "json") return send_json(res, blend_positions_json(anim));
   res.set_header("Content-Disposition", "attachment; filename=\"blend.bvh\"");

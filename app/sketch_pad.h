@@ -63,9 +63,19 @@ class SketchPad {
   size_t clip_count() const;
   size_t snapshot_count() const;
 
-  // The routes, the body-size limit, and the answers for httplib's own errors (413 for a
-  // body over kMaxBodyBytes, 400 for an unreadable request line) and for exceptions.
+  // The routes, the body-size limit (for every body: with a Content-Length, chunked or
+  // neither, refused as it arrives), admit() as the pre-routing handler, and the answers
+  // for httplib's own errors (413 for a body over kMaxBodyBytes, 400 for an unreadable
+  // request line) and for exceptions.
   void install(httplib::Server& svr) const;
+
+  // A Host name served besides localhost, 127.0.0.1 and [::1] (serve's --host, --allowed-host).
+  void allow_host(const std::string& name);
+  // Before a request's body is read: 403 for a Host this server does not answer to (a page
+  // on another site whose name was pointed at this machine: DNS rebinding), 431 for more
+  // than kMaxHeaders headers, 415 for a POST whose Content-Type the route does not take (a
+  // cross-origin form can only send form and text types). Handled when refused.
+  httplib::Server::HandlerResponse admit(const httplib::Request& req, httplib::Response& res) const;
 
  private:
   void query(const httplib::Request& req, httplib::Response& res) const;
@@ -87,6 +97,7 @@ class SketchPad {
   std::pair<const Shard*, int> find_clip(const std::string& name, const std::string& origin) const;
   std::string api_name(size_t shard, const std::string& clip) const;
 
+  std::vector<std::string> allowed_hosts_ = {"localhost", "127.0.0.1", "::1"};
   std::vector<std::unique_ptr<Shard>> shards_;
   std::map<std::string, const EmbeddedFile*> embedded_;
   std::filesystem::path web_root_;

@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "app/server_api.h"
 #include "core/error.h"
@@ -199,7 +200,7 @@ TEST(ServerLimitsTest, OverALimitIs413NamingItAndABadNumberIs400NamingTheField) 
   EXPECT_EQ(server.interrupt(), 0) << server.log();
 }
 
-// ---- load -----------------------------------------------------------------------------
+// ---- what a careless client or an attacker sends ---------------------------------------
 
 // Resident memory of a process, bytes (VmRSS).
 size_t rss_of(pid_t pid) {
@@ -209,6 +210,151 @@ size_t rss_of(pid_t pid) {
     if (line.rfind("VmRSS:", 0) == 0) return std::stoul(line.substr(6)) * 1024;
   return 0;
 }
+
+
+// `head` and then `body` sent on one connection by a thread of its own, while this one
+// reads the answer (a server that refuses early stops reading: a plain send would block).
+std::string send_while_reading(int port, const std::string& head, const std::string& body) {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  timeval tv{20, 0};
+  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(port));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  std::string out;
+  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+    close(fd);
+    return out;
+  }
+  std::thread sender([&] {
+    const std::string all = head + body;
+    for (size_t at = 0; at < all.size();) {
+      const ssize_t n = send(fd, all.data() + at, std::min<size_t>(all.size() - at, 1 << 16), MSG_NOSIGNAL);
+      if (n <= 0) break;  // the server answered and closed
+      at += static_cast<size_t>(n);
+    }
+  });
+  char buf[4096];
+  ssize_t n;
+  while ((n = recv(fd, buf, sizeof buf, 0)) > 0) {
+    out.append(buf, static_cast<size_t>(n));
+    const size_t end = out.find("\r\n\r\n");
+    if (end != std::string::npos && out.find("}", end) != std::string::npos) break;
+  }
+  shutdown(fd, SHUT_RDWR);
+  sender.join();
+  close(fd);
+  return out;
+}
+
+// A chunked body over the 1 MiB limit is refused as it arrives (before: read whole, 100
+// MiB and answered 200), and costs the server no more than the limit.
+TEST(ServerLimitsTest, AChunkedBodyOverTheLimitIs413AsItArrives) {
+  ServerProcess server(sample_db());
+  ASSERT_GT(server.port(), 0) << server.log();
+  const size_t before = rss_of(server.pid());
+  std::string chunk(1 << 16, ' ');
+  std::string body;
+  char size[16];
+  std::snprintf(size, sizeof size, "%zx\r\n", chunk.size());
+  for (int i = 0; i < 1600; ++i) body += size + chunk + "\r\n";  // 100 MiB
+  body += "0\r\n\r\n";
+  const std::string answer = send_while_reading(
+      server.port(),
+      "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+      "Transfer-Encoding: chunked\r\nConnection: close\r\n\r\n",
+      body);
+  EXPECT_EQ(status_of(answer), 413) << answer.substr(0, 300);
+  EXPECT_NE(answer.find("larger than the limit of 1048576 bytes"), std::string::npos) << answer.substr(0, 300);
+#ifndef S2M_ASAN
+  EXPECT_LT(rss_of(server.pid()), before + (100u << 20)) << "server memory grew by 100 MB or more";
+#else
+  (void)before;
+#endif
+  // A chunked body within the limit is read as any other.
+  const std::string walk = sketch("walk.json").dump();
+  char len[16];
+  std::snprintf(len, sizeof len, "%zx\r\n", walk.size());
+  const std::string ok = send_while_reading(
+      server.port(),
+      "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+      "Transfer-Encoding: chunked\r\nConnection: close\r\n\r\n",
+      len + walk + "\r\n0\r\n\r\n");
+  EXPECT_EQ(status_of(ok), 200) << ok.substr(0, 300);
+  EXPECT_EQ(server.interrupt(), 0) << server.log();
+}
+
+// Only the names the server answers to are served (DNS rebinding: a page on another site
+// whose name now points here could read the API); --allowed-host adds one. Before: served.
+TEST(ServerLimitsTest, AForeignHostIs403AndTheServersOwnNamesAreServed) {
+  ServerProcess server(sample_db(), {"--allowed-host", "pad.example"});
+  ASSERT_GT(server.port(), 0) << server.log();
+  auto get = [&](const std::string& host) {
+    return raw_request(server.port(),
+                       "GET /api/database HTTP/1.1\r\nHost: " + host + "\r\nConnection: close\r\n\r\n");
+  };
+  const std::string port = std::to_string(server.port());
+  for (const std::string& host : std::vector<std::string>{"127.0.0.1:" + port, "localhost:" + port, "LOCALHOST",
+                                                          "[::1]:" + port, "pad.example:8080", "pad.example"})
+    EXPECT_EQ(status_of(get(host)), 200) << host;
+  for (const std::string& host :
+       std::vector<std::string>{"evil.example", "evil.example:" + port, "127.0.0.1.evil.example", "[::2]:80"}) {
+    const std::string answer = get(host);
+    EXPECT_EQ(status_of(answer), 403) << host << ": " << answer;
+    EXPECT_NE(answer.find("--allowed-host"), std::string::npos) << answer;
+  }
+  EXPECT_EQ(server.interrupt(), 0) << server.log();
+}
+
+// A POST whose body is not the route's type is 415 before the body is read: a form of
+// another site can send only form and text types. Too many headers are 431.
+TEST(ServerLimitsTest, APostOfAnotherTypeIs415AndTooManyHeadersAre431) {
+  ServerProcess server(sample_db());
+  ASSERT_GT(server.port(), 0) << server.log();
+  auto c = server.client();
+  const std::string walk = sketch("walk.json").dump();
+  for (const char* type : {"text/plain", "application/x-www-form-urlencoded", "multipart/form-data; boundary=x"}) {
+    SCOPED_TRACE(type);
+    for (const char* path : {"/api/query", "/api/blend", "/api/rig_map", "/api/query-image"}) {
+      auto r = c.Post(path, walk, type);
+      ASSERT_TRUE(r) << path;
+      EXPECT_EQ(r->status, 415) << path << ": " << r->body;
+      EXPECT_NE(r->body.find("takes Content-Type"), std::string::npos) << r->body;
+    }
+  }
+  auto charset = c.Post("/api/query", walk, "application/json; charset=utf-8");
+  ASSERT_TRUE(charset);
+  EXPECT_EQ(charset->status, 200) << charset->body;
+  std::string many = "GET /api/database HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n";
+  for (size_t i = 0; i < app::kMaxHeaders + 1; ++i) many += "X-" + std::to_string(i) + ": y\r\n";
+  const std::string answer = raw_request(server.port(), many + "\r\n");
+  EXPECT_EQ(status_of(answer), 431) << answer.substr(0, 300);
+  EXPECT_EQ(server.interrupt(), 0) << server.log();
+}
+
+// A path with a decoded newline cannot write a false line into the request log, and a
+// blend's answer is bounded by its frames, not only its seconds (240 fps for 201 s: 413,
+// before it is blended).
+TEST(ServerLimitsTest, TheLogEscapesControlBytesAndABlendsFramesAreBounded) {
+  ServerProcess server(sample_db());
+  ASSERT_GT(server.port(), 0) << server.log();
+  raw_request(server.port(), "GET /x%0aPOST%20/api/fake%20200%20HTTP HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: "
+                             "close\r\n\r\n");
+  auto c = server.client();
+  auto r = c.Post("/api/blend", R"({"fps": 240, "ranges": [{"clip": "walk", "start": 0, "end": 1, "at": 200}]})",
+                  "application/json");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413) << r->body;
+  EXPECT_NE(r->body.find("blend_frames"), std::string::npos) << r->body;
+  EXPECT_NE(r->body.find("48240 frames (201 s at 240 fps)"), std::string::npos) << r->body;
+  EXPECT_EQ(server.interrupt(), 0) << server.log();
+  const std::string log = server.log();
+  EXPECT_EQ(log.find("\nPOST /api/fake"), std::string::npos) << log;
+  EXPECT_NE(log.find("GET /x\\x0aPOST /api/fake"), std::string::npos) << log;
+}
+
+// ---- load -----------------------------------------------------------------------------
 
 // 8 clients, 200 queries each (single-pose sketches, every answer checked), cheaper
 // requests between them (the database, the skeleton, a clip, a bad request) up to

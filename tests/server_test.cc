@@ -373,7 +373,8 @@ TEST_F(ServerTest, BadRequestsGetA4xxWithAMessageAndTheServerKeepsServing) {
   EXPECT_NE(error_of(outside).find("outside clip walk"), std::string::npos) << error_of(outside);
   auto far =
       c.Post("/api/blend", R"({"ranges": [{"clip": "walk", "start": 0, "end": 1, "at": 1e9}]})", "application/json");
-  EXPECT_EQ(far->status, 400) << far->body;
+  EXPECT_EQ(far->status, 413) << far->body;  // its answer would be too large
+  EXPECT_NE(error_of(far).find("would last 1e+09 s at 30 fps"), std::string::npos) << far->body;
   EXPECT_EQ(c.Get("/api/query")->status, 405);
   EXPECT_EQ(c.Get("/api/nothing")->status, 404);
 
@@ -388,7 +389,7 @@ TEST_F(ServerTest, BadRequestsGetA4xxWithAMessageAndTheServerKeepsServing) {
   for (const char* path : {"/../../etc/passwd", "/%2e%2e/%2e%2e/etc/passwd", "/..%2f..%2f..%2fetc%2fpasswd",
                            "/web/../../../../etc/passwd", "/./index.html", "/%2e%2e%5c%2e%2e%5cetc%5cpasswd"}) {
     const std::string answer =
-        raw_request(server_->port(), std::string("GET ") + path + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+        raw_request(server_->port(), std::string("GET ") + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
     const int status = status_of(answer);
     EXPECT_TRUE(status == 403 || status == 404 || status == 400) << path << ":\n" << answer;
     EXPECT_EQ(answer.find("root:"), std::string::npos) << path;
@@ -510,7 +511,7 @@ TEST(ServerWebDirTest, AFolderOnDiskServesOnlyWhatIsInside) {
   EXPECT_EQ(index->body, "<p>edited page</p>");
   for (const char* path : {"/../secret.txt", "/%2e%2e/secret.txt", "/link.txt"}) {
     const std::string answer =
-        raw_request(server.port(), std::string("GET ") + path + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+        raw_request(server.port(), std::string("GET ") + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
     EXPECT_EQ(status_of(answer), 403) << path << ":\n" << answer;
     EXPECT_EQ(answer.find("root:secret"), std::string::npos) << path;
   }
