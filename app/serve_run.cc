@@ -23,6 +23,7 @@
 #include "app/serve_library.h"
 #include "app/sketch_pad.h"
 #include "core/database.h"
+#include "engine/image_library.h"
 
 namespace s2m::app {
 
@@ -60,6 +61,7 @@ int run_serve(const ServeArgs& a) {
   sigaddset(&stop_signals, SIGTERM);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   signal(SIGPIPE, SIG_IGN);  // a client that hangs up mid-answer must not end the server
+  engine::limit_decoded_pixels();  // before any thread: it sets an environment variable
 
   const bool several = a.databases.size() > 1;
   if (several && !a.engine.ann_index.empty())

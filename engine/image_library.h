@@ -41,7 +41,15 @@ struct ImageFunctions {
   std::optional<Sketch2D> (*read_pencil_drawing)(const std::vector<std::vector<glm::vec2>>& strokes, uint32_t seed);
 };
 
-// The functions of libs2m_image.so, loaded on the first call: $S2M_IMAGE_LIBRARY when set
+// The sides a drawing on paper may have, pixels (engine/image_strokes.h reads it).
+inline constexpr int kMinImageSide = 32;        // pixels, either side
+inline constexpr int kMaxImageSide = 12000;     // pixels, either side
+
+// Sets OPENCV_IO_MAX_IMAGE_PIXELS (unless the user has) to kMaxImageSide squared, for the
+// image codecs that libs2m_image.so loads: call before that, and before threads start.
+void limit_decoded_pixels();
+
+// The functions of libs2m_image.so, loaded on the first call (limit_decoded_pixels first): $S2M_IMAGE_LIBRARY when set
 // (only that file), else beside the program (its folder, or ../engine/ in the build tree), else where
 // the build put it. Throws core::InputError naming the paths tried when none loads.
 const ImageFunctions& image_functions();

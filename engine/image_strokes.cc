@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <cassert>
+#include <cctype>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <fstream>
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
@@ -604,16 +607,112 @@ std::vector<glm::vec2> thin_out(const std::vector<glm::vec2>& p, float step, flo
   return out;
 }
 
+// The width and height an image's header states, for the formats whose header says it
+// plainly (PNG, GIF, BMP, PNM, JPEG, WebP), so that a small file claiming a huge image is
+// refused before a pixel is decoded. False when the format is another or the header is cut.
+bool header_size(const std::string& b, long long& w, long long& h) {
+  auto u8 = [&](size_t i) { return i < b.size() ? static_cast<unsigned char>(b[i]) : 0u; };
+  auto be16 = [&](size_t i) { return (u8(i) << 8) | u8(i + 1); };
+  auto le16 = [&](size_t i) { return u8(i) | (u8(i + 1) << 8); };
+  auto be32 = [&](size_t i) {
+    return (static_cast<long long>(u8(i)) << 24) | (u8(i + 1) << 16) | (u8(i + 2) << 8) | u8(i + 3);
+  };
+  auto le32 = [&](size_t i) {
+    return static_cast<int32_t>(u8(i) | (u8(i + 1) << 8) | (u8(i + 2) << 16) | (static_cast<uint32_t>(u8(i + 3)) << 24));
+  };
+  if (b.size() >= 24 && b.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0 && b.compare(12, 4, "IHDR") == 0) {
+    w = be32(16), h = be32(20);
+    return true;
+  }
+  if (b.size() >= 10 && (b.compare(0, 6, "GIF87a") == 0 || b.compare(0, 6, "GIF89a") == 0)) {
+    w = le16(6), h = le16(8);
+    return true;
+  }
+  if (b.size() >= 26 && b.compare(0, 2, "BM") == 0) {
+    w = std::llabs(le32(18)), h = std::llabs(le32(22));
+    return true;
+  }
+  if (b.size() >= 3 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6') {
+    // "P5", then width and height in ASCII, with whitespace and # comments between.
+    size_t i = 2;
+    long long v[2] = {-1, -1};
+    for (int k = 0; k < 2; ++k) {
+      for (;;) {
+        while (i < b.size() && std::isspace(static_cast<unsigned char>(b[i]))) ++i;
+        if (i < b.size() && b[i] == '#') {
+          while (i < b.size() && b[i] != '\n') ++i;
+          continue;
+        }
+        break;
+      }
+      long long n = 0;
+      size_t digits = 0;
+      for (; i < b.size() && std::isdigit(static_cast<unsigned char>(b[i])) && digits < 12; ++i, ++digits)
+        n = n * 10 + (b[i] - '0');
+      if (digits == 0) return false;
+      v[k] = n;
+    }
+    w = v[0], h = v[1];
+    return true;
+  }
+  if (b.size() >= 4 && u8(0) == 0xFF && u8(1) == 0xD8) {
+    // JPEG: the segments up to a start of frame (SOF0-SOF15 but DHT, JPG and DAC).
+    for (size_t i = 2, n = 0; i + 9 < b.size() && n < 10000; ++n) {
+      if (u8(i) != 0xFF) return false;
+      const unsigned m = u8(i + 1);
+      if (m == 0xFF) {
+        ++i;
+        continue;
+      }
+      if (m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC) {
+        h = be16(i + 5), w = be16(i + 7);
+        return true;
+      }
+      if (m == 0xD8 || (m >= 0xD0 && m <= 0xD7) || m == 0x01) {
+        i += 2;
+        continue;
+      }
+      i += 2 + static_cast<size_t>(be16(i + 2));
+    }
+    return false;
+  }
+  if (b.size() >= 30 && b.compare(0, 4, "RIFF") == 0 && b.compare(8, 4, "WEBP") == 0) {
+    if (b.compare(12, 4, "VP8 ") == 0) {
+      w = le16(26) & 0x3FFF, h = le16(28) & 0x3FFF;
+      return true;
+    }
+    if (b.compare(12, 4, "VP8L") == 0) {
+      const uint32_t bits = static_cast<uint32_t>(le32(21));
+      w = (bits & 0x3FFF) + 1, h = ((bits >> 14) & 0x3FFF) + 1;
+      return true;
+    }
+    if (b.compare(12, 4, "VP8X") == 0) {
+      w = (u8(24) | (u8(25) << 8) | (u8(26) << 16)) + 1, h = (u8(27) | (u8(28) << 8) | (u8(29) << 16)) + 1;
+      return true;
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 cv::Mat decode_image(const std::string& bytes, const std::string& where) {
   if (bytes.empty()) throw InputError(where, "the image is empty (0 bytes)");
+  auto too_large = [&](long long w, long long h, const char* from) {
+    return InputError(where, "the image is " + std::to_string(w) + " x " + std::to_string(h) + " pixels" + from +
+                                 "; each side must be " + std::to_string(kMinImageSide) + " to " +
+                                 std::to_string(kMaxImageSide));
+  };
+  if (long long w = 0, h = 0; header_size(bytes, w, h) && (w > kMaxImageSide || h > kMaxImageSide))
+    throw too_large(w, h, " (its header says, before any pixel is decoded)");
   cv::Mat img;
   try {
     const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data()));
     img = cv::imdecode(buf, cv::IMREAD_GRAYSCALE);
-  } catch (const cv::Exception& e) {
-    throw InputError(where, std::string("not a readable image: ") + e.what());
+  } catch (const cv::Exception&) {
+    // The decoder's own words name its source files and assertions: not the user's.
+    throw InputError(where, "not a readable image: the decoder refused it (a damaged file, or one too large: at most " +
+                                std::to_string(kMaxImageSide) + " pixels a side)");
   }
   if (img.empty())
     throw InputError(where, "not an image OpenCV can read (PNG, JPEG, BMP, TIFF, WebP, PNM), or a damaged one");

@@ -62,8 +62,6 @@
 namespace s2m::engine {
 
 inline constexpr int kWorkSize = 1000;          // long side, pixels, the image is read at
-inline constexpr int kMinImageSide = 32;        // pixels, either side
-inline constexpr int kMaxImageSide = 12000;     // pixels, either side
 inline constexpr int kMaxImageStrokes = 6;      // spine, head, two arms, two legs
 inline constexpr double kSpur = 0.06;           // of the figure's size (its ink's larger extent)
 inline constexpr double kGap = 0.06;            // of the figure's size

@@ -234,6 +234,53 @@ TEST(ImageQueryTest, UnreadableFilesSayWhy) {
             std::string::npos);
 }
 
+// A small file whose header claims a huge image (a 948 KB PNG of 30000 x 30000 cost 854 MiB
+// and 4 s before the size was refused; a PGM header of 2000000000 x 2000000000 answered with
+// OpenCV's assertion) is refused from its header, in our words, before a pixel is decoded.
+TEST(ImageQueryTest, AHugeImageIsRefusedFromItsHeaderBeforeDecoding) {
+  auto be32 = [](uint32_t v) {
+    return std::string{static_cast<char>(v >> 24), static_cast<char>(v >> 16), static_cast<char>(v >> 8),
+                       static_cast<char>(v)};
+  };
+  auto le16 = [](uint32_t v) { return std::string{static_cast<char>(v), static_cast<char>(v >> 8)}; };
+  auto le32 = [&](uint32_t v) { return le16(v & 0xFFFF) + le16(v >> 16); };
+  std::vector<uchar> real;
+  cv::imencode(".jpg", paper(200, 200, 9), real);
+  std::string jpeg(real.begin(), real.end());
+  // The JPEG's start of frame, its height and width set to 60000.
+  for (size_t i = 2; i + 9 < jpeg.size();) {
+    const unsigned char m = static_cast<unsigned char>(jpeg[i + 1]);
+    if (m >= 0xC0 && m <= 0xC2) {
+      jpeg[i + 5] = jpeg[i + 7] = static_cast<char>(0xEA), jpeg[i + 6] = jpeg[i + 8] = 0x60;
+      break;
+    }
+    i += 2 + ((static_cast<unsigned char>(jpeg[i + 2]) << 8) | static_cast<unsigned char>(jpeg[i + 3]));
+  }
+  const std::vector<std::pair<std::string, std::string>> files = {
+      {"\x89PNG\r\n\x1a\n" + be32(13) + "IHDR" + be32(30000) + be32(30000) + std::string(900, '\0'), "30000 x 30000"},
+      {"P5\n# a comment\n2000000000 2000000000\n255\n" + std::string(64, '\0'), "2000000000 x 2000000000"},
+      {"GIF89a" + le16(20000) + le16(100) + std::string(64, '\0'), "20000 x 100"},
+      {"BM" + std::string(16, '\0') + le32(50000) + le32(50000) + std::string(64, '\0'), "50000 x 50000"},
+      {jpeg, "60000 x 60000"},
+      {"RIFF" + le32(100) + "WEBPVP8X" + le32(10) + std::string(4, '\0') + std::string("\x3f\x9c\x00\x3f\x9c\x00", 6) +
+           std::string(64, '\0'),
+       "40000 x 40000"},
+  };
+  for (const auto& [bytes, size] : files) {
+    SCOPED_TRACE(size);
+    try {
+      decode_image(bytes, "huge");
+      ADD_FAILURE() << "decoded";
+    } catch (const core::InputError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("huge: the image is " + size + " pixels (its header says"), std::string::npos) << m;
+      EXPECT_EQ(m.find("OpenCV("), std::string::npos) << m;
+    }
+  }
+  // A header within the limits is decoded as before.
+  EXPECT_EQ(decode_image(std::string(real.begin(), real.end()), "ok").cols, 200);
+}
+
 // The command line: --image reads, --image-debug draws what was read, bad images exit 1.
 TEST(ImageQueryTest, TheImageReaderIsLoadedOnlyWhenADrawingIsRead) {
   // The program does not link OpenCV's image codecs (engine/image_library.h): they and

@@ -333,6 +333,26 @@ TEST(ServerLimitsTest, APostOfAnotherTypeIs415AndTooManyHeadersAre431) {
   EXPECT_EQ(server.interrupt(), 0) << server.log();
 }
 
+// A picture whose header claims more pixels than a drawing may have is refused from its
+// header, in our words (before: decoded first, +854 MiB for a 948 KB PNG; OpenCV's
+// assertion in the message for a PGM header of 2000000000 x 2000000000).
+TEST(ServerLimitsTest, AnImageTooLargeIsRefusedFromItsHeaderInOurWords) {
+  ServerProcess server(sample_db());
+  ASSERT_GT(server.port(), 0) << server.log();
+  auto c = server.client();
+  const std::string ihdr = std::string("\x89PNG\r\n\x1a\n\0\0\0\x0dIHDR\0\0\x75\x30\0\0\x75\x30", 24);
+  for (const auto& [bytes, size] : std::vector<std::pair<std::string, std::string>>{
+           {ihdr + std::string(1 << 19, '\0'), "30000 x 30000"},
+           {"P5\n2000000000 2000000000\n255\n" + std::string(64, '\0'), "2000000000 x 2000000000"}}) {
+    auto r = c.Post("/api/query-image", bytes, "image/png");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << r->body;
+    EXPECT_NE(r->body.find("the image is " + size + " pixels (its header says"), std::string::npos) << r->body;
+    EXPECT_EQ(r->body.find("OpenCV("), std::string::npos) << r->body;
+  }
+  EXPECT_EQ(server.interrupt(), 0) << server.log();
+}
+
 // A path with a decoded newline cannot write a false line into the request log, and a
 // blend's answer is bounded by its frames, not only its seconds (240 fps for 201 s: 413,
 // before it is blended).
