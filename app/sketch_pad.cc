@@ -75,9 +75,11 @@ void answer(F& f, const httplib::Request& req, httplib::Response& res) {
     send_json(res, {{"error", e.what()}, {"limit", e.limit}, {"max", e.max}}, 413);
   } catch (const core::InputError& e) {
     send_json(res, {{"error", e.what()}}, 400);
-  } catch (const std::invalid_argument& e) {
-    send_json(res, {{"error", e.what()}}, 400);
   } catch (const std::exception& e) {
+    // A broken invariant (std::invalid_argument included: the request checks come first) is
+    // a bug of ours to fix, logged with the request, not a 4xx that hides it.
+    std::fprintf(stderr, "internal error answering %s %s (%zu body bytes): %s\n", req.method.c_str(),
+                 req.path.substr(0, 200).c_str(), req.body.size(), e.what());
     send_json(res, {{"error", std::string("internal error: ") + e.what()}}, 500);
   }
 }

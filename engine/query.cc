@@ -705,6 +705,10 @@ glm::vec2 parse_point(const nlohmann::json& v, const std::string& where) {
   if (!std::isfinite(x) || !std::isfinite(y)) throw InputError(where, "is not a finite point: " + v.dump());
   if (!(std::abs(x) <= FLT_MAX && std::abs(y) <= FLT_MAX))
     throw InputError(where, "a coordinate does not fit a float (at most about 3.4e38): " + v.dump());
+  // A drawing's canvas is some thousands of units across; far beyond it, squared distances
+  // overflow a float and the geometry below turns to NaN.
+  if (!(std::abs(x) <= 1e6 && std::abs(y) <= 1e6))
+    throw InputError(where, "a coordinate lies more than 1e6 units from the canvas's origin: " + v.dump());
   return glm::vec2(static_cast<float>(x), static_cast<float>(y));
 }
 

@@ -81,6 +81,17 @@ TEST(QueryLimitsTest, ACoordinateBeyondAFloatIsABadField) {
             std::string::npos);
 }
 
+// Curve points 1e30 times the canvas once reached an internal check ("joint -1 is not a
+// standard joint", answered 400): a point is refused at the field instead.
+TEST(QueryLimitsTest, APointFarBeyondTheCanvasIsABadField) {
+  json q = sketch("walk_with_hand_curve.json");
+  for (auto& p : q["curves"][0]["points"]) p = {p[0].get<double>() * 1e30, p[1].get<double>() * 1e30};
+  const std::string e = error_of([&] { app::parse_query_request(q); });
+  EXPECT_NE(e.find("curves[0].points[0]: a coordinate lies more than 1e6 units from the canvas's origin"),
+            std::string::npos)
+      << e;
+}
+
 TEST(QueryLimitsTest, TopAndVaryActionsAreWholeNumbersInTheirRange) {
   json q = sketch("walk.json");
   EXPECT_EQ(app::parse_query_request(q).request.vary_actions, 0) << "off unless asked for";
