@@ -92,10 +92,12 @@ int run_serve(const ServeArgs& a) {
   svr.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   // SO_REUSEADDR only: httplib's default adds SO_REUSEPORT, which lets a second server
   // bind a port that is in use and share its connections instead of failing.
-  svr.set_socket_options([](socket_t sock) {
+  socket_t listening = INVALID_SOCKET;  // the socket httplib binds, for the listen queue below
+  svr.set_socket_options([&listening](socket_t sock) {
     int yes = 1;
     setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
     setsockopt(sock, IPPROTO_TCP, TCP_NODELAY, &yes, sizeof yes);
+    listening = sock;
   });
   svr.set_keep_alive_max_count(100);
   svr.set_keep_alive_timeout(5);
@@ -127,6 +129,10 @@ int run_serve(const ServeArgs& a) {
     throw std::runtime_error("cannot listen on " + a.host + ":" + std::to_string(port) +
                              " (in use? try --port 0 for any free port)");
   }
+  // A listen queue that holds a burst: Debian's libcpp-httplib listens with 5 (of 100
+  // connect-and-close in a row, 3 to 15 waited a second for the SYN to be sent again);
+  // listen() on a listening socket sets a new length.
+  if (listening != INVALID_SOCKET) ::listen(listening, 256);
   std::string files;
   for (const std::string& path : a.databases) files += (files.empty() ? "" : " + ") + path;
   std::fprintf(stderr, "sketch2mocap serve: %s, %zu clips, %zu snapshots, %s backend%s\n", files.c_str(),

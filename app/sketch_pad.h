@@ -16,6 +16,7 @@
 //   GET  /api/database      the clips, the request limits and the API's version
 //   GET  /api/skeleton      the standard skeleton
 //   GET  /api/name_maps     the shipped name maps (for the Blender add-on's retargeting)
+//   POST /api/rig_map       an armature's bones -> the indexer's map for it (server_api.h)
 // Every answer of the API is JSON except the BVH; errors are {"error": "..."} with a
 // 4xx status (500 only for our own bugs). The README documents the fields.
 //
