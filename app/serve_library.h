@@ -17,7 +17,9 @@ struct ServeArgs {
   std::vector<std::string> databases;
   std::string host = "127.0.0.1";
   int port = 8080;
-  int threads = 16;
+  // Connections served at once: each, idle or slow, holds one (Debian's cpp-httplib has no
+  // deadline for a whole request, only per read), so enough that slow clients leave room.
+  int threads = 64;
   std::string web_dir;
   std::vector<std::string> allowed_hosts;  // --allowed-host: Host names served besides loopback and --host
   EngineArgs engine;

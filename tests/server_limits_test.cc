@@ -364,6 +364,48 @@ TEST(ServerLimitsTest, AnImageTooLargeIsRefusedFromItsHeaderInOurWords) {
   EXPECT_EQ(server.interrupt(), 0) << server.log();
 }
 
+// 48 clients that send their request's head a byte a second hold 48 connections; a normal
+// client is still answered within 2 s (before, with 16 workers, 16 such clients locked
+// everyone out). Bounded: 6 s of slow bytes, 3 normal requests.
+TEST(ServerLimitsTest, ANormalClientIsAnsweredWhile48SlowOnesHangOn) {
+  ServerProcess server(sample_db());
+  ASSERT_GT(server.port(), 0) << server.log();
+  std::vector<int> slow;
+  for (int i = 0; i < 48; ++i) {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<uint16_t>(server.port()));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    slow.push_back(fd);
+  }
+  std::atomic<bool> done{false};
+  std::thread dribble([&] {
+    const std::string head = "GET /api/database HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ";
+    for (size_t k = 0; k < 6 && !done; ++k) {
+      for (int fd : slow) send(fd, head.data() + std::min(k, head.size() - 1), 1, MSG_NOSIGNAL);
+      std::this_thread::sleep_for(std::chrono::seconds(1));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  auto c = server.client();
+  c.set_connection_timeout(5);
+  c.set_read_timeout(5);
+  for (int i = 0; i < 3; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    auto r = c.Get("/api/database");
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    ASSERT_TRUE(r) << "no answer while 48 clients dribble";
+    EXPECT_EQ(r->status, 200);
+    EXPECT_LT(s, 2.0) << "seconds for a normal request while 48 clients dribble";
+  }
+  done = true;
+  dribble.join();
+  for (int fd : slow) close(fd);
+  EXPECT_EQ(server.interrupt(), 0) << server.log();
+}
+
 // A path with a decoded newline cannot write a false line into the request log, and a
 // blend's answer is bounded by its frames, not only its seconds (240 fps for 201 s: 413,
 // before it is blended).
