@@ -434,7 +434,10 @@ TEST(ServerLimitsTest, TheLogEscapesControlBytesAndABlendsFramesAreBounded) {
 // 10,000 requests in all, while one more client holds a connection open without sending
 // a byte. Bounded: a fixed count of requests, each with a 60 s client timeout.
 TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
-  ServerProcess server(sample_db());
+  // 16 workers, as many as this load uses: with serve's 64 every worker that first takes a
+  // connection late in the run adds its own malloc arena, and RSS still climbs at 10,000
+  // requests without any leak.
+  ServerProcess server(sample_db(), {"--threads", "16"});
   ASSERT_GT(server.port(), 0) << server.log();
 
   // The silent client: connected, never sends.
