@@ -192,9 +192,15 @@ int run_query(QueryArgs& a) {
   }
   json merged = merge_search_json(answers, a.databases, a.top, merged_rerank ? &rerank : nullptr, consensus,
                                   a.request.vary_actions);
-  if (!a.request.text.empty() && !a.json)
-    std::printf("clips described by \"%s\": %d of %zu\n", a.request.text.c_str(), merged["clips_searched"].get<int>(),
-                searched.clips);
+  if (!a.request.text.empty() && !a.json) {
+    std::string by;
+    for (const json& w : merged.value("text_words", json::array()))
+      by += std::string(by.empty() ? "" : "; ") + std::to_string(w.at("described").get<int>()) + " described as " +
+            w.at("word").get<std::string>() + ", " + std::to_string(w.at("labelled").get<int>()) + " labelled " +
+            w.at("word").get<std::string>();
+    std::printf("clips matching \"%s\": %d of %zu (%s)\n", a.request.text.c_str(), merged["clips_searched"].get<int>(),
+                searched.clips, by.c_str());
+  }
   json out = {{"database", a.databases.size() == 1 ? json(a.databases[0]) : json(a.databases)}, {"sketch", a.sketch}};
   out.update(merged);
   if (a.json) {

@@ -142,6 +142,10 @@ json search_json(const engine::Searcher& searcher, const engine::Query& query, c
   if (!request.text.empty()) {
     out["text"] = request.text;
     out["clips_searched"] = result.clips_searched;
+    // What each word left, by description and by action label (engine::TextWord).
+    out["text_words"] = json::array();
+    for (const engine::TextWord& w : result.text_words)
+      out["text_words"].push_back({{"word", w.word}, {"described", w.described}, {"labelled", w.labelled}});
   }
   out["poses"] = json::array();
   for (size_t p = 0; p < result.poses.size(); ++p)

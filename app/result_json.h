@@ -4,7 +4,8 @@
 // Angles are degrees here (yaw in [0, 360), pitch above the horizon); canvas points
 // have y down, as drawn.
 //
-//   { "backend", "cost", "text" and "clips_searched" (with a description filter),
+//   { "backend", "cost", "text", "clips_searched" and "text_words" (with a description
+//     filter: per word, "described" and "labelled", the clips its description or action left),
 //     "poses": [ { "pose": p, "milliseconds": ms,
 //                  "figure": { "drawn", "compared", "share", "parts" }   how much of the figure was matched
 //                  "sketch": {joint: [x, y], ...}                       (with projections)

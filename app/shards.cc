@@ -109,6 +109,17 @@ json merge_search_json(const std::vector<json>& per_database, const std::vector<
     int searched = 0;
     for (const json& d : per_database) searched += d.at("clips_searched").get<int>();
     out["clips_searched"] = searched;
+    // The same words in every database: their counts add up.
+    if (out.contains("text_words"))
+      for (size_t w = 0; w < out["text_words"].size(); ++w) {
+        int described = 0, labelled = 0;
+        for (const json& d : per_database) {
+          described += d.at("text_words").at(w).at("described").get<int>();
+          labelled += d.at("text_words").at(w).at("labelled").get<int>();
+        }
+        out["text_words"][w]["described"] = described;
+        out["text_words"][w]["labelled"] = labelled;
+      }
   }
   for (size_t p = 0; p < out.at("poses").size(); ++p) {
     std::vector<const json*> holders;

@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cctype>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -109,9 +109,9 @@ httplib::Server::HandlerWithContentReader guarded_body(F f) {
       });
       // A Content-Length over the limit: httplib skips the body and sets 413 itself.
       if (over || (!whole && out.status == 413))
-        throw RequestTooLarge("request", "body_bytes", kMaxBodyBytes,
-                              "the request body is larger than the limit of " + std::to_string(kMaxBodyBytes) +
-                                  " bytes");
+        throw RequestTooLarge(
+            "request", "body_bytes", kMaxBodyBytes,
+            "the request body is larger than the limit of " + std::to_string(kMaxBodyBytes) + " bytes");
       if (!whole) throw HttpError(400, "the request body could not be read to its end");
       httplib::Request with = r;
       with.body = std::move(body);
@@ -127,7 +127,8 @@ std::string host_name(const std::string& host) {
   if (!h.empty() && h[0] == '[') {
     const size_t close = h.find(']');
     h = close == std::string::npos ? h.substr(1) : h.substr(1, close - 1);
-  } else if (const size_t colon = h.find(':'); colon != std::string::npos && h.find(':', colon + 1) == std::string::npos) {
+  } else if (const size_t colon = h.find(':');
+             colon != std::string::npos && h.find(':', colon + 1) == std::string::npos) {
     h = h.substr(0, colon);
   }
   for (char& c : h) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -343,7 +344,8 @@ httplib::Server::HandlerResponse SketchPad::admit(const httplib::Request& req, h
     for (char& c : type) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     while (!type.empty() && type.back() == ' ') type.pop_back();
     const bool image = req.path == "/api/query-image";
-    const bool ok = image ? (type.rfind("image/", 0) == 0 || type == "application/octet-stream") : type == "application/json";
+    const bool ok =
+        image ? (type.rfind("image/", 0) == 0 || type == "application/octet-stream") : type == "application/json";
     if (!ok && req.path.rfind("/api/", 0) == 0)
       return refuse(415, req.path + " takes Content-Type: " +
                              (image ? std::string("image/png, image/jpeg or application/octet-stream")
@@ -446,11 +448,10 @@ void SketchPad::blend(const httplib::Request& req, httplib::Response& res) const
                           std::string("the blend would last ") + length + "; the sketch pad makes at most " +
                               std::to_string(static_cast<int>(kMaxBlendSeconds)) + " s");
   if (!(end * *t.fps <= kMaxBlendFrames))
-    throw RequestTooLarge("timeline", "blend_frames", static_cast<size_t>(kMaxBlendFrames),
-                          "the blend would have " +
-                              std::to_string(static_cast<long long>(std::min(end * *t.fps, 1e15))) + " frames (" +
-                              length + "); the sketch pad makes at most " +
-                              std::to_string(static_cast<int>(kMaxBlendFrames)));
+    throw RequestTooLarge(
+        "timeline", "blend_frames", static_cast<size_t>(kMaxBlendFrames),
+        "the blend would have " + std::to_string(static_cast<long long>(std::min(end * *t.fps, 1e15))) + " frames (" +
+            length + "); the sketch pad makes at most " + std::to_string(static_cast<int>(kMaxBlendFrames)));
   const viewer::Animation anim = viewer::blend_timeline(*motion, t);
   if (format == "json") return send_json(res, blend_positions_json(anim));
   res.set_header("Content-Disposition", "attachment; filename=\"blend.bvh\"");

@@ -42,8 +42,8 @@ struct ImageFunctions {
 };
 
 // The sides a drawing on paper may have, pixels (engine/image_strokes.h reads it).
-inline constexpr int kMinImageSide = 32;        // pixels, either side
-inline constexpr int kMaxImageSide = 12000;     // pixels, either side
+inline constexpr int kMinImageSide = 32;     // pixels, either side
+inline constexpr int kMaxImageSide = 12000;  // pixels, either side
 
 // Sets OPENCV_IO_MAX_IMAGE_PIXELS (unless the user has) to kMaxImageSide squared, for the
 // image codecs that libs2m_image.so loads: call before that, and before threads start.

@@ -618,7 +618,8 @@ bool header_size(const std::string& b, long long& w, long long& h) {
     return (static_cast<long long>(u8(i)) << 24) | (u8(i + 1) << 16) | (u8(i + 2) << 8) | u8(i + 3);
   };
   auto le32 = [&](size_t i) {
-    return static_cast<int32_t>(u8(i) | (u8(i + 1) << 8) | (u8(i + 2) << 16) | (static_cast<uint32_t>(u8(i + 3)) << 24));
+    return static_cast<int32_t>(u8(i) | (u8(i + 1) << 8) | (u8(i + 2) << 16) |
+                                (static_cast<uint32_t>(u8(i + 3)) << 24));
   };
   if (b.size() >= 24 && b.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0 && b.compare(12, 4, "IHDR") == 0) {
     w = be32(16), h = be32(20);

@@ -47,24 +47,48 @@ std::string lower(std::string s) {
 }
 
 // excluded[clip] = 1 for the clips `text` filters out; empty when it filters none.
-std::vector<uint8_t> text_exclusions(const core::MotionDb& m, const std::string& text, int& searched) {
+// `labels` [clip] are the clips' action labels; `words` gets each word's counts.
+std::vector<uint8_t> text_exclusions(const core::MotionDb& m, const std::vector<int>& labels, const std::string& text,
+                                     int& searched, std::vector<TextWord>& words) {
   searched = static_cast<int>(m.clips.size());
+  words.clear();
   std::vector<uint8_t> out;
   if (text.find_first_not_of(' ') == std::string::npos) return out;
+  std::istringstream in(lower(text));
+  for (std::string w; in >> w;) words.push_back({w, 0, 0});
   out.assign(m.clips.size(), 0);
-  for (size_t c = 0; c < m.clips.size(); ++c)
-    if (!clip_matches_text(m.clips[c], text)) out[c] = 1, --searched;
+  for (size_t c = 0; c < m.clips.size(); ++c) {
+    const std::string hay = lower(m.clips[c].name + " " + m.clips[c].description);
+    bool all = true;
+    for (TextWord& w : words) {
+      const bool described = hay.find(w.word) != std::string::npos;
+      const bool labelled = word_names_label(w.word, labels[c]);
+      w.described += described;
+      w.labelled += labelled;
+      all = all && (described || labelled);
+    }
+    if (!all) out[c] = 1, --searched;
+  }
   return out;
 }
 
 }  // namespace
 
-bool clip_matches_text(const core::ClipInfo& clip, const std::string& text) {
+bool word_names_label(const std::string& word, int label) {
+  if (label < 0 || static_cast<size_t>(label) >= action_labels().size()) return false;
+  const std::string& name = action_labels()[static_cast<size_t>(label)];
+  if (word.rfind(name, 0) != 0) return false;
+  for (size_t i = name.size(); i < word.size(); ++i)
+    if (!std::isalpha(static_cast<unsigned char>(word[i]))) return false;
+  return true;
+}
+
+bool clip_matches_text(const core::ClipInfo& clip, const std::string& text, int label) {
   const std::string hay = lower(clip.name + " " + clip.description);
   std::istringstream words(lower(text));
   std::string w;
   while (words >> w)
-    if (hay.find(w) == std::string::npos) return false;
+    if (hay.find(w) == std::string::npos && !word_names_label(w, label)) return false;
   return true;
 }
 
@@ -178,7 +202,10 @@ SearchResult Searcher::search(const Query& query, const SearchRequest& request) 
   SearchResult out;
   out.combined = combined;
   const MatchOptions mo = match_options(!request.all_snapshots);
-  const std::vector<uint8_t> excluded = text_exclusions(db_.motion, request.text, out.clips_searched);
+  if (request.text.find_first_not_of(' ') != std::string::npos && clip_labels_.size() != db_.motion.clips.size())
+    clip_labels_ = clip_action_labels(db_.motion);
+  const std::vector<uint8_t> excluded =
+      text_exclusions(db_.motion, clip_labels_, request.text, out.clips_searched, out.text_words);
   const std::vector<uint8_t>* mask = excluded.empty() ? nullptr : &excluded;
   if (!combined) {
     // One pose: the backend's own selection (on the GPU for Vulkan), or the CPU's over

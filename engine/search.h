@@ -63,8 +63,22 @@ struct SearchRequest {
 };
 
 // Whether every word of `text` (split at spaces) occurs in the clip's name or
-// description, ignoring case; true for an empty text.
-bool clip_matches_text(const core::ClipInfo& clip, const std::string& text);
+// description, or names its action label (`label`, an index into action_labels(), -1 for
+// none: "kick" finds "Mawashigeri", "punch" finds boxing, "kicking" and "punches" too),
+// ignoring case; true for an empty text.
+bool clip_matches_text(const core::ClipInfo& clip, const std::string& text, int label = -1);
+
+// Whether `word` names action label `label` (lower case; the label itself, or the label
+// followed by more letters: "kicks", "kicking", "dancer"). False for label -1.
+bool word_names_label(const std::string& word, int label);
+
+// One word of a text filter and how many clips it leaves, by what: "0 described as punch;
+// 3 labelled punch" (a clip may count in both).
+struct TextWord {
+  std::string word;   // lower case
+  int described = 0;  // clips whose name or description has it
+  int labelled = 0;   // clips whose action label it names
+};
 
 // A matched snapshot seen through its matched camera.
 struct Projection {
@@ -108,6 +122,7 @@ struct SearchResult {
   double milliseconds = 0;         // the combined ranking, scoring included
   std::string curve_backend;       // empty when no trajectory curve was matched
   int clips_searched = 0;          // clips the text filter let through (all without one)
+  std::vector<TextWord> text_words;  // per word of the filter, what each left; empty without one
 };
 
 // `where` messages (backend fallbacks) go to `note`.

@@ -167,7 +167,8 @@ void write_seeds(const fs::path& dir) {
       http_get("/api/skeleton") + http_post("/api/query", queries.front().second.dump()) + http_get("/api/database"));
   put(
       http, "chunked.http",
-      "POST /api/blend HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n" +
+      "POST /api/blend HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nTransfer-Encoding: "
+      "chunked\r\n\r\n" +
           [&] {
             const std::string body = timelines[0];
             char size[16];

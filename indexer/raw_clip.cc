@@ -46,7 +46,8 @@ std::vector<glm::vec3> rest_positions(const RawSkeleton& skeleton) {
   for (const RawJoint& j : skeleton.joints)
     if (j.translation_replaces_offset)
       for (int a = 0; a < 3; ++a)
-        if (j.translation_slot[a] >= 0) values[static_cast<size_t>(j.first_channel + j.translation_slot[a])] = j.offset[a];
+        if (j.translation_slot[a] >= 0)
+          values[static_cast<size_t>(j.first_channel + j.translation_slot[a])] = j.offset[a];
   std::vector<glm::vec3> pos;
   std::vector<glm::mat3> car;
   RawPoser(skeleton).pose(values.data(), pos, car);

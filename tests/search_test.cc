@@ -83,6 +83,47 @@ TEST(SearchTest, SeveralPosesAreScoredOnceAndEachListedAsOnItsOwn) {
   for (const RankedClip& c : r.clips) EXPECT_EQ(c.projections.size(), 2u);
 }
 
+// A word also finds the clips whose action label it names (engine/action_labels.h): the
+// sample's punch is "guard, left jab, right cross", its squat a sit; and the answer says
+// what each word left by description and by label.
+TEST(SearchTest, TextAlsoFindsClipsByTheirActionLabel) {
+  const Searcher s(sample(), cpu_options());
+  const Query q = exact_query(2);
+  SearchRequest req;
+  req.top = 8;
+  auto clips = [&](const SearchResult& r) {
+    std::set<std::string> names;
+    for (const SnapshotHit& h : r.poses[0].hits) names.insert(sample().motion.clips[static_cast<size_t>(h.clip)].name);
+    return names;
+  };
+  req.text = "Punches";
+  SearchResult r = s.search(q, req);
+  EXPECT_EQ(clips(r), (std::set<std::string>{"punch"}));
+  ASSERT_EQ(r.text_words.size(), 1u);
+  EXPECT_EQ(r.text_words[0].word, "punches");
+  EXPECT_EQ(r.text_words[0].described, 0);
+  EXPECT_EQ(r.text_words[0].labelled, 1);
+  req.text = "sitting";  // the sit and the squat, both labelled sit; neither says "sitting"
+  r = s.search(q, req);
+  EXPECT_EQ(clips(r), (std::set<std::string>{"sit", "squat"}));
+  EXPECT_EQ(r.text_words[0].described, 0);
+  EXPECT_EQ(r.text_words[0].labelled, 2);
+  req.text = "jab";  // by description only
+  r = s.search(q, req);
+  EXPECT_EQ(clips(r), (std::set<std::string>{"punch"}));
+  EXPECT_EQ(r.text_words[0].described, 1);
+  EXPECT_EQ(r.text_words[0].labelled, 0);
+  req.text = "kick right";  // every word, each by either
+  r = s.search(q, req);
+  EXPECT_EQ(clips(r), (std::set<std::string>{"kick"}));
+  ASSERT_EQ(r.text_words.size(), 2u);
+  EXPECT_EQ(r.text_words[1].word, "right");
+  EXPECT_EQ(r.text_words[1].described, 3);  // kick, punch and wave say "right"
+  EXPECT_FALSE(word_names_label("kick-off", 1));
+  EXPECT_FALSE(word_names_label("ki", 1));
+  EXPECT_FALSE(word_names_label("kick", -1));
+}
+
 TEST(SearchTest, TextKeepsOnlyClipsWhoseDescriptionHasEveryWord) {
   const Searcher s(sample(), cpu_options());
   const Query q = exact_query(2);

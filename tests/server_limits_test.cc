@@ -9,9 +9,9 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cstdlib>
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -222,7 +222,6 @@ size_t rss_of(pid_t pid) {
   return 0;
 }
 
-
 // `head` and then `body` sent on one connection by a thread of its own, while this one
 // reads the answer (a server that refuses early stops reading: a plain send would block).
 std::string send_while_reading(int port, const std::string& head, const std::string& body) {
@@ -271,11 +270,11 @@ TEST(ServerLimitsTest, AChunkedBodyOverTheLimitIs413AsItArrives) {
   std::snprintf(size, sizeof size, "%zx\r\n", chunk.size());
   for (int i = 0; i < 1600; ++i) body += size + chunk + "\r\n";  // 100 MiB
   body += "0\r\n\r\n";
-  const std::string answer = send_while_reading(
-      server.port(),
-      "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
-      "Transfer-Encoding: chunked\r\nConnection: close\r\n\r\n",
-      body);
+  const std::string answer =
+      send_while_reading(server.port(),
+                         "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                         "Transfer-Encoding: chunked\r\nConnection: close\r\n\r\n",
+                         body);
   EXPECT_EQ(status_of(answer), 413) << answer.substr(0, 300);
   EXPECT_NE(answer.find("larger than the limit of 1048576 bytes"), std::string::npos) << answer.substr(0, 300);
 #ifndef S2M_ASAN
@@ -287,11 +286,11 @@ TEST(ServerLimitsTest, AChunkedBodyOverTheLimitIs413AsItArrives) {
   const std::string walk = sketch("walk.json").dump();
   char len[16];
   std::snprintf(len, sizeof len, "%zx\r\n", walk.size());
-  const std::string ok = send_while_reading(
-      server.port(),
-      "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
-      "Transfer-Encoding: chunked\r\nConnection: close\r\n\r\n",
-      len + walk + "\r\n0\r\n\r\n");
+  const std::string ok =
+      send_while_reading(server.port(),
+                         "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                         "Transfer-Encoding: chunked\r\nConnection: close\r\n\r\n",
+                         len + walk + "\r\n0\r\n\r\n");
   EXPECT_EQ(status_of(ok), 200) << ok.substr(0, 300);
   EXPECT_EQ(server.interrupt(), 0) << server.log();
 }
@@ -302,8 +301,7 @@ TEST(ServerLimitsTest, AForeignHostIs403AndTheServersOwnNamesAreServed) {
   ServerProcess server(sample_db(), {"--allowed-host", "pad.example"});
   ASSERT_GT(server.port(), 0) << server.log();
   auto get = [&](const std::string& host) {
-    return raw_request(server.port(),
-                       "GET /api/database HTTP/1.1\r\nHost: " + host + "\r\nConnection: close\r\n\r\n");
+    return raw_request(server.port(), "GET /api/database HTTP/1.1\r\nHost: " + host + "\r\nConnection: close\r\n\r\n");
   };
   const std::string port = std::to_string(server.port());
   for (const std::string& host : std::vector<std::string>{"127.0.0.1:" + port, "localhost:" + port, "LOCALHOST",
@@ -412,8 +410,9 @@ TEST(ServerLimitsTest, ANormalClientIsAnsweredWhile48SlowOnesHangOn) {
 TEST(ServerLimitsTest, TheLogEscapesControlBytesAndABlendsFramesAreBounded) {
   ServerProcess server(sample_db());
   ASSERT_GT(server.port(), 0) << server.log();
-  raw_request(server.port(), "GET /x%0aPOST%20/api/fake%20200%20HTTP HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: "
-                             "close\r\n\r\n");
+  raw_request(server.port(),
+              "GET /x%0aPOST%20/api/fake%20200%20HTTP HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: "
+              "close\r\n\r\n");
   auto c = server.client();
   auto r = c.Post("/api/blend", R"({"fps": 240, "ranges": [{"clip": "walk", "start": 0, "end": 1, "at": 200}]})",
                   "application/json");

@@ -388,8 +388,8 @@ TEST_F(ServerTest, BadRequestsGetA4xxWithAMessageAndTheServerKeepsServing) {
   // Paths out of the page's folder, sent byte for byte.
   for (const char* path : {"/../../etc/passwd", "/%2e%2e/%2e%2e/etc/passwd", "/..%2f..%2f..%2fetc%2fpasswd",
                            "/web/../../../../etc/passwd", "/./index.html", "/%2e%2e%5c%2e%2e%5cetc%5cpasswd"}) {
-    const std::string answer =
-        raw_request(server_->port(), std::string("GET ") + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+    const std::string answer = raw_request(
+        server_->port(), std::string("GET ") + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
     const int status = status_of(answer);
     EXPECT_TRUE(status == 403 || status == 404 || status == 400) << path << ":\n" << answer;
     EXPECT_EQ(answer.find("root:"), std::string::npos) << path;
@@ -510,8 +510,8 @@ TEST(ServerWebDirTest, AFolderOnDiskServesOnlyWhatIsInside) {
   ASSERT_TRUE(index);
   EXPECT_EQ(index->body, "<p>edited page</p>");
   for (const char* path : {"/../secret.txt", "/%2e%2e/secret.txt", "/link.txt"}) {
-    const std::string answer =
-        raw_request(server.port(), std::string("GET ") + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+    const std::string answer = raw_request(
+        server.port(), std::string("GET ") + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
     EXPECT_EQ(status_of(answer), 403) << path << ":\n" << answer;
     EXPECT_EQ(answer.find("root:secret"), std::string::npos) << path;
   }

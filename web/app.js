@@ -557,7 +557,11 @@ async function runQuery() {
     const fig = pose().answer && pose().answer.figure;
     const partial = fig && fig.drawn < fig.compared
       ? ` · matched on ${fig.drawn} of ${fig.compared} joints (${fig.parts.join(', ').replaceAll('_', ' ')})` : '';
-    $('query-status').textContent = `${what}${ms.toFixed(0)} ms · ${answer.backend}${partial}`;
+    // What the words of the filter left: "0 described as punch; 3 labelled punch".
+    const words = (answer.text_words || [])
+      .map((w) => `${w.described} described as ${w.word}; ${w.labelled} labelled ${w.word}`).join(' · ');
+    const filtered = answer.text !== undefined ? ` · ${answer.clips_searched} clips (${words})` : '';
+    $('query-status').textContent = `${what}${ms.toFixed(0)} ms · ${answer.backend}${partial}${filtered}`;
   } catch (e) {
     if (e.name === 'AbortError' || seq !== state.querySeq) return;
     sent.forEach((i) => { state.poses[i].answer = null; state.poses[i].error = e.message; });
