@@ -5,6 +5,8 @@
 // (app/serve_library.h); the command line is serve_command.cc.
 
 #include <httplib.h>
+#include <arpa/inet.h>
+#include <ifaddrs.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <pthread.h>
@@ -87,6 +89,23 @@ int run_serve(const ServeArgs& a) {
   SketchPad pad(std::move(dbs), names, engines, a.web_dir);
   pad.allow_host(a.host);
   for (const std::string& h : a.allowed_hosts) pad.allow_host(h);
+  // Listening on every interface (0.0.0.0, ::): the machine's own addresses are its names
+  // too, so a browser on the network that opens http://ADDRESS:PORT/ is served.
+  if (a.host == "0.0.0.0" || a.host == "::") {
+    ifaddrs* list = nullptr;
+    if (getifaddrs(&list) == 0) {
+      for (const ifaddrs* i = list; i != nullptr; i = i->ifa_next) {
+        if (i->ifa_addr == nullptr) continue;
+        char text[INET6_ADDRSTRLEN] = "";
+        if (i->ifa_addr->sa_family == AF_INET)
+          inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in*>(i->ifa_addr)->sin_addr, text, sizeof text);
+        else if (i->ifa_addr->sa_family == AF_INET6)
+          inet_ntop(AF_INET6, &reinterpret_cast<const sockaddr_in6*>(i->ifa_addr)->sin6_addr, text, sizeof text);
+        if (text[0] != '\0') pad.allow_host(text);
+      }
+      freeifaddrs(list);
+    }
+  }
   httplib::Server svr;
   const size_t threads = static_cast<size_t>(a.threads);
   svr.new_task_queue = [threads] { return new httplib::ThreadPool(threads); };

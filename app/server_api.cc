@@ -265,9 +265,10 @@ json rig_map_json(const json& body) {
     for (int i = 0; i < 3; ++i) {
       if (!b[key][static_cast<size_t>(i)].is_number())
         throw core::InputError(where, at + "." + key + " must be three numbers");
-      v[i] = b[key][static_cast<size_t>(i)].get<float>();
-      if (!std::isfinite(v[i]) || std::abs(v[i]) > 1e4f)
+      const double d = b[key][static_cast<size_t>(i)].get<double>();  // checked before it narrows to a float
+      if (!std::isfinite(d) || std::abs(d) > 1e4)
         throw core::InputError(where, at + "." + key + " must be finite and within 10 km");
+      v[i] = static_cast<float>(d);
     }
     return v;
   };

@@ -6,7 +6,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
+#include <semaphore>
 #include <sstream>
 
 #include "app/result_json.h"
@@ -107,6 +109,7 @@ httplib::Server::HandlerWithContentReader guarded_body(F f) {
         body.append(data, n);
         return true;
       });
+      if (!whole) out.set_header("Connection", "close");  // the rest of the body is unread
       // A Content-Length over the limit: httplib skips the body and sets 413 itself.
       if (over || (!whole && out.status == 413))
         throw RequestTooLarge(
@@ -321,8 +324,11 @@ void SketchPad::allow_host(const std::string& name) {
 }
 
 httplib::Server::HandlerResponse SketchPad::admit(const httplib::Request& req, httplib::Response& res) const {
+  // A refused request's body is never stored (httplib skips it, so its bytes are not taken
+  // for a next request either), and the answer asks the client to close the connection.
   auto refuse = [&](int status, const std::string& message) {
     send_json(res, {{"error", message}}, status);
+    res.set_header("Connection", "close");
     return httplib::Server::HandlerResponse::Handled;
   };
   if (req.headers.size() > kMaxHeaders)
@@ -338,6 +344,19 @@ httplib::Server::HandlerResponse SketchPad::admit(const httplib::Request& req, h
                              "\" (serve --allowed-host NAME adds a name)");
     }
   }
+  // Only the POST routes read a body (as it arrives, up to the limit: guarded_body);
+  // httplib would read any other request's body whole before routing it.
+  static const char* const kBodyRoutes[] = {"/api/query", "/api/query-image", "/api/blend", "/api/rig_map"};
+  const bool body_route =
+      req.method == "POST" && std::find(std::begin(kBodyRoutes), std::end(kBodyRoutes), req.path) != std::end(kBodyRoutes);
+  const bool has_body = req.has_header("Transfer-Encoding") ||
+                        (req.has_header("Content-Length") && req.get_header_value("Content-Length") != "0");
+  if (req.method != "GET" && req.method != "HEAD" && req.method != "POST")
+    return refuse(405, req.method + " is not answered here: GET the page and the API's reads, POST its queries");
+  if (has_body && !body_route)
+    return refuse(req.method == "POST" ? 404 : 400,
+                  req.method == "POST" ? "no such API endpoint takes a body: " + req.path.substr(0, 200)
+                                       : "a " + req.method + " request has no body");
   if (req.method == "POST") {
     std::string type = req.get_header_value("Content-Type");
     type = type.substr(0, type.find(';'));
@@ -384,6 +403,13 @@ void SketchPad::query_image(const httplib::Request& req, httplib::Response& res)
     if (request.text.size() > kMaxTextBytes)
       throw HttpError(400, "?text= may hold at most " + std::to_string(kMaxTextBytes) + " bytes");
   }
+  // At most two drawings decoded at once: each may take up to 144 MB of pixels, and the
+  // server has 64 workers.
+  static std::counting_semaphore<2> decoding(2);
+  decoding.acquire();
+  struct Release {
+    ~Release() { decoding.release(); }
+  } release;
   const engine::ImageReading read = engine::image_functions().read_bytes(req.body, "image");
   const engine::ImageStrokes& traced = read.traced;
   const engine::Query& query = read.query;

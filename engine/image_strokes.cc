@@ -630,7 +630,11 @@ bool header_size(const std::string& b, long long& w, long long& h) {
     return true;
   }
   if (b.size() >= 26 && b.compare(0, 2, "BM") == 0) {
-    w = std::llabs(le32(18)), h = std::llabs(le32(22));
+    if (le32(14) == 12) {  // OS/2 BITMAPCOREHEADER: 16-bit sides
+      w = le16(18), h = le16(20);
+    } else {
+      w = std::llabs(le32(18)), h = std::llabs(le32(22));
+    }
     return true;
   }
   if (b.size() >= 3 && b[0] == 'P' && b[1] >= '1' && b[1] <= '6') {

@@ -77,10 +77,20 @@ std::vector<uint8_t> text_exclusions(const core::MotionDb& m, const std::vector<
 bool word_names_label(const std::string& word, int label) {
   if (label < 0 || static_cast<size_t>(label) >= action_labels().size()) return false;
   const std::string& name = action_labels()[static_cast<size_t>(label)];
-  if (word.rfind(name, 0) != 0) return false;
-  for (size_t i = name.size(); i < word.size(); ++i)
-    if (!std::isalpha(static_cast<unsigned char>(word[i]))) return false;
-  return true;
+  // The label and its inflections: kicks, kicked, kicking, kicker(s); punches; running,
+  // sitting (the last consonant doubled); dancing, dancer (a final e dropped); thrown.
+  static const char* const kEndings[] = {"", "s", "es", "ed", "ing", "er", "ers", "n"};
+  auto inflects = [&](const std::string& stem, std::initializer_list<const char*> endings) {
+    if (word.rfind(stem, 0) != 0) return false;
+    const std::string rest = word.substr(stem.size());
+    for (const char* e : endings)
+      if (rest == e) return true;
+    return false;
+  };
+  for (const char* e : kEndings)
+    if (word == name + e) return true;
+  if (inflects(name + name.back(), {"ing", "ed", "er", "ers"})) return true;
+  return name.size() > 2 && name.back() == 'e' && inflects(name.substr(0, name.size() - 1), {"ing", "ed", "er", "ers", "es"});
 }
 
 bool clip_matches_text(const core::ClipInfo& clip, const std::string& text, int label) {

@@ -68,8 +68,8 @@ struct SearchRequest {
 // ignoring case; true for an empty text.
 bool clip_matches_text(const core::ClipInfo& clip, const std::string& text, int label = -1);
 
-// Whether `word` names action label `label` (lower case; the label itself, or the label
-// followed by more letters: "kicks", "kicking", "dancer"). False for label -1.
+// Whether `word` names action label `label` (lower case; the label or an inflection of
+// it: "kicks", "kicking", "running", "dancer"; not "runway" or "situation"). False for -1.
 bool word_names_label(const std::string& word, int label);
 
 // One word of a text filter and how many clips it leaves, by what: "0 described as punch;

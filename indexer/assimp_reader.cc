@@ -314,12 +314,17 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
     for (unsigned i = n->mNumChildren; i-- > 0;) stack.push_back({n->mChildren[i], index});
   }
   if (sk.joints.size() > 100000) throw core::InputError(file, "more than 100000 skeleton nodes");
+  // The joints by node name (a channel names its node; nodes of one name: every one).
+  std::multimap<std::string, size_t> joint_of_node;
+  for (size_t i = 0; i < nodes.size(); ++i) joint_of_node.emplace(nodes[i]->mName.C_Str(), i);
   // A scale that changes over a take cannot be baked: refused, naming the node.
   for (unsigned a = 0; a < scene->mNumAnimations; ++a)
     for (unsigned c = 0; c < scene->mAnimations[a]->mNumChannels; ++c) {
       const aiNodeAnim* ch = scene->mAnimations[a]->mChannels[c];
-      for (size_t i = 0; i < nodes.size(); ++i) {
-        if (nodes[i]->mName != ch->mNodeName || i == 0) continue;
+      const auto [first, last] = joint_of_node.equal_range(ch->mNodeName.C_Str());
+      for (auto it = first; it != last; ++it) {
+        const size_t i = it->second;
+        if (i == 0) continue;
         bool has_children = false;  // as above: a childless node's scale moves nothing
         for (unsigned m = 0; m < nodes[i]->mNumChildren; ++m)
           has_children = has_children || nodes[i]->mChildren[m]->mNumMeshes == 0;
@@ -350,8 +355,8 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
     std::vector<double> spacing;
     for (unsigned c = 0; c < anim->mNumChannels; ++c) {
       const aiNodeAnim* ch = anim->mChannels[c];
-      for (size_t i = 0; i < nodes.size(); ++i)
-        if (nodes[i]->mName == ch->mNodeName) channel[i] = ch;
+      const auto [first, last] = joint_of_node.equal_range(ch->mNodeName.C_Str());
+      for (auto it = first; it != last; ++it) channel[it->second] = ch;
       auto times = [&](const auto* keys, unsigned n) {
         for (unsigned i = 0; i < n; ++i) {
           t0 = std::min(t0, keys[i].mTime), t1 = std::max(t1, keys[i].mTime);

@@ -350,7 +350,10 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
       scale = bvh_metres_per_unit(raw, chosen.map, options.bvh_units, (hi - lo) / sk.metres_per_unit);
     }
     const double height = raw_height * scale;
-    if (raw_height > 0 && !(height >= kShortest && height <= kTallest)) {
+    // Only a figure that stands in its rest: lying, its height along y says nothing.
+    const glm::vec3 up = figure_up(rest_pose);
+    const bool stands = glm::length(up) > 0 && glm::normalize(up).y > 0.8f;
+    if (stands && raw_height > 0 && !(height >= kShortest && height <= kTallest)) {
       const double numbers = raw_height / sk.metres_per_unit;  // the height in the file's own numbers
       const UnitChoice* best = nullptr;
       for (const UnitChoice& u : kUnits) {

@@ -7,6 +7,7 @@
 
 #include "engine/eval.h"
 #include "engine/pose_math.h"
+#include "engine/action_labels.h"
 #include "engine/search.h"
 #include "engine/vulkan/vulkan_matcher.h"
 #include "indexer/collection.h"
@@ -119,6 +120,15 @@ TEST(SearchTest, TextAlsoFindsClipsByTheirActionLabel) {
   ASSERT_EQ(r.text_words.size(), 2u);
   EXPECT_EQ(r.text_words[1].word, "right");
   EXPECT_EQ(r.text_words[1].described, 3);  // kick, punch and wave say "right"
+  for (const char* w : {"dance", "dancing", "dancer", "danced"}) EXPECT_TRUE(word_names_label(w, 0)) << w;
+  for (const char* w : {"kicks", "kicking", "kicked"}) EXPECT_TRUE(word_names_label(w, 1)) << w;
+  for (const char* w : {"runway", "situation", "walkthrough", "dancehall"}) {
+    int label = -1;
+    for (size_t l = 0; l < action_labels().size(); ++l)
+      if (std::string(w).rfind(action_labels()[l], 0) == 0 || std::string(w).rfind(action_labels()[l].substr(0, 4), 0) == 0)
+        label = static_cast<int>(l);
+    EXPECT_FALSE(word_names_label(w, label)) << w;
+  }
   EXPECT_FALSE(word_names_label("kick-off", 1));
   EXPECT_FALSE(word_names_label("ki", 1));
   EXPECT_FALSE(word_names_label("kick", -1));

@@ -223,7 +223,7 @@ size_t rss_of(pid_t pid) {
 }
 
 // `head` and then `body` sent on one connection by a thread of its own, while this one
-// reads the answer (a server that refuses early stops reading: a plain send would block).
+// reads the answers (a server that refuses early stops reading: a plain send would block).
 std::string send_while_reading(int port, const std::string& head, const std::string& body) {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
   timeval tv{20, 0};
@@ -247,10 +247,17 @@ std::string send_while_reading(int port, const std::string& head, const std::str
   });
   char buf[4096];
   ssize_t n;
+  // Every answer, until the server closes or, once an answer is whole, half a second
+  // passes without more (the answer said Connection: close; a client closes then).
   while ((n = recv(fd, buf, sizeof buf, 0)) > 0) {
     out.append(buf, static_cast<size_t>(n));
-    const size_t end = out.find("\r\n\r\n");
-    if (end != std::string::npos && out.find("}", end) != std::string::npos) break;
+    const size_t head = out.rfind("\r\n\r\n");
+    const size_t length = out.rfind("Content-Length: ");
+    if (head != std::string::npos && length != std::string::npos && length < head &&
+        out.size() >= head + 4 + std::stoul(out.substr(length + 16))) {
+      timeval wait{0, 500000};
+      setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &wait, sizeof wait);
+    }
   }
   shutdown(fd, SHUT_RDWR);
   sender.join();
@@ -332,6 +339,26 @@ TEST(ServerLimitsTest, APostOfAnotherTypeIs415AndTooManyHeadersAre431) {
       EXPECT_NE(r->body.find("takes Content-Type"), std::string::npos) << r->body;
     }
   }
+  // A refused body is not read, and its connection closes: a request hidden in it (a form's
+  // text/plain body that is itself a JSON POST) is never answered.
+  const std::string hidden = "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                             "Content-Length: " + std::to_string(walk.size()) + "\r\n\r\n" + walk;
+  const std::string smuggled = send_while_reading(
+      server.port(),
+      "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: text/plain\r\nContent-Length: " +
+          std::to_string(hidden.size()) + "\r\n\r\n",
+      hidden);
+  EXPECT_EQ(status_of(smuggled), 415) << smuggled.substr(0, 300);
+  EXPECT_EQ(smuggled.find("HTTP/1.1 200"), std::string::npos) << smuggled.substr(0, 600);
+  // Bodies only where a route reads one (httplib would read any other whole).
+  EXPECT_EQ(status_of(send_while_reading(server.port(),
+                                         "PUT /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nTransfer-Encoding: chunked\r\n\r\n",
+                                         "10\r\n0123456789abcdef\r\n0\r\n\r\n")),
+            405);
+  EXPECT_EQ(status_of(send_while_reading(server.port(),
+                                         "GET /api/database HTTP/1.1\r\nHost: 127.0.0.1\r\nTransfer-Encoding: chunked\r\n\r\n",
+                                         "10\r\n0123456789abcdef\r\n0\r\n\r\n")),
+            400);
   auto charset = c.Post("/api/query", walk, "application/json; charset=utf-8");
   ASSERT_TRUE(charset);
   EXPECT_EQ(charset->status, 200) << charset->body;
