@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <glm/gtc/quaternion.hpp>
-#define GLM_ENABLE_EXPERIMENTAL
 #include <glm/gtx/quaternion.hpp>
 
 #include "core/error.h"
