@@ -225,18 +225,9 @@ size_t rss_of(pid_t pid) {
 // `head` and then `body` sent on one connection by a thread of its own, while this one
 // reads the answers (a server that refuses early stops reading: a plain send would block).
 std::string send_while_reading(int port, const std::string& head, const std::string& body) {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  timeval tv{20, 0};
-  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_port = htons(static_cast<uint16_t>(port));
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  const int fd = connect_loopback(port, 20);
   std::string out;
-  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
-    close(fd);
-    return out;
-  }
+  if (fd < 0) return out;
   std::thread sender([&] {
     const std::string all = head + body;
     for (size_t at = 0; at < all.size();) {
@@ -397,12 +388,8 @@ TEST(ServerLimitsTest, ANormalClientIsAnsweredWhile48SlowOnesHangOn) {
   ASSERT_GT(server.port(), 0) << server.log();
   std::vector<int> slow;
   for (int i = 0; i < 48; ++i) {
-    const int fd = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_port = htons(static_cast<uint16_t>(server.port()));
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    ASSERT_EQ(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    const int fd = connect_loopback(server.port());
+    ASSERT_GE(fd, 0);
     slow.push_back(fd);
   }
   std::atomic<bool> done{false};

@@ -53,6 +53,9 @@ class ServerProcess {
 
 // Bytes on the wire exactly as given (no client normalises the path), answer as read.
 std::string raw_request(int port, const std::string& request);
+// A socket connected to 127.0.0.1:port (receives time out after `receive_timeout_s`, 0:
+// never), or -1.
+int connect_loopback(int port, int receive_timeout_s = 0);
 // The status of a raw answer, -1 when there is none.
 int status_of(const std::string& response);
 
@@ -140,16 +143,27 @@ inline httplib::Client ServerProcess::client() const {
   return c;
 }
 
-inline std::string raw_request(int port, const std::string& request) {
+inline int connect_loopback(int port, int receive_timeout_s) {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  timeval tv{10, 0};
-  setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  if (receive_timeout_s > 0) {
+    timeval tv{receive_timeout_s, 0};
+    setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  }
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
   addr.sin_port = htons(static_cast<uint16_t>(port));
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+    close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+inline std::string raw_request(int port, const std::string& request) {
+  const int fd = connect_loopback(port, 10);
   std::string out;
-  if (connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0 &&
+  if (fd >= 0 &&
       send(fd, request.data(), request.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(request.size())) {
     // Until the server closes or one whole answer (headers and Content-Length bytes) is in.
     char buf[4096];
@@ -165,7 +179,7 @@ inline std::string raw_request(int port, const std::string& request) {
         break;
     }
   }
-  close(fd);
+  if (fd >= 0) close(fd);
   return out;
 }
 
