@@ -73,7 +73,8 @@ constexpr UnitChoice kUnits[] = {{BvhUnits::kMetres, 1.0, "metres"},
 
 // Standing heights (head top over the lower foot, metres) taken for a person's: outside
 // them the unit is doubted.
-constexpr double kShortest = 1.0, kTallest = 2.5;
+constexpr double kShortest = 1.2, kTallest = 2.5;
+constexpr double kAdultHeight = 1.7;  // what a rescaled figure is made closest to
 
 std::string metres_text(double m) {
   char b[32];
@@ -307,6 +308,7 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
       }
     }
   }
+  const bool turned = turn != glm::mat3(1.0f);  // the frame loop below skips the product otherwise
   const std::vector<glm::vec3>& ref_pos = from_first ? first_pos : zero_pos;
   const std::vector<glm::mat3>& ref_car = from_first ? first_car : zero_car;
 
@@ -335,7 +337,7 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
 
   // Units: BVH files state none, so the unit is guessed from the rest pose's height (CMU
   // conversions: CMU's unit). Whatever a file states, a figure that does not come out
-  // 1 to 2.5 m tall is rescaled to the unit (m, dm, cm, mm, inch; CMU's for CMU
+  // 1.2 to 2.5 m tall is rescaled to the unit (m, dm, cm, mm, inch; CMU's for CMU
   // skeletons) that makes it closest to 1.7 m. --units wins.
   double scale = 1.0;
   const double raw_height = standing_height(rest_pose);
@@ -359,7 +361,7 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
         if (u.units == BvhUnits::kCmu && !chosen.map.cmu_units) continue;  // CMU's unit only for CMU's files
         const double h = numbers * u.metres;
         if (h >= kShortest && h <= kTallest &&
-            (best == nullptr || std::abs(std::log(h / 1.7)) < std::abs(std::log(numbers * best->metres / 1.7))))
+            (best == nullptr || std::abs(std::log(h / kAdultHeight)) < std::abs(std::log(numbers * best->metres / kAdultHeight))))
           best = &u;
       }
       if (best != nullptr) {
@@ -367,9 +369,12 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
                             best->name + " (" + metres_text(numbers * best->metres) + "; --units overrides)");
         scale = best->metres / sk.metres_per_unit;
       } else {
-        out.notes.push_back("the figure stands " + metres_text(height) +
-                            " tall and no unit (m, dm, cm, mm, inch) makes it a person's height; kept as the file says "
-                            "(--units overrides)");
+        // No unit explains it (a Collada armature scaled twice, a cartoon's own size): an
+        // adult's height, so that it stands and moves at a person's scale.
+        out.notes.push_back("the figure would stand " + metres_text(height) +
+                            " tall and no unit (m, dm, cm, mm, inch) makes it a person's height; scaled to stand " +
+                            metres_text(kAdultHeight) + " (--units overrides)");
+        scale *= kAdultHeight / height;
       }
     }
   }
@@ -402,8 +407,7 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
     poser.pose(raw.values.data() + f * static_cast<size_t>(sk.channel_count), pos, car);
     for (int j = 0; j < kJoints; ++j) {
       PointPose pp = point_pose(chosen.resolved[j], pos, car);
-      pp.position = turn * pp.position;
-      pp.carrier = turn * pp.carrier;
+      if (turned) pp.position = turn * pp.position, pp.carrier = turn * pp.carrier;
       // The bone's rotation away from its rest direction, in world axes.
       world[j] = glm::normalize(glm::quat_cast(pp.carrier * rest_inverse[j]));
       const int p = core::kParent[j];

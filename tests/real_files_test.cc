@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -49,20 +50,22 @@ const std::map<std::string, BlenderSays> kNotStandingAtFrame1 = {
     // (CMU units, 0.0254 / 0.45 m).
     {"cmu-like-24fps-bvh/TARZAN.bvh", {12.54f * 0.0254f / 0.45f, 6.10f * 0.0254f / 0.45f}},
 };
-// Indexed but wrong, with the note that says so ("" where no note can: the reader gets
-// too little from assimp to know: its frame count then is 1, asserted).
-const std::map<std::string, std::string> kKnownWrong = {
-    // 5.7 m tall through assimp (Blender's Collada import of it is broken as well); the note says so.
-    {"collada/stormtrooper.dae", "no unit (m, dm, cm, mm, inch) makes it"},
-};
-
-// Humanoid but no person: a cartoon's size and proportions (checked: it stands, left is
-// left, and a note says its size is the file's), with the note's words.
+// Humanoid but no person's proportions, so not counted right: checked that it stands and
+// left is left, and that a note says its size was made an adult's.
 const std::map<std::string, std::string> kStylised = {
     // Quaternius's robot: 4 m in the file, a head a third of its height, forearms longer
     // than upper arms, feet as IK bones off the legs (the shins' ends are its ankles).
-    {"threejs-glb/RobotExpressive.glb", "no unit (m, dm, cm, mm, inch) makes it"},
+    {"threejs-glb/RobotExpressive.glb", "no unit (m, dm, cm, mm, inch) makes it a person's height; scaled"},
 };
+
+// Failures recorded so far in the running test: a file is right when reading and checking
+// it added none.
+int failures_so_far() {
+  const ::testing::TestResult* r = ::testing::UnitTest::GetInstance()->current_test_info()->result();
+  int n = 0;
+  for (int i = 0; i < r->total_part_count(); ++i) n += r->GetTestPartResult(i).failed();
+  return n;
+}
 
 // Frames Blender 3.4's importer reads from FBX files (../shared/rigs/README.md), where the
 // rate is the same as ours. HumanoidRun's take spans frames 1-24 while its keys lie at
@@ -107,6 +110,7 @@ struct Seen {
   float height = 0, hips = 0;
   std::string sides;
   std::string map;
+  bool right = false;
 };
 
 // The checks of one converted clip; `cmu` asks for an adult's hips at the first frame;
@@ -122,7 +126,7 @@ void check_clip(const RawClip& raw, const StandardClip& c, bool cmu, bool stands
   core::forward_kinematics(c.rest_offsets, identity, glm::vec3(0.0f), rest);
   const float height = rest[core::kHead].y - std::min(rest[core::kLeftFoot].y, rest[core::kRightFoot].y);
   if (person) {
-    EXPECT_GE(height, 1.0f) << "standing height, metres";
+    EXPECT_GE(height, 1.2f) << "standing height, metres: an adult's, ankle to head top";
     EXPECT_LE(height, 2.3f) << "standing height, metres";
   }
 
@@ -206,20 +210,13 @@ void check_folder(const fs::path& root, bool cmu, int& indexed, int& refused, st
     Seen seen;
     seen.file = rel;
     const auto refusal = kRefused.find(rel);
+    const int failed_before = failures_so_far();
     try {
       const std::vector<RawClip> takes = read_any(file);
       for (const RawClip& raw : takes) {
         SCOPED_TRACE(raw.name);
         const StandardClip c = build_standard_clip(raw, {});
         ++seen.takes;
-        if (const auto wrong = kKnownWrong.find(rel); wrong != kKnownWrong.end()) {
-          bool said = wrong->second.empty();
-          for (const std::string& n : c.notes) said = said || n.find(wrong->second) != std::string::npos;
-          EXPECT_TRUE(said) << "a note says what is wrong";
-          if (wrong->second.empty()) EXPECT_EQ(c.info.frame_count, 1) << "what assimp gives; fixed? then check it";
-          seen.map = "known wrong: " + (wrong->second.empty() ? std::string("1 frame (assimp)") : wrong->second);
-          continue;
-        }
         bool stands = true;
         if (const auto blender = kNotStandingAtFrame1.find(rel); blender != kNotStandingAtFrame1.end()) {
           // Where Blender puts it at frame 1, instead of the standing checks.
@@ -241,6 +238,8 @@ void check_folder(const fs::path& root, bool cmu, int& indexed, int& refused, st
         EXPECT_EQ(seen.frames, blender->second) << "frames, as Blender reads them";
       EXPECT_TRUE(refusal == kRefused.end()) << "indexed, though listed as refused";
       ++indexed;
+      // Right: a person's checks, every one passed (a cartoon is checked, not counted).
+      seen.right = !kStylised.count(rel) && failures_so_far() == failed_before;
     } catch (const core::InputError& e) {
       ++refused;
       seen.map = std::string("refused: ") + e.what();
@@ -255,8 +254,9 @@ void check_folder(const fs::path& root, bool cmu, int& indexed, int& refused, st
 
 void print_table(const std::vector<Seen>& table) {
   for (const Seen& s : table)
-    std::printf("%-48s takes %d frames %6d height %.2f m hips f1 %.2f m  %s  %s\n", s.file.c_str(), s.takes, s.frames,
-                s.height, s.hips, s.sides.c_str(), s.map.substr(0, 120).c_str());
+    std::printf("%-48s %-5s takes %d frames %6d height %.2f m hips f1 %.2f m  %s  %s\n", s.file.c_str(),
+                s.right ? "RIGHT" : "-", s.takes, s.frames, s.height, s.hips, s.sides.c_str(),
+                s.map.substr(0, 120).c_str());
 }
 
 TEST(RealFilesTest, EveryRigOfOtherToolsIsReadAsAPersonOrRefusedWithItsReason) {
@@ -267,10 +267,14 @@ TEST(RealFilesTest, EveryRigOfOtherToolsIsReadAsAPersonOrRefusedWithItsReason) {
   std::vector<Seen> table;
   check_folder(rigs, false, indexed, refused, table);
   print_table(table);
-  std::printf("rigs: %d files indexed, %d refused\n", indexed, refused);
-  // 26 humanoid files and 2 negatives; 25 index, 1 of them wrong (kKnownWrong), 1 a
-  // cartoon (kStylised).
+  const int right = static_cast<int>(std::count_if(table.begin(), table.end(), [](const Seen& s) { return s.right; }));
+  std::printf("rigs: %d files indexed, %d refused; %d right (upright at an adult's height, a person's proportions, "
+              "left on the left)\n",
+              indexed, refused, right);
+  // 26 humanoid files and 2 negatives: 25 index; right all but the robot (kStylised) and
+  // BrainStem (refused): 24 of 26.
   EXPECT_GE(indexed, 25);
+  EXPECT_GE(right, 24);
 }
 
 TEST(RealFilesTest, EveryCmuBvhOfTheReleaseStandsAtAnAdultsHeight) {
@@ -283,6 +287,7 @@ TEST(RealFilesTest, EveryCmuBvhOfTheReleaseStandsAtAnAdultsHeight) {
   print_table(table);
   EXPECT_EQ(refused, 0);
   EXPECT_GE(indexed, 25);
+  for (const Seen& s : table) EXPECT_TRUE(s.right) << s.file;
 }
 
 // Blender 3.4 imports a CMU BVH of the cgspeed release and writes it as FBX with its
