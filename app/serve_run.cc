@@ -149,7 +149,7 @@ int run_serve(const ServeArgs& a) {
                              " (in use? try --port 0 for any free port)");
   }
   // A listen queue that holds a burst: Debian's libcpp-httplib listens with 5 (of 100
-  // connect-and-close in a row, 3 to 15 waited a second for the SYN to be sent again);
+  // connect-and-close in a row, 3-4 waited a second here for the SYN to be sent again);
   // listen() on a listening socket sets a new length.
   if (listening != INVALID_SOCKET) ::listen(listening, 256);
   std::string files;

@@ -114,7 +114,7 @@ bool below(const aiNode* n, const aiNode* ancestor) {
 // HumanoidRun.fbx: frames 1-24 for keys at 89-576) would leave one key per curve. Blender
 // reads the keys whatever the span says. Binary FBX: a property record's name string is
 // followed by its type strings and, for a KTime, an 'L' and 8 bytes; ASCII FBX: `P:
-// "LocalStart", "KTime", "Time", "",N`. Returns false when the file has no such span.
+// "LocalStart", "KTime", "Time", "",N`. Returns whether it cleared any.
 bool clear_take_spans(std::string& bytes) {
   bool changed = false;
   const bool binary = bytes.rfind("Kaydara FBX Binary", 0) == 0;
@@ -165,8 +165,10 @@ std::vector<RawClip> read_scene(const std::filesystem::path& path) {
   if (lower(path.extension().string()) == ".fbx") {
     std::ifstream in(path, std::ios::binary);
     fbx.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    if (!in.bad() && !fbx.empty() && clear_take_spans(fbx))
+    if (!in.bad() && !fbx.empty()) {  // read once, from these bytes
+      clear_take_spans(fbx);
       scene = importer.ReadFileFromMemory(fbx.data(), fbx.size(), 0, "fbx");
+    }
   }
   if (scene == nullptr && importer.GetErrorString()[0] == '\0') scene = importer.ReadFile(file, 0);
   if (!scene || !scene->mRootNode) {

@@ -30,32 +30,6 @@ PointPose point_pose(const ResolvedPoint& p, const std::vector<glm::vec3>& pos,
 
 }  // namespace
 
-double bvh_metres_per_unit(const RawClip& raw, const NameMap& map, BvhUnits units, double rest_height) {
-  (void)raw;
-  switch (units) {
-    case BvhUnits::kMetres: return 1.0;
-    case BvhUnits::kCentimetres: return 0.01;
-    case BvhUnits::kDecimetres: return 0.1;
-    case BvhUnits::kMillimetres: return 0.001;
-    case BvhUnits::kInches: return 0.0254;
-    case BvhUnits::kCmu: return 0.0254 / 0.45;
-    case BvhUnits::kAuto: break;
-  }
-  if (map.cmu_units) return 0.0254 / 0.45;
-  if (rest_height < 3.0) return 1.0;
-  if (rest_height < 300.0) return 0.01;
-  return 0.001;
-}
-
-std::array<glm::vec3, kJoints> StandardClip::pose(int frame) const {
-  std::array<glm::vec3, kJoints> p;
-  core::forward_kinematics(
-      rest_offsets,
-      std::span<const glm::quat, kJoints>(rotations.data() + static_cast<size_t>(frame) * kJoints, kJoints),
-      root_positions[static_cast<size_t>(frame)], p);
-  return p;
-}
-
 namespace {
 
 // Metres per unit of each unit --units names, and its name in notes.
@@ -75,6 +49,34 @@ constexpr UnitChoice kUnits[] = {{BvhUnits::kMetres, 1.0, "metres"},
 // them the unit is doubted.
 constexpr double kShortest = 1.2, kTallest = 2.5;
 constexpr double kAdultHeight = 1.7;  // what a rescaled figure is made closest to
+
+double unit_metres(BvhUnits units) {
+  for (const UnitChoice& u : kUnits)
+    if (u.units == units) return u.metres;
+  return 1.0;  // kAuto: no unit of its own
+}
+
+}  // namespace
+
+double bvh_metres_per_unit(const RawClip& raw, const NameMap& map, BvhUnits units, double rest_height) {
+  (void)raw;
+  if (units != BvhUnits::kAuto) return unit_metres(units);
+  if (map.cmu_units) return unit_metres(BvhUnits::kCmu);
+  if (rest_height < 3.0) return 1.0;
+  if (rest_height < 300.0) return 0.01;
+  return 0.001;
+}
+
+std::array<glm::vec3, kJoints> StandardClip::pose(int frame) const {
+  std::array<glm::vec3, kJoints> p;
+  core::forward_kinematics(
+      rest_offsets,
+      std::span<const glm::quat, kJoints>(rotations.data() + static_cast<size_t>(frame) * kJoints, kJoints),
+      root_positions[static_cast<size_t>(frame)], p);
+  return p;
+}
+
+namespace {
 
 std::string metres_text(double m) {
   char b[32];
@@ -342,8 +344,7 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
   double scale = 1.0;
   const double raw_height = standing_height(rest_pose);
   if (options.bvh_units != BvhUnits::kAuto) {
-    for (const UnitChoice& u : kUnits)
-      if (u.units == options.bvh_units) scale = is_bvh ? u.metres : u.metres / sk.metres_per_unit;
+    scale = unit_metres(options.bvh_units) / (is_bvh ? 1.0 : sk.metres_per_unit);
   } else {
     if (is_bvh) {
       float lo = rest_pose[0].position.y, hi = lo;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "indexer/name_map.h"
+#include "indexer/text.h"
 
 namespace s2m::indexer {
 
@@ -34,11 +35,6 @@ const std::set<std::string> kThighNames = {"upleg", "upperleg", "thigh", "femur"
 // neck, by words in their names.
 const char* const kNotHeadTop[] = {"eye",  "jaw", "hair",  "ribbon", "tongue", "teeth", "tooth", "brow",  "ear",
                                    "nose", "lip", "cheek", "mouth",  "lid",    "chin",  "hat",   "braid", "tail"};
-
-std::string lower_copy(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
 
 void classify(const std::string& name, int& side, std::string& part) {
   std::string raw_part;
@@ -102,7 +98,7 @@ struct Skeleton {
   int parent(int j) const { return sk.joints[static_cast<size_t>(j)].parent; }
   bool same_place(int a, int b) const { return glm::distance(P(a), P(b)) <= 1e-3f * size; }
   bool is_end_site(int j) const {
-    const std::string n = lower_copy(name(j));
+    const std::string n = lower(name(j));
     return children[static_cast<size_t>(j)].empty() && n.size() > 4 && n.compare(n.size() - 4, 4, "_end") == 0;
   }
 
@@ -153,7 +149,7 @@ struct Skeleton {
     return best;
   }
   bool name_has_any(int j, const char* const* words, size_t n) const {
-    const std::string s = lower_copy(name(j));
+    const std::string s = lower(name(j));
     for (size_t i = 0; i < n; ++i)
       if (s.find(words[i]) != std::string::npos) return true;
     return false;
@@ -282,7 +278,7 @@ std::optional<ChosenMap> map_by_names(const RawSkeleton& sk, std::string* why_no
   std::string top_by;
   for (int c : s.children[static_cast<size_t>(head)]) {
     if (s.name_has_any(c, kNotHeadTop, std::size(kNotHeadTop)) || s.same_place(c, head)) continue;
-    const std::string ln = lower_copy(s.name(c));
+    const std::string ln = lower(s.name(c));
     if (s.is_end_site(c) || ln.find("top") != std::string::npos || ln.find("end") != std::string::npos) {
       top = c, top_by = "the head's end";
       break;
@@ -381,8 +377,8 @@ std::optional<ChosenMap> map_by_names(const RawSkeleton& sk, std::string* why_no
         if (!s.same_place(g, a[2])) beyond.push_back(g);
     }
     for (int c : beyond)
-      if (lower_copy(s.name(c)).find("middle") != std::string::npos ||
-          lower_copy(s.name(c)).find("mid") != std::string::npos)
+      if (lower(s.name(c)).find("middle") != std::string::npos ||
+          lower(s.name(c)).find("mid") != std::string::npos)
         end = c, end_by = "the middle finger's base";
     if (end < 0) {
       static const char* const kThumb[] = {"thumb"};

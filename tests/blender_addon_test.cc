@@ -292,20 +292,10 @@ std::string run_addon_script(const TempDir& dir, const std::string& script, cons
   return output;
 }
 
-bool blender_or_skip() {
-  if (std::system("command -v blender >/dev/null 2>&1") == 0) return true;
-  if (std::getenv("S2M_REQUIRE_BLENDER"))
-    ADD_FAILURE() << "blender is not on PATH (scripts/install-deps.sh installs it)";
-  return false;
-}
-
 TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArmature) {
   // scripts/install-deps.sh installs Debian's Blender; CI sets S2M_REQUIRE_BLENDER so that
   // a missing one fails instead of skipping.
-  if (std::system("command -v blender >/dev/null 2>&1") != 0) {
-    if (std::getenv("S2M_REQUIRE_BLENDER")) FAIL() << "blender is not on PATH (scripts/install-deps.sh installs it)";
-    GTEST_SKIP() << "skipped: blender is not on PATH (install Blender to test the add-on)";
-  }
+  if (!blender_on_path()) GTEST_SKIP() << "skipped: blender is not on PATH (install Blender to test the add-on)";
   ServerProcess server(sample_file());
   ASSERT_GT(server.port(), 0) << server.log();
   TempDir dir;
@@ -505,7 +495,7 @@ TEST(BlenderAddonTest, SearchesTheDrawnStrokesAndAppliesTheTopResultToAMixamoArm
 // upright at the character's own height (hips over the feet within 15% of its rest), its
 // left foot on the walk's left.
 TEST(BlenderAddonTest, AppliesTheWalkOntoCharactersAsBlenderImportsThem) {
-  if (!blender_or_skip()) GTEST_SKIP() << "skipped: blender is not on PATH (install Blender to test the add-on)";
+  if (!blender_on_path()) GTEST_SKIP() << "skipped: blender is not on PATH (install Blender to test the add-on)";
   if (shared_mocap().empty()) GTEST_SKIP() << "skipped: ../shared is absent (the rigs are ../shared/rigs)";
   const std::filesystem::path rigs = shared_mocap().parent_path() / "rigs";
   struct Rig {

@@ -297,10 +297,7 @@ TEST(RealFilesTest, BlendersFbxOfACmuBvhIndexesWithAndWithoutLeafBones) {
   S2M_REQUIRE_SHARED_MOCAP();
   const fs::path bvh = testing::shared_mocap() / "bvh" / "12_01.bvh";
   if (!fs::exists(bvh)) GTEST_SKIP() << "skipped: ../shared/mocap/bvh/12_01.bvh is absent";
-  if (std::system("command -v blender >/dev/null 2>&1") != 0) {
-    if (std::getenv("S2M_REQUIRE_BLENDER")) FAIL() << "blender is not on PATH (scripts/install-deps.sh installs it)";
-    GTEST_SKIP() << "skipped: blender is not on PATH";
-  }
+  if (!testing::blender_on_path()) GTEST_SKIP() << "skipped: blender is not on PATH";
   testing::TempDir dir;
   const std::string script = R"(
 import bpy, json, sys

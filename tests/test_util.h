@@ -57,6 +57,9 @@ std::string needed_libraries();
 // script prints on a line after "S2M_BLENDER ", or null (and a test failure) when Blender
 // fails or prints none.
 nlohmann::json run_blender(const TempDir& dir, const std::string& script, const std::string& args);
+// Whether `blender` is on the PATH; when it is not and S2M_REQUIRE_BLENDER is set (CI), a
+// test failure saying so (the caller then skips).
+bool blender_on_path();
 
 }  // namespace s2m::testing
 
