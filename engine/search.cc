@@ -93,15 +93,6 @@ bool word_names_label(const std::string& word, int label) {
   return name.size() > 2 && name.back() == 'e' && inflects(name.substr(0, name.size() - 1), {"ing", "ed", "er", "ers", "es"});
 }
 
-bool clip_matches_text(const core::ClipInfo& clip, const std::string& text, int label) {
-  const std::string hay = lower(clip.name + " " + clip.description);
-  std::istringstream words(lower(text));
-  std::string w;
-  while (words >> w)
-    if (hay.find(w) == std::string::npos && !word_names_label(w, label)) return false;
-  return true;
-}
-
 Coverage coverage(const Sketch2D& sketch) {
   using namespace core;
   struct PartJoints {

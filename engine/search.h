@@ -48,8 +48,9 @@ struct SearchRequest {
   double time_sigma = 0.5;     // SearchOptions (combine.h)
   double curve_weight = 0.01;
   double curve_window = 1.0;
-  // Words a clip's name or description must all contain (case-insensitive, e.g. "kick"
-  // or "walk slow"); empty: every clip. See clip_matches_text.
+  // Words that filter the clips searched ("kick", "walk slow"): each must occur in a
+  // clip's name or description (any case) or name its action label (word_names_label:
+  // "kick" finds Mawashigeri, "punches" boxing); empty: every clip.
   std::string text;
   // A one-pose query re-ranked by consensus and diversity (SearcherOptions::consensus).
   // false: the best of each clip by score, at least consensus.candidates of them (more
@@ -61,12 +62,6 @@ struct SearchRequest {
   // after consensus, with rerank.
   int vary_actions = 0;
 };
-
-// Whether every word of `text` (split at spaces) occurs in the clip's name or
-// description, or names its action label (`label`, an index into action_labels(), -1 for
-// none: "kick" finds "Mawashigeri", "punch" finds boxing, "kicking" and "punches" too),
-// ignoring case; true for an empty text.
-bool clip_matches_text(const core::ClipInfo& clip, const std::string& text, int label = -1);
 
 // Whether `word` names action label `label` (lower case; the label or an inflection of
 // it: "kicks", "kicking", "running", "dancer"; not "runway" or "situation"). False for -1.
