@@ -50,6 +50,7 @@ set(S2M_SHARED_MOCAP "${CMAKE_SOURCE_DIR}/../shared/mocap" CACHE PATH "CMU motio
 add_subdirectory(core)
 add_subdirectory(indexer)
 add_subdirectory(engine)
+add_subdirectory(eval)
 add_subdirectory(viewer)
 add_subdirectory(data)
 add_subdirectory(app)

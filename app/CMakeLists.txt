@@ -12,7 +12,7 @@ add_library(s2m_app STATIC
   timeline_io.cc
   viewer_commands.cc
 )
-target_link_libraries(s2m_app PUBLIC s2m_indexer s2m_engine s2m_viewer CLI11::CLI11)
+target_link_libraries(s2m_app PUBLIC s2m_indexer s2m_eval s2m_engine s2m_viewer CLI11::CLI11)
 target_compile_definitions(s2m_app PRIVATE S2M_SERVE_LIBRARY="$<TARGET_FILE:s2m_serve>")
 
 # `serve`: the HTTP server, the sketch pad's routes and API answers, and the embedded

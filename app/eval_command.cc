@@ -1,5 +1,5 @@
 // `eval`: the method's accuracy test (section 5.2) and the cross-subject, stroke-drawn
-// tests built on it (engine/eval.h).
+// tests built on it (eval/eval.h).
 
 #include <algorithm>
 #include <chrono>
@@ -16,12 +16,12 @@
 #include "core/database.h"
 #include <nlohmann/json.hpp>
 
-#include "engine/action_labels.h"
-#include "engine/consensus.h"
-#include "engine/curve.h"
-#include "engine/curve_matcher.h"
-#include "engine/eval.h"
-#include "engine/image_library.h"
+#include "engine/rank/action_labels.h"
+#include "engine/rank/consensus.h"
+#include "engine/match/curve.h"
+#include "engine/match/curve_matcher.h"
+#include "eval/eval.h"
+#include "engine/sketch/image_library.h"
 
 namespace s2m::app {
 
@@ -180,7 +180,7 @@ int run_eval(const EvalArgs& a) {
         if (s >= 0) snaps.push_back(s);
       nlohmann::json res = nlohmann::json::array(), dist = nlohmann::json::array();
       for (size_t k = 0; k < snaps.size(); ++k) {
-        const double err = engine::pose_error(*t.truth, engine::snapshot_pose(db.snapshots, snaps[k]));
+        const double err = engine::pose_error(*t.truth, db.snapshots.joints(snaps[k]));
         res.push_back({snaps[k], db.snapshots.clip[static_cast<size_t>(snaps[k])], t.scores[k], err});
         for (size_t m = k + 1; m < snaps.size(); ++m) dist.push_back(engine::pose_distance(db.snapshots, snaps[k], snaps[m]));
       }
@@ -266,8 +266,8 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
       ->capture_default_str();
   eval->add_option("--input", ea.input,
                    "joints (2D joints, jittered), strokes (six strokes drawn like a person draws, read by the "
-                   "stroke extractor; engine/draw_model.h) or image (those strokes drawn in pencil on paper, "
-                   "engine/pencil.h, and read back as `query --image` reads a drawing)")
+                   "stroke extractor; eval/draw_model.h) or image (those strokes drawn in pencil on paper, "
+                   "engine/sketch/pencil.h, and read back as `query --image` reads a drawing)")
       ->check(CLI::IsMember({"joints", "strokes", "image"}))
       ->capture_default_str();
   eval->add_option("--distort", ea.distort, "Scale every drawn bone by a random factor within 1 +- this")
@@ -308,9 +308,9 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
                                ->capture_default_str());
   ea.stroke_only.push_back(eval->add_flag(
       "--ground", ea.ground,
-      "Each query also draws a ground line under the support foot, and the search uses it (engine/ground.h)"));
+      "Each query also draws a ground line under the support foot, and the search uses it (engine/rank/ground.h)"));
   ea.stroke_only.push_back(eval->add_option("--ground-weight", ea.ground_weight,
-                                            "Weight of the ground line's term (engine/ground.h)")
+                                            "Weight of the ground line's term (engine/rank/ground.h)")
                                ->check(CLI::Range(0.0, 100.0))
                                ->capture_default_str());
   ea.stroke_only.push_back(eval->add_flag("--limbs-from-trunk", ea.draw.limbs_from_trunk,
@@ -329,7 +329,7 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
       ->capture_default_str();
   add_curve_weight_flags(eval, ea.curve_weight, ea.curve_window);
   eval->add_option("--hub-weight", ea.hub_weight,
-                   "Ranking ablation (engine/hubness.h): subtract this times each snapshot's typical similarity over "
+                   "Ranking ablation (engine/rank/hubness.h): subtract this times each snapshot's typical similarity over "
                    "reference drawings of the searched clips (> 0 suppresses hubs as CSLS does, < 0 favours typical "
                    "poses); 0: off")
       ->check(CLI::Range(-2.0, 2.0))
@@ -337,8 +337,8 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
   eval->add_option(
           "--vary-actions", ea.vary_actions,
           "Places 2 to N of a one-pose query's results go, each, to the best of the first 32 clips whose action "
-          "(read from its description: engine/action_labels.h) none above it has, so the first results show "
-          "the drawing's different actions (engine/consensus.h, action variety); 0: off")
+          "(read from its description: engine/rank/action_labels.h) none above it has, so the first results show "
+          "the drawing's different actions (engine/rank/consensus.h, action variety); 0: off")
       ->check(CLI::Range(0, engine::kVaryPool))
       ->capture_default_str();
   eval->add_flag("--calibrate", ea.calibrate,

@@ -4,7 +4,7 @@
 #include <cstdio>
 
 #include "core/skeleton.h"
-#include "engine/action_labels.h"
+#include "engine/rank/action_labels.h"
 
 namespace s2m::app {
 
@@ -174,13 +174,13 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
   std::printf("cameras: yaw 0-360, pitch 0-45 degrees; ");
   if (engine::drawn_input(o.input))
     std::printf(
-        "strokes (engine/draw_model.h): noise = wobble, ends +-%.0f%%, foreshortening %.2f, head a circle "
+        "strokes (eval/draw_model.h): noise = wobble, ends +-%.0f%%, foreshortening %.2f, head a circle "
         "%.0f%%, limbs drawn inward %.0f%%%s%s",
         100 * o.draw.end_error, o.draw.foreshortening, 100 * o.draw.head_circle_share, 100 * o.draw.inward_share,
         o.draw.limbs_from_trunk ? ", limbs from the trunk" : "",
         o.unnamed_strokes ? ", given without their parts (read_parts recognises them)"
         : o.input == engine::EvalInput::kImage
-            ? ", drawn in pencil on paper and read back as query --image reads it (engine/pencil.h)"
+            ? ", drawn in pencil on paper and read back as query --image reads it (engine/sketch/pencil.h)"
             : "");
   else
     std::printf("joints: noise = jitter");
@@ -240,7 +240,7 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
   for (const engine::EvalRow& r : rows) any_label |= r.action.queries > 0;
   if (any_label) {
     std::printf(
-        "\naction retrieval (engine/action_labels.h): queries of labelled clips whose first result / any "
+        "\naction retrieval (engine/rank/action_labels.h): queries of labelled clips whose first result / any "
         "of the first %d has their label; chance: share of the searched clips with it\n",
         engine::kActionRanks);
     key_header(curves);

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/eval.h"
+#include "eval/eval.h"
 
 namespace s2m::app {
 

@@ -11,7 +11,7 @@
 
 #include "app/commands.h"
 #include "core/database.h"
-#include "engine/ann.h"
+#include "engine/match/ann.h"
 #include "indexer/augment.h"
 #include "indexer/collection.h"
 #include "indexer/name_map.h"

@@ -42,7 +42,7 @@ void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost, bool with_ca
       ->capture_default_str();
   cmd->add_option("--consensus", e.consensus,
                   "Re-rank a key pose's first N results so the first is the pose the others agree with most "
-                  "(engine/consensus.h; 0: the matcher's order)")
+                  "(engine/rank/consensus.h; 0: the matcher's order)")
       ->check(CLI::Range(0, 32))
       ->capture_default_str();
   cmd->add_option("--consensus-margin", e.consensus_margin,
@@ -51,7 +51,7 @@ void add_engine_flags(CLI::App* cmd, EngineArgs& e, bool with_cost, bool with_ca
       ->capture_default_str();
   cmd->add_option("--diversity", e.diversity,
                   "After the first result, a result within 10 degrees (3D) of one above it gives way by up to this "
-                  "much score to other readings of the drawing (engine/consensus.h; 0: off)")
+                  "much score to other readings of the drawing (engine/rank/consensus.h; 0: off)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   if (with_calibration)

@@ -8,10 +8,10 @@
 #include <vector>
 
 #include "core/database.h"
-#include "engine/curve.h"
-#include "engine/curve_matcher.h"
-#include "engine/matcher.h"
-#include "engine/search.h"
+#include "engine/match/curve.h"
+#include "engine/match/curve_matcher.h"
+#include "engine/match/matcher.h"
+#include "engine/search/search.h"
 
 namespace s2m::app {
 

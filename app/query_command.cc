@@ -1,5 +1,5 @@
 // `query`: one sketch (one or more key poses, maybe joint curves) against a database,
-// through the one search (engine/search.h), printed as a table or as JSON (result_json.h).
+// through the one search (engine/search/search.h), printed as a table or as JSON (result_json.h).
 
 #include <cstdio>
 #include <iostream>
@@ -13,9 +13,9 @@
 #include "app/shards.h"
 #include "core/database.h"
 #include "core/error.h"
-#include "engine/image_library.h"
-#include "engine/query.h"
-#include "engine/search.h"
+#include "engine/sketch/image_library.h"
+#include "engine/sketch/query.h"
+#include "engine/search/search.h"
 
 namespace s2m::app {
 
@@ -120,7 +120,7 @@ void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const S
   }
 }
 
-// The query of `--image`: the strokes traced from the drawing (engine/image_strokes.h),
+// The query of `--image`: the strokes traced from the drawing (engine/sketch/image_strokes.h),
 // drawn over it into --image-debug when asked, before the stroke reader can fail, so a
 // user sees what was read either way.
 engine::Query read_image_query(const QueryArgs& a) {
@@ -257,8 +257,8 @@ void add_query_command(CLI::App& app, std::vector<Command>& out) {
       ->add_option(
           "--vary-actions", qa->request.vary_actions,
           "Places 2 to N of a one-pose query's results go, each, to the best of the first 32 clips whose action "
-          "(read from its description: engine/action_labels.h) none above it has, so the first results show "
-          "the drawing's different actions (engine/consensus.h, action variety); 0: off")
+          "(read from its description: engine/rank/action_labels.h) none above it has, so the first results show "
+          "the drawing's different actions (engine/rank/consensus.h, action variety); 0: off")
       ->check(CLI::Range(0, engine::kVaryPool))
       ->capture_default_str();
   add_curve_weight_flags(query, qa->request.curve_weight, qa->request.curve_window);

@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "engine/action_labels.h"
-#include "engine/pose_math.h"
+#include "engine/rank/action_labels.h"
+#include "engine/match/pose_math.h"
 
 namespace s2m::app {
 
@@ -11,7 +11,7 @@ namespace {
 
 using nlohmann::json;
 
-// The clip's action (engine/action_labels.h, read from its description), null when none.
+// The clip's action (engine/rank/action_labels.h, read from its description), null when none.
 json action_json(const core::ClipInfo& clip) {
   const int label = engine::action_label(clip.description);
   return label < 0 ? json(nullptr) : json(engine::action_labels()[static_cast<size_t>(label)]);
@@ -63,7 +63,7 @@ json pose_json(const core::Database& db, const engine::Query& query, const engin
               {"time", db.snapshots.time[s]},
               {"score", h.score}};
     // Degrees: the expected disagreement with the other results, and the estimated
-    // pose error when the database has an error model (engine/consensus.h).
+    // pose error when the database has an error model (engine/rank/consensus.h).
     if (h.risk >= 0) r["consensus_deg"] = h.risk;
     r["error_estimate_deg"] = h.error_estimate >= 0 ? json(h.error_estimate) : json(nullptr);
     add_camera(r, h.yaw, h.pitch, h.swapped);

@@ -1,5 +1,5 @@
 #pragma once
-// The JSON of a search (engine/search.h) as `query --json` prints it and the sketch
+// The JSON of a search (engine/search/search.h) as `query --json` prints it and the sketch
 // pad's POST /api/query answers it: the one place that turns results into text.
 // Angles are degrees here (yaw in [0, 360), pitch above the horizon); canvas points
 // have y down, as drawn.
@@ -29,8 +29,8 @@
 #include <string>
 
 #include "core/database.h"
-#include "engine/query.h"
-#include "engine/search.h"
+#include "engine/sketch/query.h"
+#include "engine/search/search.h"
 
 namespace s2m::app {
 

@@ -25,7 +25,7 @@
 #include "app/serve_library.h"
 #include "app/sketch_pad.h"
 #include "core/database.h"
-#include "engine/image_library.h"
+#include "engine/sketch/image_library.h"
 
 namespace s2m::app {
 

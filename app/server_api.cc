@@ -12,7 +12,7 @@
 #include "core/error.h"
 #include "core/pose.h"
 #include "core/skeleton.h"
-#include "engine/pose_math.h"
+#include "engine/match/pose_math.h"
 #include "indexer/name_map.h"
 
 namespace s2m::app {
@@ -24,9 +24,9 @@ using nlohmann::json;
 double round4(double x) { return std::round(x * 1e4) / 1e4; }
 
 // World joint positions of frame `f` of clip `c`.
-std::array<glm::vec3, core::kJoints> pose_at(const core::MotionDb& m, size_t c, int64_t f) {
+core::JointPositions pose_at(const core::MotionDb& m, size_t c, int64_t f) {
   const int64_t g = m.clips[c].first_frame + f;
-  std::array<glm::vec3, core::kJoints> out;
+  core::JointPositions out;
   core::forward_kinematics(
       std::span<const glm::vec3, core::kJoints>(m.rest_offsets.data() + c * core::kJoints, core::kJoints),
       std::span<const glm::quat, core::kJoints>(m.rotations.data() + g * core::kJoints, core::kJoints),
@@ -133,7 +133,7 @@ json database_json(const engine::Searcher& searcher, const std::string& database
 json skeleton_json(const core::Database& db) {
   json joints = json::array();
   // Rest bone vectors averaged over the clips, metres: a typical figure for drawing.
-  std::array<glm::vec3, core::kJoints> rest{};
+  core::JointPositions rest{};
   const size_t clips = db.motion.clips.size();
   for (size_t c = 0; c < clips; ++c)
     for (int j = 0; j < core::kJoints; ++j) rest[j] += db.motion.rest_offsets[c * core::kJoints + j];
@@ -153,7 +153,7 @@ json skeleton_json(const core::Database& db) {
     for (int j : js) a.push_back(kJointName[j]);
     return a;
   };
-  // The joints each stroke gives (engine/query.h, section 3.3), in the drawing order.
+  // The joints each stroke gives (engine/sketch/query.h, section 3.3), in the drawing order.
   json parts = json::array({
       {{"part", "spine"}, {"joints", names({kPelvis, kLowerSpine, kUpperSpine, kCollar})}},
       {{"part", "head"}, {"joints", names({kLowerNeck, kUpperNeck, kHead})}},
@@ -370,7 +370,7 @@ QueryRequest parse_query_request(const json& body) {
                                           " bytes: words the clips' descriptions must contain");
     q.request.text = body["text"].get<std::string>();
   }
-  // Places 2 to N go to actions not yet shown (engine/consensus.h, action variety).
+  // Places 2 to N go to actions not yet shown (engine/rank/consensus.h, action variety).
   q.request.vary_actions = body_whole_number(body, "vary_actions", 0, 0, engine::kVaryPool);
   return q;
 }

@@ -8,8 +8,8 @@
 
 #include "core/database.h"
 #include "core/error.h"
-#include "engine/query.h"
-#include "engine/search.h"
+#include "engine/sketch/query.h"
+#include "engine/search/search.h"
 #include "viewer/blend.h"
 
 namespace s2m::app {

@@ -4,7 +4,7 @@
 #include <cassert>
 #include <map>
 
-#include "engine/action_labels.h"
+#include "engine/rank/action_labels.h"
 
 namespace s2m::app {
 
@@ -33,7 +33,7 @@ json merge_lists(const std::vector<const json*>& holders, const std::vector<std:
   std::vector<double> risk, estimate;
   if (rerank && consensus.candidates > 1 && items.size() > 1) {
     std::vector<float> scores;
-    std::vector<engine::JointPose> poses;
+    std::vector<core::JointPositions> poses;
     for (const Item& it : items) {
       scores.push_back(static_cast<float>(it.score));  // the file's float, exactly
       if (poses.size() < static_cast<size_t>(consensus.candidates))

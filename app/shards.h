@@ -14,17 +14,17 @@
 #include <string>
 #include <vector>
 
-#include "engine/consensus.h"
-#include "engine/search.h"
+#include "engine/rank/consensus.h"
+#include "engine/search/search.h"
 
 namespace s2m::app {
 
 // What the merge needs to re-rank a one-pose query's merged list as one database's
-// search would (consensus and diversity, engine/consensus.h), per file: the poses of
+// search would (consensus and diversity, engine/rank/consensus.h), per file: the poses of
 // its results in its list's order (searched with SearchRequest::rerank = false, so the
 // list is by score and holds at least the consensus's candidates), and its error model.
 struct FileRerank {
-  std::vector<engine::JointPose> poses;
+  std::vector<core::JointPositions> poses;
   std::optional<engine::ErrorModel> error_model;
 };
 
@@ -40,7 +40,7 @@ FileRerank file_rerank(const engine::SearchResult& result, const engine::Searche
 // `consensus.candidates` are re-ranked before the cut, and their "consensus_deg" and
 // "error_estimate_deg" (from the error model of the file each comes from) set anew;
 // then, with vary_actions > 1, places 2 to vary_actions go to actions not yet shown
-// (engine/consensus.h, action variety; each result's action read from its
+// (engine/rank/consensus.h, action variety; each result's action read from its
 // "description"), as one file's search with SearchRequest::vary_actions does.
 nlohmann::json merge_search_json(const std::vector<nlohmann::json>& per_database,
                                  const std::vector<std::string>& databases, int top,

@@ -17,7 +17,7 @@
 #include "app/timeline_io.h"
 #include "core/error.h"
 #include "core/json_text.h"
-#include "engine/image_library.h"
+#include "engine/sketch/image_library.h"
 #include "viewer/blend.h"
 #include "viewer/bvh_export.h"
 #include "viewer/timeline.h"

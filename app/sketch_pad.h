@@ -6,9 +6,9 @@
 //   GET  /                  the page (index.html, app.js, style.css)
 //   POST /api/query         sketch JSON as for `query` -> ranked results per key pose, and
 //                           one combined ranking for several key poses or curves
-//                           (engine/search.h; the answer's format is app/result_json.h)
+//                           (engine/search/search.h; the answer's format is app/result_json.h)
 //   POST /api/query-image?top=K&text=WORDS   a drawing on paper (the image file's bytes,
-//                           PNG or JPEG) -> the strokes read from it (engine/image_strokes.h)
+//                           PNG or JPEG) -> the strokes read from it (engine/sketch/image_strokes.h)
 //                           and the one-pose answer of /api/query for them
 //   GET  /api/clip?name=N   a clip's frames as standard-skeleton joint positions, 30 fps
 //   POST /api/blend         a timeline of clip ranges -> the merged animation as BVH, or
@@ -39,7 +39,7 @@
 #include "app/matching.h"
 #include "app/web_resources.h"
 #include "core/database.h"
-#include "engine/search.h"
+#include "engine/search/search.h"
 
 namespace s2m::app {
 

@@ -6,7 +6,7 @@ target_compile_definitions(s2m_bench_indexer PRIVATE S2M_SHARED_MOCAP="${S2M_SHA
                                                      S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(s2m_bench_matcher matcher_bench.cc)
-target_link_libraries(s2m_bench_matcher PRIVATE s2m_indexer s2m_engine benchmark::benchmark)
+target_link_libraries(s2m_bench_matcher PRIVATE s2m_indexer s2m_eval benchmark::benchmark)
 target_compile_definitions(s2m_bench_matcher PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
                                                      S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
@@ -17,7 +17,7 @@ set_target_properties(s2m_bench_viewer PROPERTIES ENABLE_EXPORTS ON)
 target_compile_definitions(s2m_bench_viewer PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}" S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 add_executable(s2m_bench_curve curve_bench.cc)
-target_link_libraries(s2m_bench_curve PRIVATE s2m_indexer s2m_engine benchmark::benchmark)
+target_link_libraries(s2m_bench_curve PRIVATE s2m_indexer s2m_eval benchmark::benchmark)
 target_compile_definitions(s2m_bench_curve PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
                                                    S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
@@ -35,4 +35,4 @@ set_target_properties(s2m_bench_image PROPERTIES ENABLE_EXPORTS ON)
 target_compile_definitions(s2m_bench_image PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
                                                    S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_executable(s2m_bench_scale scale_bench.cc)
-target_link_libraries(s2m_bench_scale PRIVATE s2m_engine benchmark::benchmark)
+target_link_libraries(s2m_bench_scale PRIVATE s2m_eval benchmark::benchmark)

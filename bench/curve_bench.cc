@@ -11,10 +11,10 @@
 #include <filesystem>
 #include <random>
 
-#include "engine/curve.h"
-#include "engine/curve_matcher.h"
-#include "engine/eval.h"
-#include "engine/vulkan/vulkan_curve_matcher.h"
+#include "engine/match/curve.h"
+#include "engine/match/curve_matcher.h"
+#include "eval/eval.h"
+#include "engine/match/vulkan/vulkan_curve_matcher.h"
 #include "bench/corpus.h"
 #include "indexer/collection.h"
 

@@ -1,4 +1,4 @@
-// A drawing on paper as a query (engine/image_strokes.h): what reading an image costs,
+// A drawing on paper as a query (engine/sketch/image_strokes.h): what reading an image costs,
 // and how often the image query finds what the JSON query of the same sketch finds.
 //   BM_TraceStrokes/F     decoded image -> strokes (ink, thinning, graph), figure F
 //   BM_ImageQuery/F       PNG bytes -> decoded -> strokes -> parts -> search, end to end
@@ -36,8 +36,8 @@
 
 #include "bench/corpus.h"
 #include "core/error.h"
-#include "engine/image_strokes.h"
-#include "engine/search.h"
+#include "engine/sketch/image_strokes.h"
+#include "engine/search/search.h"
 #include "tests/pencil.h"
 
 namespace {

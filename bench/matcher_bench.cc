@@ -14,14 +14,14 @@
 #include <functional>
 
 #include "bench/corpus.h"
-#include "engine/cpu/cpu_matcher.h"
-#include "engine/cpu/kernel.h"
-#include "engine/eval.h"
-#include "engine/pose_math.h"
-#include "engine/query.h"
-#include "engine/reference_matcher.h"
-#include "engine/scored.h"
-#include "engine/vulkan/vulkan_matcher.h"
+#include "engine/match/cpu/cpu_matcher.h"
+#include "engine/match/cpu/kernel.h"
+#include "eval/eval.h"
+#include "engine/match/pose_math.h"
+#include "engine/sketch/query.h"
+#include "engine/match/reference_matcher.h"
+#include "engine/match/scored.h"
+#include "engine/match/vulkan/vulkan_matcher.h"
 #include "indexer/collection.h"
 
 namespace fs = std::filesystem;

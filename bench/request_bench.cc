@@ -14,8 +14,8 @@
 #include "app/result_json.h"
 #include "app/server_api.h"
 #include "bench/corpus.h"
-#include "engine/query.h"
-#include "engine/search.h"
+#include "engine/sketch/query.h"
+#include "engine/search/search.h"
 
 using namespace s2m;
 using nlohmann::json;

@@ -18,11 +18,11 @@
 #include <string>
 
 #include "core/database.h"
-#include "engine/ann.h"
-#include "engine/cpu/cpu_matcher.h"
-#include "engine/eval.h"
-#include "engine/matcher.h"
-#include "engine/scored.h"
+#include "engine/match/ann.h"
+#include "engine/match/cpu/cpu_matcher.h"
+#include "eval/eval.h"
+#include "engine/match/matcher.h"
+#include "engine/match/scored.h"
 
 namespace {
 

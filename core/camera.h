@@ -1,6 +1,6 @@
 #pragma once
 // The orthographic camera every part uses to look at the standard skeleton: the one the
-// matcher searches (engine/pose_math.h uses it; shaders/match_common.glsl and the page's
+// matcher searches (engine/match/pose_math.h uses it; shaders/match_common.glsl and the page's
 // cameraAxes in web/app.js mirror it) and the one the viewer renders with, so that a
 // preview shows the figure as the query matched it. Angles are radians here and
 // everywhere inside; degrees appear only in JSON and text.

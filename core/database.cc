@@ -1,5 +1,7 @@
 #include "core/database.h"
 
+#include "core/pose.h"
+
 #include <fcntl.h>
 #include <signal.h>
 #include <unistd.h>
@@ -125,7 +127,7 @@ bool unit(const glm::quat& q) {
 
 }  // namespace
 
-int quantise_pose(const std::array<glm::vec3, kJoints>& world, int16_t* out) {
+int quantise_pose(const JointPositions& world, int16_t* out) {
   for (int j = 1; j < kJoints; ++j)
     for (int a = 0; a < 3; ++a) {
       const float steps = (world[j][a] - world[kPelvis][a]) / kPositionStep;
@@ -136,7 +138,7 @@ int quantise_pose(const std::array<glm::vec3, kJoints>& world, int16_t* out) {
 }
 
 bool SnapshotDb::add(int32_t clip_index, int32_t frame_index, float seconds,
-                     const std::array<glm::vec3, kJoints>& world, int* far_joint) {
+                     const JointPositions& world, int* far_joint) {
   std::array<int16_t, kStoredPerSnapshot> q;
   const int far = quantise_pose(world, q.data());
   if (far_joint) *far_joint = far;
@@ -549,6 +551,16 @@ int find_clip(const core::MotionDb& db, const std::string& name, const std::stri
   if (db.clips.size() > 12) list += ", ...";
   throw UnknownClipError(origin, "unknown clip \"" + name + "\" (the database has " + std::to_string(db.clips.size()) +
                                      (db.clips.size() == 1 ? " clip: " : " clips: ") + list + ")");
+}
+
+JointPositions MotionDb::frame_joints(int32_t clip, int32_t frame) const {
+  const size_t c = static_cast<size_t>(clip);
+  const int64_t g = clips[c].first_frame + frame;
+  JointPositions out;
+  forward_kinematics(std::span<const glm::vec3, kJoints>(rest_offsets.data() + c * kJoints, kJoints),
+                     std::span<const glm::quat, kJoints>(rotations.data() + g * kJoints, kJoints),
+                     root_positions[static_cast<size_t>(g)], out);
+  return out;
 }
 
 }  // namespace s2m::core

@@ -214,6 +214,8 @@ struct MotionDb {
   Column<glm::quat> mean_pose;
 
   int64_t total_frames() const { return static_cast<int64_t>(root_positions.size()); }
+  // The world joints of frame `frame` of clip `clip`, by forward kinematics.
+  JointPositions frame_joints(int32_t clip, int32_t frame) const;
 };
 
 struct SnapshotDb {
@@ -234,6 +236,12 @@ struct SnapshotDb {
     for (int i = 0; i < kStoredPerSnapshot; ++i) p[3 + i] = q[i] * kPositionStep;
     return p;
   }
+  // Every joint of snapshot `s`, pelvis at the origin.
+  JointPositions joints(size_t s) const {
+    JointPositions p;
+    for (int j = 0; j < kJoints; ++j) p[static_cast<size_t>(j)] = joint(s, j);
+    return p;
+  }
   glm::vec3 joint(size_t s, int j) const {
     const int16_t* q = positions.data();
     return glm::vec3(step(q, s, j, 0), step(q, s, j, 1), step(q, s, j, 2)) * kPositionStep;
@@ -246,14 +254,14 @@ struct SnapshotDb {
   // Appends a snapshot given as world positions of its joints (stored less the pelvis).
   // Returns false, appending nothing, when a joint lies farther than kPositionReach from
   // the pelvis on some axis; `far_joint` then names it.
-  bool add(int32_t clip_index, int32_t frame_index, float seconds, const std::array<glm::vec3, kJoints>& world,
+  bool add(int32_t clip_index, int32_t frame_index, float seconds, const JointPositions& world,
            int* far_joint = nullptr);
 };
 
 // The stored steps of one pose given as world positions (kStoredPerSnapshot values).
 // Returns -1, or the first joint that lies farther than kPositionReach from the pelvis
 // (then `out` is incomplete).
-int quantise_pose(const std::array<glm::vec3, kJoints>& world, int16_t* out);
+int quantise_pose(const JointPositions& world, int16_t* out);
 
 // A clip name that is not in the database: an InputError the server answers with 404.
 class UnknownClipError : public InputError {

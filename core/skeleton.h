@@ -7,11 +7,14 @@
 // joints (pelvis, collar) need no extra dummy bones.
 
 #include <array>
+#include <glm/vec3.hpp>
 #include <string_view>
 
 namespace s2m::core {
 
 inline constexpr int kJoints = 21;
+// The positions of one pose's joints, [joint], metres, y up: the one joint-positions type.
+using JointPositions = std::array<glm::vec3, kJoints>;
 
 enum Joint : int {
   kPelvis = 0,

@@ -7,7 +7,7 @@ target_compile_definitions(s2m_fuzz PRIVATE S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
 
 add_executable(s2m_fuzz_seeds make_seeds.cc)
 target_link_libraries(s2m_fuzz_seeds PRIVATE s2m_fuzz)
-# libs2m_image.so (engine/image_library.h) and libs2m_serve.so (app/serve_library.h)
+# libs2m_image.so (engine/sketch/image_library.h) and libs2m_serve.so (app/serve_library.h)
 # resolve their symbols in them.
 set_target_properties(s2m_fuzz_seeds PROPERTIES ENABLE_EXPORTS ON)
 

@@ -16,8 +16,8 @@
 #include "core/database.h"
 #include "core/error.h"
 #include "core/json_text.h"
-#include "engine/image_strokes.h"
-#include "engine/query.h"
+#include "engine/sketch/image_strokes.h"
+#include "engine/sketch/query.h"
 #include "fuzz/fixtures.h"
 #include "indexer/builder.h"
 #include "indexer/name_map.h"
@@ -103,7 +103,7 @@ std::string run_timeline(std::string_view in) {
   });
 }
 
-// A drawing on paper (engine/image_strokes.h) as raw grey pixels, so that mutations reach
+// A drawing on paper (engine/sketch/image_strokes.h) as raw grey pixels, so that mutations reach
 // the tracing and the stroke reader rather than the PNG decoder (OpenCV's): the first two
 // bytes give the width and height (32 + byte % 225 each), the rest the pixels row by row,
 // paper grey (230) past the input's end. Read into strokes, then into a figure.

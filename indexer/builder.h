@@ -24,7 +24,7 @@ struct StandardClip {
   core::ClipInfo info;  // name, source, fps, frame_count (ranges are set when added to a database)
   std::string map_name;
   std::string map_how;                                  // ChosenMap::how: which map was chosen or built, and from what
-  std::array<glm::vec3, core::kJoints> rest_offsets{};  // metres, bone vectors in the rest pose
+  core::JointPositions rest_offsets{};  // metres, bone vectors in the rest pose
   std::vector<glm::quat> rotations;                     // [frame * kJoints + joint], as in core::MotionDb
   std::vector<glm::vec3> root_positions;                // [frame], metres
   std::array<glm::quat, core::kJoints> mean_pose{};
@@ -36,7 +36,7 @@ struct StandardClip {
 
   // World joint positions of one frame (metres): forward kinematics of the standard
   // skeleton, i.e. exactly what the motion database replays.
-  std::array<glm::vec3, core::kJoints> pose(int frame) const;
+  core::JointPositions pose(int frame) const;
 };
 
 // Metres per BVH unit: CMU's unit for CMU conversions, else guessed from the rest

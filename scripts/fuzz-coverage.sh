@@ -34,7 +34,7 @@ llvm-profdata merge -sparse "$build"/profiles/*.profraw -o "$build/profiles/all.
 files=("$@")
 if [ ${#files[@]} -eq 0 ]; then
   files=(indexer/asf_amc.cc indexer/bvh.cc indexer/text.cc indexer/name_map.cc indexer/builder.cc indexer/resample.cc
-    core/database.cc core/json_text.cc engine/query.cc app/timeline_io.cc viewer/timeline.cc app/server_api.cc
+    core/database.cc core/json_text.cc engine/sketch/query.cc app/timeline_io.cc viewer/timeline.cc app/server_api.cc
     app/sketch_pad.cc)
 fi
 objects=()

@@ -9,14 +9,14 @@ packages=(
   libvulkan-dev mesa-vulkan-drivers vulkan-tools vulkan-validationlayers
   glslang-tools spirv-tools
   libglm-dev libflann-dev libopencv-dev libgif-dev zlib1g-dev
-  libopencv-contrib-dev   # opencv2/ximgproc.hpp: thinning, for query --image (engine/image_strokes.h)
+  libopencv-contrib-dev   # opencv2/ximgproc.hpp: thinning, for query --image (engine/sketch/image_strokes.h)
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libcpp-httplib-dev
   chromium   # the sketch pad's browser test (tests/e2e)
   blender    # the BVH export's import test (tests/viewer_test.cc, BvhExportTest.ImportsIntoBlender)
   python3-numpy  # Blender's glTF importer (tests/blender_addon_test.cc imports three.js's Soldier.glb)
   libassimp-dev  # FBX, glTF and Collada input (indexer/assimp_reader.cc)
-  liblz4-dev # FLANN serialises its index with LZ4 (engine/ann.cc links it)
+  liblz4-dev # FLANN serialises its index with LZ4 (engine/match/ann.cc links it)
   libxxhash-dev  # the database's section checksums (XXH3, header-only use)
 )
 # Extra packages a script needs on top (scripts/fuzz.sh: clang and its runtimes).

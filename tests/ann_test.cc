@@ -1,4 +1,4 @@
-// The scale corpus (indexer/augment.h) and the ANN candidate stage (engine/ann.h): the
+// The scale corpus (indexer/augment.h) and the ANN candidate stage (engine/match/ann.h): the
 // augmented copies are what they say, the candidates find the exhaustive top 10, and
 // an index that belongs to other snapshots is refused.
 
@@ -10,10 +10,10 @@
 #include <fstream>
 #include <set>
 
-#include "engine/ann.h"
-#include "engine/cpu/cpu_matcher.h"
-#include "engine/eval.h"
-#include "engine/search.h"
+#include "engine/match/ann.h"
+#include "engine/match/cpu/cpu_matcher.h"
+#include "eval/eval.h"
+#include "engine/search/search.h"
 #include "indexer/augment.h"
 #include "tests/test_util.h"
 
@@ -58,8 +58,8 @@ TEST(AugmentTest, CopiesAreMirroredTimeWarpedAndRetargeted) {
     EXPECT_NE(mir.description.find("mirrored"), std::string::npos) << mir.description;
     ASSERT_EQ(mir.frame_count, orig.frame_count);
     for (int f = 0; f < orig.frame_count; f += 7) {
-      const engine::Pose3D a = engine::frame_pose(base.motion, static_cast<int32_t>(c), f);
-      const engine::Pose3D b = engine::frame_pose(db.motion, static_cast<int32_t>(n + c), f);
+      const core::JointPositions a = base.motion.frame_joints(static_cast<int32_t>(c), f);
+      const core::JointPositions b = db.motion.frame_joints(static_cast<int32_t>(n + c), f);
       for (int j = 0; j < core::kJoints; ++j) {
         const glm::vec3 want = a[core::kMirror[j]] * glm::vec3(-1, 1, 1);
         EXPECT_NEAR(glm::distance(b[j], want), 0.0f, 1e-4f) << orig.name << " frame " << f << " joint " << j;

@@ -47,7 +47,7 @@ const std::filesystem::path& sample_file() {
     const std::filesystem::path p = dir / "sample.s2m";
     const CommandResult r = run_app("index " + q(source_dir() / "data" / "sample") + " -o " + q(p) + " -q");
     EXPECT_EQ(r.exit_code, 0) << r.output;
-    // An error model beside it, so results carry an estimated pose error (engine/consensus.h).
+    // An error model beside it, so results carry an estimated pose error (engine/rank/consensus.h).
     const CommandResult c = run_app("eval " + q(p) +
                                     " --leave-out each --input strokes --queries 40 --seed 1 --cost points "
                                     "--backend cpu --calibrate");

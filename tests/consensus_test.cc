@@ -1,4 +1,4 @@
-// Consensus re-ranking and the error model (engine/consensus.h).
+// Consensus re-ranking and the error model (engine/rank/consensus.h).
 
 #include <gtest/gtest.h>
 
@@ -9,10 +9,10 @@
 #include <random>
 
 #include "core/error.h"
-#include "engine/action_labels.h"
-#include "engine/consensus.h"
-#include "engine/eval.h"
-#include "engine/search.h"
+#include "engine/rank/action_labels.h"
+#include "engine/rank/consensus.h"
+#include "eval/eval.h"
+#include "engine/search/search.h"
 #include "tests/test_util.h"
 
 namespace s2m::engine {

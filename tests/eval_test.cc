@@ -9,12 +9,12 @@
 #include <map>
 #include <set>
 
-#include "engine/action_labels.h"
-#include "engine/cpu/cpu_matcher.h"
-#include "engine/draw_model.h"
-#include "engine/eval.h"
-#include "engine/pose_floor.h"
-#include "engine/pose_math.h"
+#include "engine/rank/action_labels.h"
+#include "engine/match/cpu/cpu_matcher.h"
+#include "eval/draw_model.h"
+#include "eval/eval.h"
+#include "eval/pose_floor.h"
+#include "engine/match/pose_math.h"
 #include "indexer/collection.h"
 #include "tests/synthetic.h"
 #include "tests/test_util.h"
@@ -34,8 +34,8 @@ int32_t clip_named(const core::Database& db, const std::string& name) {
   return 0;
 }
 
-Pose3D centred(const Pose3D& p) {
-  Pose3D out;
+core::JointPositions centred(const core::JointPositions& p) {
+  core::JointPositions out;
   for (int j = 0; j < kJoints; ++j) out[j] = p[j] - p[core::kPelvis];
   return out;
 }
@@ -80,15 +80,15 @@ TEST(ActionLabelTest, CharacteristicFramesAreTheActionsExtremes) {
   const core::Database& db = sample();
   struct Case {
     std::string clip;
-    std::function<float(const Pose3D&)> measure;
+    std::function<float(const core::JointPositions&)> measure;
   };
   using namespace core;
   const std::vector<Case> cases = {
-      {"kick", [](const Pose3D& p) { return std::abs(p[kLeftFoot].y - p[kRightFoot].y); }},
-      {"jump", [](const Pose3D& p) { return p[kPelvis].y; }},
-      {"sit", [](const Pose3D& p) { return -(p[kPelvis].y - std::min(p[kLeftFoot].y, p[kRightFoot].y)); }},
+      {"kick", [](const core::JointPositions& p) { return std::abs(p[kLeftFoot].y - p[kRightFoot].y); }},
+      {"jump", [](const core::JointPositions& p) { return p[kPelvis].y; }},
+      {"sit", [](const core::JointPositions& p) { return -(p[kPelvis].y - std::min(p[kLeftFoot].y, p[kRightFoot].y)); }},
       {"walk",
-       [](const Pose3D& p) {
+       [](const core::JointPositions& p) {
          return glm::length(glm::vec2(p[kLeftFoot].x - p[kRightFoot].x, p[kLeftFoot].z - p[kRightFoot].z));
        }},
   };
@@ -99,7 +99,7 @@ TEST(ActionLabelTest, CharacteristicFramesAreTheActionsExtremes) {
         characteristic_frames(db.motion, c, action_label(db.motion.clips[c].description));
     ASSERT_FALSE(frames.empty());
     std::vector<float> m;
-    for (int32_t f = 0; f < db.motion.clips[c].frame_count; ++f) m.push_back(k.measure(frame_pose(db.motion, c, f)));
+    for (int32_t f = 0; f < db.motion.clips[c].frame_count; ++f) m.push_back(k.measure(db.motion.frame_joints(c, f)));
     const auto lo = std::min_element(m.begin(), m.end()), hi = std::max_element(m.begin(), m.end());  // the first
     // The extreme frame itself is one of them, and every one is near the extreme.
     EXPECT_NE(std::find(frames.begin(), frames.end(), static_cast<int32_t>(hi - m.begin())), frames.end());
@@ -143,10 +143,10 @@ TEST(PoseErrorTest, ArraysAgreeWithSnapshotsAndIgnoreHeadingAndLabels) {
   for (int32_t a : {0, 7, 20})
     for (int32_t b : {3, 30})
       EXPECT_EQ(pose_error(db.snapshots, a, b),
-                pose_error(snapshot_pose(db.snapshots, a), snapshot_pose(db.snapshots, b)));
+                pose_error(db.snapshots.joints(a), db.snapshots.joints(b)));
   // The same pose turned about the vertical, and with left and right swapped.
-  const Pose3D p = snapshot_pose(db.snapshots, 9);
-  Pose3D turned, mirrored;
+  const core::JointPositions p = db.snapshots.joints(9);
+  core::JointPositions turned, mirrored;
   const float c = std::cos(1.1f), s = std::sin(1.1f);
   for (int j = 0; j < kJoints; ++j) {
     turned[j] = glm::vec3(c * p[j].x + s * p[j].z, p[j].y, -s * p[j].x + c * p[j].z);
@@ -158,11 +158,11 @@ TEST(PoseErrorTest, ArraysAgreeWithSnapshotsAndIgnoreHeadingAndLabels) {
 }
 
 // Brute force: pose_error on every searched snapshot.
-double brute_floor(const core::SnapshotDb& db, const Pose3D& truth, const std::vector<uint8_t>& excluded) {
+double brute_floor(const core::SnapshotDb& db, const core::JointPositions& truth, const std::vector<uint8_t>& excluded) {
   double best = 180;
   for (size_t s = 0; s < db.size(); ++s)
     if (excluded.empty() || !excluded[static_cast<size_t>(db.clip[s])])
-      best = std::min(best, pose_error(truth, snapshot_pose(db, static_cast<int32_t>(s))));
+      best = std::min(best, pose_error(truth, db.joints(static_cast<int32_t>(s))));
   return best;
 }
 
@@ -180,7 +180,7 @@ TEST(PoseFloorTest, EqualsBruteForce) {
       // A random frame, and a random mask that leaves its own clip out half the time.
       const int32_t c = static_cast<int32_t>(std::min<double>(u(rng) * clips, clips - 1));
       const int32_t f = static_cast<int32_t>(u(rng) * (db->motion.clips[c].frame_count - 1));
-      const Pose3D truth = centred(frame_pose(db->motion, c, f));
+      const core::JointPositions truth = centred(db->motion.frame_joints(c, f));
       std::vector<uint8_t> excluded;
       if (q % 2) {
         excluded.assign(clips, 0);
@@ -190,7 +190,7 @@ TEST(PoseFloorTest, EqualsBruteForce) {
       const FloorResult got = floor.floor(truth, excluded);
       EXPECT_EQ(got.error, brute_floor(db->snapshots, truth, excluded)) << "query " << q;
       ASSERT_GE(got.snapshot, 0);
-      EXPECT_EQ(got.error, pose_error(truth, snapshot_pose(db->snapshots, got.snapshot)));
+      EXPECT_EQ(got.error, pose_error(truth, db->snapshots.joints(got.snapshot)));
       if (!excluded.empty()) {
         EXPECT_NE(db->snapshots.clip[static_cast<size_t>(got.snapshot)], c);
       }
@@ -199,7 +199,7 @@ TEST(PoseFloorTest, EqualsBruteForce) {
     EXPECT_GT(pruned, 0) << "the bounds never ruled a pair out";
   }
   std::vector<uint8_t> all(synthetic.motion.clips.size(), 1);
-  EXPECT_EQ(PoseFloor(synthetic.snapshots).floor(snapshot_pose(synthetic.snapshots, 0), all).snapshot, -1);
+  EXPECT_EQ(PoseFloor(synthetic.snapshots).floor(synthetic.snapshots.joints(0), all).snapshot, -1);
 }
 
 TEST(PoseFloorTest, AngleBoundConstantIsBelowTheTrueMinimum) {
@@ -215,7 +215,7 @@ TEST(PoseFloorTest, AngleBoundConstantIsBelowTheTrueMinimum) {
 // ---- the stroke model -----------------------------------------------------------------
 
 // The sample walk's frame 40 seen from (yaw, pitch).
-Pose3D walk_pose(int frame = 40) { return frame_pose(sample().motion, clip_named(sample(), "walk"), frame); }
+core::JointPositions walk_pose(int frame = 40) { return (sample().motion).frame_joints(clip_named(sample(), "walk"), frame); }
 
 DrawOptions exact_drawing() {
   DrawOptions o;
@@ -323,7 +323,7 @@ TEST(DrawModelTest, DroppedPartsAreMissingAndTheOthersUnchanged) {
 
 TEST(DrawModelTest, ForeshortenedBonesAreDrawnLongerAsPeopleDo) {
   using namespace core;
-  const Pose3D p = centred(walk_pose());
+  const core::JointPositions p = centred(walk_pose());
   for (float yaw : {0.5f, 2.5f}) {
     const Camera cam = camera_axes(yaw, 0.6f);
     std::array<float, 3> length{};  // drawn right upper arm, canvas units, at foreshortening 0, 0.3, 1

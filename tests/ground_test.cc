@@ -1,4 +1,4 @@
-// The ground line (engine/ground.h): its model agrees with itself, it lowers only the
+// The ground line (engine/rank/ground.h): its model agrees with itself, it lowers only the
 // scores of poses whose height disagrees with it, and a query reads and refuses it.
 
 #include <gtest/gtest.h>
@@ -9,8 +9,8 @@
 
 #include "core/camera.h"
 #include "core/error.h"
-#include "engine/ground.h"
-#include "engine/search.h"
+#include "engine/rank/ground.h"
+#include "engine/search/search.h"
 #include "tests/test_util.h"
 
 namespace s2m::engine {

@@ -10,7 +10,7 @@
 
 namespace s2m::testing {
 
-// The canvas every drawing here is on (engine/query.h: canvas units, y down).
+// The canvas every drawing here is on (engine/sketch/query.h: canvas units, y down).
 inline constexpr float kCanvasWidth = 800, kCanvasHeight = 600;
 // Wobble of a steady hand: 1% of the canvas, peak per axis.
 inline constexpr float kWobble = 0.01f * kCanvasWidth;

@@ -1,8 +1,8 @@
-// Typical similarity (engine/hubness.h), the ranking ablation eval --hub-weight measures.
+// Typical similarity (engine/rank/hubness.h), the ranking ablation eval --hub-weight measures.
 
 #include <gtest/gtest.h>
 
-#include "engine/hubness.h"
+#include "engine/rank/hubness.h"
 #include "indexer/collection.h"
 #include "tests/test_util.h"
 

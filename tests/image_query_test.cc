@@ -1,4 +1,4 @@
-// A drawing on paper as a query (engine/image_strokes.h): the sketches of data/sketches
+// A drawing on paper as a query (engine/sketch/image_strokes.h): the sketches of data/sketches
 // drawn in pencil on paper at test time (tests/pencil.h) read back into strokes must
 // find the clips the JSON finds; bad images get a message saying what is wrong.
 // bench/image_bench.cc measures the agreement over hundreds of drawings.
@@ -23,8 +23,8 @@
 #include "app/sketch_pad.h"
 #include "core/error.h"
 #include "core/skeleton.h"
-#include "engine/image_strokes.h"
-#include "engine/search.h"
+#include "engine/sketch/image_strokes.h"
+#include "engine/search/search.h"
 #include "tests/pencil.h"
 #include "tests/test_util.h"
 
@@ -283,7 +283,7 @@ TEST(ImageQueryTest, AHugeImageIsRefusedFromItsHeaderBeforeDecoding) {
 
 // The command line: --image reads, --image-debug draws what was read, bad images exit 1.
 TEST(ImageQueryTest, TheImageReaderIsLoadedOnlyWhenADrawingIsRead) {
-  // The program does not link OpenCV's image codecs (engine/image_library.h): they and
+  // The program does not link OpenCV's image codecs (engine/sketch/image_library.h): they and
   // GDAL's 140 libraries would load at every start of every command.
   const std::string needed = testing::needed_libraries();
   ASSERT_FALSE(needed.empty());

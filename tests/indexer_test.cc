@@ -14,7 +14,7 @@
 
 #include "core/error.h"
 #include "core/mapped_file.h"
-#include "engine/pose_math.h"
+#include "engine/match/pose_math.h"
 #include "indexer/builder.h"
 #include "indexer/collection.h"
 #include "indexer/name_map.h"

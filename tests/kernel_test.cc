@@ -9,13 +9,13 @@
 #include <algorithm>
 #include <filesystem>
 
-#include "engine/cpu/cpu_matcher.h"
-#include "engine/cpu/kernel.h"
-#include "engine/eval.h"
-#include "engine/pose_math.h"
-#include "engine/query.h"
-#include "engine/reference_matcher.h"
-#include "engine/scored.h"
+#include "engine/match/cpu/cpu_matcher.h"
+#include "engine/match/cpu/kernel.h"
+#include "eval/eval.h"
+#include "engine/match/pose_math.h"
+#include "engine/sketch/query.h"
+#include "engine/match/reference_matcher.h"
+#include "engine/match/scored.h"
 #include "indexer/collection.h"
 #include "tests/synthetic.h"
 #include "tests/test_util.h"

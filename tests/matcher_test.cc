@@ -3,11 +3,11 @@
 
 #include <gtest/gtest.h>
 
-#include "engine/cpu/cpu_matcher.h"
-#include "engine/cpu/kernel.h"
-#include "engine/eval.h"
-#include "engine/pose_math.h"
-#include "engine/reference_matcher.h"
+#include "engine/match/cpu/cpu_matcher.h"
+#include "engine/match/cpu/kernel.h"
+#include "eval/eval.h"
+#include "engine/match/pose_math.h"
+#include "engine/match/reference_matcher.h"
 #include "tests/synthetic.h"
 
 namespace s2m::engine {

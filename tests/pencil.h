@@ -1,6 +1,6 @@
 #pragma once
-// The image query's tests and benchmark (engine/image_strokes.h): the sketches of
-// data/sketches drawn in pencil (engine/pencil.h) at run time, no image stored, and how
+// The image query's tests and benchmark (engine/sketch/image_strokes.h): the sketches of
+// data/sketches drawn in pencil (engine/sketch/pencil.h) at run time, no image stored, and how
 // far the joints read from a drawing lie from the sketch's own.
 
 #include <array>
@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "engine/pencil.h"
-#include "engine/query.h"
+#include "engine/sketch/pencil.h"
+#include "engine/sketch/query.h"
 
 namespace s2m::testing {
 

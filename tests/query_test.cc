@@ -7,7 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
-#include "engine/query.h"
+#include "engine/sketch/query.h"
 #include "tests/test_util.h"
 
 namespace s2m::engine {

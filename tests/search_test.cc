@@ -1,15 +1,15 @@
-// The one search (engine/search.h): what every front end relies on.
+// The one search (engine/search/search.h): what every front end relies on.
 
 #include <gtest/gtest.h>
 
 #include <glm/geometric.hpp>
 #include <set>
 
-#include "engine/eval.h"
-#include "engine/pose_math.h"
-#include "engine/action_labels.h"
-#include "engine/search.h"
-#include "engine/vulkan/vulkan_matcher.h"
+#include "eval/eval.h"
+#include "engine/match/pose_math.h"
+#include "engine/rank/action_labels.h"
+#include "engine/search/search.h"
+#include "engine/match/vulkan/vulkan_matcher.h"
 #include "indexer/collection.h"
 #include "tests/test_util.h"
 
@@ -84,7 +84,7 @@ TEST(SearchTest, SeveralPosesAreScoredOnceAndEachListedAsOnItsOwn) {
   for (const RankedClip& c : r.clips) EXPECT_EQ(c.projections.size(), 2u);
 }
 
-// A word also finds the clips whose action label it names (engine/action_labels.h): the
+// A word also finds the clips whose action label it names (engine/rank/action_labels.h): the
 // sample's punch is "guard, left jab, right cross", its squat a sit; and the answer says
 // what each word left by description and by label.
 TEST(SearchTest, TextAlsoFindsClipsByTheirActionLabel) {

@@ -27,14 +27,14 @@
 #include "app/timeline_io.h"
 #include "core/database.h"
 #include "core/pose.h"
-#include "engine/action_labels.h"
-#include "engine/combine.h"
-#include "engine/consensus.h"
-#include "engine/curve.h"
-#include "engine/curve_matcher.h"
-#include "engine/matcher.h"
-#include "engine/pose_math.h"
-#include "engine/query.h"
+#include "engine/rank/action_labels.h"
+#include "engine/rank/combine.h"
+#include "engine/rank/consensus.h"
+#include "engine/match/curve.h"
+#include "engine/match/curve_matcher.h"
+#include "engine/match/matcher.h"
+#include "engine/match/pose_math.h"
+#include "engine/sketch/query.h"
 #include "tests/server_process.h"
 #include "tests/test_util.h"
 #include "viewer/blend.h"
@@ -68,7 +68,7 @@ json spine_only() {
 
 // The same query answered by the engine in this process: the CPU backend with the
 // server's default options (10 results, best snapshot per clip, the first 16 re-ranked
-// by consensus: engine/consensus.h).
+// by consensus: engine/rank/consensus.h).
 struct Expected {
   engine::MatchResults results;
   engine::Sketch2D sketch;
@@ -193,7 +193,7 @@ TEST_F(ServerTest, ClipFramesAreForwardKinematicsAt30Fps) {
   const double f = info.fps / 30;
   ASSERT_EQ(f, std::round(f)) << "the sample is stored at a multiple of 30 fps";
   for (int out : {0, 1}) {
-    std::array<glm::vec3, core::kJoints> p;
+    core::JointPositions p;
     const int64_t g = info.first_frame + static_cast<int64_t>(out * f);
     core::forward_kinematics(
         std::span<const glm::vec3, core::kJoints>(db.motion.rest_offsets.data() + c * core::kJoints, core::kJoints),

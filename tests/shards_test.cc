@@ -9,7 +9,7 @@
 #include <set>
 
 #include "app/shards.h"
-#include "engine/consensus.h"
+#include "engine/rank/consensus.h"
 #include "tests/server_process.h"
 #include "tests/test_util.h"
 
@@ -254,7 +254,7 @@ TEST(ShardsTest, TheMergedListIsReRankedWithEachFilesErrorModel) {
     nlohmann::json list = nlohmann::json::array();
     for (int i = 0; i < 4; ++i) {
       list.push_back({{"clip", "c" + std::to_string(snaps[f][i])}, {"score", scores[f][i]}, {"rank", i + 1}});
-      rerank[f].poses.push_back(engine::joint_pose(db, snaps[f][i]));
+      rerank[f].poses.push_back(db.joints(snaps[f][i]));
     }
     answers.push_back({{"poses", nlohmann::json::array({{{"results", list}, {"milliseconds", 1.0}}})}});
   }
@@ -272,7 +272,7 @@ TEST(ShardsTest, TheMergedListIsReRankedWithEachFilesErrorModel) {
   std::vector<std::pair<int, int>> by_score;  // (file, rank)
   for (int i = 0; i < 4; ++i) by_score.push_back({0, i}), by_score.push_back({1, i});
   std::vector<float> s;
-  std::vector<engine::JointPose> poses;
+  std::vector<core::JointPositions> poses;
   for (const auto& [f, i] : by_score) s.push_back(scores[f][i]), poses.push_back(rerank[f].poses[i]);
   const engine::ConsensusOrder order = engine::consensus_order(poses, s, consensus);
   const engine::ConsensusOrder warm = engine::consensus_order(poses, s, consensus, 0.016);

@@ -1,4 +1,4 @@
-// The stroke reader on hand-drawn figures (engine/query.h: read_parts, fit_limb,
+// The stroke reader on hand-drawn figures (engine/sketch/query.h: read_parts, fit_limb,
 // extract_skeleton): elbows and knees under wobble, parts in any drawing order.
 
 #include <gtest/gtest.h>
@@ -19,8 +19,8 @@
 
 #include "core/database.h"
 #include "core/error.h"
-#include "engine/draw_model.h"
-#include "engine/query.h"
+#include "eval/draw_model.h"
+#include "engine/sketch/query.h"
 #include "tests/hand_drawn.h"
 #include "tests/test_util.h"
 
@@ -45,7 +45,7 @@ glm::vec2 old_at_fraction(const std::vector<glm::vec2>& p, float t) {
 }
 
 // The sharpest turn over a window of 4 of 33 samples, when over 20 degrees, else halfway
-// (engine/query.cc before the two-segment fit).
+// (engine/sketch/query.cc before the two-segment fit).
 glm::vec2 sharpest_turn_elbow(const std::vector<glm::vec2>& p) {
   constexpr int kSamples = 33, kWindow = 4;
   std::vector<glm::vec2> r;
@@ -540,11 +540,11 @@ TEST(StrokeReaderTest, HandsClaspedAtThePelvisAreArms) {
   }
 }
 
-// eval's stroke model (engine/draw_model.h) on a random snapshot of `snaps` seen from a
+// eval's stroke model (eval/draw_model.h) on a random snapshot of `snaps` seen from a
 // random camera (pitch 0-45 degrees), proportions 20% off.
 engine::DrawnFigure model_figure(const core::SnapshotDb& snaps, std::mt19937_64& rng) {
   const size_t s = rng() % snaps.size();
-  std::array<glm::vec3, core::kJoints> pose;
+  core::JointPositions pose;
   for (int j = 0; j < core::kJoints; ++j) pose[j] = snaps.joint(s, j);
   const float yaw = std::uniform_real_distribution<float>(0, 2 * glm::pi<float>())(rng);
   const float pitch = std::uniform_real_distribution<float>(0, glm::radians(45.0f))(rng);
@@ -554,12 +554,12 @@ engine::DrawnFigure model_figure(const core::SnapshotDb& snaps, std::mt19937_64&
 }
 
 TEST(StrokeReaderTest, ReadsTheStrokeModelsFiguresOfRealPosesInAnyOrder) {
-  // eval's stroke model (engine/draw_model.h) on the sample's poses seen from random
+  // eval's stroke model (eval/draw_model.h) on the sample's poses seen from random
   // cameras: limbs from the true shoulders and hips, apart from the spine, proportions 20%
   // off, ends 10% short or long, open and closed heads, drawn in a random order, unnamed.
   // Measured: 991 of 1,000 read with every stroke's kind right, none refused. On 3,000
   // figures of ../shared/mocap/cmu: 98.1% right, 0.07% refused (the reader before the
-  // ranked readings: 14%, 80% refused; engine/query.cc).
+  // ranked readings: 14%, 80% refused; engine/sketch/query.cc).
   const core::SnapshotDb& snaps = testing::sample_database().snapshots;
   std::mt19937_64 rng(1);
   int right = 0, refused = 0;
@@ -594,7 +594,7 @@ TEST(StrokeReaderTest, ReadsTheStrokeModelsFiguresOfRealPosesInAnyOrder) {
 
 // A hand folded onto the chest lies nearer the collar than its shoulder: the arm is
 // still read from the shoulder, drawn outward (the usual way) or inward from the hand,
-// because the two shoulders lie either side of the collar (engine/query.cc orient_arms).
+// because the two shoulders lie either side of the collar (engine/sketch/query.cc orient_arms).
 TEST(StrokeReaderTest, AHandOnTheChestIsNotTakenForTheShoulder) {
   const auto line = polyline;
   // Front view, collar (400, 200), shoulders (365, 205) and (435, 205); the left forearm

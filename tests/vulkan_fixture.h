@@ -7,7 +7,7 @@
 
 #include <cstdlib>
 
-#include "engine/vulkan/vulkan_matcher.h"
+#include "engine/match/vulkan/vulkan_matcher.h"
 
 namespace s2m::testing {
 

@@ -19,10 +19,10 @@
 #include <string>
 #include <thread>
 
-#include "engine/cpu/cpu_matcher.h"
-#include "engine/eval.h"
-#include "engine/pose_math.h"
-#include "engine/vulkan/vulkan_matcher.h"
+#include "engine/match/cpu/cpu_matcher.h"
+#include "eval/eval.h"
+#include "engine/match/pose_math.h"
+#include "engine/match/vulkan/vulkan_matcher.h"
 #include "tests/synthetic.h"
 #include "tests/vulkan_fixture.h"
 
@@ -63,7 +63,7 @@ std::unique_ptr<Matcher> try_make_vulkan(const core::SnapshotDb& db, size_t clip
 using VulkanMatcherTest = testing::SilentValidationTest;
 
 // The score of snapshot `s` seen from the camera a result reports, by the shared
-// arithmetic of engine/pose_math.h: the GPU's camera must really give the GPU's score.
+// arithmetic of engine/match/pose_math.h: the GPU's camera must really give the GPU's score.
 float rescore(const core::SnapshotDb& db, const PreparedSketch& p, int32_t s, float yaw, float pitch, int combo) {
   const Camera cam = camera_axes(yaw, pitch);
   const core::SnapshotPose pose = db.pose(static_cast<size_t>(s));

@@ -69,7 +69,7 @@ struct Animation {
   double fps = 30;
   std::string skeleton_clip;  // whose bone lengths these are
   // Metres, bone vectors from the parent joint, as core::MotionDb::rest_offsets.
-  std::array<glm::vec3, core::kJoints> rest_offsets{};
+  core::JointPositions rest_offsets{};
   // Local rotations of the bind pose that an export writes as its rest pose; all
   // identity for the rest pose itself. It does not change `rotations`.
   std::array<glm::quat, core::kJoints> bind_pose;
@@ -93,7 +93,7 @@ struct Animation {
                                                      core::kJoints);
   }
   // World joint positions (core::forward_kinematics of the frame).
-  std::array<glm::vec3, core::kJoints> positions(int frame) const;
+  core::JointPositions positions(int frame) const;
 };
 
 // Merges the ranges (timeline order, as resolve_timeline returns them) into frames at

@@ -51,7 +51,7 @@ class FigureRenderer {
 
   const Animation& animation_;
   RenderOptions options_;
-  std::vector<std::array<glm::vec3, core::kJoints>> positions_;
+  std::vector<core::JointPositions> positions_;
   float floor_y_ = 0;
   float height_ = 1.75f;  // standing height, metres
 };

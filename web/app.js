@@ -7,7 +7,7 @@
 const $ = (id) => document.getElementById(id);
 const W = 800, H = 600;  // the query's canvas units, y down
 const TOP = 12;          // matches asked for per key pose unless the page's "show" asks for more
-// Places 2 to 4 of a one-pose query go to actions not yet shown (engine/consensus.h).
+// Places 2 to 4 of a one-pose query go to actions not yet shown (engine/rank/consensus.h).
 const VARY_ACTIONS = 4;
 const resultCount = () => Number(document.getElementById('result-count')?.value) || TOP;
 const FPS = 30;          // timeline and blend frames per second
@@ -54,7 +54,7 @@ function newPose() { return { items: [], time: null, answer: null, error: null }
 const pose = () => state.poses[state.active];
 const strokesOf = (p) => p.items.filter((it) => it.kind === 'stroke');
 const curvesOf = (p) => p.items.filter((it) => it.kind === 'curve');
-// The ground line (engine/ground.h): at most one per pose, its drag's two ends.
+// The ground line (engine/rank/ground.h): at most one per pose, its drag's two ends.
 const groundOf = (p) => p.items.find((it) => it.kind === 'ground');
 const GROUND_COLOR = '#78716c';
 const hasSpine = (p) => strokesOf(p).some((s) => s.slot === 0);
@@ -490,7 +490,7 @@ function flash(message) {
 
 // ---- querying (after every stroke) -------------------------------------------------
 
-// The query JSON of `sketch2mocap query` (engine/query.h): strokes with their parts in
+// The query JSON of `sketch2mocap query` (engine/sketch/query.h): strokes with their parts in
 // the drawing order, one entry per key pose that has its spine, and the joint curves
 // drawn beside each pose ("pose": its index among the poses sent).
 function buildQuery() {
@@ -621,7 +621,7 @@ function resultCard(p, r) {
   const info = document.createElement('div');
   const swapped = [r.arms_swapped && 'arms', r.legs_swapped && 'legs'].filter(Boolean).join(', ');
   const at = r.extra ? `this pose ${r.poseScore.toFixed(3)} at ${r.time.toFixed(2)} s` : `at ${r.time.toFixed(2)} s`;
-  // The clip's action, read from its description (engine/action_labels.h); none: nothing.
+  // The clip's action, read from its description (engine/rank/action_labels.h); none: nothing.
   const action = r.action ? ` <span class="action">${escapeHtml(r.action)}</span>` : '';
   info.innerHTML = `
     <div class="name"><span>${escapeHtml(r.clip)}${action}</span><span class="rank">#${r.rank}</span></div>
