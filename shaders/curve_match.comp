@@ -1,5 +1,5 @@
 #version 450
-// Trajectory matching (section 3.4.2.1, Algorithm 4), engine/curve.h line for line: one
+// Trajectory matching (section 3.4.2.1, Algorithm 4), engine/match/curve.h line for line: one
 // workgroup per candidate window (grid-stride over windows), its 64 invocations sharing
 // the window's candidates, one per sub-window (every length, every start that holds the
 // window's anchor, in the order of sub_window_at()). Each candidate is projected by the
@@ -10,7 +10,7 @@
 // ties to the lower candidate index as the CPU's "strictly greater replaces" scan does,
 // and writes hits[w]. No trigonometry: Vulkan promises its own only to 2^-11.
 //
-// Bindings (C++ twins in engine/vulkan/curve_layout.h):
+// Bindings (C++ twins in engine/match/vulkan/curve_layout.h):
 //   0 query    uniform, written once per query (vkCmdUpdateBuffer)
 //   1 tracks   [(joint * total + sample) * 3 + axis], metres: every joint of every clip
 //              at 30 samples per second, uploaded once
@@ -69,7 +69,7 @@ float curve_len(vec2 d) { return sqrt(d.x * d.x + d.y * d.y); }
 
 int length_at(int i) { return q.lengths[i / 4][i % 4]; }
 
-// sub_window_starts() of engine/curve.cc: how many sub-windows of `length` samples a
+// sub_window_starts() of engine/match/curve.cc: how many sub-windows of `length` samples a
 // window of n samples holds (those holding `anchor` when it is >= 0), the first from `first`.
 int starts(int length, int n, int anchor, out int first) {
   first = anchor < 0 ? 0 : max(0, anchor - length + 1);
@@ -77,7 +77,7 @@ int starts(int length, int n, int anchor, out int first) {
   return max(0, last - first + 1);
 }
 
-// curve_atan2 of engine/curve.h.
+// curve_atan2 of engine/match/curve.h.
 float curve_atan2(float y, float x) {
   const float ay = abs(y), ax = abs(x);
   const bool steep = ay > ax;

@@ -1,11 +1,11 @@
 // Shared by the pose-matching shaders: the query block, the buffers, the push constants
-// and the order of candidates. engine/vulkan/gpu_layout.h holds the C++ twin of every
+// and the order of candidates. engine/match/vulkan/gpu_layout.h holds the C++ twin of every
 // struct here, each with a static_assert on its size; change both together.
 //
 // One descriptor set serves every pass:
 //   0 query        uniform, written once per query (vkCmdUpdateBuffer)
 //   1 bones        [(bone * 3 + axis) * snapshot_count + snapshot], metres: the 3D bone
-//                  vectors of engine/pose_math.h's kBones bones, uploaded once
+//                  vectors of engine/match/pose_math.h's kBones bones, uploaded once
 //   2 keys         (score, snapshot) candidates: [0, N) written by pose_match, then the
 //                  per-clip bests and two ping-pong regions for the top-k passes
 //   3 cams         [snapshot]: the best camera of each snapshot
@@ -68,7 +68,7 @@ layout(push_constant) uniform Pass {
   uint pad;
 } pc;
 
-// The order of select_top_k (engine/matcher.cc): higher score first, ties to the lower
+// The order of select_top_k (engine/match/matcher.cc): higher score first, ties to the lower
 // snapshot index. The padding key (-inf, kNoSnapshot) comes after every real one.
 bool better(float score_a, uint index_a, float score_b, uint index_b) {
   return score_a > score_b || (score_a == score_b && index_a < index_b);

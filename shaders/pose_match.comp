@@ -1,7 +1,7 @@
 #version 450
 #extension GL_GOOGLE_include_directive : require
 // Scoring: one invocation per snapshot, the camera search of the CPU kernel
-// (engine/cpu/kernel_impl.inc) line for line. Each of the four left/right labellings is
+// (engine/match/cpu/kernel_impl.inc) line for line. Each of the four left/right labellings is
 // searched on its own: a 5 x 5 grid per iteration, yaw outer and pitch inner, later
 // grids centred on the best camera so far with the spacings divided by
 // CameraSearch::shrink, built by angle addition from the host's sines and cosines (the
@@ -38,7 +38,7 @@ float yaw_na, yaw_nb, yaw_e, yaw_q;
 // kAngle's yaw terms per bone: screen x, and the horizontal part of screen y.
 float g_rx[kBones], g_h[kBones];
 
-// Bone vectors to joints relative to the pelvis: the chain of engine/pose_math.h's
+// Bone vectors to joints relative to the pelvis: the chain of engine/match/pose_math.h's
 // kBoneParentBone (each bone's parent bone comes before it).
 const int kBoneParentBone[kBones] = int[kBones](-1, -1, -1, 2, 3, 0, 1, 5, 6, 4, 9, 10, 4, 4, 12, 13, 14, 15);
 void chain_points() {
