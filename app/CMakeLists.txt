@@ -8,7 +8,6 @@ add_library(s2m_app STATIC
   query_command.cc
   result_json.cc
   serve_command.cc
-  shards.cc
   timeline_io.cc
   viewer_commands.cc
 )

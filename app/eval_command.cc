@@ -73,7 +73,6 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
   opt.extremity_jitter = a.extremity_jitter;
   opt.distort = a.distort;
   opt.seed = a.seed;
-  opt.search = camera_search(a.engine);
   if (a.cost == "points") opt.costs = {engine::Cost::kPoints};
   if (a.cost == "angle") opt.costs = {engine::Cost::kAngle};
   opt.curve_duration = a.curve_duration;
@@ -121,9 +120,6 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
   opt.subject_regex = a.subject_of;
   opt.hub_weight = a.hub_weight;
   opt.hub.references = a.hub_references;
-  opt.consensus.candidates = a.engine.consensus;
-  opt.consensus.margin = a.engine.consensus_margin;
-  opt.consensus.diversity = a.engine.diversity;
   opt.vary_actions = a.vary_actions;
   return opt;
 }
@@ -142,8 +138,11 @@ int run_eval(const EvalArgs& a) {
           "--leave-out, --input strokes or --poses characteristic");
   }
   const core::Database db = core::read_database(a.database);
-  const auto matcher =
-      open_matcher(db, a.engine, a.json, engine::kSuccessRanks.back(), open_ann(a.engine, a.database, db.snapshots));
+  // The search `query` runs, without an error model (what --calibrate fits reads the
+  // spread under kSpreadTemperature).
+  engine::SearcherOptions options = searcher_options(a.engine, engine::kSuccessRanks.back());
+  options.ann = open_ann(a.engine, a.database, db.snapshots);
+  const engine::Collection collection(db, a.database, options, stderr_notes(a.json));
   std::unique_ptr<engine::JointTracks> tracks;
   std::unique_ptr<engine::CurveMatcher> curves;
   if (opt.curve_joint >= 0) {
@@ -191,7 +190,7 @@ int run_eval(const EvalArgs& a) {
   }
   std::vector<engine::CalibrationSample> calibration;
   if (a.calibrate) {
-    if (!opt.leave_out.active() || opt.consensus.candidates <= 1 || opt.costs.size() != 1)
+    if (!opt.leave_out.active() || options.consensus.candidates <= 1 || opt.costs.size() != 1)
       throw std::invalid_argument(
           "--calibrate fits the error estimate on leave-out queries of one cost with consensus re-ranking: give "
           "--leave-out (e.g. each), --cost points or angle, and no --consensus 0");
@@ -203,11 +202,11 @@ int run_eval(const EvalArgs& a) {
   }
   const auto start = std::chrono::steady_clock::now();
   const std::vector<engine::EvalRow> rows =
-      curves ? engine::evaluate(db, *matcher, *tracks, *curves, opt) : engine::evaluate(db, *matcher, opt);
+      curves ? engine::evaluate(collection, *tracks, *curves, opt) : engine::evaluate(collection, opt);
   EvalRun run;
   run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   run.database = a.database;
-  run.backend = matcher->name();
+  run.backend = collection.searcher(0).matcher().name();
   run.curve_backend = curves ? curves->name() : "";
   run.snapshots = db.snapshots.size();
   run.clips = db.motion.clips.size();

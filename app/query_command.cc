@@ -10,12 +10,12 @@
 #include "app/commands.h"
 #include "app/matching.h"
 #include "app/result_json.h"
-#include "app/shards.h"
 #include "core/database.h"
 #include "core/error.h"
 #include "engine/sketch/image_library.h"
 #include "engine/sketch/query.h"
-#include "engine/search/search.h"
+#include "engine/match/pose_math.h"
+#include "engine/search/collection.h"
 
 namespace s2m::app {
 
@@ -27,66 +27,70 @@ struct QueryArgs {
   std::vector<std::string> databases;
   std::string sketch;
   std::string image, image_debug;  // --image: a drawing on paper instead of a sketch JSON
-  int top = 10;
+  int top = engine::SearchRequest::kDefaultTop;
   bool json = false, all_snapshots = false;
   engine::SearchRequest request;
   EngineArgs engine;
 };
 
-// A result's clip; with several files "FILE_INDEX:CLIP" (the files numbered from 0 as
-// given), since two files may hold clips of the same name.
-std::string clip_label(const json& x) {
-  const std::string name = x["clip"].get<std::string>();
-  return x.contains("database_index") ? std::to_string(x["database_index"].get<int>()) + ":" + name : name;
+// The tables' heading: what was searched, by what.
+std::string searched_line(const engine::Collection& c, const engine::SearchRequest& request) {
+  const engine::Searcher& first = c.searcher(0);
+  return std::to_string(c.snapshot_count()) + " snapshots of " + std::to_string(c.clip_count()) + " clips, " +
+         first.matcher().name() + " backend, " + engine::to_string(request.cost.value_or(first.options().cost)) +
+         " cost";
 }
 
-// What was searched, for the tables' headings: all files together.
-struct Searched {
-  size_t snapshots = 0, clips = 0;
-};
-
-void print_pose_table(const QueryArgs& a, const engine::Searcher& s, const Searched& db, const json& out) {
-  for (const json& pose : out["poses"]) {
-    std::printf("pose %d of %s: %zu snapshots of %zu clips, %s backend, %s cost, %.1f ms\n", pose["pose"].get<int>(),
-                a.sketch.c_str(), db.snapshots, db.clips, s.matcher().name().c_str(),
-                engine::to_string(s.options().cost), pose["milliseconds"].get<double>());
-    const json& fig = pose["figure"];
-    if (fig["drawn"] != fig["compared"])
-      std::printf("  matched on %d of the figure's %d points (%s): a partial sketch fits many poses\n",
-                  fig["drawn"].get<int>(), fig["compared"].get<int>(), fig["parts"].dump().c_str());
+void print_pose_table(const QueryArgs& a, const engine::Collection& c, const engine::Query& query,
+                      const engine::SearchResult& result) {
+  for (size_t p = 0; p < result.poses.size(); ++p) {
+    const engine::PoseRanking& pose = result.poses[p];
+    std::printf("pose %zu of %s: %s, %.1f ms\n", p, a.sketch.c_str(), searched_line(c, a.request).c_str(),
+                pose.milliseconds);
+    const engine::Coverage fig = engine::coverage(query.poses[p].skeleton);
+    if (fig.drawn != fig.compared) {
+      std::string parts;
+      for (const std::string& part : fig.parts) parts += (parts.empty() ? "" : ", ") + part;
+      std::printf("  matched on %d of the figure's %d points (%s): a partial sketch fits many poses\n", fig.drawn,
+                  fig.compared, parts.c_str());
+    }
     // "~error": the estimated pose error in degrees, when the database has an error model.
     std::printf("  %4s  %-14s %6s %7s %6s %6s %6s %6s  %-10s %s\n", "rank", "clip", "frame", "time", "score",
                 "~error", "yaw", "pitch", "swapped", "description");
-    for (const json& x : pose["results"]) {
-      const std::string swapped = std::string(x["arms_swapped"] ? "arms " : "") + (x["legs_swapped"] ? "legs" : "");
+    for (size_t i = 0; i < pose.hits.size(); ++i) {
+      const engine::SnapshotHit& h = pose.hits[i];
+      const core::Database& db = c.database(static_cast<size_t>(h.database));
+      const size_t s = static_cast<size_t>(h.snapshot);
+      const std::string swapped =
+          std::string(h.labelling & 1 ? "arms " : "") + (h.labelling & 2 ? "legs" : "");
       char estimate[16] = "-";
-      if (x["error_estimate_deg"].is_number())
-        std::snprintf(estimate, sizeof estimate, "%.0f deg", x["error_estimate_deg"].get<double>());
-      std::printf("  %4d  %-14s %6d %6.2fs %6.3f %6s %6.1f %6.1f  %-10s %s\n", x["rank"].get<int>(),
-                  clip_label(x).c_str(), x["frame"].get<int>(), x["time"].get<double>(),
-                  x["score"].get<double>(), estimate, x["yaw"].get<double>(), x["pitch"].get<double>(),
-                  swapped.empty() ? "-" : swapped.c_str(), x["description"].get<std::string>().c_str());
+      if (h.error_estimate_deg >= 0) std::snprintf(estimate, sizeof estimate, "%.0f deg", h.error_estimate_deg);
+      std::printf("  %4zu  %-14s %6d %6.2fs %6.3f %6s %6.1f %6.1f  %-10s %s\n", i + 1,
+                  c.clip_name(static_cast<size_t>(h.database), h.clip).c_str(), db.snapshots.frame[s],
+                  db.snapshots.time[s], h.score, estimate, engine::yaw_degrees(h.yaw),
+                  engine::degrees(h.pitch), swapped.empty() ? "-" : swapped.c_str(),
+                  db.motion.clips[static_cast<size_t>(h.clip)].description.c_str());
     }
   }
 }
 
-void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const Searched& db, const engine::Query& query,
-                          const json& out) {
+void print_combined_table(const QueryArgs& a, const engine::Collection& c, const engine::Query& query,
+                          const engine::SearchResult& result) {
   const bool any_curve = !query.curves.empty();
-  std::printf("query %s: %zu key pose%s, %zu curve%s; %zu snapshots of %zu clips, %s backend, %s cost",
-              a.sketch.c_str(), query.poses.size(), query.poses.size() == 1 ? "" : "s", query.curves.size(),
-              query.curves.size() == 1 ? "" : "s", db.snapshots, db.clips,
-              s.matcher().name().c_str(), engine::to_string(s.options().cost));
-  if (!out["curve_backend"].is_null()) std::printf(", curves on %s", out["curve_backend"].get<std::string>().c_str());
-  std::printf(", %.1f ms\n", out["milliseconds"].get<double>());
+  std::printf("query %s: %zu key pose%s, %zu curve%s; %s", a.sketch.c_str(), query.poses.size(),
+              query.poses.size() == 1 ? "" : "s", query.curves.size(), query.curves.size() == 1 ? "" : "s",
+              searched_line(c, a.request).c_str());
+  if (!result.curve_backend.empty()) std::printf(", curves on %s", result.curve_backend.c_str());
+  std::printf(", %.1f ms\n", result.milliseconds);
   for (size_t j = 0; j < query.poses.size(); ++j) {
     if (query.poses[j].time) std::printf("  pose %zu: desired time %.2fs\n", j, *query.poses[j].time);
     else std::printf("  pose %zu: no desired time\n", j);
   }
-  for (size_t c = 0; c < query.curves.size(); ++c) {
-    const engine::Curve& k = query.curves[c];
-    std::printf("  curve %zu: %s of %s%s, from pose %d\n", c, engine::to_string(k.kind), joint_name(k.joint).c_str(),
-                k.joint_inferred ? " (the joint nearest its last point)" : "", k.pose);
+  for (size_t k = 0; k < query.curves.size(); ++k) {
+    const engine::Curve& curve = query.curves[k];
+    std::printf("  curve %zu: %s of %s%s, from pose %d\n", k, engine::to_string(curve.kind),
+                joint_name(curve.joint).c_str(), curve.joint_inferred ? " (the joint nearest its last point)" : "",
+                curve.pose);
   }
   if (any_curve)
     std::printf("final = (1 - w) pose + w curve (Equation 3.6), w = %g; pose = Equation 3.5 (sigma %.2f s)\n\n",
@@ -96,27 +100,29 @@ void print_combined_table(const QueryArgs& a, const engine::Searcher& s, const S
   std::printf("  %4s  %-14s %6s %6s %6s", "rank", "clip", "final", "pose", "curve");
   for (size_t j = 0; j < query.poses.size(); ++j)
     std::printf("  %-22s", ("pose " + std::to_string(j) + " time score*G").c_str());
-  for (size_t c = 0; c < query.curves.size(); ++c)
-    std::printf("  %-24s", ("curve " + std::to_string(c) + " score joint span").c_str());
+  for (size_t k = 0; k < query.curves.size(); ++k)
+    std::printf("  %-24s", ("curve " + std::to_string(k) + " score joint span").c_str());
   std::printf("  description\n");
-  for (const json& x : out["results"]) {
-    std::printf("  %4d  %-14s %6.3f %6.3f ", x["rank"].get<int>(), clip_label(x).c_str(),
-                x["score"].get<double>(), x["pose_score"].get<double>());
-    if (any_curve) std::printf("%6.3f", x["curve_score"].get<double>());
+  for (size_t i = 0; i < result.clips.size(); ++i) {
+    const engine::RankedClip& rc = result.clips[i];
+    const engine::ClipMatch& m = rc.match;
+    const core::Database& db = c.database(static_cast<size_t>(rc.database));
+    std::printf("  %4zu  %-14s %6.3f %6.3f ", i + 1, c.clip_name(static_cast<size_t>(rc.database), m.clip).c_str(),
+                m.score, m.pose_score);
+    if (any_curve) std::printf("%6.3f", m.curve_score);
     else std::printf("%6s", "-");
-    for (const json& p : x["poses"]) {
+    for (const engine::PoseHit& h : m.poses) {
       char cell[64];
-      std::snprintf(cell, sizeof cell, "%6.2fs %5.3f*%4.2f", p["time"].get<double>(), p["score"].get<double>(),
-                    p["time_weight"].get<double>());
+      std::snprintf(cell, sizeof cell, "%6.2fs %5.3f*%4.2f", db.snapshots.time[static_cast<size_t>(h.snapshot)],
+                    h.score, h.weight);
       std::printf("  %-22s", cell);
     }
-    for (const json& c : x["curves"]) {
+    for (const engine::CurveHit& h : m.curves) {
       char cell[80];
-      std::snprintf(cell, sizeof cell, "%5.3f %s %.2f-%.2fs", c["score"].get<double>(),
-                    c["joint"].get<std::string>().c_str(), c["start"].get<double>(), c["end"].get<double>());
+      std::snprintf(cell, sizeof cell, "%5.3f %s %.2f-%.2fs", h.score, joint_name(h.joint).c_str(), h.start, h.end);
       std::printf("  %-24s", cell);
     }
-    std::printf("  %s\n", x["description"].get<std::string>().c_str());
+    std::printf("  %s\n", db.motion.clips[static_cast<size_t>(m.clip)].description.c_str());
   }
 }
 
@@ -158,57 +164,36 @@ int run_query(QueryArgs& a) {
   const engine::Query query = a.image.empty() ? engine::read_query(a.sketch) : read_image_query(a);
   a.request.top = a.top;
   a.request.all_snapshots = a.all_snapshots;
-  const bool combined = query.poses.size() > 1 || !query.curves.empty();
-  if (combined && a.all_snapshots)
-    throw std::invalid_argument("--all-snapshots lists one key pose's snapshots; this query has " +
-                                std::to_string(query.poses.size()) + " key poses and " +
-                                std::to_string(query.curves.size()) + " curves");
-  // Each file on its own, one after the other: only one is searched (its matcher's
-  // copy of the snapshots held) at a time. A query reads the snapshots; the motion
-  // sections are mapped and checked only if curves need them.
-  std::vector<json> answers;
-  std::vector<FileRerank> rerank;  // several files, one pose: re-ranked after the merge (app/shards.h)
-  engine::SearchRequest request = a.request;
-  const bool merged_rerank = a.databases.size() > 1 && !combined && !a.all_snapshots;
-  if (merged_rerank) request.rerank = false;
-  engine::ConsensusOptions consensus;
-  Searched searched;
-  std::string backend;
-  std::unique_ptr<core::Database> last_db;
-  std::unique_ptr<engine::Searcher> last;
+  a.request.check(query, a.sketch);
+  // Every file opened as one collection (engine/search/collection.h). A query reads the
+  // snapshots; the motion sections are mapped and checked only if curves need them.
+  std::vector<std::unique_ptr<core::Database>> dbs;
+  std::vector<engine::Collection::Member> members;
   for (const std::string& path : a.databases) {
-    last.reset();
-    last_db = std::make_unique<core::Database>(core::open_database(path, core::Sections::kSnapshots));
-    engine::SearcherOptions options = searcher_options(a.engine, a.top, last_db.get(), path);
-    options.ann = open_ann(a.engine, path, last_db->snapshots);
-    last = std::make_unique<engine::Searcher>(*last_db, options, stderr_notes(a.json));
-    const engine::SearchResult result = last->search(query, request);
-    last_db->check_file();
-    searched.snapshots += last_db->snapshots.size();
-    searched.clips += last_db->motion.clips.size();
-    answers.push_back(search_json(*last, query, request, result, false));
-    consensus = options.consensus;
-    if (merged_rerank) rerank.push_back(file_rerank(result, options));
+    dbs.push_back(std::make_unique<core::Database>(core::open_database(path, core::Sections::kSnapshots)));
+    engine::SearcherOptions options = searcher_options(a.engine, a.top, dbs.back().get(), path);
+    options.ann = open_ann(a.engine, path, dbs.back()->snapshots);
+    members.push_back({dbs.back().get(), path, std::move(options)});
   }
-  json merged = merge_search_json(answers, a.databases, a.top, merged_rerank ? &rerank : nullptr, consensus,
-                                  a.request.vary_actions);
+  const engine::Collection collection(std::move(members), stderr_notes(a.json));
+  const engine::SearchResult result = collection.search(query, a.request);
+  for (const auto& db : dbs) db->check_file();
   if (!a.request.text.empty() && !a.json) {
     std::string by;
-    for (const json& w : merged.value("text_words", json::array()))
-      by += std::string(by.empty() ? "" : "; ") + std::to_string(w.at("described").get<int>()) + " described as " +
-            w.at("word").get<std::string>() + ", " + std::to_string(w.at("labelled").get<int>()) + " labelled " +
-            w.at("word").get<std::string>();
-    std::printf("clips matching \"%s\": %d of %zu (%s)\n", a.request.text.c_str(), merged["clips_searched"].get<int>(),
-                searched.clips, by.c_str());
+    for (const engine::TextWord& w : result.text_words)
+      by += std::string(by.empty() ? "" : "; ") + std::to_string(w.described) + " described as " + w.word + ", " +
+            std::to_string(w.labelled) + " labelled " + w.word;
+    std::printf("clips matching \"%s\": %d of %zu (%s)\n", a.request.text.c_str(), result.clips_searched,
+                collection.clip_count(), by.c_str());
   }
-  json out = {{"database", a.databases.size() == 1 ? json(a.databases[0]) : json(a.databases)}, {"sketch", a.sketch}};
-  out.update(merged);
   if (a.json) {
+    json out = {{"database", a.databases.size() == 1 ? json(a.databases[0]) : json(a.databases)}, {"sketch", a.sketch}};
+    out.update(search_json(collection, query, a.request, result, false));
     std::cout << out.dump(2) << "\n";
     return 0;
   }
-  if (combined) print_combined_table(a, *last, searched, query, out);
-  else print_pose_table(a, *last, searched, out);
+  if (result.combined) print_combined_table(a, collection, query, result);
+  else print_pose_table(a, collection, query, result);
   return 0;
 }
 
@@ -241,7 +226,7 @@ void add_query_command(CLI::App& app, std::vector<Command>& out) {
   query->add_option("--image-debug", qa->image_debug,
                     "With --image: write the strokes read (coloured by part) and the joints over the drawing to "
                     "this PNG");
-  query->add_option("-k,--top", qa->top, "How many results")->check(CLI::Range(1, 100000))->capture_default_str();
+  query->add_option("-k,--top", qa->top, "How many results")->check(CLI::Range(1, engine::SearchRequest::kMaxTop))->capture_default_str();
   query->add_flag("--all-snapshots", qa->all_snapshots, "List every snapshot, not only the best one of each clip");
   query->add_flag("--json", qa->json, "Print JSON instead of a table");
   query

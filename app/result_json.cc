@@ -26,11 +26,11 @@ json points_json(const std::array<glm::vec2, core::kJoints>& p, float y_sign) {
   return out;
 }
 
-void add_camera(json& r, float yaw, float pitch, uint8_t swapped) {
+void add_camera(json& r, float yaw, float pitch, uint8_t labelling) {
   r["yaw"] = engine::yaw_degrees(yaw);
   r["pitch"] = engine::degrees(pitch);
-  r["arms_swapped"] = (swapped & 1) != 0;
-  r["legs_swapped"] = (swapped & 2) != 0;
+  r["arms_swapped"] = (labelling & 1) != 0;
+  r["legs_swapped"] = (labelling & 2) != 0;
 }
 
 void add_projection(json& r, const engine::Projection& p) {
@@ -46,16 +46,24 @@ json sketch_json(const engine::Sketch2D& sketch) {
   return drawn;
 }
 
-json pose_json(const core::Database& db, const engine::Query& query, const engine::SearchResult& result, size_t p,
-               bool with_projections) {
+// With several databases, which one a result comes from (the clip is named K:NAME).
+void add_database(json& r, const engine::Collection& collection, int32_t database) {
+  if (collection.size() == 1) return;
+  r["database"] = collection.name(static_cast<size_t>(database));
+  r["database_index"] = database;
+}
+
+json pose_json(const engine::Collection& collection, const engine::Query& query, const engine::SearchResult& result,
+               size_t p, bool with_projections) {
   json results = json::array();
   const engine::PoseRanking& ranking = result.poses[p];
   for (size_t i = 0; i < ranking.hits.size(); ++i) {
     const engine::SnapshotHit& h = ranking.hits[i];
     const size_t s = static_cast<size_t>(h.snapshot);
+    const core::Database& db = collection.database(static_cast<size_t>(h.database));
     const core::ClipInfo& clip = db.motion.clips[static_cast<size_t>(h.clip)];
     json r = {{"rank", i + 1},
-              {"clip", clip.name},
+              {"clip", collection.clip_name(static_cast<size_t>(h.database), h.clip)},
               {"description", clip.description},
               {"action", action_json(clip)},
               {"snapshot", h.snapshot},
@@ -64,9 +72,10 @@ json pose_json(const core::Database& db, const engine::Query& query, const engin
               {"score", h.score}};
     // Degrees: the expected disagreement with the other results, and the estimated
     // pose error when the database has an error model (engine/rank/consensus.h).
-    if (h.risk >= 0) r["consensus_deg"] = h.risk;
-    r["error_estimate_deg"] = h.error_estimate >= 0 ? json(h.error_estimate) : json(nullptr);
-    add_camera(r, h.yaw, h.pitch, h.swapped);
+    if (h.risk_deg >= 0) r["consensus_deg"] = h.risk_deg;
+    r["error_estimate_deg"] = h.error_estimate_deg >= 0 ? json(h.error_estimate_deg) : json(nullptr);
+    add_camera(r, h.yaw, h.pitch, h.labelling);
+    add_database(r, collection, h.database);
     if (with_projections) add_projection(r, h.projection);
     results.push_back(std::move(r));
   }
@@ -86,9 +95,10 @@ json pose_json(const core::Database& db, const engine::Query& query, const engin
   return out;
 }
 
-json clip_json(const core::Database& db, const engine::RankedClip& rc, size_t rank, bool any_curve,
+json clip_json(const engine::Collection& collection, const engine::RankedClip& rc, size_t rank, bool any_curve,
                bool with_projections) {
   const engine::ClipMatch& m = rc.match;
+  const core::Database& db = collection.database(static_cast<size_t>(rc.database));
   const core::ClipInfo& clip = db.motion.clips[static_cast<size_t>(m.clip)];
   json poses = json::array(), curves = json::array();
   for (size_t j = 0; j < m.poses.size(); ++j) {
@@ -100,7 +110,7 @@ json clip_json(const core::Database& db, const engine::RankedClip& rc, size_t ra
               {"time", db.snapshots.time[s]},
               {"score", h.score},
               {"time_weight", h.weight}};
-    add_camera(x, h.yaw, h.pitch, h.swapped);
+    add_camera(x, h.yaw, h.pitch, h.labelling);
     if (with_projections) add_projection(x, rc.projections[j]);
     poses.push_back(std::move(x));
   }
@@ -109,15 +119,17 @@ json clip_json(const core::Database& db, const engine::RankedClip& rc, size_t ra
     curves.push_back(
         {{"curve", c}, {"joint", joint_name(h.joint)}, {"score", h.score}, {"start", h.start}, {"end", h.end}});
   }
-  return {{"rank", rank},
-          {"clip", clip.name},
-          {"description", clip.description},
-          {"action", action_json(clip)},
-          {"score", m.score},
-          {"pose_score", m.pose_score},
-          {"curve_score", any_curve ? json(m.curve_score) : json(nullptr)},
-          {"poses", poses},
-          {"curves", curves}};
+  json out = {{"rank", rank},
+              {"clip", collection.clip_name(static_cast<size_t>(rc.database), m.clip)},
+              {"description", clip.description},
+              {"action", action_json(clip)},
+              {"score", m.score},
+              {"pose_score", m.pose_score},
+              {"curve_score", any_curve ? json(m.curve_score) : json(nullptr)},
+              {"poses", poses},
+              {"curves", curves}};
+  add_database(out, collection, rc.database);
+  return out;
 }
 
 json curve_list(const engine::Query& query) {
@@ -135,10 +147,15 @@ json curve_list(const engine::Query& query) {
 
 std::string joint_name(int j) { return j >= 0 ? std::string(core::kJointName[static_cast<size_t>(j)]) : "-"; }
 
-json search_json(const engine::Searcher& searcher, const engine::Query& query, const engine::SearchRequest& request,
-                 const engine::SearchResult& result, bool with_projections) {
-  const core::Database& db = searcher.database();
-  json out = {{"backend", searcher.matcher().name()}, {"cost", engine::to_string(searcher.options().cost)}};
+json search_json(const engine::Collection& collection, const engine::Query& query,
+                 const engine::SearchRequest& request, const engine::SearchResult& result, bool with_projections) {
+  const engine::Searcher& first = collection.searcher(0);
+  json out = {{"backend", first.matcher().name()},
+              {"cost", engine::to_string(request.cost.value_or(first.options().cost))}};
+  if (collection.size() > 1) {
+    out["databases"] = json::array();
+    for (size_t k = 0; k < collection.size(); ++k) out["databases"].push_back(collection.name(k));
+  }
   if (!request.text.empty()) {
     out["text"] = request.text;
     out["clips_searched"] = result.clips_searched;
@@ -149,7 +166,7 @@ json search_json(const engine::Searcher& searcher, const engine::Query& query, c
   }
   out["poses"] = json::array();
   for (size_t p = 0; p < result.poses.size(); ++p)
-    out["poses"].push_back(pose_json(db, query, result, p, with_projections));
+    out["poses"].push_back(pose_json(collection, query, result, p, with_projections));
   if (!result.combined) return out;
   out["milliseconds"] = result.milliseconds;
   out["curve_backend"] = result.curve_backend.empty() ? json(nullptr) : json(result.curve_backend);
@@ -159,7 +176,7 @@ json search_json(const engine::Searcher& searcher, const engine::Query& query, c
   out["curves"] = curve_list(query);
   out["results"] = json::array();
   for (size_t i = 0; i < result.clips.size(); ++i)
-    out["results"].push_back(clip_json(db, result.clips[i], i + 1, !query.curves.empty(), with_projections));
+    out["results"].push_back(clip_json(collection, result.clips[i], i + 1, !query.curves.empty(), with_projections));
   return out;
 }
 

@@ -30,11 +30,13 @@
 
 #include "core/database.h"
 #include "engine/sketch/query.h"
-#include "engine/search/search.h"
+#include "engine/search/collection.h"
 
 namespace s2m::app {
 
-nlohmann::json search_json(const engine::Searcher& searcher, const engine::Query& query,
+// With several databases, "databases" lists them and every result names its clip
+// "K:NAME" and has "database" and "database_index" (engine/search/collection.h).
+nlohmann::json search_json(const engine::Collection& collection, const engine::Query& query,
                            const engine::SearchRequest& request, const engine::SearchResult& result,
                            bool with_projections);
 

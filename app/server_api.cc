@@ -100,34 +100,46 @@ void check_limits(const json& body) {
 
 }  // namespace
 
-json database_json(const engine::Searcher& searcher, const std::string& database_name) {
-  const core::Database& db = searcher.database();
-  json clips = json::array();
-  for (const core::ClipInfo& c : db.motion.clips)
-    clips.push_back({{"name", c.name},
-                     {"description", c.description},
-                     {"duration", c.duration()},
-                     {"fps", c.fps},
-                     {"frame_count", c.frame_count},
-                     {"snapshot_count", c.snapshot_count}});
-  return {{"database", database_name},
+json database_json(const engine::Collection& collection) {
+  const engine::Searcher& first = collection.searcher(0);
+  json clips = json::array(), files = json::array();
+  std::string joined;
+  for (size_t k = 0; k < collection.size(); ++k) {
+    const core::Database& db = collection.database(k);
+    joined += (k ? " + " : "") + collection.name(k);
+    files.push_back({{"name", collection.name(k)}, {"clips", db.motion.clips.size()}, {"snapshots", db.snapshots.size()}});
+    for (size_t c = 0; c < db.motion.clips.size(); ++c) {
+      const core::ClipInfo& clip = db.motion.clips[c];
+      json x = {{"name", collection.clip_name(k, static_cast<int32_t>(c))},
+                {"description", clip.description},
+                {"duration", clip.duration()},
+                {"fps", clip.fps},
+                {"frame_count", clip.frame_count},
+                {"snapshot_count", clip.snapshot_count}};
+      if (collection.size() > 1) x["database_index"] = k;
+      clips.push_back(std::move(x));
+    }
+  }
+  json out = {{"database", joined},
           {"api_version", kApiVersion},
-          {"generator", db.generator},
-          {"backend", searcher.matcher().name()},
-          {"cost", engine::to_string(searcher.options().cost)},
-          {"snapshots", db.snapshots.size()},
+          {"generator", collection.database(0).generator},
+          {"backend", first.matcher().name()},
+          {"cost", engine::to_string(first.options().cost)},
+          {"snapshots", collection.snapshot_count()},
           {"max_body_bytes", kMaxBodyBytes},
-          {"max_top", kMaxTop},
+          {"max_top", engine::SearchRequest::kMaxTop},
           {"limits",
            {{"key_poses", kMaxKeyPoses},
             {"curves", kMaxCurves},
             {"stroke_points", kMaxStrokePoints},
             {"points", kMaxPoints},
-            {"text_bytes", kMaxTextBytes}}},
+            {"text_bytes", engine::SearchRequest::kMaxTextBytes}}},
           // What the engine can match: the page enables its curve tool and second
           // key-pose canvas from these.
           {"features", {{"curves", true}, {"multi_pose", "combined"}}},
           {"clips", clips}};
+  if (collection.size() > 1) out["databases"] = files;
+  return out;
 }
 
 json skeleton_json(const core::Database& db) {
@@ -351,27 +363,27 @@ json rig_map_json(const json& body) {
 QueryRequest parse_query_request(const json& body) {
   check_limits(body);
   QueryRequest q;
-  q.request.top = body_whole_number(body, "top", 10, 1, kMaxTop);
+  using Request = engine::SearchRequest;
+  q.request.top = body_whole_number(body, "top", Request::kDefaultTop, 1, Request::kMaxTop);
   if (body.is_object() && body.contains("all_snapshots")) {
     if (!body["all_snapshots"].is_boolean()) throw core::InputError("query", "\"all_snapshots\" must be true or false");
     q.request.all_snapshots = body["all_snapshots"].get<bool>();
   }
   q.query = engine::parse_query(body, "query");
-  const bool combined = q.query.poses.size() > 1 || !q.query.curves.empty();
-  if (combined && q.request.all_snapshots)
-    throw core::InputError("query",
-                           "\"all_snapshots\" lists one key pose's snapshots; this query has several poses or curves");
-  q.request.time_sigma = body_number(body, "time_sigma", q.request.time_sigma, 0.01, 60);
+  q.request.time_sigma =
+      body_number(body, "time_sigma", q.request.time_sigma, Request::kMinTimeSigma, Request::kMaxTimeSigma);
   q.request.curve_weight = body_number(body, "curve_weight", q.request.curve_weight, 0, 1);
-  q.request.curve_window = body_number(body, "curve_window", q.request.curve_window, 0.1, 5);
+  q.request.curve_window =
+      body_number(body, "curve_window", q.request.curve_window, Request::kMinCurveWindow, Request::kMaxCurveWindow);
   if (body.is_object() && body.contains("text")) {
-    if (!body["text"].is_string() || body["text"].get<std::string>().size() > kMaxTextBytes)
-      throw core::InputError("query", "\"text\" must be a string of at most " + std::to_string(kMaxTextBytes) +
-                                          " bytes: words the clips' descriptions must contain");
+    if (!body["text"].is_string())
+      throw core::InputError("query", "\"text\" must be a string: words the clips' names, descriptions or actions "
+                                      "must contain");
     q.request.text = body["text"].get<std::string>();
   }
   // Places 2 to N go to actions not yet shown (engine/rank/consensus.h, action variety).
   q.request.vary_actions = body_whole_number(body, "vary_actions", 0, 0, engine::kVaryPool);
+  q.request.check(q.query, "query");  // the bounds every front end shares
   return q;
 }
 

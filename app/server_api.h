@@ -1,7 +1,8 @@
 #pragma once
-// The sketch pad's JSON answers that are not HTTP (app/serve_command.cc keeps HTTP):
-// the database summary, the standard skeleton, a clip's frames for playback, and the
-// query request read from a POST body. The README's API table documents the fields.
+// The sketch pad's JSON answers that are not HTTP (app/sketch_pad.h keeps the routes,
+// app/serve_run.cc the socket): the database summary, the standard skeleton, a clip's
+// frames for playback, and the query request read from a POST body. docs/api.md
+// documents the fields.
 
 #include <nlohmann/json.hpp>
 #include <string>
@@ -9,7 +10,7 @@
 #include "core/database.h"
 #include "core/error.h"
 #include "engine/sketch/query.h"
-#include "engine/search/search.h"
+#include "engine/search/collection.h"
 #include "viewer/blend.h"
 
 namespace s2m::app {
@@ -20,12 +21,10 @@ inline constexpr int kApiVersion = 1;
 
 // Limits of one request, in the user's terms.
 inline constexpr size_t kMaxBodyBytes = 1 << 20;  // 1 MiB: a sketch of a few thousand points is ~100 KiB
-inline constexpr int kMaxTop = 100;               // results per key pose
 inline constexpr double kPlaybackFps = 30.0;      // /api/clip frames per second
-inline constexpr size_t kMaxTextBytes = 200;       // the description filter's words
 // What one query may cost: each key pose is one scoring pass over every snapshot and each
 // curve one comparison per clip, so these bound the seconds a request holds the matcher
-// (measured with bench/s2m_bench_request; README, API table). Points are counted over
+// (measured with bench/s2m_bench_request; docs/api.md). Points are counted over
 // strokes and curves together.
 inline constexpr size_t kMaxKeyPoses = 8;
 inline constexpr size_t kMaxCurves = 8;
@@ -44,8 +43,9 @@ struct RequestTooLarge : core::InputError {
       : core::InputError(file, message), limit(std::move(limit_name)), max(limit_value) {}
 };
 
-// GET /api/database: the clips and what the engine offers.
-nlohmann::json database_json(const engine::Searcher& searcher, const std::string& database_name);
+// GET /api/database: the clips and what the engine offers. With several databases,
+// "database" joins their names, "databases" lists them, and clips are named K:NAME.
+nlohmann::json database_json(const engine::Collection& collection);
 
 // GET /api/skeleton: the joints, a typical figure (rest bones averaged over the clips),
 // the compared bones and the joints each stroke gives.

@@ -13,7 +13,6 @@
 
 #include "app/result_json.h"
 #include "app/server_api.h"
-#include "app/shards.h"
 #include "app/timeline_io.h"
 #include "core/error.h"
 #include "core/json_text.h"
@@ -172,105 +171,29 @@ SketchPad::SketchPad(core::Database db, const std::string& database_name, const 
     : SketchPad(just(std::move(db)), {database_name}, {engine}, web_dir) {}
 
 SketchPad::SketchPad(std::vector<core::Database> dbs, const std::vector<std::string>& names,
-                     const std::vector<EngineArgs>& engines, const std::string& web_dir) {
-  if (dbs.empty() || names.size() != dbs.size() || engines.size() != dbs.size())
+                     const std::vector<EngineArgs>& engines, const std::string& web_dir)
+    : dbs_(std::move(dbs)) {
+  if (dbs_.empty() || names.size() != dbs_.size() || engines.size() != dbs_.size())
     throw std::invalid_argument("the sketch pad needs one name and one set of engine flags for each of its databases");
-  for (size_t k = 0; k < dbs.size(); ++k) {
-    auto s = std::make_unique<Shard>();
-    s->db = std::move(dbs[k]);
-    s->name = names[k];
-    engine::SearcherOptions o = searcher_options(engines[k], kMaxTop, &s->db);
-    o.ann = open_ann(engines[k], "", s->db.snapshots);  // serve sets ann_index
-    s->searcher = std::make_unique<engine::Searcher>(s->db, o, stderr_notes(false));
-    shards_.push_back(std::move(s));
+  std::vector<engine::Collection::Member> members;
+  for (size_t k = 0; k < dbs_.size(); ++k) {
+    engine::SearcherOptions o = searcher_options(engines[k], engine::SearchRequest::kMaxTop, &dbs_[k]);
+    o.ann = open_ann(engines[k], "", dbs_[k].snapshots);  // serve sets ann_index
+    members.push_back({&dbs_[k], names[k], std::move(o)});
   }
+  collection_ = std::make_unique<engine::Collection>(std::move(members), stderr_notes(false));
   if (!web_dir.empty()) {
     std::error_code ec;
     web_root_ = fs::canonical(web_dir, ec);
     if (ec || !fs::is_directory(web_root_)) throw core::InputError(web_dir, "--web: not a folder");
   }
   for (const EmbeddedFile& f : web_resources()) embedded_[std::string(f.path)] = &f;
-  json summary = database_json(*shards_[0]->searcher, names[0]);
-  if (shards_.size() > 1) {
-    std::string joined;
-    json clips = json::array(), files = json::array();
-    for (size_t k = 0; k < shards_.size(); ++k) {
-      joined += (k ? " + " : "") + names[k];
-      files.push_back({{"name", names[k]},
-                       {"clips", shards_[k]->db.motion.clips.size()},
-                       {"snapshots", shards_[k]->db.snapshots.size()}});
-      const json one = database_json(*shards_[k]->searcher, names[k]);
-      for (json c : one.at("clips")) {
-        c["name"] = api_name(k, c["name"].get<std::string>());
-        c["database_index"] = k;
-        clips.push_back(std::move(c));
-      }
-    }
-    summary["database"] = joined;
-    summary["databases"] = files;
-    summary["snapshots"] = snapshot_count();
-    summary["clips"] = clips;
-  }
-  database_json_ = summary.dump();
+  database_json_ = database_json(*collection_).dump();
   skeleton_json_ = skeleton_json(db()).dump();  // the first database's typical figure
 }
 
-size_t SketchPad::clip_count() const {
-  size_t n = 0;
-  for (const auto& s : shards_) n += s->db.motion.clips.size();
-  return n;
-}
-
-size_t SketchPad::snapshot_count() const {
-  size_t n = 0;
-  for (const auto& s : shards_) n += s->db.snapshots.size();
-  return n;
-}
-
-std::string SketchPad::api_name(size_t shard, const std::string& clip) const {
-  return shards_.size() == 1 ? clip : std::to_string(shard) + ":" + clip;
-}
-
-std::pair<const SketchPad::Shard*, int> SketchPad::find_clip(const std::string& name, const std::string& origin) const {
-  if (shards_.size() == 1) return {shards_[0].get(), core::find_clip(shards_[0]->db.motion, name, origin)};
-  const size_t colon = name.find(':');
-  size_t k = shards_.size();
-  if (colon != std::string::npos && colon > 0 && colon <= 4 && name.find_first_not_of("0123456789") == colon)
-    k = std::stoul(name.substr(0, colon));
-  if (k >= shards_.size()) {
-    std::string files;
-    for (size_t i = 0; i < shards_.size(); ++i) files += (i ? ", " : "") + std::to_string(i) + ": " + shards_[i]->name;
-    throw core::UnknownClipError(origin, "no clip \"" + name + "\": with " + std::to_string(shards_.size()) +
-                                             " databases a clip is named K:NAME, K the database (" + files + ")");
-  }
-  return {shards_[k].get(), core::find_clip(shards_[k]->db.motion, name.substr(colon + 1), origin)};
-}
-
-json SketchPad::search_all(const engine::Query& query, const engine::SearchRequest& request) const {
-  std::vector<json> answers;
-  std::vector<std::string> names;
-  // Several files, one pose: each in score order, re-ranked after the merge (app/shards.h).
-  const bool merged_rerank =
-      shards_.size() > 1 && query.poses.size() == 1 && query.curves.empty() && !request.all_snapshots;
-  engine::SearchRequest each = request;
-  if (merged_rerank) each.rerank = false;
-  std::vector<FileRerank> rerank;
-  for (const auto& s : shards_) {
-    const engine::SearchResult result = s->searcher->search(query, each);
-    answers.push_back(search_json(*s->searcher, query, each, result, true));
-    names.push_back(s->name);
-    if (merged_rerank) rerank.push_back(file_rerank(result, s->searcher->options()));
-  }
-  json out = merge_search_json(answers, names, request.top, merged_rerank ? &rerank : nullptr,
-                               shards_.front()->searcher->options().consensus, request.vary_actions);
-  if (shards_.size() > 1) {
-    auto rename = [&](json& list) {
-      for (json& x : list) x["clip"] = api_name(x["database_index"].get<size_t>(), x["clip"].get<std::string>());
-    };
-    for (json& p : out["poses"]) rename(p["results"]);
-    if (out.contains("results")) rename(out["results"]);
-  }
-  return out;
+json SketchPad::search(const engine::Query& query, const engine::SearchRequest& request) const {
+  return search_json(*collection_, query, request, collection_->search(query, request), true);
 }
 
 void SketchPad::install(httplib::Server& svr) const {
@@ -376,7 +299,7 @@ httplib::Server::HandlerResponse SketchPad::admit(const httplib::Request& req, h
 
 void SketchPad::query(const httplib::Request& req, httplib::Response& res) const {
   const QueryRequest q = parse_query_request(parse_body(req, "query"));
-  send_json(res, search_all(q.query, q.request));
+  send_json(res, search(q.query, q.request));
 }
 
 // The body is the image file itself; the answer is /api/query's for the strokes read,
@@ -396,13 +319,10 @@ void SketchPad::query_image(const httplib::Request& req, httplib::Response& res)
                                std::to_string(hi) + ", found \"" + t + "\"");
     return static_cast<int>(v);
   };
-  request.top = whole_param("top", request.top, 1, kMaxTop);
+  request.top = whole_param("top", request.top, 1, engine::SearchRequest::kMaxTop);
   request.vary_actions = whole_param("vary_actions", 0, 0, engine::kVaryPool);
-  if (req.has_param("text")) {
-    request.text = req.get_param_value("text");
-    if (request.text.size() > kMaxTextBytes)
-      throw HttpError(400, "?text= may hold at most " + std::to_string(kMaxTextBytes) + " bytes");
-  }
+  if (req.has_param("text")) request.text = req.get_param_value("text");
+  request.check(engine::Query{}, "query");  // the bounds every front end shares, before the drawing is read
   // At most two drawings decoded at once: each may take up to 144 MB of pixels, and the
   // server has 64 workers.
   static std::counting_semaphore<2> decoding(2);
@@ -413,7 +333,7 @@ void SketchPad::query_image(const httplib::Request& req, httplib::Response& res)
   const engine::ImageReading read = engine::image_functions().read_bytes(req.body, "image");
   const engine::ImageStrokes& traced = read.traced;
   const engine::Query& query = read.query;
-  json out = search_all(query, request);
+  json out = search(query, request);
   json strokes = json::array();
   for (const engine::Stroke& st : query.poses[0].strokes) {
     json pts = json::array();
@@ -429,10 +349,9 @@ void SketchPad::query_image(const httplib::Request& req, httplib::Response& res)
 
 void SketchPad::clip(const httplib::Request& req, httplib::Response& res) const {
   if (!req.has_param("name")) throw HttpError(400, "needs ?name=CLIP");
-  const auto [shard, c] = find_clip(req.get_param_value("name"), "clip");
-  json out = clip_json(shard->db, static_cast<size_t>(c));
-  for (size_t k = 0; k < shards_.size(); ++k)
-    if (shards_[k].get() == shard) out["name"] = api_name(k, out["name"].get<std::string>());
+  const auto [k, c] = collection_->find_clip(req.get_param_value("name"), "clip");
+  json out = clip_json(collection_->database(k), static_cast<size_t>(c));
+  out["name"] = collection_->clip_name(k, c);
   send_json(res, out);
 }
 
@@ -453,13 +372,13 @@ void SketchPad::blend(const httplib::Request& req, httplib::Response& res) const
   // database first (their frames copied: a timeline's clips, not the collection).
   const core::MotionDb* motion = &db().motion;
   core::MotionDb gathered;
-  if (shards_.size() > 1) {
+  if (collection_->size() > 1) {
     std::map<std::string, bool> seen;
     for (const viewer::ClipRange& r : t.ranges) {
       if (seen[r.clip]) continue;
       seen[r.clip] = true;
-      const auto [shard, c] = find_clip(r.clip, r.origin.empty() ? "timeline" : r.origin);
-      append_clip(shard->db.motion, static_cast<size_t>(c), r.clip, gathered);
+      const auto [k, c] = collection_->find_clip(r.clip, r.origin.empty() ? "timeline" : r.origin);
+      append_clip(collection_->database(k).motion, static_cast<size_t>(c), r.clip, gathered);
     }
     motion = &gathered;
   }

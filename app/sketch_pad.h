@@ -1,6 +1,6 @@
 #pragma once
 // The sketch pad's HTTP side without a socket: its routes, its limits and its error
-// answers, installed on an httplib::Server. `serve` (serve_command.cc) binds, listens,
+// answers, installed on an httplib::Server. `serve` (serve_run.cc) binds, listens,
 // logs and stops; the HTTP fuzz target (fuzz/) drives raw requests through the same
 // Server in-process, so both see one dispatcher.
 //   GET  /                  the page (index.html, app.js, style.css)
@@ -18,10 +18,10 @@
 //   GET  /api/name_maps     the shipped name maps (for the Blender add-on's retargeting)
 //   POST /api/rig_map       an armature's bones -> the indexer's map for it (server_api.h)
 // Every answer of the API is JSON except the BVH; errors are {"error": "..."} with a
-// 4xx status (500 only for our own bugs). The README documents the fields.
+// 4xx status (500 only for our own bugs). docs/api.md documents the fields.
 //
-// Several database files are served as one collection (issue 10 part 5): each is mapped
-// and searched on its own and the answers merged by score (app/shards.h). A clip is then
+// Several database files are served as one collection (engine/search/collection.h),
+// searched and ranked as one database holding them all would be. A clip is then
 // named "K:NAME" everywhere in the API, K its file's position in the list (0, 1, ...):
 // in results, in /api/clip and /api/blend's timelines and in /api/database's clip list,
 // as `query` prints them. A timeline may take ranges from several files.
@@ -39,7 +39,7 @@
 #include "app/matching.h"
 #include "app/web_resources.h"
 #include "core/database.h"
-#include "engine/search/search.h"
+#include "engine/search/collection.h"
 
 namespace s2m::app {
 
@@ -58,11 +58,12 @@ class SketchPad {
   SketchPad& operator=(const SketchPad&) = delete;
 
   // The first database and its matcher; the counts are over all of them.
-  const core::Database& db() const { return shards_.front()->db; }
-  const engine::Matcher& matcher() const { return shards_.front()->searcher->matcher(); }
-  size_t database_count() const { return shards_.size(); }
-  size_t clip_count() const;
-  size_t snapshot_count() const;
+  const core::Database& db() const { return dbs_.front(); }
+  const engine::Matcher& matcher() const { return collection_->searcher(0).matcher(); }
+  const engine::Collection& collection() const { return *collection_; }
+  size_t database_count() const { return collection_->size(); }
+  size_t clip_count() const { return collection_->clip_count(); }
+  size_t snapshot_count() const { return collection_->snapshot_count(); }
 
   // The routes, the body-size limit (for every body: with a Content-Length, chunked or
   // neither, refused as it arrives), admit() as the pre-routing handler, and the answers
@@ -85,21 +86,12 @@ class SketchPad {
   void blend(const httplib::Request& req, httplib::Response& res) const;
   void page(const httplib::Request& req, httplib::Response& res) const;
 
-  // One database file and its searcher (which refers to `db`: a Shard never moves).
-  struct Shard {
-    core::Database db;
-    std::string name;
-    std::unique_ptr<engine::Searcher> searcher;
-  };
-  // The answer of every database to one query, merged, clips named as the API names them.
-  nlohmann::json search_all(const engine::Query& query, const engine::SearchRequest& request) const;
-  // A clip as the API names it ("NAME", or "K:NAME" with several databases): its
-  // database and index; throws core::UnknownClipError naming `origin`.
-  std::pair<const Shard*, int> find_clip(const std::string& name, const std::string& origin) const;
-  std::string api_name(size_t shard, const std::string& clip) const;
+  // The answer of the collection to one query, as JSON (app/result_json.h).
+  nlohmann::json search(const engine::Query& query, const engine::SearchRequest& request) const;
 
   std::vector<std::string> allowed_hosts_ = {"localhost", "127.0.0.1", "::1"};
-  std::vector<std::unique_ptr<Shard>> shards_;
+  std::vector<core::Database> dbs_;  // never resized after construction: the collection refers to them
+  std::unique_ptr<engine::Collection> collection_;
   std::map<std::string, const EmbeddedFile*> embedded_;
   std::filesystem::path web_root_;
   std::string database_json_, skeleton_json_;

@@ -37,7 +37,7 @@
 #include "bench/corpus.h"
 #include "core/error.h"
 #include "engine/sketch/image_strokes.h"
-#include "engine/search/search.h"
+#include "engine/search/collection.h"
 #include "tests/pencil.h"
 
 namespace {
@@ -51,21 +51,21 @@ const std::vector<testing::SketchFigure>& figures() {
   return f;
 }
 
-const engine::Searcher& searcher() {
+const engine::Collection& collection() {
   static const core::Database db = bench::index_corpus(indexer::IndexOptions{});
-  static const engine::Searcher s(db, [] {
+  static const engine::Collection c(db, "corpus", [] {
     engine::SearcherOptions o;
     o.backend = engine::Backend::kCpu;
     return o;
   }());
-  return s;
+  return c;
 }
 
 std::vector<int> top_clips(const engine::Query& q, int k) {
   engine::SearchRequest r;
   r.top = k;
   std::vector<int> out;
-  const engine::SearchResult result = searcher().search(q, r);
+  const engine::SearchResult result = collection().search(q, r);
   for (const auto& h : result.poses.at(0).hits) out.push_back(h.clip);
   return out;
 }
@@ -87,25 +87,25 @@ void BM_ImageQuery(benchmark::State& state) {
   std::vector<uchar> png;
   cv::imencode(".png", drawing(f, 1), png);
   const std::string bytes(png.begin(), png.end());
-  searcher();  // indexing and the matcher's set-up are not the query's
+  collection();  // indexing and the matcher's set-up are not the query's
   for (auto _ : state) {
     const cv::Mat image = engine::decode_image(bytes, "bench");
     const engine::Query q = engine::image_query(engine::trace_strokes(image, "bench"), "bench");
     benchmark::DoNotOptimize(top_clips(q, 10));
   }
-  state.SetLabel(figures()[f].name + ", " + searcher().matcher().name() + " backend, " +
-                 std::to_string(searcher().database().snapshots.size()) + " snapshots");
+  state.SetLabel(figures()[f].name + ", " + collection().searcher(0).matcher().name() + " backend, " +
+                 std::to_string(collection().database(0).snapshots.size()) + " snapshots");
 }
 
 void BM_JsonQuery(benchmark::State& state) {
   const size_t f = static_cast<size_t>(state.range(0));
-  searcher();
+  collection();
   for (auto _ : state) benchmark::DoNotOptimize(top_clips(figures()[f].query, 10));
   state.SetLabel(figures()[f].name);
 }
 
 void BM_Agreement(benchmark::State& state) {
-  searcher();
+  collection();
   double same = 0, in_top5 = 0, strokes_ok = 0, failed = 0, n = 0;
   std::vector<double> errors, unnamed_errors;
   double moved_same = 0, moved_in5 = 0, moved_n = 0;
@@ -215,8 +215,8 @@ void BM_Agreement(benchmark::State& state) {
   state.counters["json_top1_in_top5"] = in_top5 / n;
   state.counters["strokes_ok"] = strokes_ok / n;
   state.counters["failed"] = failed;
-  state.SetLabel(std::to_string(searcher().database().motion.clips.size()) + " clips, " +
-                 searcher().matcher().name() + " backend");
+  state.SetLabel(std::to_string(collection().database(0).motion.clips.size()) + " clips, " +
+                 collection().searcher(0).matcher().name() + " backend");
 }
 
 void figures_args(benchmark::internal::Benchmark* b) {

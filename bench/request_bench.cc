@@ -15,7 +15,7 @@
 #include "app/server_api.h"
 #include "bench/corpus.h"
 #include "engine/sketch/query.h"
-#include "engine/search/search.h"
+#include "engine/search/collection.h"
 
 using namespace s2m;
 using nlohmann::json;
@@ -27,13 +27,13 @@ const core::Database& database() {
   return db;
 }
 
-const engine::Searcher& searcher() {
-  static const engine::Searcher s = [] {
+const engine::Collection& collection() {
+  static const engine::Collection c = [] {
     app::EngineArgs e;
     e.backend = "cpu";
-    return engine::Searcher(database(), app::searcher_options(e, app::kMaxTop));
+    return engine::Collection(database(), "corpus", app::searcher_options(e, engine::SearchRequest::kMaxTop));
   }();
-  return s;
+  return c;
 }
 
 json sketch(const char* name) {
@@ -59,14 +59,14 @@ json densify(const json& points, size_t n) {
 // refuse those): parsed, searched with the server's defaults, written as JSON. The
 // answer's size keeps the work from being elided.
 void run(benchmark::State& state, const json& body) {
-  searcher();  // indexing and the matcher's set-up are not the request's
+  collection();  // indexing and the matcher's set-up are not the request's
   const std::string text = body.dump();
   size_t bytes = 0;
   for (auto _ : state) {
     const engine::Query query = engine::parse_query(json::parse(text), "query");
     const engine::SearchRequest request;
-    const engine::SearchResult r = searcher().search(query, request);
-    bytes += app::search_json(searcher(), query, request, r, true).dump().size();
+    const engine::SearchResult r = collection().search(query, request);
+    bytes += app::search_json(collection(), query, request, r, true).dump().size();
   }
   benchmark::DoNotOptimize(bytes);
   state.counters["request_bytes"] = static_cast<double>(text.size());

@@ -173,17 +173,21 @@ void finish_row(EvalRow& row, std::vector<double>& errors, std::vector<double>& 
 
 }  // namespace
 
-std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, const JointTracks& tracks,
-                              const CurveMatcher& curves, const EvalOptions& options) {
-  if (options.curve_joint < 0) return evaluate(db, matcher, options);
+std::vector<EvalRow> evaluate(const Collection& collection, const JointTracks& tracks, const CurveMatcher& curves,
+                              const EvalOptions& options) {
+  if (options.curve_joint < 0) return evaluate(collection, options);
+  if (collection.size() != 1)
+    throw std::invalid_argument("the accuracy test searches one database, not " + std::to_string(collection.size()));
+  const core::Database& db = collection.database(0);
+  const Matcher& matcher = collection.searcher(0).matcher();
   std::vector<EvalRow> rows;
   const int top = kSuccessRanks.back();
   const PoseFloor floor(db.snapshots);
   for (double jitter : options.jitter) {
     for (Cost cost : options.costs) {
-      SearchOptions so;
+      CombineOptions so;
       so.match.cost = cost;
-      so.match.search = options.search;
+      so.match.search = collection.searcher(0).options().search;
       so.curve_weight = options.curve_weight;
       so.curve_window = options.curve_window;
       EvalRow plain, with;

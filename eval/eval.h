@@ -35,6 +35,7 @@
 #include "engine/rank/consensus.h"
 #include "engine/rank/hubness.h"
 #include "engine/match/matcher.h"
+#include "engine/search/collection.h"
 
 namespace s2m::engine {
 
@@ -80,8 +81,9 @@ struct EvalOptions {
   double extremity_jitter = -1;  // hands and feet; < 0: same as the others
   double distort = 0;            // each drawn bone scaled by a factor in [1 - d, 1 + d]
   uint64_t seed = 1;
+  // Each a row of its own, through the same search (SearchRequest::cost); the camera
+  // search and the consensus are the collection's (SearcherOptions).
   std::vector<Cost> costs = {Cost::kPoints, Cost::kAngle};
-  CameraSearch search;
   // How queries are drawn: joints use `jitter` (one row per level), strokes `wobble`
   // (one row per level) and `draw` for the rest of the stroke model (draw.wobble and
   // draw.distort are set from `wobble` and `distort`).
@@ -105,9 +107,6 @@ struct EvalOptions {
   // snapshot's typical similarity over `hub.references` drawings of the searched clips
   // (> 0 suppresses hubs as CSLS does, < 0 favours typical poses); 0: off.
   double hub_weight = 0;
-  // Results re-ranked by consensus as the Searcher does (engine/rank/consensus.h);
-  // candidates <= 1: the matcher's order.
-  ConsensusOptions consensus;
   // Then places 2 to vary_actions go to actions not yet shown (engine/rank/consensus.h,
   // action variety); 0 or 1: off.
   int vary_actions = 0;
@@ -121,7 +120,7 @@ struct EvalOptions {
   // query's own clip (make_eval_curve), and every row is run again with it; -1: none.
   int curve_joint = -1;
   double curve_duration = 1.0;  // seconds of trajectory drawn, centred on the query's time
-  double curve_weight = 0.01;   // w of Equation 3.6 (SearchOptions::curve_weight)
+  double curve_weight = 0.01;   // w of Equation 3.6 (CombineOptions::curve_weight)
   double curve_window = 1.0;    // seconds either side of the matched time searched
 };
 
@@ -233,9 +232,9 @@ EvalQuery make_eval_query(const core::SnapshotDb& db, uint64_t seed, int index, 
 // left/right labelling of `b`: blind to bone lengths, so it compares poses across
 // subjects. The rotation is found on a 1-degree grid refined in 0.05-degree steps.
 double pose_error(const core::JointPositions& a, const core::JointPositions& b);
-// The same for one labelling `combo` of b (bit 0: arms swapped, bit 1: legs swapped):
+// The same for one labelling `labelling` of b (bit 0: arms swapped, bit 1: legs swapped):
 // pose_error is the least of the four.
-double pose_error_labelled(const core::JointPositions& a, const core::JointPositions& b, int combo);
+double pose_error_labelled(const core::JointPositions& a, const core::JointPositions& b, int labelling);
 // pose_error of two snapshots.
 double pose_error(const core::SnapshotDb& db, int32_t a, int32_t b);
 
@@ -244,7 +243,12 @@ double pose_error(const core::SnapshotDb& db, int32_t a, int32_t b);
 // test exactly as make_eval_query draws it. Throws std::invalid_argument for options
 // the database cannot serve (an unknown subject, naming the known ones; no labelled clip
 // for characteristic poses; every subject left out).
-std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, const EvalOptions& options);
+//
+// Every query is searched by `collection` (one database) as `query` searches it
+// (Collection::search; the leave-out, the hubs' weight and the cost are request
+// options), so the test measures what users run. Its searcher's options should have no
+// error model: the trace's spread is then under kSpreadTemperature, what --calibrate fits.
+std::vector<EvalRow> evaluate(const Collection& collection, const EvalOptions& options);
 
 // The trajectory the user "drew" beside query `index` (q, made by make_eval_query with
 // the same seed and index): `joint`'s track in the query snapshot's clip over `duration`
@@ -263,7 +267,7 @@ std::vector<glm::vec2> make_eval_curve(const core::Database& db, const JointTrac
 // The test of `evaluate` on the full database; with options.curve_joint >= 0, each
 // (jitter, cost) row is followed by the same queries carrying the joint's trajectory,
 // ranked by Equation 3.6 (engine/rank/combine.h) with curves matched by `curves`.
-std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, const JointTracks& tracks,
-                              const CurveMatcher& curves, const EvalOptions& options);
+std::vector<EvalRow> evaluate(const Collection& collection, const JointTracks& tracks, const CurveMatcher& curves,
+                              const EvalOptions& options);
 
 }  // namespace s2m::engine

@@ -206,41 +206,23 @@ std::optional<DrawnQuery> draw_query(const core::Database& db, const EvalOptions
   }
 }
 
-// The first kSuccessRanks.back() clips for the sketch, among those `t` searches;
-// nullopt when the matcher finds too little drawn to compare.
-// Typical similarities (EvalOptions::hub_weight), one per searched mask, made on first use.
-class TypicalCache {
- public:
-  const std::vector<float>& get(const core::Database& db, const Matcher& matcher, const MatchOptions& mo,
-                                const HubnessOptions& hub, const std::vector<uint8_t>* excluded) {
-    auto it = cache_.find(excluded);
-    if (it == cache_.end()) it = cache_.emplace(excluded, typical_similarity(db, matcher, mo, hub, excluded)).first;
-    return it->second;
-  }
-
- private:
-  std::map<const std::vector<uint8_t>*, std::vector<float>> cache_;
-};
-
-std::optional<MatchResults> match_query(const core::Database& db, const Matcher& matcher, const DrawnQuery& q,
-                                        const MatchOptions& mo, const TestPose& t, const EvalOptions& o,
-                                        TypicalCache& typical, const std::vector<float>& heights) {
-  const int top = kSuccessRanks.back();
-  const Sketch2D& sketch = q.sketch;
+// The first kSuccessRanks.back() results for the drawn query through the collection's
+// search, as `query` runs it, over the clips `t` searches, with `cost`; nullopt when the
+// matcher finds too little drawn to compare.
+std::optional<std::vector<SnapshotHit>> search_query(const Collection& collection, const DrawnQuery& q, Cost cost,
+                                                     const TestPose& t, const EvalOptions& o) {
+  Query query;
+  query.poses.push_back(KeyPose{.time = std::nullopt, .strokes = {}, .skeleton = q.sketch, .ground = q.ground});
+  SearchRequest request;
+  request.top = kSuccessRanks.back();
+  request.cost = cost;
+  request.vary_actions = o.vary_actions;
+  if (t.excluded) request.excluded_clips = *t.excluded;
+  request.hub_weight = o.hub_weight;
+  request.hub = o.hub;
+  request.ground_weight = o.ground_weight;
   try {
-    if (o.hub_weight != 0 || q.ground) {
-      ScoredSnapshots scored = matcher.score_all(sketch, mo);
-      if (o.hub_weight != 0)
-        suppress_hubs(scored, typical.get(db, matcher, mo, o.hub, t.excluded), static_cast<float>(o.hub_weight));
-      if (q.ground) apply_ground(scored, db.snapshots, heights, sketch, *q.ground, o.ground_weight);
-      return select_top_k(scored, db.snapshots, db.motion.clips.size(), top, true, t.excluded);
-    }
-    if (!t.excluded) return matcher.match(sketch, top, mo);
-    // Leaving subjects out is the matcher's mask (the CPU backend keeps its bounds).
-    MatchOptions left_out = mo;
-    left_out.per_clip = true;
-    left_out.excluded_clips = t.excluded;
-    return matcher.match(sketch, top, left_out);
+    return collection.search(query, request).poses.at(0).hits;
   } catch (const core::InputError&) {
     return std::nullopt;
   }
@@ -248,7 +230,7 @@ std::optional<MatchResults> match_query(const core::Database& db, const Matcher&
 
 // Adds one query's results (nullopt: unreadable) to its row; fills the trace's measures.
 void tally_query(Tally& tl, const core::SnapshotDb& snaps, const EvalProtocol& protocol, const TestPose& t,
-                 const std::optional<MatchResults>& r, double floor, EvalTrace& trace) {
+                 const std::optional<std::vector<SnapshotHit>>& r, double floor, EvalTrace& trace) {
   const int label = protocol.label(t.clip);
   tl.floor.push_back(floor);
   trace.floor = floor;
@@ -268,23 +250,24 @@ void tally_query(Tally& tl, const core::SnapshotDb& snaps, const EvalProtocol& p
     trace.readable = false;
     return;
   }
-  trace.results = r->snapshot;
-  trace.scores = r->score;
+  for (const SnapshotHit& h : *r) {
+    trace.results.push_back(h.snapshot);
+    trace.scores.push_back(h.score);
+  }
   if (!t.excluded) {
     int rank = kSuccessRanks.back() + 1;
     for (size_t k = 0; k < r->size() && rank > kSuccessRanks.back(); ++k)
-      if (r->snapshot[k] >= 0 && snaps.clip[static_cast<size_t>(r->snapshot[k])] == t.clip)
-        rank = static_cast<int>(k) + 1;
+      if ((*r)[k].clip == t.clip) rank = static_cast<int>(k) + 1;
     for (size_t n = 0; n < kSuccessRanks.size(); ++n) tl.row.success[n] += rank <= kSuccessRanks[n];
     m.own_first.back() = rank == 1;
   }
   double top1 = 180.0, best = 180.0;
   bool hit1 = false, hit4 = false;
-  for (size_t k = 0; k < r->size() && k < static_cast<size_t>(kBestOf) && r->snapshot[k] >= 0; ++k) {
-    const double e = pose_error(t.pose, snaps.joints(r->snapshot[k]));
+  for (size_t k = 0; k < r->size() && k < static_cast<size_t>(kBestOf); ++k) {
+    const double e = pose_error(t.pose, snaps.joints(static_cast<size_t>((*r)[k].snapshot)));
     if (k == 0) top1 = e;
     best = std::min(best, e);
-    const bool same = label >= 0 && protocol.label(snaps.clip[static_cast<size_t>(r->snapshot[k])]) == label;
+    const bool same = label >= 0 && protocol.label((*r)[k].clip) == label;
     hit1 |= same && k == 0;
     hit4 |= same && k < static_cast<size_t>(kActionRanks);
   }
@@ -300,11 +283,12 @@ void tally_query(Tally& tl, const core::SnapshotDb& snaps, const EvalProtocol& p
 
 }  // namespace
 
-std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, const EvalOptions& o) {
+std::vector<EvalRow> evaluate(const Collection& collection, const EvalOptions& o) {
+  if (collection.size() != 1)
+    throw std::invalid_argument("the accuracy test searches one database, not " + std::to_string(collection.size()));
+  const core::Database& db = collection.database(0);
   EvalProtocol protocol(db, o);
   const PoseFloor floor(db.snapshots);
-  TypicalCache typical;
-  const std::vector<float> heights = o.ground ? pelvis_heights(db) : std::vector<float>{};
   const std::vector<double>& levels = drawn_input(o.input) ? o.wobble : o.jitter;
   std::vector<EvalRow> rows;
   for (EvalPoses kind : o.poses) {
@@ -325,22 +309,13 @@ std::vector<EvalRow> evaluate(const core::Database& db, const Matcher& matcher, 
       for (size_t l = 0; l < levels.size(); ++l) {
         const std::optional<DrawnQuery> sketch = draw_query(db, o, kind, t, i, levels[l]);
         for (size_t c = 0; c < o.costs.size(); ++c) {
-          MatchOptions mo;
-          mo.cost = o.costs[c];
-          mo.search = o.search;
-          mo.per_clip = true;
-          std::optional<MatchResults> r;
-          if (sketch) r = match_query(db, matcher, *sketch, mo, t, o, typical, heights);
+          std::optional<std::vector<SnapshotHit>> r;
+          if (sketch) r = search_query(collection, *sketch, o.costs[c], t, o);
           EvalTrace trace;
-          if (r && r->size() > 0) {
-            if (o.consensus.candidates > 1) {
-              std::vector<double> risk, spread;
-              apply_consensus(db.snapshots, *r, o.consensus, &risk, kSpreadTemperature, &spread);
-              trace.risk = risk.empty() ? -1 : risk[0];
-              trace.spread = spread.empty() ? -1 : spread[0];
-            }
-            apply_action_variety(db.snapshots, protocol.labels(), *r, o.vary_actions);
-            trace.score = r->score[0];
+          if (r && !r->empty()) {
+            trace.risk = r->front().risk_deg;
+            trace.spread = r->front().spread_deg;
+            trace.score = r->front().score;
           }
           trace.row = rows.size() + l * o.costs.size() + c;
           trace.query = i;

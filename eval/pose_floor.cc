@@ -84,7 +84,7 @@ FloorResult PoseFloor::floor(const core::JointPositions& truth, const std::vecto
     double cos_sum;  // S*
     double bound;    // the larger of the cosine-sum and elevation bounds, radians
     int32_t snapshot;
-    int combo;
+    int labelling;
   };
   std::vector<Candidate> c;  // every pair (snapshot, labelling) searched
   c.reserve(db_.size() * 4);
@@ -92,8 +92,8 @@ FloorResult PoseFloor::floor(const core::JointPositions& truth, const std::vecto
     if (!excluded_clip.empty() && excluded_clip[static_cast<size_t>(db_.clip[s])]) continue;
     const glm::vec3* v = dir_.data() + s * kBones;
     const double* e = elevation_.data() + s * kBones;
-    for (int combo = 0; combo < 4; ++combo) {
-      const std::array<int, kBones>& map = relabel_[combo];
+    for (int labelling = 0; labelling < 4; ++labelling) {
+      const std::array<int, kBones>& map = relabel_[labelling];
       double a = 0, b = 0, cc = 0, el = 0;
       for (int k = 0; k < kBones; ++k) {
         const TurnCosine t = turn_cosine(u[k], v[map[k]]);
@@ -104,7 +104,7 @@ FloorResult PoseFloor::floor(const core::JointPositions& truth, const std::vecto
       }
       const double cos_sum = a + std::sqrt(b * b + cc * cc);
       const double bound = std::max(2 * kAngleBound * (1 - cos_sum / kBones), el / kBones);
-      c.push_back({cos_sum, bound, static_cast<int32_t>(s), combo});
+      c.push_back({cos_sum, bound, static_cast<int32_t>(s), labelling});
     }
   }
   FloorResult r;
@@ -112,7 +112,7 @@ FloorResult PoseFloor::floor(const core::JointPositions& truth, const std::vecto
   // Best first by S*, ties to the lower snapshot and labelling.
   const auto first = [](const Candidate& x, const Candidate& y) {
     return x.cos_sum > y.cos_sum ||
-           (x.cos_sum == y.cos_sum && (x.snapshot < y.snapshot || (x.snapshot == y.snapshot && x.combo < y.combo)));
+           (x.cos_sum == y.cos_sum && (x.snapshot < y.snapshot || (x.snapshot == y.snapshot && x.labelling < y.labelling)));
   };
   std::sort(c.begin(), c.end(), first);
   double best = INFINITY;  // degrees, as pose_error gives it
@@ -121,10 +121,10 @@ FloorResult PoseFloor::floor(const core::JointPositions& truth, const std::vecto
     if (i >= static_cast<size_t>(kFirstExact)) {
       const double limit = best * M_PI / 180 + kBoundSlack;
       if (x.bound >= limit) continue;
-      const PairTerms t = pair_terms(u, dir_.data() + static_cast<size_t>(x.snapshot) * kBones, relabel_[x.combo]);
+      const PairTerms t = pair_terms(u, dir_.data() + static_cast<size_t>(x.snapshot) * kBones, relabel_[x.labelling]);
       if (intervals_rule_out(t, kCoarseIntervals, limit) || intervals_rule_out(t, kFineIntervals, limit)) continue;
     }
-    const double e = pose_error_labelled(truth, db_.joints(x.snapshot), x.combo);
+    const double e = pose_error_labelled(truth, db_.joints(x.snapshot), x.labelling);
     ++r.evaluated;
     if (e < best) best = e, r.snapshot = x.snapshot;
   }

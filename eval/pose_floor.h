@@ -59,7 +59,7 @@ class PoseFloor {
   const core::SnapshotDb& db_;
   std::vector<glm::vec3> dir_;                      // [snapshot * kBones + bone], unit, as pose_error normalises
   std::vector<double> elevation_;                   // [snapshot * kBones + bone], radians, asin of dir_.y
-  std::array<std::array<int, kBones>, 4> relabel_;  // [combo][bone]: the bone it reads under that labelling
+  std::array<std::array<int, kBones>, 4> relabel_;  // [labelling][bone]: the bone it reads under that labelling
 };
 
 }  // namespace s2m::engine

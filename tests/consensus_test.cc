@@ -12,7 +12,7 @@
 #include "engine/rank/action_labels.h"
 #include "engine/rank/consensus.h"
 #include "eval/eval.h"
-#include "engine/search/search.h"
+#include "engine/search/collection.h"
 #include "tests/test_util.h"
 
 namespace s2m::engine {
@@ -88,11 +88,11 @@ TEST(ConsensusTest, TheResultTheOthersAgreeWithComesFirst) {
   r.score = scores;
   r.yaw = {0.1f, 0.2f, 0.3f, 0.4f, 0.f};
   r.pitch = {1, 2, 3, 4, 0};
-  r.swapped = {0, 1, 2, 3, 0};
+  r.labelling = {0, 1, 2, 3, 0};
   apply_consensus(db, r, plain);
   for (size_t i = 0; i < snaps.size(); ++i) {
     EXPECT_EQ(r.snapshot[i], snaps[o.order[i]]);
-    EXPECT_EQ(r.swapped[i], static_cast<uint8_t>(o.order[i] == 4 ? 0 : o.order[i]));
+    EXPECT_EQ(r.labelling[i], static_cast<uint8_t>(o.order[i] == 4 ? 0 : o.order[i]));
   }
 }
 
@@ -216,7 +216,7 @@ TEST(ConsensusTest, TheSearcherReRanksOnePoseAndEstimatesItsError) {
   m.c_risk = 0.02;
   m.c_fit = 0.1;
   o.error_model = m;
-  const Searcher s(sample(), o);
+  const Collection s(sample(), "test", o);
   Query q;
   q.poses.push_back({});
   q.poses[0].skeleton = make_eval_query(sample().snapshots, 11, 5, 0.03, -1, 0.1).sketch;
@@ -225,16 +225,16 @@ TEST(ConsensusTest, TheSearcherReRanksOnePoseAndEstimatesItsError) {
   const SearchResult r = s.search(q, req);
   ASSERT_EQ(r.poses[0].hits.size(), 5u);
   // The same as the matcher's first 16, re-ranked, cut to 5.
-  MatchResults want = s.matcher().match(q.poses[0].skeleton, 16, s.match_options(true));
+  MatchResults want = s.searcher(0).matcher().match(q.poses[0].skeleton, 16, s.searcher(0).match_options(SearchRequest{}));
   std::vector<double> risk, spread;
   apply_consensus(sample().snapshots, want, o.consensus, &risk, m.temperature, &spread);
   ASSERT_EQ(spread.size(), want.size());
   for (size_t i = 0; i < 5; ++i) {
     const SnapshotHit& h = r.poses[0].hits[i];
     EXPECT_EQ(h.snapshot, want.snapshot[i]);
-    EXPECT_DOUBLE_EQ(h.risk, risk[i]);
+    EXPECT_DOUBLE_EQ(h.risk_deg, risk[i]);
     // The estimate reads the risk under the model's own, flatter temperature.
-    EXPECT_DOUBLE_EQ(h.error_estimate, m.estimate(spread[i], h.score));
+    EXPECT_DOUBLE_EQ(h.error_estimate_deg, m.estimate(spread[i], h.score));
   }
   EXPECT_NE(spread[0], risk[0]);
 }
@@ -278,7 +278,7 @@ TEST(ActionVarietyTest, TheSearcherShowsOtherActionsAndKeepsTheFirst) {
   SearcherOptions o;
   o.backend = Backend::kCpu;
   o.max_results = 32;
-  const Searcher s(db, o);
+  const Collection s(db, "test", o);
   int varied = 0;
   for (int i = 0; i < 12; ++i) {
     Query q;
@@ -313,7 +313,7 @@ TEST(ActionVarietyTest, TheSearcherShowsOtherActionsAndKeepsTheFirst) {
                                   [&](const SnapshotHit& x) { return x.snapshot == h.snapshot; });
       ASSERT_NE(g, c.poses[0].hits.end())
           << "query " << i << ": snapshot " << h.snapshot << " is not among the first 32";
-      EXPECT_DOUBLE_EQ(g->risk, h.risk);
+      EXPECT_DOUBLE_EQ(g->risk_deg, h.risk_deg);
     }
   }
   EXPECT_GT(varied, 0) << "variety never changed the first 4";

@@ -510,7 +510,7 @@ TEST(CurveSearchTest, ACurveLiftsTheTrueClipAndScoresAreConsistent) {
   ASSERT_EQ(tracks.count[0], 60);  // 2 s at 30 fps, every frame
   const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
   const auto curves = make_cpu_curve_matcher(tracks);
-  SearchOptions so;
+  CombineOptions so;
   so.curve_weight = 0.5;             // enough for the curve to matter on a small synthetic database
   const int32_t snap = 5 * 60 + 30;  // clip 5, 1 s in
   const Query q = drawn_query(db, tracks, snap, 0.7f, 0.3f, core::kRightHand);
@@ -547,7 +547,7 @@ TEST(CurveSearchTest, TwoPosesRankTheClipThatHasBothInOrder) {
     one.poses[0].time = q.poses.empty() ? 0.0 : 1.2;
     q.poses.push_back(one.poses[0]);
   }
-  SearchOptions so;
+  CombineOptions so;
   so.time_sigma = 0.3;
   const std::vector<ClipMatch> r = search_clips(db, *matcher, nullptr, nullptr, q, so);
   ASSERT_FALSE(r.empty());
@@ -655,7 +655,7 @@ TEST_F(VulkanCurveTest, SameRankingAsCpuInTheWholeSearch) {
   S2M_SKIP_WITHOUT_VULKAN(gpu, why);
   const auto cpu = make_cpu_curve_matcher(tracks);
   const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
-  SearchOptions so;
+  CombineOptions so;
   so.curve_weight = 0.5;
   for (int32_t snap : {7 * 60 + 20, 19 * 60 + 40}) {
     const Query q = drawn_query(db, tracks, snap, 2.0f, 0.4f, core::kLeftHand);
@@ -764,7 +764,7 @@ TEST(CurveCliTest, QueryRejectsABadCurveAndBadFlags) {
   EXPECT_NE(testing::run_app("query " + q(sample_db()) + " " + walk + " --time-sigma 0").exit_code, 0);
   const testing::CommandResult all = testing::run_app("query " + q(sample_db()) + " " + walk + " --all-snapshots");
   EXPECT_EQ(all.exit_code, 1);
-  EXPECT_NE(all.output.find("--all-snapshots lists one key pose's snapshots"), std::string::npos) << all.output;
+  EXPECT_NE(all.output.find("\"all_snapshots\" lists one key pose's snapshots"), std::string::npos) << all.output;
 }
 
 TEST(CurveCliTest, EvalWithACurveShowsBothRows) {

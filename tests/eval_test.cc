@@ -357,13 +357,21 @@ EvalOptions small_run(EvalInput input) {
   o.costs = {Cost::kPoints};
   o.jitter = {0.02};
   o.input = input;
-  o.search.iterations = 3;
   return o;
+}
+constexpr int kSmallRunIterations = 3;  // of the camera search, for small_run's rows
+
+// The search the accuracy test runs (Collection::search), on the CPU backend.
+std::unique_ptr<Collection> eval_search(const core::Database& db, int iterations = CameraSearch{}.iterations) {
+  SearcherOptions so;
+  so.backend = Backend::kCpu;
+  so.max_results = kSuccessRanks.back();
+  so.search.iterations = iterations;
+  return std::make_unique<Collection>(db, "test", so);
 }
 
 TEST(EvalProtocolTest, LeftOutClipsNeverComeBack) {
   const core::Database& db = sample();
-  const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
   for (EvalInput input : {EvalInput::kJoints, EvalInput::kStrokes}) {
     SCOPED_TRACE(to_string(input));
     // Leave-one-subject-out: every sample clip is its own subject.
@@ -380,7 +388,7 @@ TEST(EvalProtocolTest, LeftOutClipsNeverComeBack) {
           EXPECT_NE(db.snapshots.clip[static_cast<size_t>(s)], t.clip) << "query " << t.query;
         }
     };
-    const std::vector<EvalRow> rows = evaluate(db, *matcher, o);
+    const std::vector<EvalRow> rows = evaluate(*eval_search(db, kSmallRunIterations), o);
     ASSERT_EQ(rows.size(), 2u);
     EXPECT_EQ(traced, 24);
     EXPECT_GT(queried.size(), 3u);
@@ -395,7 +403,7 @@ TEST(EvalProtocolTest, LeftOutClipsNeverComeBack) {
           EXPECT_FALSE(out.count(db.snapshots.clip[static_cast<size_t>(s)]));
         }
     };
-    evaluate(db, *matcher, o);
+    evaluate(*eval_search(db, kSmallRunIterations), o);
   }
 }
 
@@ -404,17 +412,16 @@ TEST(EvalProtocolTest, UnnamedStrokesAreReadByTheirShape) {
   // Where it reads a figure, it reads the one drawn (the sample's standing figures), so
   // no query is lost that the named strokes read and the errors stay those of the named.
   const core::Database& db = sample();
-  const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
   EvalOptions o = small_run(EvalInput::kStrokes);
   o.draw.end_error = 0;
   o.draw.inward_share = 0;
   std::vector<double> named_top1;
   o.trace = [&](const EvalTrace& t) { named_top1.push_back(t.readable ? t.top1 : -1); };
-  const EvalRow named = evaluate(db, *matcher, o).at(0);
+  const EvalRow named = evaluate(*eval_search(db, kSmallRunIterations), o).at(0);
   o.unnamed_strokes = true;
   std::vector<double> unnamed_top1;
   o.trace = [&](const EvalTrace& t) { unnamed_top1.push_back(t.readable ? t.top1 : -1); };
-  const EvalRow unnamed = evaluate(db, *matcher, o).at(0);
+  const EvalRow unnamed = evaluate(*eval_search(db, kSmallRunIterations), o).at(0);
   ASSERT_EQ(named_top1.size(), unnamed_top1.size());
   EXPECT_GE(unnamed.unreadable, named.unreadable);
   int both = 0;
@@ -430,7 +437,6 @@ TEST(EvalProtocolTest, UnnamedStrokesAreReadByTheirShape) {
 
 TEST(EvalProtocolTest, FloorIsAtMostEveryResult) {
   const core::Database& db = sample();
-  const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
   for (bool leave_out : {false, true}) {
     EvalOptions o = small_run(EvalInput::kStrokes);
     o.leave_out.each = leave_out;
@@ -442,7 +448,7 @@ TEST(EvalProtocolTest, FloorIsAtMostEveryResult) {
       EXPECT_LE(t.floor, t.best8) << "query " << t.query;
       EXPECT_LE(t.best8, t.top1) << "query " << t.query;
     };
-    const std::vector<EvalRow> rows = evaluate(db, *matcher, o);
+    const std::vector<EvalRow> rows = evaluate(*eval_search(db, kSmallRunIterations), o);
     EXPECT_GT(readable, 10);
     for (const EvalRow& r : rows) {
       EXPECT_LE(r.floor.median, r.best8.median);
@@ -464,14 +470,14 @@ TEST(EvalProtocolTest, InDatabaseJointsAreTheMethodsTest) {
   o.jitter = {0.01, 0.05};
   o.costs = {Cost::kPoints, Cost::kAngle};
   o.distort = 0.1;
-  const std::vector<EvalRow> rows = evaluate(db, *matcher, o);
+  const std::vector<EvalRow> rows = evaluate(*eval_search(db, kSmallRunIterations), o);
   ASSERT_EQ(rows.size(), 4u);
   size_t n = 0;
   for (double jitter : o.jitter)
     for (Cost cost : o.costs) {
       MatchOptions mo;
       mo.cost = cost;
-      mo.search = o.search;
+      mo.search.iterations = kSmallRunIterations;
       std::array<double, kSuccessRanks.size()> success{};
       std::vector<double> errors;
       for (int i = 0; i < o.queries; ++i) {
@@ -500,7 +506,6 @@ TEST(EvalProtocolTest, InDatabaseJointsAreTheMethodsTest) {
 
 TEST(EvalProtocolTest, CharacteristicPosesComeFromLabelledClipsAtTheirPeaks) {
   const core::Database& db = sample();
-  const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
   EvalOptions o = small_run(EvalInput::kJoints);
   o.queries = 20;
   o.poses = {EvalPoses::kCharacteristic};
@@ -511,7 +516,7 @@ TEST(EvalProtocolTest, CharacteristicPosesComeFromLabelledClipsAtTheirPeaks) {
     if (!peaks.count(t.clip)) peaks[t.clip] = characteristic_frames(db.motion, t.clip, label);
     EXPECT_NE(std::find(peaks[t.clip].begin(), peaks[t.clip].end(), t.frame), peaks[t.clip].end());
   };
-  const std::vector<EvalRow> rows = evaluate(db, *matcher, o);
+  const std::vector<EvalRow> rows = evaluate(*eval_search(db, kSmallRunIterations), o);
   ASSERT_EQ(rows.size(), 1u);
   EXPECT_EQ(rows[0].action.queries, 20);
   int per_label = 0;
@@ -522,12 +527,11 @@ TEST(EvalProtocolTest, CharacteristicPosesComeFromLabelledClipsAtTheirPeaks) {
 
 TEST(EvalProtocolTest, SameSeedSameRows) {
   const core::Database& db = sample();
-  const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
   EvalOptions o = small_run(EvalInput::kStrokes);
   o.leave_out.each = true;
-  const std::vector<EvalRow> a = evaluate(db, *matcher, o), b = evaluate(db, *matcher, o);
+  const std::vector<EvalRow> a = evaluate(*eval_search(db, kSmallRunIterations), o), b = evaluate(*eval_search(db, kSmallRunIterations), o);
   o.seed = 4;
-  const std::vector<EvalRow> c = evaluate(db, *matcher, o);
+  const std::vector<EvalRow> c = evaluate(*eval_search(db, kSmallRunIterations), o);
   EXPECT_EQ(a[0].top1.median, b[0].top1.median);
   EXPECT_EQ(a[0].floor.median, b[0].floor.median);
   EXPECT_EQ(a[0].action.top1, b[0].action.top1);
@@ -606,10 +610,9 @@ TEST(BootstrapTest, MismatchedMeasuresAreRefused) {
 
 TEST(EvalProtocolTest, RowsCarryIntervalsAroundTheirFigures) {
   const core::Database& db = sample();
-  const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
   EvalOptions o = small_run(EvalInput::kStrokes);
   o.leave_out.each = true;
-  const std::vector<EvalRow> rows = evaluate(db, *matcher, o);
+  const std::vector<EvalRow> rows = evaluate(*eval_search(db, kSmallRunIterations), o);
   ASSERT_FALSE(rows.empty());
   for (const EvalRow& r : rows) {
     EXPECT_LE(r.ci.top1_median.lo, r.top1.median);
@@ -622,7 +625,7 @@ TEST(EvalProtocolTest, RowsCarryIntervalsAroundTheirFigures) {
   }
   o.leave_out.each = false;
   o.input = EvalInput::kJoints;
-  for (const EvalRow& r : evaluate(db, *matcher, o)) {
+  for (const EvalRow& r : evaluate(*eval_search(db, kSmallRunIterations), o)) {
     const double own = r.success[0];
     EXPECT_LE(r.ci.own_clip_first.lo, own);
     EXPECT_GE(r.ci.own_clip_first.hi, own);
@@ -631,11 +634,10 @@ TEST(EvalProtocolTest, RowsCarryIntervalsAroundTheirFigures) {
 
 TEST(EvalProtocolTest, BadOptionsAreNamed) {
   const core::Database& db = sample();
-  const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
   EvalOptions o = small_run(EvalInput::kJoints);
   o.leave_out.subjects = {"walk", "118"};
   try {
-    evaluate(db, *matcher, o);
+    evaluate(*eval_search(db, kSmallRunIterations), o);
     ADD_FAILURE() << "an unknown subject was accepted";
   } catch (const std::invalid_argument& e) {
     const std::string m = e.what();
@@ -643,10 +645,10 @@ TEST(EvalProtocolTest, BadOptionsAreNamed) {
     EXPECT_NE(m.find("jump, kick, punch, run, sit, squat, walk, wave"), std::string::npos) << m;
   }
   o.leave_out.subjects = {"jump", "kick", "punch", "run", "sit", "squat", "walk", "wave"};
-  EXPECT_THROW(evaluate(db, *matcher, o), std::invalid_argument);  // nothing left to search
+  EXPECT_THROW(evaluate(*eval_search(db, kSmallRunIterations), o), std::invalid_argument);  // nothing left to search
   o.leave_out.subjects = {"wave"};
   o.poses = {EvalPoses::kCharacteristic};
-  EXPECT_THROW(evaluate(db, *matcher, o), std::invalid_argument);  // wave has no label
+  EXPECT_THROW(evaluate(*eval_search(db, kSmallRunIterations), o), std::invalid_argument);  // wave has no label
 }
 
 // ---- on the CMU corpus ------------------------------------------------------------------------
@@ -662,7 +664,6 @@ TEST(CmuEvalTest, LeaveOneSubjectOutWithStrokes) {
   for (const core::ClipInfo& c : db.motion.clips) EXPECT_FALSE(c.description.empty()) << c.name;
   const ClipSubjects subjects = clip_subjects(db.motion, "");
   EXPECT_EQ(subjects.names, (std::vector<std::string>{"07", "09", "16"}));
-  const auto matcher = make_cpu_matcher(db.snapshots, db.motion.clips.size());
   EvalOptions o = small_run(EvalInput::kStrokes);
   o.leave_out.each = true;
   o.distort = 0.2;
@@ -677,7 +678,7 @@ TEST(CmuEvalTest, LeaveOneSubjectOutWithStrokes) {
       EXPECT_LE(t.floor, t.top1);
     }
   };
-  const std::vector<EvalRow> rows = evaluate(db, *matcher, o);
+  const std::vector<EvalRow> rows = evaluate(*eval_search(db, kSmallRunIterations), o);
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows[1].action.queries, o.queries) << "every characteristic query is of a labelled clip";
 }

@@ -10,7 +10,7 @@
 #include "core/camera.h"
 #include "core/error.h"
 #include "engine/rank/ground.h"
-#include "engine/search/search.h"
+#include "engine/search/collection.h"
 #include "tests/test_util.h"
 
 namespace s2m::engine {
@@ -91,15 +91,15 @@ TEST(GroundTest, TheDrawnLineAndTheSnapshotThroughItsCameraSayTheSameClearance) 
 TEST(GroundTest, OnlyPosesWhoseClearanceDisagreesLoseScore) {
   const core::Database& db = sample();
   const std::vector<float> h = pelvis_heights(db);
-  const Searcher searcher(db, cpu_options());
-  const MatchOptions mo = searcher.match_options(true);
+  const Collection searcher(db, "test", cpu_options());
+  const MatchOptions mo = searcher.searcher(0).match_options(SearchRequest{});
   // The jump's highest snapshot: both feet well off the floor.
   const core::ClipInfo& jump = db.motion.clips[static_cast<size_t>(clip_named(db, "jump"))];
   int32_t peak = jump.first_snapshot;
   for (int32_t s = jump.first_snapshot; s < jump.first_snapshot + jump.snapshot_count; ++s)
     if (h[static_cast<size_t>(s)] > h[static_cast<size_t>(peak)]) peak = s;
   const Drawn d = draw_snapshot(db, h, peak, 0.4f, 0.2f);
-  const ScoredSnapshots plain = searcher.matcher().score_all(d.sketch, mo);
+  const ScoredSnapshots plain = searcher.searcher(0).matcher().score_all(d.sketch, mo);
 
   // The true line: the peak keeps its score; every grounded pose the line contradicts loses.
   ScoredSnapshots with = plain;
@@ -111,7 +111,7 @@ TEST(GroundTest, OnlyPosesWhoseClearanceDisagreesLoseScore) {
     ASSERT_LE(with.score[s], plain.score[s]) << s;  // the line never raises a score
     const double miss = std::abs(drawn_ground_height(d.sketch, d.ground) -
                                  predicted_ground_height(db.snapshots, h, d.sketch, static_cast<int32_t>(s), plain.yaw[s],
-                                                         plain.pitch[s], plain.combo[s]));
+                                                         plain.pitch[s], plain.labelling[s]));
     if (miss > kGroundTolerance) {
       EXPECT_NEAR(plain.score[s] - with.score[s], kGroundWeight * std::pow(miss - kGroundTolerance, 2), 1e-5) << s;
       ++lowered;
@@ -139,7 +139,7 @@ TEST(GroundTest, OnlyPosesWhoseClearanceDisagreesLoseScore) {
 TEST(GroundTest, AFigureDrawnAboveItsLineBringsAnAirbornePose) {
   const core::Database& db = sample();
   const std::vector<float> h = pelvis_heights(db);
-  const Searcher searcher(db, cpu_options());
+  const Collection searcher(db, "test", cpu_options());
   // The jump's first snapshot: standing, before the counter-movement.
   const core::ClipInfo& jump = db.motion.clips[static_cast<size_t>(clip_named(db, "jump"))];
   const int32_t stand = jump.first_snapshot;

@@ -24,7 +24,7 @@
 #include "core/error.h"
 #include "core/skeleton.h"
 #include "engine/sketch/image_strokes.h"
-#include "engine/search/search.h"
+#include "engine/search/collection.h"
 #include "tests/pencil.h"
 #include "tests/test_util.h"
 
@@ -40,8 +40,8 @@ const std::vector<SketchFigure>& figures() {
   return f;
 }
 
-const Searcher& searcher() {
-  static const Searcher s(testing::sample_database(), [] {
+const Collection& searcher() {
+  static const Collection s(testing::sample_database(), "test", [] {
     SearcherOptions o;
     o.backend = Backend::kCpu;
     return o;

@@ -81,7 +81,7 @@ int expect_pruned_equals_exhaustive(const core::Database& db, const std::vector<
           EXPECT_EQ(want.score[i], got.score[i]) << "rank " << i;
           EXPECT_EQ(want.yaw[i], got.yaw[i]) << "rank " << i;
           EXPECT_EQ(want.pitch[i], got.pitch[i]) << "rank " << i;
-          EXPECT_EQ(want.swapped[i], got.swapped[i]) << "rank " << i;
+          EXPECT_EQ(want.labelling[i], got.labelling[i]) << "rank " << i;
         }
       }
     }
@@ -175,7 +175,7 @@ TEST(CpuPruningTest, ExcludedClipsGiveTheExhaustiveAnswerOfTheRest) {
           EXPECT_EQ(want.score, got.score);
           EXPECT_EQ(want.yaw, got.yaw);
           EXPECT_EQ(want.pitch, got.pitch);
-          EXPECT_EQ(want.swapped, got.swapped);
+          EXPECT_EQ(want.labelling, got.labelling);
           if (q == 0 && k == 10) {  // the reference matcher honours the mask too
             const MatchResults ref = reference->match(sketches[q], k, opt);
             EXPECT_EQ(select_top_k(reference->score_all(sketches[q], opt), db.snapshots, clips, k, per_clip, &masks[mi])

@@ -53,7 +53,7 @@ TEST_P(BackendAgreementTest, CpuMatchesReference) {
           EXPECT_EQ(want.snapshot[i] < 0, got.snapshot[i] < 0);
           if (want.snapshot[i] != got.snapshot[i] || want.snapshot[i] < 0) continue;
           ++compared;
-          differ += want.swapped[i] != got.swapped[i];
+          differ += want.labelling[i] != got.labelling[i];
         }
         EXPECT_LE(differ, compared / 100) << differ << " of " << compared << " labellings differ";
       }
@@ -120,7 +120,7 @@ TEST(PoseMatchTest, MirroredSketchIsFoundWithSwappedSides) {
   opt.per_clip = false;
   const MatchResults r = cpu->match(swapped, 1, opt);
   EXPECT_EQ(r.snapshot[0], q.snapshot);
-  EXPECT_EQ(r.swapped[0], 1);
+  EXPECT_EQ(r.labelling[0], 1);
   EXPECT_GT(r.score[0], 0.999f);
 }
 

@@ -8,7 +8,7 @@
 #include "eval/eval.h"
 #include "engine/match/pose_math.h"
 #include "engine/rank/action_labels.h"
-#include "engine/search/search.h"
+#include "engine/search/collection.h"
 #include "engine/match/vulkan/vulkan_matcher.h"
 #include "indexer/collection.h"
 #include "tests/test_util.h"
@@ -35,14 +35,14 @@ Query exact_query(int index) {
 }
 
 TEST(SearchTest, OnePoseIsTheMatchersOwnRankingWithProjections) {
-  const Searcher s(sample(), cpu_options());
+  const Collection s(sample(), "test", cpu_options());
   const Query q = exact_query(3);
   SearchRequest req;
   req.top = 5;
   const SearchResult r = s.search(q, req);
   ASSERT_FALSE(r.combined);
   ASSERT_EQ(r.poses.size(), 1u);
-  const MatchResults want = s.matcher().match(q.poses[0].skeleton, 5, s.match_options(true));
+  const MatchResults want = s.searcher(0).matcher().match(q.poses[0].skeleton, 5, s.searcher(0).match_options(SearchRequest{}));
   ASSERT_EQ(r.poses[0].hits.size(), 5u);
   for (size_t i = 0; i < 5; ++i) {
     const SnapshotHit& h = r.poses[0].hits[i];
@@ -59,14 +59,14 @@ TEST(SearchTest, OnePoseIsTheMatchersOwnRankingWithProjections) {
   float height = 0;
   for (int j = 0; j < core::kJoints; ++j) height = std::max(height, std::abs(sk.joints[j].y - sk.joints[0].y));
   for (int j = 0; j < core::kJoints; ++j) {
-    const int k = relabel(j, top.swapped);
+    const int k = relabel(j, top.labelling);
     if (!sk.present[k]) continue;
     EXPECT_LT(glm::distance(top.projection.overlay[j], sk.joints[k]), 0.05f * height) << core::kJointName[j];
   }
 }
 
 TEST(SearchTest, SeveralPosesAreScoredOnceAndEachListedAsOnItsOwn) {
-  const Searcher s(sample(), cpu_options());
+  const Collection s(sample(), "test", cpu_options());
   Query q = exact_query(5);
   q.poses.push_back(exact_query(9).poses[0]);
   SearchRequest req;
@@ -75,7 +75,7 @@ TEST(SearchTest, SeveralPosesAreScoredOnceAndEachListedAsOnItsOwn) {
   ASSERT_TRUE(r.combined);
   ASSERT_EQ(r.poses.size(), 2u);
   for (size_t p = 0; p < 2; ++p) {
-    const MatchResults want = s.matcher().match(q.poses[p].skeleton, 4, s.match_options(true));
+    const MatchResults want = s.searcher(0).matcher().match(q.poses[p].skeleton, 4, s.searcher(0).match_options(SearchRequest{}));
     ASSERT_EQ(r.poses[p].hits.size(), 4u);
     for (size_t i = 0; i < 4; ++i) EXPECT_EQ(r.poses[p].hits[i].snapshot, want.snapshot[i]) << "pose " << p;
   }
@@ -88,7 +88,7 @@ TEST(SearchTest, SeveralPosesAreScoredOnceAndEachListedAsOnItsOwn) {
 // sample's punch is "guard, left jab, right cross", its squat a sit; and the answer says
 // what each word left by description and by label.
 TEST(SearchTest, TextAlsoFindsClipsByTheirActionLabel) {
-  const Searcher s(sample(), cpu_options());
+  const Collection s(sample(), "test", cpu_options());
   const Query q = exact_query(2);
   SearchRequest req;
   req.top = 8;
@@ -135,7 +135,7 @@ TEST(SearchTest, TextAlsoFindsClipsByTheirActionLabel) {
 }
 
 TEST(SearchTest, TextKeepsOnlyClipsWhoseDescriptionHasEveryWord) {
-  const Searcher s(sample(), cpu_options());
+  const Collection s(sample(), "test", cpu_options());
   const Query q = exact_query(2);
   SearchRequest req;
   req.top = 8;
@@ -161,12 +161,12 @@ TEST(SearchTest, TextKeepsOnlyClipsWhoseDescriptionHasEveryWord) {
 }
 
 TEST(SearchTest, RefusesWhatItCannotAnswer) {
-  const Searcher s(sample(), cpu_options());
+  const Collection s(sample(), "test", cpu_options());
   Query two = exact_query(1);
   two.poses.push_back(two.poses[0]);
   SearchRequest req;
   req.all_snapshots = true;
-  EXPECT_THROW(s.search(two, req), std::invalid_argument);
+  EXPECT_THROW(s.search(two, req), core::InputError);  // SearchRequest::check
   req.all_snapshots = false;
   req.top = 21;  // past max_results
   EXPECT_THROW(s.search(two, req), std::invalid_argument);
@@ -177,8 +177,8 @@ TEST(SearchTest, AutoFallsBackToTheCpuPastTheGpuResultLimit) {
   o.backend = Backend::kAuto;
   o.max_results = kVulkanMaxResults + 1;
   std::string note;
-  const Searcher s(sample(), o, [&](const std::string& n) { note = n; });
-  EXPECT_EQ(s.matcher().name().rfind("cpu", 0), 0u) << s.matcher().name();
+  const Collection s(sample(), "test", o, [&](const std::string& n) { note = n; });
+  EXPECT_EQ(s.searcher(0).matcher().name().rfind("cpu", 0), 0u) << s.searcher(0).matcher().name();
   EXPECT_NE(note.find("at most 1024 results"), std::string::npos) << note;
   o.backend = Backend::kVulkan;
   EXPECT_THROW(Searcher(sample(), o), std::runtime_error);
@@ -196,19 +196,19 @@ TEST(SearchTest, AutoPrefersTheCpuBackendToAVulkanDeviceOnTheProcessor) {
   SearcherOptions o;
   o.backend = Backend::kAuto;
   std::string note;
-  const Searcher s(sample(), o, [&](const std::string& n) { note = n; });
+  const Collection s(sample(), "test", o, [&](const std::string& n) { note = n; });
   if (device.cpu) {
-    EXPECT_EQ(s.matcher().name().rfind("cpu", 0), 0u) << s.matcher().name();
+    EXPECT_EQ(s.searcher(0).matcher().name().rfind("cpu", 0), 0u) << s.searcher(0).matcher().name();
     EXPECT_NE(note.find(device.name + " runs on the processor"), std::string::npos) << note;
     EXPECT_NE(note.find("--backend vulkan"), std::string::npos) << note;
   } else {
-    EXPECT_EQ(s.matcher().name().find("cpu"), std::string::npos) << s.matcher().name();
+    EXPECT_EQ(s.searcher(0).matcher().name().find("cpu"), std::string::npos) << s.searcher(0).matcher().name();
     EXPECT_TRUE(note.empty()) << note;
   }
   // Asked for by name, the same device is used.
   o.backend = Backend::kVulkan;
-  const Searcher v(sample(), o);
-  EXPECT_NE(v.matcher().name().find(device.name), std::string::npos) << v.matcher().name();
+  const Collection v(sample(), "test", o);
+  EXPECT_NE(v.searcher(0).matcher().name().find(device.name), std::string::npos) << v.searcher(0).matcher().name();
 }
 
 TEST(SearchTest, CoverageSaysHowMuchOfTheFigureWasDrawn) {

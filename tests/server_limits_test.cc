@@ -97,7 +97,7 @@ TEST(QueryLimitsTest, TopAndVaryActionsAreWholeNumbersInTheirRange) {
   EXPECT_EQ(app::parse_query_request(q).request.vary_actions, 0) << "off unless asked for";
   q["vary_actions"] = 4;
   EXPECT_EQ(app::parse_query_request(q).request.vary_actions, 4);
-  for (const json bad : {json(2.5), json("4"), json(-1), json(33)}) {
+  for (const json& bad : {json(2.5), json("4"), json(-1), json(33)}) {
     q["vary_actions"] = bad;
     EXPECT_NE(
         error_of([&] { app::parse_query_request(q); }).find("\"vary_actions\" must be a whole number from 0 to 32"),
@@ -106,9 +106,10 @@ TEST(QueryLimitsTest, TopAndVaryActionsAreWholeNumbersInTheirRange) {
   }
   q.erase("vary_actions");
   EXPECT_EQ(app::parse_query_request(q).request.top, 10);
-  for (const json bad : {json(2.5), json(0), json(101), json(1e19)}) {
+  // The bound of every front end (engine::SearchRequest::check, the command line's --top).
+  for (const json& bad : {json(2.5), json(0), json(engine::SearchRequest::kMaxTop + 1), json(1e19)}) {
     q["top"] = bad;
-    EXPECT_NE(error_of([&] { app::parse_query_request(q); }).find("\"top\" must be a whole number from 1 to 100"),
+    EXPECT_NE(error_of([&] { app::parse_query_request(q); }).find("\"top\" must be a whole number from 1 to 1000"),
               std::string::npos)
         << bad.dump() << ": " << error_of([&] { app::parse_query_request(q); });
   }

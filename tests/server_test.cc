@@ -101,7 +101,7 @@ std::string compare(const core::Database& db, const Expected& want, const json& 
       err << "result " << i << ": yaw; ";
     if (std::abs(r.at("pitch").get<double>() - engine::degrees(want.results.pitch[i])) > 1e-4)
       err << "result " << i << ": pitch; ";
-    if (r.at("arms_swapped").get<bool>() != ((want.results.swapped[i] & 1) != 0)) err << "result " << i << ": arms; ";
+    if (r.at("arms_swapped").get<bool>() != ((want.results.labelling[i] & 1) != 0)) err << "result " << i << ": arms; ";
     if (r.at("rank").get<size_t>() != i + 1) err << "result " << i << ": rank; ";
     if (r.at("joints2d").size() != core::kJoints || r.at("overlay").size() != core::kJoints)
       err << "result " << i << ": joints2d / overlay need 21 joints; ";
@@ -321,7 +321,7 @@ TEST_F(ServerTest, SeveralKeyPosesAndCurvesAreRankedAsOneAsTheEngineDoes) {
   const engine::JointTracks tracks = engine::build_joint_tracks(db.motion);
   const auto curves = engine::make_cpu_curve_matcher(tracks);
   const std::vector<engine::ClipMatch> want =
-      engine::search_clips(db, *matcher, &tracks, curves.get(), query, engine::SearchOptions{});
+      engine::search_clips(db, *matcher, &tracks, curves.get(), query, engine::CombineOptions{});
   const json& results = got.at("results");
   ASSERT_EQ(results.size(), std::min<size_t>(want.size(), 10));
   for (size_t i = 0; i < results.size(); ++i) {

@@ -64,7 +64,7 @@ using VulkanMatcherTest = testing::SilentValidationTest;
 
 // The score of snapshot `s` seen from the camera a result reports, by the shared
 // arithmetic of engine/match/pose_math.h: the GPU's camera must really give the GPU's score.
-float rescore(const core::SnapshotDb& db, const PreparedSketch& p, int32_t s, float yaw, float pitch, int combo) {
+float rescore(const core::SnapshotDb& db, const PreparedSketch& p, int32_t s, float yaw, float pitch, int labelling) {
   const Camera cam = camera_axes(yaw, pitch);
   const core::SnapshotPose pose = db.pose(static_cast<size_t>(s));
   const float* pos = pose.data();
@@ -75,7 +75,7 @@ float rescore(const core::SnapshotDb& db, const PreparedSketch& p, int32_t s, fl
     const glm::vec3 v(j[0] - q[0], j[1] - q[1], j[2] - q[2]);
     r[b] = glm::vec2(glm::dot(cam.ex, v), glm::dot(cam.ey, v));
   }
-  return score_projected(p, combo, r);
+  return score_projected(p, labelling, r);
 }
 
 float yaw_difference(float a, float b) {
@@ -100,7 +100,7 @@ void expect_same_answer(const core::SnapshotDb& db, const Sketch2D& sketch, cons
       EXPECT_EQ(gpu.score[i], 0.0f);
       EXPECT_EQ(gpu.yaw[i], 0.0f);
       EXPECT_EQ(gpu.pitch[i], 0.0f);
-      EXPECT_EQ(gpu.swapped[i], 0);
+      EXPECT_EQ(gpu.labelling[i], 0);
       continue;
     }
     ASSERT_GE(gpu.snapshot[i], 0);
@@ -116,23 +116,23 @@ void expect_same_answer(const core::SnapshotDb& db, const Sketch2D& sketch, cons
           << "a different snapshot where the CPU sees no tie";
     }
     // The reported camera and labelling must give the reported score.
-    const float again = rescore(db, prepared, gpu.snapshot[i], gpu.yaw[i], gpu.pitch[i], gpu.swapped[i]);
+    const float again = rescore(db, prepared, gpu.snapshot[i], gpu.yaw[i], gpu.pitch[i], gpu.labelling[i]);
     EXPECT_NEAR(again, gpu.score[i], kScoreTolerance) << "the reported camera does not give the reported score";
     EXPECT_GE(gpu.yaw[i], 0.0f);
     EXPECT_LT(gpu.yaw[i], static_cast<float>(2 * M_PI));
     if (gpu.snapshot[i] == cpu.snapshot[i]) {
       const bool same_camera = yaw_difference(yaw_degrees(gpu.yaw[i]), yaw_degrees(cpu.yaw[i])) <= kAngleTolerance &&
                                std::abs(degrees(gpu.pitch[i] - cpu.pitch[i])) <= kAngleTolerance &&
-                               gpu.swapped[i] == cpu.swapped[i];
+                               gpu.labelling[i] == cpu.labelling[i];
       if (!same_camera) {
         // Two cameras (or labellings) of one snapshot that score alike: the CPU's camera,
         // scored the same way, must be as good as the GPU's.
         ++camera_ties;
-        const float cpu_again = rescore(db, prepared, cpu.snapshot[i], cpu.yaw[i], cpu.pitch[i], cpu.swapped[i]);
+        const float cpu_again = rescore(db, prepared, cpu.snapshot[i], cpu.yaw[i], cpu.pitch[i], cpu.labelling[i]);
         EXPECT_NEAR(cpu_again, again, kTieTolerance)
             << "different cameras: cpu yaw " << cpu.yaw[i] << " pitch " << cpu.pitch[i] << " swapped "
-            << int(cpu.swapped[i]) << ", vulkan yaw " << gpu.yaw[i] << " pitch " << gpu.pitch[i] << " swapped "
-            << int(gpu.swapped[i]);
+            << int(cpu.labelling[i]) << ", vulkan yaw " << gpu.yaw[i] << " pitch " << gpu.pitch[i] << " swapped "
+            << int(gpu.labelling[i]);
       }
     }
   }

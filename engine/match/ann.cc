@@ -359,11 +359,11 @@ class AnnMatcher final : public Matcher {
     out.score.assign(db_.size(), 0.0f);
     out.yaw.assign(db_.size(), 0.0f);
     out.pitch.assign(db_.size(), 0.0f);
-    out.combo.assign(db_.size(), 0);
+    out.labelling.assign(db_.size(), 0);
     for (size_t i = 0; i < ids.size(); ++i) {
       const size_t s = static_cast<size_t>(ids[i]);
       out.score[s] = scored.score[i], out.yaw[s] = scored.yaw[i], out.pitch[s] = scored.pitch[i];
-      out.combo[s] = scored.combo[i];
+      out.labelling[s] = scored.labelling[i];
     }
     return out;
   }

@@ -32,7 +32,7 @@ void MatchResults::resize(size_t k) {
   score.resize(k, 0.0f);
   yaw.resize(k, 0.0f);
   pitch.resize(k, 0.0f);
-  swapped.resize(k, 0);
+  labelling.resize(k, 0);
 }
 
 namespace {
@@ -74,7 +74,7 @@ MatchResults top_k_of(const Scores& s, size_t count, const SnapshotOf& snapshot,
     r.score[i] = s.score[c];
     r.yaw[i] = wrap_yaw(s.yaw[c]);
     r.pitch[i] = s.pitch[c];
-    r.swapped[i] = s.combo[c];
+    r.labelling[i] = s.labelling[c];
   }
   return r;
 }

@@ -68,7 +68,7 @@ struct MatchResults {
   std::vector<float> score;       // similarity in [0, 1], 1 = identical
   std::vector<float> yaw;         // camera yaw, radians in [0, 2 pi)
   std::vector<float> pitch;       // camera pitch, radians above the horizon
-  std::vector<uint8_t> swapped;   // bit 0: arms swapped, bit 1: legs swapped
+  std::vector<uint8_t> labelling;   // bit 0: arms swapped, bit 1: legs swapped
 
   size_t size() const { return snapshot.size(); }
   void resize(size_t k);
@@ -80,14 +80,14 @@ struct ScoredSnapshots {
   std::vector<float> score;    // [snapshot], similarity in [0, 1]
   std::vector<float> yaw;      // [snapshot], radians (not yet wrapped to [0, 2 pi))
   std::vector<float> pitch;    // [snapshot], radians
-  std::vector<uint8_t> combo;  // [snapshot], left/right labelling as MatchResults::swapped
+  std::vector<uint8_t> labelling;  // [snapshot], left/right labelling as MatchResults::labelling
 
   size_t size() const { return score.size(); }
   void resize(size_t n) {
     score.resize(n);
     yaw.resize(n);
     pitch.resize(n);
-    combo.resize(n);
+    labelling.resize(n);
   }
 };
 

@@ -8,7 +8,7 @@
 
 namespace s2m::engine {
 
-int relabel(int joint, int combo) { return (combo & swap_bit(joint)) ? core::kMirror[joint] : joint; }
+int relabel(int joint, int labelling) { return (labelling & swap_bit(joint)) ? core::kMirror[joint] : joint; }
 
 PreparedSketch prepare_sketch(const Sketch2D& sketch, Cost cost) {
   PreparedSketch p;
@@ -70,24 +70,24 @@ PreparedSketch prepare_sketch(const Sketch2D& sketch, Cost cost) {
   return p;
 }
 
-float score_projected(const PreparedSketch& p, int combo, const std::array<glm::vec2, kBones>& r) {
+float score_projected(const PreparedSketch& p, int labelling, const std::array<glm::vec2, kBones>& r) {
   if (p.cost == Cost::kPoints) {
     // The projected points: the pelvis at 0 and each bone's end joint along the chain.
     std::array<glm::vec2, kBones> q;
     glm::vec2 sum(0.0f), pelvis_dir(0.0f);
     for (int b = 0; b < kBones; ++b) {
       q[b] = (kBoneParentBone[b] < 0 ? glm::vec2(0.0f) : q[kBoneParentBone[b]]) + r[b];
-      const float w = p.weight[combo][b];
+      const float w = p.weight[labelling][b];
       sum += w * q[b];
-      pelvis_dir -= w * p.dir[combo][b];
+      pelvis_dir -= w * p.dir[labelling][b];
     }
-    const glm::vec2 centroid = sum / p.weight_sum[combo];
+    const glm::vec2 centroid = sum / p.weight_sum[labelling];
     // Both sets centred: the cosine between the stacked drawn and projected points.
     float n = glm::dot(pelvis_dir, -centroid), d = glm::dot(centroid, centroid);
     for (int b = 0; b < kBones; ++b) {
-      const float w = p.weight[combo][b];
+      const float w = p.weight[labelling][b];
       const glm::vec2 x = q[b] - centroid;
-      n += w * glm::dot(p.dir[combo][b], x);
+      n += w * glm::dot(p.dir[labelling][b], x);
       d += w * glm::dot(x, x);
     }
     return n > 0 && d > 0 ? n / std::sqrt(d) : 0.0f;
@@ -96,14 +96,14 @@ float score_projected(const PreparedSketch& p, int combo, const std::array<glm::
   // perpendicular to anything drawn.
   float cost = 0;
   for (int b = 0; b < kBones; ++b) {
-    const float w = p.weight[combo][b];
+    const float w = p.weight[labelling][b];
     if (w <= 0) continue;
-    const glm::vec2 v = p.dir[combo][b];
+    const glm::vec2 v = p.dir[labelling][b];
     const float cross = v.x * r[b].y - v.y * r[b].x, dot = glm::dot(v, r[b]);
     const float angle = (cross == 0 && dot == 0) ? static_cast<float>(M_PI / 2) : std::atan2(std::abs(cross), dot);
     cost += w * angle;
   }
-  return 1.0f - cost / (p.weight_sum[combo] * static_cast<float>(M_PI));
+  return 1.0f - cost / (p.weight_sum[labelling] * static_cast<float>(M_PI));
 }
 
 float wrap_yaw(float yaw_radians) {

@@ -55,8 +55,8 @@ constexpr int swap_bit(int joint) {
   }
 }
 
-// Joint relabelling of a sketch for labelling `combo` (bit 0: arms swapped, bit 1: legs).
-int relabel(int joint, int combo);
+// Joint relabelling of a sketch for labelling `labelling` (bit 0: arms swapped, bit 1: legs).
+int relabel(int joint, int labelling);
 
 // The orthographic camera is core/camera.h's, the one the viewer renders with.
 using Camera = core::CameraAxes;
@@ -82,9 +82,9 @@ struct PreparedSketch {
 // bones for kAngle; no pelvis, or fewer than three points, for kPoints).
 PreparedSketch prepare_sketch(const Sketch2D& sketch, Cost cost);
 
-// Score of projected bone vectors r[b] (screen units) for labelling `combo`; the points
+// Score of projected bone vectors r[b] (screen units) for labelling `labelling`; the points
 // of kPoints are rebuilt from the bones with kBoneParentBone.
-float score_projected(const PreparedSketch& p, int combo, const std::array<glm::vec2, kBones>& r);
+float score_projected(const PreparedSketch& p, int labelling, const std::array<glm::vec2, kBones>& r);
 
 // The search grid: camera (i, j), i, j in 0..4, of an iteration centred on (yaw, pitch)
 // (radians; ignored in iteration 0).

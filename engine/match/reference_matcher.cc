@@ -27,7 +27,7 @@ class ReferenceMatcher final : public Matcher {
       const float* p = pose.data();
       float best = -INFINITY, best_yaw = 0, best_pitch = 0;
       int best_combo = 0;
-      for (int combo = 0; combo < 4; ++combo) {
+      for (int labelling = 0; labelling < 4; ++labelling) {
         float c_best = -INFINITY, c_yaw = 0, c_pitch = 0;
         for (int it = 0; it < search.iterations; ++it) {
           const float centre_yaw = c_yaw, centre_pitch = c_pitch;
@@ -41,7 +41,7 @@ class ReferenceMatcher final : public Matcher {
                 screen[q] = glm::vec2(glm::dot(cam.ex, P), glm::dot(cam.ey, P));
               }
               for (int b = 0; b < kBones; ++b) bones[b] = screen[kBoneJoint[b]] - screen[kBoneParent[b]];
-              const float score = score_projected(prepared, combo, bones);
+              const float score = score_projected(prepared, labelling, bones);
               if (score > c_best) {
                 c_best = score;
                 c_yaw = yaw;
@@ -54,13 +54,13 @@ class ReferenceMatcher final : public Matcher {
           best = c_best;
           best_yaw = c_yaw;
           best_pitch = c_pitch;
-          best_combo = combo;
+          best_combo = labelling;
         }
       }
       out.score[s] = best;
       out.yaw[s] = best_yaw;
       out.pitch[s] = best_pitch;
-      out.combo[s] = static_cast<uint8_t>(best_combo);
+      out.labelling[s] = static_cast<uint8_t>(best_combo);
     }
     return out;
   }

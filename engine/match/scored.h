@@ -22,7 +22,7 @@ MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, 
 struct SparseScores {
   std::vector<int32_t> snapshot;
   std::vector<float> score, yaw, pitch;
-  std::vector<uint8_t> combo;
+  std::vector<uint8_t> labelling;
 };
 
 // The same selection among the listed snapshots; the others are never chosen.

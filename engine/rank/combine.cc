@@ -139,7 +139,7 @@ PoseSequence best_pose_sequence(std::span<const std::span<const float>> scores, 
 }
 
 std::vector<ClipMatch> search_clips(const core::Database& db, const Matcher& matcher, const JointTracks* tracks,
-                                    const CurveMatcher* curves, const Query& query, const SearchOptions& options) {
+                                    const CurveMatcher* curves, const Query& query, const CombineOptions& options) {
   std::vector<ScoredSnapshots> scored;
   for (const KeyPose& p : query.poses) scored.push_back(matcher.score_all(p.skeleton, options.match));
   return rank_clips(db, scored, tracks, curves, query, options);
@@ -147,7 +147,7 @@ std::vector<ClipMatch> search_clips(const core::Database& db, const Matcher& mat
 
 std::vector<ClipMatch> rank_clips(const core::Database& db, std::span<const ScoredSnapshots> scored,
                                   const JointTracks* tracks, const CurveMatcher* curves, const Query& query,
-                                  const SearchOptions& options) {
+                                  const CombineOptions& options) {
   const core::SnapshotDb& snaps = db.snapshots;
   const size_t poses = query.poses.size();
   if (scored.size() != poses) throw std::invalid_argument("rank_clips: one scoring pass per key pose");
@@ -174,7 +174,7 @@ std::vector<ClipMatch> rank_clips(const core::Database& db, std::span<const Scor
       h.weight = seq.weight[j];
       h.yaw = scored[j].yaw[s];
       h.pitch = scored[j].pitch[s];
-      h.swapped = scored[j].combo[s];
+      h.labelling = scored[j].labelling[s];
     }
     m.pose_score = static_cast<float>(seq.total / static_cast<double>(poses));
     out.push_back(std::move(m));
@@ -191,7 +191,7 @@ std::vector<ClipMatch> rank_clips(const core::Database& db, std::span<const Scor
         const double t = snaps.time[static_cast<size_t>(h.snapshot)];
         TrajectoryWindow w;
         w.clip = m.clip;
-        w.joint = relabel(curve.joint, h.swapped);  // the sketch's joint as this match labels it
+        w.joint = relabel(curve.joint, h.labelling);  // the sketch's joint as this match labels it
         w.first = tracks->sample_at(m.clip, t - options.curve_window);
         w.count = tracks->sample_at(m.clip, t + options.curve_window) - w.first + 1;
         if (options.curve_through_pose) w.anchor = std::min(tracks->sample_at(m.clip, t) - w.first, w.count - 1);

@@ -22,7 +22,7 @@
 // motion line, or leaving it), projected by the camera that match found, the curve's
 // joint relabelled by the left/right labelling that match chose. Without curves F = M.
 // The pose scores of good matches differ in the third decimal while curve scores spread
-// over [0, 1], so w is small: see SearchOptions::curve_weight.
+// over [0, 1], so w is small: see CombineOptions::curve_weight.
 
 #include <cstdint>
 #include <optional>
@@ -37,7 +37,7 @@
 
 namespace s2m::engine {
 
-struct SearchOptions {
+struct CombineOptions {
   MatchOptions match;       // pose matching; per_clip is ignored
   double time_sigma = 0.5;  // seconds, Equation 3.5's Gaussian
   // w of Equation 3.6, in [0, 1]. 0.01 lifted top-1 most on `eval --with-curve` of
@@ -54,7 +54,7 @@ struct PoseHit {
   float score = 0;           // M_j(s_j)
   float weight = 1;          // G(...) of Equation 3.5
   float yaw = 0, pitch = 0;  // camera, radians
-  uint8_t swapped = 0;       // left/right labelling, as MatchResults::swapped
+  uint8_t labelling = 0;       // left/right labelling, as MatchResults::labelling
 };
 
 // Where one curve matched in a clip.
@@ -91,10 +91,10 @@ PoseSequence best_pose_sequence(std::span<const std::span<const float>> scores, 
 // the query has no trajectory curve; `tracks` when it has no curve at all.
 std::vector<ClipMatch> rank_clips(const core::Database& db, std::span<const ScoredSnapshots> scored,
                                   const JointTracks* tracks, const CurveMatcher* curves, const Query& query,
-                                  const SearchOptions& options);
+                                  const CombineOptions& options);
 
 // The same, scoring each key pose with `matcher` first.
 std::vector<ClipMatch> search_clips(const core::Database& db, const Matcher& matcher, const JointTracks* tracks,
-                                    const CurveMatcher* curves, const Query& query, const SearchOptions& options);
+                                    const CurveMatcher* curves, const Query& query, const CombineOptions& options);
 
 }  // namespace s2m::engine

@@ -32,11 +32,11 @@ void permute_front(V& v, const std::vector<size_t>& order) {
   for (size_t i = 0; i < order.size(); ++i) v[i] = copy[order[i]];
 }
 
-std::array<glm::vec3, kBones> bone_directions(const core::JointPositions& pose, int combo) {
+std::array<glm::vec3, kBones> bone_directions(const core::JointPositions& pose, int labelling) {
   std::array<glm::vec3, kBones> d;
   for (int k = 0; k < kBones; ++k) {
-    const glm::vec3 v = pose[static_cast<size_t>(relabel(kBoneJoint[k], combo))] -
-                        pose[static_cast<size_t>(relabel(kBoneParent[k], combo))];
+    const glm::vec3 v = pose[static_cast<size_t>(relabel(kBoneJoint[k], labelling))] -
+                        pose[static_cast<size_t>(relabel(kBoneParent[k], labelling))];
     const float len = glm::length(v);
     d[k] = len > 0 ? v / len : glm::vec3(0);
   }
@@ -104,8 +104,8 @@ ConsensusOrder order_by_consensus(const std::vector<double>& d, size_t n, size_t
 double pose_distance(const core::JointPositions& a, const core::JointPositions& b) {
   const std::array<glm::vec3, kBones> u = bone_directions(a, 0);
   double best = INFINITY;
-  for (int combo = 0; combo < 4; ++combo) {
-    const std::array<glm::vec3, kBones> v = bone_directions(b, combo);
+  for (int labelling = 0; labelling < 4; ++labelling) {
+    const std::array<glm::vec3, kBones> v = bone_directions(b, labelling);
     // cos t_k(yaw) = a_k + b_k cos(yaw) + c_k sin(yaw) (eval/pose_floor.h); the sum is
     // largest at yaw = atan2(sum c, sum b).
     std::array<TurnCosine, kBones> t;
@@ -231,7 +231,7 @@ void apply_consensus(const core::SnapshotDb& db, MatchResults& r, const Consensu
   permute_front(r.score, o.order);
   permute_front(r.yaw, o.order);
   permute_front(r.pitch, o.order);
-  permute_front(r.swapped, o.order);
+  permute_front(r.labelling, o.order);
   if (risk) *risk = o.risk;
   if (spread) *spread = o.spread;
 }
@@ -271,7 +271,7 @@ void apply_action_variety(const core::SnapshotDb& db, const std::vector<int>& cl
   permute_front(r.score, order);
   permute_front(r.yaw, order);
   permute_front(r.pitch, order);
-  permute_front(r.swapped, order);
+  permute_front(r.labelling, order);
   if (risk) permute_front(*risk, order);
   if (spread) permute_front(*spread, order);
 }

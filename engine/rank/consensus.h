@@ -85,7 +85,7 @@ ConsensusOrder consensus_order(const core::SnapshotDb& db, const std::vector<int
                                double spread_temperature = 0);
 // The same for entries given by their scores (best first, no padding) and the poses of
 // at least the first options.candidates of them: how several databases' merged
-// results are re-ranked as one database's would be (app/shards.h).
+// results are re-ranked as one database's would be (engine/search/collection.h).
 ConsensusOrder consensus_order(const std::vector<core::JointPositions>& poses, const std::vector<float>& scores,
                                const ConsensusOptions& options, double spread_temperature = 0);
 

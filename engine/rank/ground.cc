@@ -94,12 +94,12 @@ double drawn_ground_height(const Sketch2D& sketch, const GroundLine& g) {
 namespace {
 
 double predicted(const core::SnapshotDb& db, const std::vector<int>& joints, bool feet, float height, int32_t s,
-                 float yaw, float pitch, int combo) {
+                 float yaw, float pitch, int labelling) {
   if (!std::isfinite(height)) return std::numeric_limits<double>::quiet_NaN();
   const Camera cam = camera_axes(yaw, pitch);
   const size_t i = static_cast<size_t>(s);
   const double size = rms_size(joints, [&](int j) {
-    const glm::vec3 x = db.joint(i, relabel(j, combo));
+    const glm::vec3 x = db.joint(i, relabel(j, labelling));
     return glm::vec2(glm::dot(cam.ex, x), glm::dot(cam.ey, x));
   });
   // The floor under the support foot (pelvis at the origin) projects onto the line.
@@ -114,8 +114,8 @@ double predicted(const core::SnapshotDb& db, const std::vector<int>& joints, boo
 }  // namespace
 
 double predicted_ground_height(const core::SnapshotDb& db, const std::vector<float>& heights, const Sketch2D& sketch,
-                               int32_t s, float yaw, float pitch, int combo) {
-  return predicted(db, drawn_points(sketch), has_feet(sketch), heights[static_cast<size_t>(s)], s, yaw, pitch, combo);
+                               int32_t s, float yaw, float pitch, int labelling) {
+  return predicted(db, drawn_points(sketch), has_feet(sketch), heights[static_cast<size_t>(s)], s, yaw, pitch, labelling);
 }
 
 void apply_ground(ScoredSnapshots& scored, const core::SnapshotDb& db, const std::vector<float>& heights,
@@ -125,7 +125,7 @@ void apply_ground(ScoredSnapshots& scored, const core::SnapshotDb& db, const std
   const bool feet = has_feet(sketch);
   for (size_t i = 0; i < scored.size(); ++i) {
     const double p = predicted(db, joints, feet, heights[i], static_cast<int32_t>(i), scored.yaw[i], scored.pitch[i],
-                               scored.combo[i]);
+                               scored.labelling[i]);
     if (!std::isfinite(p)) continue;
     // Clamped: a line drawn absurdly far away costs as much as one ten figure sizes off,
     // and every score stays finite.

@@ -60,10 +60,10 @@ float frame_pelvis_height(const core::Database& db, int32_t clip, int32_t frame)
 // units, y up), measured vertically, in units of the drawn figure's size.
 double drawn_ground_height(const Sketch2D& sketch, const GroundLine& ground);
 
-// The same for snapshot `s` through camera (yaw, pitch) with labelling `combo`, compared
+// The same for snapshot `s` through camera (yaw, pitch) with labelling `labelling`, compared
 // with the sketch's drawn points; NaN when its height is unknown.
 double predicted_ground_height(const core::SnapshotDb& db, const std::vector<float>& heights, const Sketch2D& sketch,
-                               int32_t s, float yaw, float pitch, int combo);
+                               int32_t s, float yaw, float pitch, int labelling);
 
 // Every score of `scored` (a pass over `db` for `sketch`) lowered by the ground term.
 void apply_ground(ScoredSnapshots& scored, const core::SnapshotDb& db, const std::vector<float>& heights,

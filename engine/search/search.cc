@@ -3,12 +3,15 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cstdio>
 #include <sstream>
 #include <glm/geometric.hpp>
 #include <stdexcept>
 
 #include "core/camera.h"
+#include "core/error.h"
 #include "engine/rank/action_labels.h"
+#include "engine/rank/hubness.h"
 #include "engine/rank/ground.h"
 #include "engine/match/pose_math.h"
 #include "engine/match/scored.h"
@@ -17,28 +20,14 @@ namespace s2m::engine {
 
 namespace {
 
+std::string number(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", v);
+  return text;
+}
+
 double ms_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-}
-
-SnapshotHit make_hit(const core::SnapshotDb& db, const Sketch2D& sketch, int32_t snapshot, float score, float yaw,
-                     float pitch, uint8_t swapped) {
-  SnapshotHit h;
-  h.snapshot = snapshot;
-  h.clip = db.clip[static_cast<size_t>(snapshot)];
-  h.score = score;
-  h.yaw = wrap_yaw(yaw);
-  h.pitch = pitch;
-  h.swapped = swapped;
-  h.projection = project_match(db, sketch, snapshot, h.yaw, pitch, swapped);
-  return h;
-}
-
-std::vector<SnapshotHit> hits_of(const core::SnapshotDb& db, const Sketch2D& sketch, const MatchResults& r) {
-  std::vector<SnapshotHit> out;
-  for (size_t i = 0; i < r.size() && r.snapshot[i] >= 0; ++i)
-    out.push_back(make_hit(db, sketch, r.snapshot[i], r.score[i], r.yaw[i], r.pitch[i], r.swapped[i]));
-  return out;
 }
 
 std::string lower(std::string s) {
@@ -73,6 +62,27 @@ std::vector<uint8_t> text_exclusions(const core::MotionDb& m, const std::vector<
 }
 
 }  // namespace
+
+void SearchRequest::check(const Query& query, const std::string& origin) const {
+  // The messages the HTTP API gives for the same fields (app/server_api.cc).
+  auto range = [&](const char* field, double v, double lo, double hi, bool whole) {
+    if (!(v >= lo && v <= hi))
+      throw core::InputError(origin, std::string("\"") + field + "\" must be a " + (whole ? "whole " : "") +
+                                         "number from " + number(lo) + " to " + number(hi) + ", not " + number(v));
+  };
+  range("top", top, 1, kMaxTop, true);
+  range("vary_actions", vary_actions, 0, kVaryPool, true);
+  range("time_sigma", time_sigma, kMinTimeSigma, kMaxTimeSigma, false);
+  range("curve_weight", curve_weight, 0, 1, false);
+  range("curve_window", curve_window, kMinCurveWindow, kMaxCurveWindow, false);
+  if (text.size() > kMaxTextBytes)
+    throw core::InputError(origin, "\"text\" must be at most " + std::to_string(kMaxTextBytes) +
+                                       " bytes: words the clips' names, descriptions or actions must contain");
+  if (all_snapshots && query.combined())
+    throw core::InputError(origin, "\"all_snapshots\" lists one key pose's snapshots; this query has " +
+                                       std::to_string(query.poses.size()) + " key poses and " +
+                                       std::to_string(query.curves.size()) + " curves");
+}
 
 bool word_names_label(const std::string& word, int label) {
   if (label < 0 || static_cast<size_t>(label) >= action_labels().size()) return false;
@@ -122,18 +132,18 @@ Coverage coverage(const Sketch2D& sketch) {
 }
 
 Projection project_match(const core::SnapshotDb& db, const Sketch2D& sketch, int32_t snapshot, float yaw, float pitch,
-                         uint8_t swapped) {
+                         uint8_t labelling) {
   const core::CameraAxes cam = core::camera_axes(yaw, pitch);
   Projection out;
   for (int j = 0; j < core::kJoints; ++j) {
     const glm::vec3 p = db.joint(static_cast<size_t>(snapshot), j);
     out.joints[j] = glm::vec2(glm::dot(cam.ex, p), glm::dot(cam.ey, p));
   }
-  // Snapshot joint j was compared with sketch joint relabel(j, swapped) (pose_math.h).
+  // Snapshot joint j was compared with sketch joint relabel(j, labelling) (pose_math.h).
   glm::vec2 pm(0.0f), qm(0.0f);
   int n = 0;
   for (int j = 0; j < core::kJoints; ++j) {
-    const int k = relabel(j, swapped);
+    const int k = relabel(j, labelling);
     if (!sketch.present[k]) continue;
     pm += out.joints[j];
     qm += sketch.joints[k];
@@ -145,7 +155,7 @@ Projection project_match(const core::SnapshotDb& db, const Sketch2D& sketch, int
     qm /= static_cast<float>(n);
     float num = 0, den = 0;
     for (int j = 0; j < core::kJoints; ++j) {
-      const int k = relabel(j, swapped);
+      const int k = relabel(j, labelling);
       if (!sketch.present[k]) continue;
       num += glm::dot(out.joints[j] - pm, sketch.joints[k] - qm);
       den += glm::dot(out.joints[j] - pm, out.joints[j] - pm);
@@ -168,12 +178,18 @@ Searcher::Searcher(const core::Database& db, const SearcherOptions& options, Not
 
 Searcher::~Searcher() = default;
 
-MatchOptions Searcher::match_options(bool per_clip) const {
+MatchOptions Searcher::match_options(const SearchRequest& request) const {
   MatchOptions m;
-  m.cost = options_.cost;
+  m.cost = request.cost.value_or(options_.cost);
   m.search = options_.search;
-  m.per_clip = per_clip;
+  m.per_clip = !request.all_snapshots;
   return m;
+}
+
+const std::vector<int>& Searcher::clip_labels() const {
+  const std::lock_guard<std::mutex> lock(labels_mutex_);
+  if (clip_labels_.size() != db_.motion.clips.size()) clip_labels_ = clip_action_labels(db_.motion);
+  return clip_labels_;
 }
 
 const std::vector<float>& Searcher::heights() const {
@@ -190,100 +206,108 @@ void Searcher::open_curves(bool trajectory) const {
   }
 }
 
-SearchResult Searcher::search(const Query& query, const SearchRequest& request) const {
-  const bool combined = query.poses.size() > 1 || !query.curves.empty();
-  if (combined && request.all_snapshots)
-    throw std::invalid_argument("all snapshots are listed for one key pose; this query has " +
-                                std::to_string(query.poses.size()) + " key poses and " +
-                                std::to_string(query.curves.size()) + " curves");
-  if (request.top < 1 || request.top > options_.max_results)
-    throw std::invalid_argument("a search returns 1 to " + std::to_string(options_.max_results) + " results, not " +
-                                std::to_string(request.top));
+std::vector<uint8_t> Searcher::searched_clips(const SearchRequest& request, std::span<const uint8_t> excluded,
+                                              int& searched, std::vector<TextWord>& words) const {
+  const bool text = request.text.find_first_not_of(' ') != std::string::npos;
+  static const std::vector<int> kNoLabels;
+  std::vector<uint8_t> out = text_exclusions(db_.motion, text ? clip_labels() : kNoLabels, request.text, searched, words);
+  if (excluded.empty()) return out;
+  if (excluded.size() != db_.motion.clips.size())
+    throw std::invalid_argument("a search's excluded clips are " + std::to_string(excluded.size()) +
+                                " flags for a database of " + std::to_string(db_.motion.clips.size()) + " clips");
+  if (out.empty()) out.assign(excluded.size(), 0);
+  for (size_t c = 0; c < out.size(); ++c) out[c] = out[c] || excluded[c];
+  return out;
+}
+
+const std::vector<float>& Searcher::typical(const MatchOptions& mo, const SearchRequest& request,
+                                            const std::vector<uint8_t>& mask) const {
+  auto key = std::make_tuple(static_cast<int>(mo.cost), request.hub.references, request.hub.neighbours,
+                             request.hub.seed, mask);
+  auto it = typical_.find(key);
+  if (it == typical_.end())
+    it = typical_.emplace(std::move(key), typical_similarity(db_, *matcher_, mo, request.hub, mask.empty() ? nullptr : &mask))
+             .first;
+  return it->second;
+}
+
+MatchResults Searcher::best_of_pose(const Query& query, const SearchRequest& request, int fetch,
+                                    std::span<const uint8_t> excluded, int& searched,
+                                    std::vector<TextWord>& words) const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  const MatchOptions mo = match_options(request);
+  const std::vector<uint8_t> mask = searched_clips(request, excluded, searched, words);
+  const std::vector<uint8_t>* masked = mask.empty() ? nullptr : &mask;
+  const KeyPose& pose = query.poses.at(0);
+  // A ground line or the hubs' correction rescores every snapshot (engine/rank/ground.h,
+  // hubness.h), so the selection is the CPU's; else the backend's own (on the GPU for
+  // Vulkan), the mask the matcher's (the CPU backend keeps its bounds with it).
+  if (pose.ground || request.hub_weight != 0) {
+    ScoredSnapshots scored = matcher_->score_all(pose.skeleton, mo);
+    if (request.hub_weight != 0)
+      suppress_hubs(scored, typical(mo, request, mask), static_cast<float>(request.hub_weight));
+    if (pose.ground) apply_ground(scored, db_.snapshots, heights(), pose.skeleton, *pose.ground, request.ground_weight);
+    return select_top_k(scored, db_.snapshots, db_.motion.clips.size(), fetch, mo.per_clip, masked);
+  }
+  MatchOptions filtered = mo;
+  filtered.excluded_clips = masked;
+  return matcher_->match(pose.skeleton, fetch, filtered);
+}
+
+SearchResult Searcher::combined(const Query& query, const SearchRequest& request, std::span<const uint8_t> excluded,
+                                int32_t database) const {
   const std::lock_guard<std::mutex> lock(mutex_);
   SearchResult out;
-  out.combined = combined;
-  const MatchOptions mo = match_options(!request.all_snapshots);
-  if (request.text.find_first_not_of(' ') != std::string::npos && clip_labels_.size() != db_.motion.clips.size())
-    clip_labels_ = clip_action_labels(db_.motion);
-  const std::vector<uint8_t> excluded =
-      text_exclusions(db_.motion, clip_labels_, request.text, out.clips_searched, out.text_words);
-  const std::vector<uint8_t>* mask = excluded.empty() ? nullptr : &excluded;
-  if (!combined) {
-    // One pose: the backend's own selection (on the GPU for Vulkan), or the CPU's over
-    // the clips a text filter leaves.
-    const Sketch2D& sketch = query.poses[0].skeleton;
-    const auto start = std::chrono::steady_clock::now();
-    // The best of each clip re-ranked by consensus (engine/rank/consensus.h) over at least
-    // its candidates, then cut to `top`.
-    const bool rerankable = mo.per_clip && options_.consensus.candidates > 1;
-    const bool consensus = rerankable && request.rerank;
-    const bool vary = mo.per_clip && request.vary_actions > 1;
-    int fetch = rerankable ? std::max(request.top, options_.consensus.candidates) : request.top;
-    if (vary) fetch = std::max(fetch, kVaryPool);
-    // A ground line rescores every snapshot (engine/rank/ground.h), so the selection is the CPU's.
-    const std::optional<GroundLine>& ground = query.poses[0].ground;
-    MatchResults r;
-    if (ground) {
-      ScoredSnapshots scored = matcher_->score_all(sketch, mo);
-      apply_ground(scored, db_.snapshots, heights(), sketch, *ground);
-      r = select_top_k(scored, db_.snapshots, db_.motion.clips.size(), fetch, mo.per_clip, mask);
-    } else {
-      // A text filter is the matcher's mask (the CPU backend keeps its bounds with it).
-      MatchOptions filtered = mo;
-      filtered.excluded_clips = mask;
-      r = matcher_->match(sketch, fetch, filtered);
-    }
-    std::vector<double> risk, spread;
-    if (consensus)
-      apply_consensus(db_.snapshots, r, options_.consensus, &risk,
-                      options_.error_model ? options_.error_model->temperature : 0, &spread);
-    if (vary && request.rerank) {
-      if (clip_labels_.size() != db_.motion.clips.size()) clip_labels_ = clip_action_labels(db_.motion);
-      apply_action_variety(db_.snapshots, clip_labels_, r, request.vary_actions, &risk, &spread);
-    }
-    if (request.rerank) r.resize(std::min(r.size(), static_cast<size_t>(request.top)));
-    std::vector<SnapshotHit> hits = hits_of(db_.snapshots, sketch, r);
-    if (!request.rerank)
-      for (SnapshotHit& h : hits) h.pose = db_.snapshots.joints(h.snapshot);
-    for (size_t i = 0; i < hits.size() && i < risk.size(); ++i) {
-      hits[i].risk = risk[i];
-      if (options_.error_model && i < spread.size() && spread[i] >= 0)
-        hits[i].error_estimate = options_.error_model->estimate(spread[i], hits[i].score);
-    }
-    out.poses.push_back({std::move(hits), ms_since(start)});
-    return out;
-  }
-  // Several poses or curves: each pose scored once, its own ranking selected from that
-  // pass, and the passes combined.
+  out.combined = true;
+  MatchOptions mo = match_options(request);
+  mo.per_clip = true;
+  const std::vector<uint8_t> mask = searched_clips(request, excluded, out.clips_searched, out.text_words);
+  const std::vector<uint8_t>* masked = mask.empty() ? nullptr : &mask;
+  // Each pose scored once, its own ranking selected from that pass, and the passes combined.
   const auto start = std::chrono::steady_clock::now();
   std::vector<ScoredSnapshots> scored;
   for (const KeyPose& p : query.poses) {
     const auto pose_start = std::chrono::steady_clock::now();
     scored.push_back(matcher_->score_all(p.skeleton, mo));
-    if (p.ground) apply_ground(scored.back(), db_.snapshots, heights(), p.skeleton, *p.ground);
-    const MatchResults r =
-        select_top_k(scored.back(), db_.snapshots, db_.motion.clips.size(), request.top, true, mask);
-    out.poses.push_back({hits_of(db_.snapshots, p.skeleton, r), ms_since(pose_start)});
+    if (request.hub_weight != 0)
+      suppress_hubs(scored.back(), typical(mo, request, mask), static_cast<float>(request.hub_weight));
+    if (p.ground) apply_ground(scored.back(), db_.snapshots, heights(), p.skeleton, *p.ground, request.ground_weight);
+    const MatchResults r = select_top_k(scored.back(), db_.snapshots, db_.motion.clips.size(), request.top, true, masked);
+    PoseRanking ranking;
+    for (size_t i = 0; i < r.size() && r.snapshot[i] >= 0; ++i) {
+      SnapshotHit h;
+      h.database = database;
+      h.snapshot = r.snapshot[i];
+      h.clip = db_.snapshots.clip[static_cast<size_t>(h.snapshot)];
+      h.score = r.score[i];
+      h.yaw = wrap_yaw(r.yaw[i]);
+      h.pitch = r.pitch[i];
+      h.labelling = r.labelling[i];
+      h.projection = project_match(db_.snapshots, p.skeleton, h.snapshot, h.yaw, h.pitch, h.labelling);
+      ranking.hits.push_back(std::move(h));
+    }
+    ranking.milliseconds = ms_since(pose_start);
+    out.poses.push_back(std::move(ranking));
   }
   bool any_trajectory = false;
   for (const Curve& c : query.curves) any_trajectory |= c.kind == CurveKind::kTrajectory;
   if (!query.curves.empty()) open_curves(any_trajectory);
-  SearchOptions so;
+  CombineOptions so;
   so.match = mo;
   so.time_sigma = request.time_sigma;
   so.curve_weight = request.curve_weight;
   so.curve_window = request.curve_window;
   std::vector<ClipMatch> ranked =
       rank_clips(db_, scored, tracks_.get(), any_trajectory ? curves_.get() : nullptr, query, so);
-  if (mask)
-    std::erase_if(ranked, [&](const ClipMatch& m) { return excluded[static_cast<size_t>(m.clip)] != 0; });
+  if (masked) std::erase_if(ranked, [&](const ClipMatch& m) { return mask[static_cast<size_t>(m.clip)] != 0; });
   ranked.resize(std::min(ranked.size(), static_cast<size_t>(request.top)));
   for (ClipMatch& m : ranked) {
     RankedClip rc;
+    rc.database = database;
     for (size_t j = 0; j < m.poses.size(); ++j) {
       const PoseHit& h = m.poses[j];
       rc.projections.push_back(
-          project_match(db_.snapshots, query.poses[j].skeleton, h.snapshot, h.yaw, h.pitch, h.swapped));
+          project_match(db_.snapshots, query.poses[j].skeleton, h.snapshot, h.yaw, h.pitch, h.labelling));
     }
     rc.match = std::move(m);
     out.clips.push_back(std::move(rc));

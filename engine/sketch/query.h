@@ -84,6 +84,9 @@ struct Query {
   double width = 0, height = 0;
   std::vector<KeyPose> poses;
   std::vector<Curve> curves;
+  // Several key poses or any curve: the answer is a ranking of clips (Equations 3.5 and
+  // 3.6) beside each pose's own; else one pose's ranking of snapshots.
+  bool combined() const { return poses.size() > 1 || !curves.empty(); }
 };
 
 // The joint of `sketch` (hand dummies aside) nearest `point` (y up), ties to the lower

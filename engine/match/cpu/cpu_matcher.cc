@@ -106,7 +106,7 @@ class CpuMatcher final : public Matcher {
       out.score[s] = r.score[l];
       out.yaw[s] = r.yaw[l];
       out.pitch[s] = r.pitch[l];
-      out.combo[s] = r.combo[l];
+      out.labelling[s] = r.labelling[l];
     }
     return out;
   }
@@ -265,7 +265,7 @@ class CpuMatcher final : public Matcher {
           const BlockResult& r = results[static_cast<size_t>(b)];
           s.snapshot.push_back(static_cast<int32_t>(i));
           s.score.push_back(r.score[l]), s.yaw.push_back(r.yaw[l]), s.pitch.push_back(r.pitch[l]);
-          s.combo.push_back(r.combo[l]);
+          s.labelling.push_back(r.labelling[l]);
         }
       return select_top_k(s, m.db_, m.clip_count_, k, per_clip);
     }

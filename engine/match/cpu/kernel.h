@@ -54,7 +54,7 @@ GridTrig grid_trig(const CameraSearch& s, int iteration);
 // The best camera of one block: per lane, over the four labellings.
 struct BlockResult {
   float score[kLanes], yaw[kLanes], pitch[kLanes];
-  uint8_t combo[kLanes];
+  uint8_t labelling[kLanes];
 };
 
 using ScoreBlocks = void (*)(const Block* blocks, size_t count, const PreparedSketch& sketch,

@@ -118,16 +118,16 @@ struct Moments {
   Lanes mxx, mxy, mxz, myy, myz, mzz;
 };
 
-inline void points_moments(const Block& pts, const PreparedSketch& p, int combo, Moments& m) {
+inline void points_moments(const Block& pts, const PreparedSketch& p, int labelling, Moments& m) {
   Lanes cx = {}, cy_ = {}, cz = {};
   for (int l = 0; l < kLanes; ++l) {
     m.ax[l] = m.az[l] = m.bx[l] = m.by[l] = m.bz[l] = 0;
     m.mxx[l] = m.mxy[l] = m.mxz[l] = m.myy[l] = m.myz[l] = m.mzz[l] = 0;
   }
   for (int b = 0; b < kBones; ++b) {
-    const float w = p.weight[combo][b];
+    const float w = p.weight[labelling][b];
     if (w <= 0) continue;
-    const float dx = w * p.dir[combo][b].x, dy = w * p.dir[combo][b].y;
+    const float dx = w * p.dir[labelling][b].x, dy = w * p.dir[labelling][b].y;
     for (int l = 0; l < kLanes; ++l) {
       const float x = pts.x[b][l] * core::kPositionStep, y = pts.y[b][l] * core::kPositionStep,
                   z = pts.z[b][l] * core::kPositionStep;
@@ -139,17 +139,17 @@ inline void points_moments(const Block& pts, const PreparedSketch& p, int combo,
     }
   }
   // Subtract W c c^T = (sum w P)(sum w P)^T / W.
-  const float inv_w = 1.0f / p.weight_sum[combo];
+  const float inv_w = 1.0f / p.weight_sum[labelling];
   for (int l = 0; l < kLanes; ++l) {
     m.mxx[l] -= cx[l] * cx[l] * inv_w, m.mxy[l] -= cx[l] * cy_[l] * inv_w, m.mxz[l] -= cx[l] * cz[l] * inv_w;
     m.myy[l] -= cy_[l] * cy_[l] * inv_w, m.myz[l] -= cy_[l] * cz[l] * inv_w, m.mzz[l] -= cz[l] * cz[l] * inv_w;
   }
 }
 
-void points_cost(const Block& pts, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids,
+void points_cost(const Block& pts, const PreparedSketch& p, int labelling, const std::vector<GridTrig>& grids,
                  Lanes& best, Lanes& yaw, Lanes& pitch) {
   Moments m;
-  points_moments(pts, p, combo, m);
+  points_moments(pts, p, labelling, m);
   const Lanes &ax = m.ax, &az = m.az, &bx = m.bx, &by = m.by, &bz = m.bz;
   const Lanes &mxx = m.mxx, &mxy = m.mxy, &mxz = m.mxz, &myy = m.myy, &myz = m.myz, &mzz = m.mzz;
   // Yaw terms, refreshed at the first pitch of each yaw.
@@ -198,15 +198,15 @@ inline float atan2_nonneg_k(float y, float x) {
 }
 
 // Equation 3.2: per camera, every bone is projected and its angle to the drawn bone taken.
-void angle_cost(const Bones& blk, const PreparedSketch& p, int combo, const std::vector<GridTrig>& grids, Lanes& best,
+void angle_cost(const Bones& blk, const PreparedSketch& p, int labelling, const std::vector<GridTrig>& grids, Lanes& best,
                 Lanes& yaw, Lanes& pitch) {
-  const float inv = 1.0f / (p.weight_sum[combo] * static_cast<float>(M_PI));
+  const float inv = 1.0f / (p.weight_sum[labelling] * static_cast<float>(M_PI));
   // Screen x and the horizontal part of screen y of every bone, refreshed per yaw.
   float rx[kBones][kLanes], h[kBones][kLanes];
   search(grids, best, yaw, pitch, [&](const YawRow& yr, const PitchRow& pr, int i, int j, Lanes& out) {
     if (j == 0) {
       for (int b = 0; b < kBones; ++b) {
-        if (p.weight[combo][b] <= 0) continue;
+        if (p.weight[labelling][b] <= 0) continue;
         for (int l = 0; l < kLanes; ++l) {
           const float cy = yr.cy[i][l], sy = yr.sy[i][l];
           rx[b][l] = cy * blk.x[b][l] + sy * blk.z[b][l];
@@ -216,9 +216,9 @@ void angle_cost(const Bones& blk, const PreparedSketch& p, int combo, const std:
     }
     Lanes cost = {};
     for (int b = 0; b < kBones; ++b) {
-      const float w = p.weight[combo][b];
+      const float w = p.weight[labelling][b];
       if (w <= 0) continue;
-      const float vx = p.dir[combo][b].x, vy = p.dir[combo][b].y;
+      const float vx = p.dir[labelling][b].x, vy = p.dir[labelling][b].y;
       for (int l = 0; l < kLanes; ++l) {
         const float ry = pr.sp[j][l] * h[b][l] + pr.cp[j][l] * blk.y[b][l];
         const float cross = vx * ry - vy * rx[b][l], dot = vx * rx[b][l] + vy * ry;
@@ -239,15 +239,15 @@ void S2M_KERNEL_NAME(const Block* blocks, size_t count, const PreparedSketch& sk
   Bones bones;
   for (size_t k = 0; k < count; ++k) {
     BlockResult& r = out[k];
-    for (int l = 0; l < kLanes; ++l) r.score[l] = -INFINITY, r.combo[l] = 0;
+    for (int l = 0; l < kLanes; ++l) r.score[l] = -INFINITY, r.labelling[l] = 0;
     if (sketch.cost != Cost::kPoints) bones_of(blocks[k], bones);
-    for (int combo = 0; combo < 4; ++combo) {
-      if (sketch.cost == Cost::kPoints) points_cost(blocks[k], sketch, combo, grids, best, yaw, pitch);
-      else angle_cost(bones, sketch, combo, grids, best, yaw, pitch);
+    for (int labelling = 0; labelling < 4; ++labelling) {
+      if (sketch.cost == Cost::kPoints) points_cost(blocks[k], sketch, labelling, grids, best, yaw, pitch);
+      else angle_cost(bones, sketch, labelling, grids, best, yaw, pitch);
       for (int l = 0; l < kLanes; ++l) {
         if (best[l] > r.score[l]) {
           r.score[l] = best[l], r.yaw[l] = yaw[l], r.pitch[l] = pitch[l];
-          r.combo[l] = static_cast<uint8_t>(combo);
+          r.labelling[l] = static_cast<uint8_t>(labelling);
         }
       }
     }

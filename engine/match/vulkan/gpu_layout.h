@@ -24,9 +24,9 @@ inline constexpr int32_t kGpuCostPoints = 1;
 // the same way the CPU backend builds its GridTrig tables, so the shader does the CPU's
 // arithmetic on the CPU's own sines and cosines.
 struct GpuQuery {
-  // [combo * kBones + bone] = (dir.x, dir.y, weight, 0): PreparedSketch::dir / weight.
+  // [labelling * kBones + bone] = (dir.x, dir.y, weight, 0): PreparedSketch::dir / weight.
   float bone[4 * kBones][4];
-  // [combo]: 1 / (weight_sum * pi), the kAngle cost's normalisation, computed on the host.
+  // [labelling]: 1 / (weight_sum * pi), the kAngle cost's normalisation, computed on the host.
   float angle_scale[4];
   // Iteration 0, [i] = (yaw, cos, sin, 0) and [j] = (pitch, cos, sin, 0), radians.
   float yaw0[5][4];
@@ -51,7 +51,7 @@ static_assert(sizeof(GpuKey) == 8, "GpuKey must match Key in shaders/match_commo
 // cams[snapshot]: the best camera of a snapshot, std430 (stride 12).
 struct GpuCamera {
   float yaw, pitch;  // radians
-  uint32_t combo;
+  uint32_t labelling;
 };
 static_assert(sizeof(GpuCamera) == 12, "GpuCamera must match Camera in shaders/match_common.glsl");
 
@@ -66,7 +66,7 @@ struct GpuResult {
   int32_t snapshot;
   float score;
   float yaw, pitch;  // radians
-  uint32_t combo;
+  uint32_t labelling;
   uint32_t pad[3];
 };
 static_assert(sizeof(GpuResult) == 32, "GpuResult must match Result in shaders/match_common.glsl");

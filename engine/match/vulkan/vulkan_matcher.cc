@@ -120,7 +120,7 @@ class VulkanMatcher final : public Matcher {
       r.score[i] = g.score;
       r.yaw[i] = wrap_yaw(g.yaw);
       r.pitch[i] = g.pitch;
-      r.swapped[i] = static_cast<uint8_t>(g.combo);
+      r.labelling[i] = static_cast<uint8_t>(g.labelling);
     }
     return r;
   }
@@ -152,7 +152,7 @@ class VulkanMatcher final : public Matcher {
       out.score[s] = keys[s].score;
       out.yaw[s] = cams[s].yaw;
       out.pitch[s] = cams[s].pitch;
-      out.combo[s] = static_cast<uint8_t>(cams[s].combo);
+      out.labelling[s] = static_cast<uint8_t>(cams[s].labelling);
     }
     return out;
   }

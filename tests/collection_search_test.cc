@@ -1,6 +1,6 @@
-// Several database files searched as one collection (`query DB1 DB2 ... SKETCH`, `serve
-// DB1 DB2 ...`): the merge of their answers equals the answer of one database holding
-// them all.
+// Several database files searched as one collection (engine/search/collection.h:
+// `query DB1 DB2 ... SKETCH`, `serve DB1 DB2 ...`): the answer equals, field for field,
+// the answer of one database holding them all.
 
 #include <gtest/gtest.h>
 
@@ -8,7 +8,9 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "app/shards.h"
+#include "core/database.h"
+#include "engine/search/collection.h"
+#include "eval/eval.h"
 #include "engine/rank/consensus.h"
 #include "tests/server_process.h"
 #include "tests/test_util.h"
@@ -52,33 +54,40 @@ json query_json(const std::string& databases, const std::string& sketch, const s
   return json::parse(r.output, nullptr, false);
 }
 
-// The same clips, in the same order, with the same scores; each result from the file
-// that holds its clip.
+// Field for field the same results, in the same order: each result from the file that
+// holds its clip, named K:NAME, and with its "database" and "database_index"; only the
+// snapshot's number (of its own file) differs.
+void expect_same_result(const json& merged, const json& whole, const std::string& what) {
+  const std::set<std::string> in_a = {"walk", "run", "jump", "kick"};
+  const std::string clip = whole.value("clip", "");
+  const int k = in_a.count(clip) ? 0 : 1;
+  for (const auto& [key, value] : whole.items()) {
+    SCOPED_TRACE(what + ", " + key);
+    ASSERT_TRUE(merged.contains(key)) << merged.dump();
+    if (key == "snapshot") continue;
+    if (key == "clip") {
+      EXPECT_EQ(merged[key], std::to_string(k) + ":" + clip);
+    } else if (key == "poses") {
+      ASSERT_EQ(merged[key].size(), value.size());
+      for (size_t j = 0; j < value.size(); ++j) expect_same_result(merged[key][j], value[j], what + " pose " + std::to_string(j));
+    } else {
+      EXPECT_EQ(merged[key], value);
+    }
+  }
+  if (!clip.empty()) {
+    EXPECT_EQ(merged["database_index"].get<int>(), k) << what << " " << clip;
+    EXPECT_EQ(merged["database"].get<std::string>(), (k == 0 ? split().a : split().b).string()) << what;
+  }
+}
+
 void expect_same_results(const json& merged, const json& whole, const std::string& what) {
   ASSERT_TRUE(merged.is_array() && whole.is_array()) << what;
   ASSERT_EQ(merged.size(), whole.size()) << what;
   ASSERT_FALSE(whole.empty()) << what;
-  const std::set<std::string> in_a = {"walk", "run", "jump", "kick"};
-  for (size_t i = 0; i < whole.size(); ++i) {
-    const std::string clip = whole[i]["clip"].get<std::string>();
-    EXPECT_EQ(merged[i]["clip"], clip) << what << " rank " << i + 1;
-    EXPECT_NEAR(merged[i]["score"].get<double>(), whole[i]["score"].get<double>(), 1e-6) << what << " rank " << i + 1;
-    EXPECT_EQ(merged[i]["rank"], i + 1) << what;
-    if (whole[i].contains("frame")) {
-      EXPECT_EQ(merged[i]["frame"], whole[i]["frame"]) << what << " rank " << i + 1;
-    }
-    // Re-ranked by consensus and diversity after the merge, as one file is.
-    EXPECT_EQ(merged[i].contains("consensus_deg"), whole[i].contains("consensus_deg")) << what << " rank " << i + 1;
-    if (whole[i].contains("consensus_deg")) {
-      EXPECT_NEAR(merged[i]["consensus_deg"].get<double>(), whole[i]["consensus_deg"].get<double>(), 1e-9)
-          << what << " rank " << i + 1;
-    }
-    EXPECT_EQ(merged[i]["database_index"].get<int>(), in_a.count(clip) ? 0 : 1) << what << " " << clip;
-    EXPECT_EQ(merged[i]["database"].get<std::string>(), (in_a.count(clip) ? split().a : split().b).string()) << what;
-  }
+  for (size_t i = 0; i < whole.size(); ++i) expect_same_result(merged[i], whole[i], what + " rank " + std::to_string(i + 1));
 }
 
-TEST(ShardsTest, OnePoseMergedEqualsOneDatabase) {
+TEST(SeveralDatabasesTest, OnePoseMergedEqualsOneDatabase) {
   const std::string ab = q(split().a) + " " + q(split().b);
   for (const std::string flags : {"--top 5", "--top 3 --all-snapshots", "--top 8", "--top 6 --vary-actions 4"}) {
     const json merged = query_json(ab, "walk.json", flags);
@@ -91,7 +100,7 @@ TEST(ShardsTest, OnePoseMergedEqualsOneDatabase) {
 
 // Several key poses and a curve: the combined ranking (Equations 3.5, 3.6), with the
 // curve read from the motion sections, which a query maps and checks only then.
-TEST(ShardsTest, CombinedRankingMergedEqualsOneDatabase) {
+TEST(SeveralDatabasesTest, CombinedRankingMergedEqualsOneDatabase) {
   const std::string ab = q(split().a) + " " + q(split().b);
   for (const std::string sketch : {"two_poses.json", "walk_with_hand_curve.json"}) {
     const json merged = query_json(ab, sketch, "--top 6");
@@ -106,7 +115,7 @@ TEST(ShardsTest, CombinedRankingMergedEqualsOneDatabase) {
 // The table names each result's file by its number, since two files may hold clips of
 // the same name; the same file twice shows every clip twice, once from each (with
 // diversity off: on, a copy of a result shown gives way to other poses).
-TEST(ShardsTest, TableNumbersTheFilesAndTheSameFileTwiceIsTwoCollections) {
+TEST(SeveralDatabasesTest, TableNumbersTheFilesAndTheSameFileTwiceIsTwoCollections) {
   const CommandResult r = run_app("query " + q(split().a) + " " + q(split().a) + " " +
                                   q(source_dir() / "data/sketches/walk.json") + " --top 2 --diversity 0");
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -115,7 +124,7 @@ TEST(ShardsTest, TableNumbersTheFilesAndTheSameFileTwiceIsTwoCollections) {
   EXPECT_NE(r.output.find("8 clips"), std::string::npos) << r.output;
 }
 
-TEST(ShardsTest, AMissingOrDamagedFileAmongSeveralIsNamed) {
+TEST(SeveralDatabasesTest, AMissingOrDamagedFileAmongSeveralIsNamed) {
   TempDir dir;
   const CommandResult missing = run_app("query " + q(split().a) + " " + q(dir / "none.s2m") + " " +
                                         q(source_dir() / "data/sketches/walk.json"));
@@ -158,7 +167,7 @@ json post_json(httplib::Client& c, const std::string& path, const std::string& b
 // `serve A B`: the sketch pad over the two halves answers as over one file of all of
 // it, with every clip named K:NAME (the database, then the clip), and a timeline blends
 // ranges of both files as the one file blends the same clips.
-TEST(ShardsTest, TheSketchPadServesSeveralDatabasesAsOne) {
+TEST(SeveralDatabasesTest, TheSketchPadServesSeveralDatabasesAsOne) {
   const ServerProcess several(split().a, {split().b.string()});
   const ServerProcess whole(split().all);
   ASSERT_GT(several.port(), 0) << several.log();
@@ -226,7 +235,7 @@ TEST(ShardsTest, TheSketchPadServesSeveralDatabasesAsOne) {
 }
 
 // One file per --ann-index or --calibration: with several databases they are refused.
-TEST(ShardsTest, ServeRefusesOneIndexOrErrorModelForSeveralDatabases) {
+TEST(SeveralDatabasesTest, ServeRefusesOneIndexOrErrorModelForSeveralDatabases) {
   for (const std::string flag : {"--ann-index x.ann", "--calibration x.json"}) {
     const CommandResult r = run_app("serve " + q(split().a) + " " + q(split().b) + " --port 0 " + flag);
     EXPECT_EQ(r.exit_code, 2) << flag << ": " << r.output;
@@ -237,58 +246,69 @@ TEST(ShardsTest, ServeRefusesOneIndexOrErrorModelForSeveralDatabases) {
 }  // namespace
 }  // namespace s2m::testing
 
-namespace s2m::app {
+namespace s2m::engine {
 namespace {
 
-// The merge's re-ranking of one pose's lists from two files: the order and the risks are
-// consensus_order's over the merged list, and each result's estimate comes from the
-// error model of the file it came from, read at that model's own temperature.
-TEST(ShardsTest, TheMergedListIsReRankedWithEachFilesErrorModel) {
-  const core::SnapshotDb& db = testing::sample_database().snapshots;
-  // Two "files" of four results each, interleaved by score.
-  const std::vector<int32_t> snaps[2] = {{0, 20, 40, 60}, {10, 30, 50, 70}};
-  const float scores[2][4] = {{0.990f, 0.988f, 0.986f, 0.984f}, {0.989f, 0.987f, 0.985f, 0.983f}};
-  std::vector<nlohmann::json> answers;
-  std::vector<FileRerank> rerank(2);
-  for (int f = 0; f < 2; ++f) {
-    nlohmann::json list = nlohmann::json::array();
-    for (int i = 0; i < 4; ++i) {
-      list.push_back({{"clip", "c" + std::to_string(snaps[f][i])}, {"score", scores[f][i]}, {"rank", i + 1}});
-      rerank[f].poses.push_back(db.joints(snaps[f][i]));
-    }
-    answers.push_back({{"poses", nlohmann::json::array({{{"results", list}, {"milliseconds", 1.0}}})}});
-  }
-  rerank[0].error_model = engine::ErrorModel{};
-  rerank[0].error_model->c0 = 1.0, rerank[0].error_model->c_risk = 0.05, rerank[0].error_model->temperature = 0.016;
-  rerank[1].error_model = engine::ErrorModel{};
-  rerank[1].error_model->c0 = 2.0, rerank[1].error_model->c_risk = 0.02, rerank[1].error_model->temperature = 0.004;
-  engine::ConsensusOptions consensus;
-  consensus.margin = 0.01;  // every result within it: re-ranked by risk
-  const nlohmann::json merged = merge_search_json(answers, {"a.s2m", "b.s2m"}, 6, &rerank, consensus);
-  const nlohmann::json& got = merged["poses"][0]["results"];
-  ASSERT_EQ(got.size(), 6u);
+// The merged list's ranking: consensus_order over the databases' lists merged by score,
+// each result's estimate from the error model of the database it came from, read at
+// that model's own temperature.
+TEST(SeveralDatabasesTest, TheMergedListIsRankedOnceWithEachDatabasesErrorModel) {
+  const core::Database a = core::read_database(testing::split().a), b = core::read_database(testing::split().b);
+  SearcherOptions oa, ob;
+  oa.backend = ob.backend = Backend::kCpu;
+  oa.max_results = ob.max_results = 10;
+  oa.consensus.margin = ob.consensus.margin = 0.05;  // every candidate within it: re-ranked by risk
+  oa.error_model = ErrorModel{};
+  oa.error_model->c0 = 1.0, oa.error_model->c_risk = 0.05, oa.error_model->temperature = 0.016;
+  ob.error_model = ErrorModel{};
+  ob.error_model->c0 = 2.0, ob.error_model->c_risk = 0.02, ob.error_model->temperature = 0.004;
+  const Collection both({{&a, "a", oa}, {&b, "b", ob}});
+  Query q;
+  q.poses.push_back({});
+  q.poses[0].skeleton = make_eval_query(testing::sample_database().snapshots, 4, 2, 0.03, -1, 0.1).sketch;
+  SearchRequest request;
+  request.top = 8;
+  const std::vector<SnapshotHit> got = both.search(q, request).poses.at(0).hits;
+  ASSERT_EQ(got.size(), 8u);
 
-  // The same by hand: the merged list by score, then consensus_order over its poses.
-  std::vector<std::pair<int, int>> by_score;  // (file, rank)
-  for (int i = 0; i < 4; ++i) by_score.push_back({0, i}), by_score.push_back({1, i});
-  std::vector<float> s;
-  std::vector<core::JointPositions> poses;
-  for (const auto& [f, i] : by_score) s.push_back(scores[f][i]), poses.push_back(rerank[f].poses[i]);
-  const engine::ConsensusOrder order = engine::consensus_order(poses, s, consensus);
-  const engine::ConsensusOrder warm = engine::consensus_order(poses, s, consensus, 0.016);
-  const engine::ConsensusOrder sharp = engine::consensus_order(poses, s, consensus, 0.004);
-  EXPECT_NE(order.order, (std::vector<size_t>{0, 1, 2, 3, 4, 5, 6, 7})) << "nothing was re-ranked";
-  for (size_t i = 0; i < 6; ++i) {
-    const auto [f, r] = by_score[order.order[i]];
-    SCOPED_TRACE("rank " + std::to_string(i + 1));
-    EXPECT_EQ(got[i]["clip"], "c" + std::to_string(snaps[f][r]));
-    EXPECT_EQ(got[i]["database_index"], f);
-    EXPECT_NEAR(got[i]["consensus_deg"].get<double>(), order.risk[i], 1e-12);
-    const double spread = f == 0 ? warm.spread[i] : sharp.spread[i];
-    EXPECT_NEAR(got[i]["error_estimate_deg"].get<double>(), rerank[f].error_model->estimate(spread, scores[f][r]),
-                1e-9);
+  // The same by hand: each database's best by score, merged by score, then consensus_order.
+  struct Item {
+    int database;
+    int32_t snapshot;
+    float score;
+  };
+  std::vector<Item> items;
+  for (int k = 0; k < 2; ++k) {
+    int searched = 0;
+    std::vector<TextWord> words;
+    const MatchResults r = both.searcher(static_cast<size_t>(k)).best_of_pose(q, request, 16, {}, searched, words);
+    for (size_t i = 0; i < r.size() && r.snapshot[i] >= 0; ++i) items.push_back({k, r.snapshot[i], r.score[i]});
   }
+  std::stable_sort(items.begin(), items.end(), [](const Item& x, const Item& y) { return x.score > y.score; });
+  items.resize(16);
+  std::vector<float> scores;
+  std::vector<core::JointPositions> poses;
+  for (const Item& it : items)
+    scores.push_back(it.score), poses.push_back((it.database ? b : a).snapshots.joints(static_cast<size_t>(it.snapshot)));
+  const ConsensusOrder order = consensus_order(poses, scores, oa.consensus, 0.016);
+  const ConsensusOrder sharp = consensus_order(poses, scores, oa.consensus, 0.004);
+  EXPECT_NE(order.order, (std::vector<size_t>{0, 1, 2, 3, 4, 5, 6, 7})) << "nothing was re-ranked";
+  bool both_databases[2] = {false, false};
+  for (size_t i = 0; i < got.size(); ++i) {
+    SCOPED_TRACE("rank " + std::to_string(i + 1));
+    const Item& want = items[order.order[i]];
+    EXPECT_EQ(got[i].database, want.database);
+    EXPECT_EQ(got[i].snapshot, want.snapshot);
+    EXPECT_EQ(got[i].score, want.score);
+    EXPECT_DOUBLE_EQ(got[i].risk_deg, order.risk[i]);
+    const double spread = want.database == 0 ? order.spread[i] : sharp.spread[i];
+    EXPECT_DOUBLE_EQ(got[i].spread_deg, spread);
+    const ErrorModel& model = want.database == 0 ? *oa.error_model : *ob.error_model;
+    EXPECT_DOUBLE_EQ(got[i].error_estimate_deg, model.estimate(spread, want.score));
+    both_databases[want.database] = true;
+  }
+  EXPECT_TRUE(both_databases[0] && both_databases[1]) << "the first 8 come from one database only";
 }
 
 }  // namespace
-}  // namespace s2m::app
+}  // namespace s2m::engine
