@@ -19,8 +19,8 @@ const int kCostPoints = 1;
 const uint kNoSnapshot = 0xFFFFFFFFu;
 
 layout(std140, set = 0, binding = 0) uniform QueryBlock {
-  vec4 bone[4 * kBones];  // [combo * kBones + bone] = (dir.x, dir.y, weight, 0)
-  vec4 angle_scale;       // [combo]: 1 / (weight_sum * pi)
+  vec4 bone[4 * kBones];  // [labelling * kBones + bone] = (dir.x, dir.y, weight, 0)
+  vec4 angle_scale;       // [labelling]: 1 / (weight_sum * pi)
   vec4 yaw0[5];           // iteration 0: (yaw, cos, sin, 0)
   vec4 pitch0[5];         // iteration 0: (pitch, cos, sin, 0)
   vec4 dyaw[kMaxSearchIterations * 5];    // [it * 5 + i]: (offset, cos, sin, 0)
@@ -41,7 +41,7 @@ layout(std430, set = 0, binding = 2) buffer KeyBuffer { Key keys[]; };
 struct Camera {
   float yaw;    // radians
   float pitch;  // radians
-  uint combo;   // left/right labelling
+  uint labelling;   // left/right labelling
 };
 layout(std430, set = 0, binding = 3) buffer CameraBuffer { Camera cams[]; };
 
@@ -52,7 +52,7 @@ struct Result {
   float score;
   float yaw;
   float pitch;
-  uint combo;
+  uint labelling;
   uint pad0, pad1, pad2;
 };
 layout(std430, set = 0, binding = 5) writeonly buffer ResultBuffer { Result results[]; };

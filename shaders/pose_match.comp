@@ -51,12 +51,12 @@ void chain_points() {
   }
 }
 
-void points_sums(int combo) {
+void points_sums(int labelling) {
   ax = 0.0; az = 0.0; bx = 0.0; by = 0.0; bz = 0.0;
   mxx = 0.0; mxy = 0.0; mxz = 0.0; myy = 0.0; myz = 0.0; mzz = 0.0;
   float cx = 0.0, cy = 0.0, cz = 0.0, count = 1.0;
   for (int b = 0; b < kBones; ++b) {
-    const vec4 d = q.bone[combo * kBones + b];
+    const vec4 d = q.bone[labelling * kBones + b];
     const float w = d.z;
     if (w <= 0.0) continue;
     const float dx = w * d.x, dy = w * d.y;
@@ -74,7 +74,7 @@ void points_sums(int combo) {
   myy -= cy * cy * inv_w; myz -= cy * cz * inv_w; mzz -= cz * cz * inv_w;
 }
 
-void yaw_terms(int combo, float cy, float sy) {
+void yaw_terms(int labelling, float cy, float sy) {
   if (kCost == kCostPoints) {
     yaw_na = cy * ax + sy * az;
     yaw_nb = sy * bx - cy * bz;
@@ -82,7 +82,7 @@ void yaw_terms(int combo, float cy, float sy) {
     yaw_q = sy * mxy - cy * myz;
   } else {
     for (int b = 0; b < kBones; ++b) {
-      if (q.bone[combo * kBones + b].z <= 0.0) continue;
+      if (q.bone[labelling * kBones + b].z <= 0.0) continue;
       g_rx[b] = cy * g_x[b] + sy * g_z[b];
       g_h[b] = sy * g_x[b] - cy * g_z[b];
     }
@@ -119,10 +119,10 @@ float atan2_nonneg(float y, float x) {
 }
 
 // Equation 3.2: 1 - weighted mean angle / pi; a bone seen end-on is perpendicular.
-float score_angle(int combo, float cp, float sp) {
+float score_angle(int labelling, float cp, float sp) {
   float cost = 0.0;
   for (int b = 0; b < kBones; ++b) {
-    const vec4 d = q.bone[combo * kBones + b];
+    const vec4 d = q.bone[labelling * kBones + b];
     const float w = d.z;
     if (w <= 0.0) continue;
     const float rx = g_rx[b];
@@ -131,11 +131,11 @@ float score_angle(int combo, float cp, float sp) {
     const float angle = (cross == 0.0 && dot == 0.0) ? kHalfPi : atan2_nonneg(abs(cross), dot);
     cost += w * angle;
   }
-  return 1.0 - cost * q.angle_scale[combo];
+  return 1.0 - cost * q.angle_scale[labelling];
 }
 
-float score_camera(int combo, float cp, float sp) {
-  return kCost == kCostPoints ? score_points(cp, sp) : score_angle(combo, cp, sp);
+float score_camera(int labelling, float cp, float sp) {
+  return kCost == kCostPoints ? score_points(cp, sp) : score_angle(labelling, cp, sp);
 }
 
 // The best camera of one labelling, with its sines and cosines for the next grid.
@@ -143,16 +143,16 @@ struct Best {
   float score, yaw, pitch, cy, sy, cp, sp;
 };
 
-Best search(int combo) {
+Best search(int labelling) {
   Best b = Best(negative_infinity(), 0.0, 0.0, 1.0, 0.0, 1.0, 0.0);
   if (q.params.y <= 0) return b;
   // Iteration 0: the fixed grid.
   for (int i = 0; i < 5; ++i) {
     const vec4 y0 = q.yaw0[i];
-    yaw_terms(combo, y0.y, y0.z);
+    yaw_terms(labelling, y0.y, y0.z);
     for (int j = 0; j < 5; ++j) {
       const vec4 p0 = q.pitch0[j];
-      const float score = score_camera(combo, p0.y, p0.z);
+      const float score = score_camera(labelling, p0.y, p0.z);
       if (score > b.score) b = Best(score, y0.x, p0.x, y0.y, y0.z, p0.y, p0.z);
     }
   }
@@ -165,7 +165,7 @@ Best search(int combo) {
       const float yaw = centre.yaw + dy.x;
       const float cy = centre.cy * dy.y - centre.sy * dy.z;
       const float sy = centre.sy * dy.y + centre.cy * dy.z;
-      yaw_terms(combo, cy, sy);
+      yaw_terms(labelling, cy, sy);
       for (int j = 0; j < 5; ++j) {
         const vec4 dp = q.dpitch[it * 5 + j];
         const float p = centre.pitch + dp.x;
@@ -174,7 +174,7 @@ Best search(int combo) {
         const float pitch = p < lo ? lo : (p > hi ? hi : p);
         const float cp = p < lo ? q.pitch_trig.x : (p > hi ? q.pitch_trig.z : c);
         const float sp = p < lo ? q.pitch_trig.y : (p > hi ? q.pitch_trig.w : s);
-        const float score = score_camera(combo, cp, sp);
+        const float score = score_camera(labelling, cp, sp);
         if (score > b.score) b = Best(score, yaw, pitch, cy, sy, cp, sp);
       }
     }
@@ -194,14 +194,14 @@ void main() {
     if (kCost == kCostPoints) chain_points();
     float best = negative_infinity(), best_yaw = 0.0, best_pitch = 0.0;
     uint best_combo = 0u;
-    for (int combo = 0; combo < 4; ++combo) {
-      if (kCost == kCostPoints) points_sums(combo);
-      const Best c = search(combo);
+    for (int labelling = 0; labelling < 4; ++labelling) {
+      if (kCost == kCostPoints) points_sums(labelling);
+      const Best c = search(labelling);
       if (c.score > best) {
         best = c.score;
         best_yaw = c.yaw;
         best_pitch = c.pitch;
-        best_combo = uint(combo);
+        best_combo = uint(labelling);
       }
     }
     keys[s] = Key(best, s);

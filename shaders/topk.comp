@@ -65,7 +65,7 @@ void main() {
         if (t < len) {
           const uint s = s_index[t];
           const Camera c = cams[s];
-          results[t] = Result(int(s), s_score[t], c.yaw, c.pitch, c.combo, 0u, 0u, 0u);
+          results[t] = Result(int(s), s_score[t], c.yaw, c.pitch, c.labelling, 0u, 0u, 0u);
         } else {
           results[t] = Result(-1, 0.0, 0.0, 0.0, 0u, 0u, 0u, 0u);
         }
