@@ -16,12 +16,12 @@
 #include "core/database.h"
 #include <nlohmann/json.hpp>
 
-#include "engine/rank/action_labels.h"
-#include "engine/rank/consensus.h"
 #include "engine/match/curve.h"
 #include "engine/match/curve_matcher.h"
-#include "eval/eval.h"
+#include "engine/rank/action_labels.h"
+#include "engine/rank/consensus.h"
 #include "engine/sketch/image_library.h"
+#include "eval/eval.h"
 
 namespace s2m::app {
 
@@ -308,10 +308,10 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
   ea.stroke_only.push_back(eval->add_flag(
       "--ground", ea.ground,
       "Each query also draws a ground line under the support foot, and the search uses it (engine/rank/ground.h)"));
-  ea.stroke_only.push_back(eval->add_option("--ground-weight", ea.ground_weight,
-                                            "Weight of the ground line's term (engine/rank/ground.h)")
-                               ->check(CLI::Range(0.0, 100.0))
-                               ->capture_default_str());
+  ea.stroke_only.push_back(
+      eval->add_option("--ground-weight", ea.ground_weight, "Weight of the ground line's term (engine/rank/ground.h)")
+          ->check(CLI::Range(0.0, 100.0))
+          ->capture_default_str());
   ea.stroke_only.push_back(eval->add_flag("--limbs-from-trunk", ea.draw.limbs_from_trunk,
                                           "Strokes: arms start at the collar and legs at the pelvis (the extractor "
                                           "then reads the collar as the shoulder)"));
@@ -327,10 +327,11 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
       ->check(CLI::Range(0.1, 10.0))
       ->capture_default_str();
   add_curve_weight_flags(eval, ea.curve_weight, ea.curve_window);
-  eval->add_option("--hub-weight", ea.hub_weight,
-                   "Ranking ablation (engine/rank/hubness.h): subtract this times each snapshot's typical similarity over "
-                   "reference drawings of the searched clips (> 0 suppresses hubs as CSLS does, < 0 favours typical "
-                   "poses); 0: off")
+  eval->add_option(
+          "--hub-weight", ea.hub_weight,
+          "Ranking ablation (engine/rank/hubness.h): subtract this times each snapshot's typical similarity over "
+          "reference drawings of the searched clips (> 0 suppresses hubs as CSLS does, < 0 favours typical "
+          "poses); 0: off")
       ->check(CLI::Range(-2.0, 2.0))
       ->capture_default_str();
   eval->add_option(

@@ -306,7 +306,8 @@ void add_index_commands(CLI::App& app, std::vector<Command>& out) {
       ->add_option("--units,--bvh-units", ia.bvh_units,
                    "Length unit of the files' numbers, whatever they state: auto (the unit an ASF, FBX or glTF "
                    "states; for BVH, CMU's unit for CMU conversions, else guessed from the figure's height; then a "
-                   "figure not 1.2-2.5 m tall is rescaled to the unit that makes it closest to 1.7 m, or to 1.7 m when none does, with a note), "
+                   "figure not 1.2-2.5 m tall is rescaled to the unit that makes it closest to 1.7 m, or to 1.7 m when "
+                   "none does, with a note), "
                    "m, dm, cm, mm, inch, cmu")
       ->check(CLI::IsMember({"auto", "m", "dm", "cm", "mm", "inch", "cmu"}))
       ->capture_default_str();

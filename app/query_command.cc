@@ -12,10 +12,10 @@
 #include "app/result_json.h"
 #include "core/database.h"
 #include "core/error.h"
-#include "engine/sketch/image_library.h"
-#include "engine/sketch/query.h"
 #include "engine/match/pose_math.h"
 #include "engine/search/collection.h"
+#include "engine/sketch/image_library.h"
+#include "engine/sketch/query.h"
 
 namespace s2m::app {
 
@@ -61,14 +61,13 @@ void print_pose_table(const QueryArgs& a, const engine::Collection& c, const eng
       const engine::SnapshotHit& h = pose.hits[i];
       const core::Database& db = c.database(static_cast<size_t>(h.database));
       const size_t s = static_cast<size_t>(h.snapshot);
-      const std::string swapped =
-          std::string(h.labelling & 1 ? "arms " : "") + (h.labelling & 2 ? "legs" : "");
+      const std::string swapped = std::string(h.labelling & 1 ? "arms " : "") + (h.labelling & 2 ? "legs" : "");
       char estimate[16] = "-";
       if (h.error_estimate_deg >= 0) std::snprintf(estimate, sizeof estimate, "%.0f deg", h.error_estimate_deg);
       std::printf("  %4zu  %-14s %6d %6.2fs %6.3f %6s %6.1f %6.1f  %-10s %s\n", i + 1,
                   c.clip_name(static_cast<size_t>(h.database), h.clip).c_str(), db.snapshots.frame[s],
-                  db.snapshots.time[s], h.score, estimate, engine::yaw_degrees(h.yaw),
-                  engine::degrees(h.pitch), swapped.empty() ? "-" : swapped.c_str(),
+                  db.snapshots.time[s], h.score, estimate, engine::yaw_degrees(h.yaw), engine::degrees(h.pitch),
+                  swapped.empty() ? "-" : swapped.c_str(),
                   db.motion.clips[static_cast<size_t>(h.clip)].description.c_str());
     }
   }
@@ -109,7 +108,8 @@ void print_combined_table(const QueryArgs& a, const engine::Collection& c, const
     const core::Database& db = c.database(static_cast<size_t>(rc.database));
     std::printf("  %4zu  %-14s %6.3f %6.3f ", i + 1, c.clip_name(static_cast<size_t>(rc.database), m.clip).c_str(),
                 m.score, m.pose_score);
-    if (any_curve) std::printf("%6.3f", m.curve_score);
+    if (any_curve)
+      std::printf("%6.3f", m.curve_score);
     else std::printf("%6s", "-");
     for (const engine::PoseHit& h : m.poses) {
       char cell[64];
@@ -192,8 +192,10 @@ int run_query(QueryArgs& a) {
     std::cout << out.dump(2) << "\n";
     return 0;
   }
-  if (result.combined) print_combined_table(a, collection, query, result);
-  else print_pose_table(a, collection, query, result);
+  if (result.combined)
+    print_combined_table(a, collection, query, result);
+  else
+    print_pose_table(a, collection, query, result);
   return 0;
 }
 
@@ -219,14 +221,17 @@ void add_query_command(CLI::App& app, std::vector<Command>& out) {
                    "Database files written by `index`: several are searched as one collection, their best results "
                    "merged (each result names its file)")
       ->required();
-  query->add_option("sketch", qa->sketch, "Query JSON (strokes or joints per pose; see README), after the databases");
+  query->add_option("sketch", qa->sketch,
+                    "Query JSON (strokes or joints per pose; README.md gives the format), after the databases");
   query->add_option("--image", qa->image,
                     "A drawing on paper instead of the JSON: a photo or scan of a stick figure (PNG, JPEG, ...), "
-                    "read into strokes whose parts are recognised from the figure (README: Drawing on paper)");
+                    "read into strokes whose parts are recognised from the figure (docs/drawing-on-paper.md)");
   query->add_option("--image-debug", qa->image_debug,
                     "With --image: write the strokes read (coloured by part) and the joints over the drawing to "
                     "this PNG");
-  query->add_option("-k,--top", qa->top, "How many results")->check(CLI::Range(1, engine::SearchRequest::kMaxTop))->capture_default_str();
+  query->add_option("-k,--top", qa->top, "How many results")
+      ->check(CLI::Range(1, engine::SearchRequest::kMaxTop))
+      ->capture_default_str();
   query->add_flag("--all-snapshots", qa->all_snapshots, "List every snapshot, not only the best one of each clip");
   query->add_flag("--json", qa->json, "Print JSON instead of a table");
   query

@@ -2,8 +2,8 @@
 
 #include <cmath>
 
-#include "engine/rank/action_labels.h"
 #include "engine/match/pose_math.h"
+#include "engine/rank/action_labels.h"
 
 namespace s2m::app {
 
@@ -147,8 +147,8 @@ json curve_list(const engine::Query& query) {
 
 std::string joint_name(int j) { return j >= 0 ? std::string(core::kJointName[static_cast<size_t>(j)]) : "-"; }
 
-json search_json(const engine::Collection& collection, const engine::Query& query,
-                 const engine::SearchRequest& request, const engine::SearchResult& result, bool with_projections) {
+json search_json(const engine::Collection& collection, const engine::Query& query, const engine::SearchRequest& request,
+                 const engine::SearchResult& result, bool with_projections) {
   const engine::Searcher& first = collection.searcher(0);
   json out = {{"backend", first.matcher().name()},
               {"cost", engine::to_string(request.cost.value_or(first.options().cost))}};

@@ -29,8 +29,8 @@
 #include <string>
 
 #include "core/database.h"
-#include "engine/sketch/query.h"
 #include "engine/search/collection.h"
+#include "engine/sketch/query.h"
 
 namespace s2m::app {
 

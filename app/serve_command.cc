@@ -31,7 +31,10 @@ void add_serve_command(CLI::App& app, std::vector<Command>& out) {
   serve->add_option("--port", sa.port, "TCP port (0: any free port, printed on start)")
       ->check(CLI::Range(0, 65535))
       ->capture_default_str();
-  serve->add_option("--host", sa.host, "Address to listen on (0.0.0.0 opens the sketch pad to the network: it answers to the machine's own addresses; add its names with --allowed-host)")
+  serve
+      ->add_option("--host", sa.host,
+                   "Address to listen on (0.0.0.0 opens the sketch pad to the network: it answers to the machine's own "
+                   "addresses; add its names with --allowed-host)")
       ->capture_default_str();
   serve->add_option("--allowed-host", sa.allowed_hosts,
                     "A Host name to answer besides localhost, 127.0.0.1, [::1] and --host (repeatable): a page of "

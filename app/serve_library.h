@@ -2,9 +2,8 @@
 // `serve`, the sketch pad's HTTP server (serve_run.cc, app/sketch_pad.h, app/server_api.h
 // and the embedded page), lives in its own shared library, libs2m_serve.so, which the
 // program loads when `serve` starts: linked in, cpp-httplib and what it needs (OpenSSL,
-// brotli) were about 250 of the page faults of every command's start (README "Scale:
-// indexing at 320,000-340,000 frames/s"). Tests, benchmarks and the fuzz targets link the
-// library directly.
+// brotli) were about 250 of the page faults of every command's start (docs/speed-and-scale.md). Tests, benchmarks and
+// the fuzz targets link the library directly.
 
 #include <string>
 #include <vector>

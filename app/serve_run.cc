@@ -4,8 +4,8 @@
 // to stderr; SIGINT or SIGTERM stops listening and exits 0. Part of libs2m_serve.so
 // (app/serve_library.h); the command line is serve_command.cc.
 
-#include <httplib.h>
 #include <arpa/inet.h>
+#include <httplib.h>
 #include <ifaddrs.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>

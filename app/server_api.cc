@@ -107,7 +107,8 @@ json database_json(const engine::Collection& collection) {
   for (size_t k = 0; k < collection.size(); ++k) {
     const core::Database& db = collection.database(k);
     joined += (k ? " + " : "") + collection.name(k);
-    files.push_back({{"name", collection.name(k)}, {"clips", db.motion.clips.size()}, {"snapshots", db.snapshots.size()}});
+    files.push_back(
+        {{"name", collection.name(k)}, {"clips", db.motion.clips.size()}, {"snapshots", db.snapshots.size()}});
     for (size_t c = 0; c < db.motion.clips.size(); ++c) {
       const core::ClipInfo& clip = db.motion.clips[c];
       json x = {{"name", collection.clip_name(k, static_cast<int32_t>(c))},
@@ -121,23 +122,23 @@ json database_json(const engine::Collection& collection) {
     }
   }
   json out = {{"database", joined},
-          {"api_version", kApiVersion},
-          {"generator", collection.database(0).generator},
-          {"backend", first.matcher().name()},
-          {"cost", engine::to_string(first.options().cost)},
-          {"snapshots", collection.snapshot_count()},
-          {"max_body_bytes", kMaxBodyBytes},
-          {"max_top", engine::SearchRequest::kMaxTop},
-          {"limits",
-           {{"key_poses", kMaxKeyPoses},
-            {"curves", kMaxCurves},
-            {"stroke_points", kMaxStrokePoints},
-            {"points", kMaxPoints},
-            {"text_bytes", engine::SearchRequest::kMaxTextBytes}}},
-          // What the engine can match: the page enables its curve tool and second
-          // key-pose canvas from these.
-          {"features", {{"curves", true}, {"multi_pose", "combined"}}},
-          {"clips", clips}};
+              {"api_version", kApiVersion},
+              {"generator", collection.database(0).generator},
+              {"backend", first.matcher().name()},
+              {"cost", engine::to_string(first.options().cost)},
+              {"snapshots", collection.snapshot_count()},
+              {"max_body_bytes", kMaxBodyBytes},
+              {"max_top", engine::SearchRequest::kMaxTop},
+              {"limits",
+               {{"key_poses", kMaxKeyPoses},
+                {"curves", kMaxCurves},
+                {"stroke_points", kMaxStrokePoints},
+                {"points", kMaxPoints},
+                {"text_bytes", engine::SearchRequest::kMaxTextBytes}}},
+              // What the engine can match: the page enables its curve tool and second
+              // key-pose canvas from these.
+              {"features", {{"curves", true}, {"multi_pose", "combined"}}},
+              {"clips", clips}};
   if (collection.size() > 1) out["databases"] = files;
   return out;
 }
@@ -377,8 +378,9 @@ QueryRequest parse_query_request(const json& body) {
       body_number(body, "curve_window", q.request.curve_window, Request::kMinCurveWindow, Request::kMaxCurveWindow);
   if (body.is_object() && body.contains("text")) {
     if (!body["text"].is_string())
-      throw core::InputError("query", "\"text\" must be a string: words the clips' names, descriptions or actions "
-                                      "must contain");
+      throw core::InputError("query",
+                             "\"text\" must be a string: words the clips' names, descriptions or actions "
+                             "must contain");
     q.request.text = body["text"].get<std::string>();
   }
   // Places 2 to N go to actions not yet shown (engine/rank/consensus.h, action variety).

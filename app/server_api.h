@@ -9,8 +9,8 @@
 
 #include "core/database.h"
 #include "core/error.h"
-#include "engine/sketch/query.h"
 #include "engine/search/collection.h"
+#include "engine/sketch/query.h"
 #include "viewer/blend.h"
 
 namespace s2m::app {

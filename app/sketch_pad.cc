@@ -216,7 +216,7 @@ void SketchPad::install(httplib::Server& svr) const {
             throw HttpError(404,
                             "no such API endpoint: " + q.path +
                                 " (query, query-image, clip, blend, database, skeleton, name_maps, rig_map: see the "
-                                "README)");
+                                "docs/api.md)");
           }));
   svr.Get("/.*", guarded([this](const auto& q, auto& r) { page(q, r); }));
 
@@ -270,8 +270,8 @@ httplib::Server::HandlerResponse SketchPad::admit(const httplib::Request& req, h
   // Only the POST routes read a body (as it arrives, up to the limit: guarded_body);
   // httplib would read any other request's body whole before routing it.
   static const char* const kBodyRoutes[] = {"/api/query", "/api/query-image", "/api/blend", "/api/rig_map"};
-  const bool body_route =
-      req.method == "POST" && std::find(std::begin(kBodyRoutes), std::end(kBodyRoutes), req.path) != std::end(kBodyRoutes);
+  const bool body_route = req.method == "POST" &&
+                          std::find(std::begin(kBodyRoutes), std::end(kBodyRoutes), req.path) != std::end(kBodyRoutes);
   const bool has_body = req.has_header("Transfer-Encoding") ||
                         (req.has_header("Content-Length") && req.get_header_value("Content-Length") != "0");
   if (req.method != "GET" && req.method != "HEAD" && req.method != "POST")

@@ -52,7 +52,7 @@ void add_timeline_flags(CLI::App* cmd, TimelineArgs& t, bool with_bind_pose) {
   cmd->add_option("--timeline", t.timeline,
                   "Timeline JSON: {\"ranges\": [{\"clip\": NAME, \"start\": s, \"end\": s, \"at\": s}, ...], and "
                   "optionally \"fps\", \"transition\", \"skeleton\", \"bind_pose\", \"camera\": {\"yaw\", \"pitch\"}} "
-                  "(see README); --clip ranges follow its ranges");
+                  "(README.md gives the format); --clip ranges follow its ranges");
   cmd->add_option("--from-query", t.from_query,
                   "Output of `query --json`: its top results become the ranges, each --window seconds either side "
                   "of the matched pose; the camera is the first result's");

@@ -11,11 +11,11 @@
 #include <filesystem>
 #include <random>
 
+#include "bench/corpus.h"
 #include "engine/match/curve.h"
 #include "engine/match/curve_matcher.h"
-#include "eval/eval.h"
 #include "engine/match/vulkan/vulkan_curve_matcher.h"
-#include "bench/corpus.h"
+#include "eval/eval.h"
 #include "indexer/collection.h"
 
 namespace fs = std::filesystem;

@@ -36,8 +36,8 @@
 
 #include "bench/corpus.h"
 #include "core/error.h"
-#include "engine/sketch/image_strokes.h"
 #include "engine/search/collection.h"
+#include "engine/sketch/image_strokes.h"
 #include "tests/pencil.h"
 
 namespace {

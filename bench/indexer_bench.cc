@@ -92,7 +92,7 @@ void BM_IndexCollection(benchmark::State& state) {
 }
 BENCHMARK(BM_IndexCollection)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// `augment` (the scale corpus, README "Scale: corpus, cost and ANN"): copies of every clip
+// `augment` (the scale corpus, docs/speed-and-scale.md): copies of every clip
 // of the corpus indexed at every frame, the original included, with all cores.
 void BM_Augment(benchmark::State& state) {
   indexer::IndexOptions opt;

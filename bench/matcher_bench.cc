@@ -16,12 +16,12 @@
 #include "bench/corpus.h"
 #include "engine/match/cpu/cpu_matcher.h"
 #include "engine/match/cpu/kernel.h"
-#include "eval/eval.h"
 #include "engine/match/pose_math.h"
-#include "engine/sketch/query.h"
 #include "engine/match/reference_matcher.h"
 #include "engine/match/scored.h"
 #include "engine/match/vulkan/vulkan_matcher.h"
+#include "engine/sketch/query.h"
+#include "eval/eval.h"
 #include "indexer/collection.h"
 
 namespace fs = std::filesystem;

@@ -1,7 +1,7 @@
 // What one sketch-pad query costs (POST /api/query without the socket: the request
 // parsed, searched and written as JSON, app/server_api.h and app/result_json.h), by what
 // a request can grow: key poses, curves, points per stroke, points per curve. The
-// server's request limits (app/server_api.h, README API table) are sized from these.
+// server's request limits (app/server_api.h, docs/api.md) are sized from these.
 // The CPU backend on ../shared/mocap (without it, data/sample), default resampling.
 
 #include <benchmark/benchmark.h>
@@ -14,8 +14,8 @@
 #include "app/result_json.h"
 #include "app/server_api.h"
 #include "bench/corpus.h"
-#include "engine/sketch/query.h"
 #include "engine/search/collection.h"
+#include "engine/sketch/query.h"
 
 using namespace s2m;
 using nlohmann::json;

@@ -20,9 +20,9 @@
 #include "core/database.h"
 #include "engine/match/ann.h"
 #include "engine/match/cpu/cpu_matcher.h"
-#include "eval/eval.h"
 #include "engine/match/matcher.h"
 #include "engine/match/scored.h"
+#include "eval/eval.h"
 
 namespace {
 

@@ -137,8 +137,8 @@ int quantise_pose(const JointPositions& world, int16_t* out) {
   return -1;
 }
 
-bool SnapshotDb::add(int32_t clip_index, int32_t frame_index, float seconds,
-                     const JointPositions& world, int* far_joint) {
+bool SnapshotDb::add(int32_t clip_index, int32_t frame_index, float seconds, const JointPositions& world,
+                     int* far_joint) {
   std::array<int16_t, kStoredPerSnapshot> q;
   const int far = quantise_pose(world, q.data());
   if (far_joint) *far_joint = far;

@@ -18,9 +18,9 @@
 // each snapshot's frame (int32). A snapshot's clip follows from the clips' snapshot
 // ranges and its time from the frame and the clip's rate, so neither is stored.
 // Every payload carries its XXH3-64 hash (xxHash; version 1 had zlib's CRC-32, which
-// took 3.5 times as long to check: README "Scale: opening and start-up"). Version 2
+// took 3.5 times as long to check: docs/speed-and-scale.md). Version 2
 // stored float32 positions of all 21 joints and the clip, frame and time of every
-// snapshot: 264 bytes a snapshot, against 124 now (README "Scale: bytes a snapshot").
+// snapshot: 264 bytes a snapshot, against 124 now (docs/speed-and-scale.md).
 //
 // Reading maps the file (core/mapped_file.h): the float arrays are views of the mapping,
 // not copies, each checked (hash, then finite values and unit quaternions) when it is

@@ -10,9 +10,8 @@ namespace s2m::core {
 // huge pages (madvise MADV_HUGEPAGE), for a large array about to be filled: one fault a
 // 2 MiB page instead of 512. On this project's 2-core VM a 4 KiB page fault costs about
 // 4 us (the profile's fault share over the fault count), so filling the indexer's 80 MB of
-// assembled arrays cost more in faults than in copying (README, "Scale: indexing, mapped
-// input and huge pages"). Only a hint: a kernel without THP, or with it off, ignores it,
-// and nothing else changes.
+// assembled arrays cost more in faults than in copying (docs/speed-and-scale.md). Only a hint: a kernel without THP, or
+// with it off, ignores it, and nothing else changes.
 void advise_huge_pages(const void* p, size_t bytes);
 
 // A memory resource that maps every allocation on its own, rounded up to whole 2 MiB

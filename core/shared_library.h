@@ -1,9 +1,8 @@
 #pragma once
 // Parts of the program that pull in many shared libraries (OpenCV's image codecs load
 // GDAL and about 140 more) live in shared libraries of their own, loaded the first time
-// a command needs them, so that every other command starts without them (README "Scale:
-// opening and start-up"). Their references to our own code resolve against the program
-// that loads them, which exports its symbols (ENABLE_EXPORTS).
+// a command needs them, so that every other command starts without them (docs/speed-and-scale.md). Their references to
+// our own code resolve against the program that loads them, which exports its symbols (ENABLE_EXPORTS).
 
 #include <string>
 

@@ -77,7 +77,7 @@ struct DrawnFigure {
 
 // Draws `pose` ([joint], metres, y up) seen from the camera at (yaw, pitch), radians
 // (engine/match/pose_math.h camera_axes).
-DrawnFigure draw_figure(const core::JointPositions& pose, float yaw, float pitch,
-                        const DrawOptions& options, uint64_t seed);
+DrawnFigure draw_figure(const core::JointPositions& pose, float yaw, float pitch, const DrawOptions& options,
+                        uint64_t seed);
 
 }  // namespace s2m::engine

@@ -6,10 +6,10 @@
 #include <random>
 
 #include "core/pose.h"
+#include "engine/match/pose_math.h"
 #include "engine/rank/combine.h"
 #include "eval/eval_protocol.h"
 #include "eval/pose_floor.h"
-#include "engine/match/pose_math.h"
 
 namespace s2m::engine {
 
@@ -21,8 +21,8 @@ bool is_extremity(int j) {
 
 }  // namespace
 
-Sketch2D draw_joints(const core::JointPositions& pose, float yaw, float pitch, double jitter, double extremity_jitter, double distort,
-                     std::mt19937_64& rng, float* height_out) {
+Sketch2D draw_joints(const core::JointPositions& pose, float yaw, float pitch, double jitter, double extremity_jitter,
+                     double distort, std::mt19937_64& rng, float* height_out) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   const Camera cam = camera_axes(yaw, pitch);
   std::array<glm::vec2, core::kJoints> p;
@@ -61,8 +61,7 @@ EvalQuery make_eval_query(const core::SnapshotDb& db, uint64_t seed, int index, 
   q.snapshot = static_cast<int32_t>(std::min<double>(u(rng) * db.size(), db.size() - 1));
   q.yaw = static_cast<float>(u(rng) * 2 * M_PI);
   q.pitch = static_cast<float>(u(rng) * M_PI / 4);
-  q.sketch =
-      draw_joints(db.joints(q.snapshot), q.yaw, q.pitch, jitter, extremity_jitter, distort, rng, &q.height);
+  q.sketch = draw_joints(db.joints(q.snapshot), q.yaw, q.pitch, jitter, extremity_jitter, distort, rng, &q.height);
   return q;
 }
 
@@ -97,9 +96,7 @@ double pose_error(const core::JointPositions& a, const core::JointPositions& b) 
   return best;
 }
 
-double pose_error(const core::SnapshotDb& db, int32_t a, int32_t b) {
-  return pose_error(db.joints(a), db.joints(b));
-}
+double pose_error(const core::SnapshotDb& db, int32_t a, int32_t b) { return pose_error(db.joints(a), db.joints(b)); }
 
 std::vector<glm::vec2> make_eval_curve(const core::Database& db, const JointTracks& tracks, const EvalQuery& q,
                                        uint64_t seed, int index, int joint, double duration, double jitter) {
@@ -132,8 +129,8 @@ std::vector<glm::vec2> make_eval_curve(const core::Database& db, const JointTrac
     const glm::vec3 P = tracks.position(joint, base + k);
     const int32_t i = (k - first) / knot;
     const float f = static_cast<float>((k - first) % knot) / static_cast<float>(knot);
-    const glm::vec2 o = offset[static_cast<size_t>(i)] * (1 - f) +
-                        offset[static_cast<size_t>(std::min(i + 1, knots - 1))] * f;
+    const glm::vec2 o =
+        offset[static_cast<size_t>(i)] * (1 - f) + offset[static_cast<size_t>(std::min(i + 1, knots - 1))] * f;
     out.push_back(glm::vec2(glm::dot(cam.ex, P), glm::dot(cam.ey, P)) + o);
   }
   return out;
@@ -197,13 +194,15 @@ std::vector<EvalRow> evaluate(const Collection& collection, const JointTracks& t
       std::vector<double> plain_errors, with_errors, plain_best, with_best, floors;
       std::vector<int8_t> plain_own, with_own;
       for (int i = 0; i < options.queries; ++i) {
-        const EvalQuery q = make_eval_query(db.snapshots, options.seed, i, jitter, options.extremity_jitter,
-                                            options.distort);
+        const EvalQuery q =
+            make_eval_query(db.snapshots, options.seed, i, jitter, options.extremity_jitter, options.distort);
         Query query;
-        query.poses.push_back(KeyPose{.time = std::nullopt, .strokes = {}, .skeleton = q.sketch, .ground = std::nullopt});
+        query.poses.push_back(
+            KeyPose{.time = std::nullopt, .strokes = {}, .skeleton = q.sketch, .ground = std::nullopt});
         Curve curve;
         curve.joint = options.curve_joint;
-        curve.points = make_eval_curve(db, tracks, q, options.seed, i, options.curve_joint, options.curve_duration, jitter);
+        curve.points =
+            make_eval_curve(db, tracks, q, options.seed, i, options.curve_joint, options.curve_duration, jitter);
         if (curve.points.size() >= 2) {
           query.curves.push_back(std::move(curve));
           with.curve_share += 1.0 / options.queries;
@@ -224,8 +223,10 @@ std::vector<EvalRow> evaluate(const Collection& collection, const JointTracks& t
         }
         plain_own.push_back(r_plain == 1);
         with_own.push_back(r_with == 1);
-        plain_errors.push_back(by_pose.empty() ? 180.0 : pose_error(db.snapshots, q.snapshot, by_pose[0]->poses[0].snapshot));
-        with_errors.push_back(by_final.empty() ? 180.0 : pose_error(db.snapshots, q.snapshot, by_final[0]->poses[0].snapshot));
+        plain_errors.push_back(by_pose.empty() ? 180.0
+                                               : pose_error(db.snapshots, q.snapshot, by_pose[0]->poses[0].snapshot));
+        with_errors.push_back(by_final.empty() ? 180.0
+                                               : pose_error(db.snapshots, q.snapshot, by_final[0]->poses[0].snapshot));
         plain_best.push_back(best_of(db.snapshots, by_pose, q.snapshot));
         with_best.push_back(best_of(db.snapshots, by_final, q.snapshot));
         const FloorResult f = floor.floor(db.snapshots.joints(q.snapshot), {});

@@ -30,12 +30,12 @@
 #include "core/database.h"
 #include "engine/match/curve.h"
 #include "engine/match/curve_matcher.h"
-#include "eval/draw_model.h"
-#include "engine/rank/ground.h"
-#include "engine/rank/consensus.h"
-#include "engine/rank/hubness.h"
 #include "engine/match/matcher.h"
+#include "engine/rank/consensus.h"
+#include "engine/rank/ground.h"
+#include "engine/rank/hubness.h"
 #include "engine/search/collection.h"
+#include "eval/draw_model.h"
 
 namespace s2m::engine {
 
@@ -69,17 +69,17 @@ struct EvalTrace {
   std::vector<int32_t> results;                 // snapshots, best first (per clip), -1 padded
   std::vector<float> scores;                    // their scores
   const core::JointPositions* truth = nullptr;  // the pose drawn, valid during the callback
-  double risk = -1;       // the first result's consensus risk, degrees (engine/rank/consensus.h); -1: off
-  double spread = -1;     // the same under kSpreadTemperature, what the error model reads
-  double score = 0;  // the first result's score (after the re-ranking)
+  double risk = -1;    // the first result's consensus risk, degrees (engine/rank/consensus.h); -1: off
+  double spread = -1;  // the same under kSpreadTemperature, what the error model reads
+  double score = 0;    // the first result's score (after the re-ranking)
   double top1 = 180, best8 = 180, floor = 180;  // pose errors, degrees
 };
 
 struct EvalOptions {
   int queries = 1000;
   std::vector<double> jitter = {0.01, 0.02, 0.05};  // fractions of the drawn figure's height
-  double extremity_jitter = -1;  // hands and feet; < 0: same as the others
-  double distort = 0;            // each drawn bone scaled by a factor in [1 - d, 1 + d]
+  double extremity_jitter = -1;                     // hands and feet; < 0: same as the others
+  double distort = 0;                               // each drawn bone scaled by a factor in [1 - d, 1 + d]
   uint64_t seed = 1;
   // Each a row of its own, through the same search (SearchRequest::cost); the camera
   // search and the consensus are the collection's (SearcherOptions).
@@ -102,7 +102,7 @@ struct EvalOptions {
   bool unnamed_strokes = false;
   std::vector<EvalPoses> poses = {EvalPoses::kRandom};
   LeaveOut leave_out;
-  std::string subject_regex;                    // clip name -> subject, first capture group; empty: CMU naming
+  std::string subject_regex;  // clip name -> subject, first capture group; empty: CMU naming
   // Ranking ablation (engine/rank/hubness.h): every score minus hub_weight times the
   // snapshot's typical similarity over `hub.references` drawings of the searched clips
   // (> 0 suppresses hubs as CSLS does, < 0 favours typical poses); 0: off.
@@ -162,7 +162,7 @@ struct EvalRow {
   EvalInput input = EvalInput::kJoints;
   EvalPoses poses = EvalPoses::kRandom;
   int queries = 0;
-  int curve_joint = -1;  // the joint whose trajectory the queries carried; -1: pose only
+  int curve_joint = -1;    // the joint whose trajectory the queries carried; -1: pose only
   double curve_share = 0;  // share of the queries that carried one (make_eval_curve)
   // Share of queries whose clip is in the first n; only when the query's own clip is
   // searched (not under leave-out).
@@ -212,8 +212,8 @@ RowIntervals bootstrap_intervals(const QueryMeasures& m, uint64_t seed);
 // exactly jitter * the projected figure's height in a random direction (hands and feet
 // by extremity_jitter when >= 0). Hand dummies are left out. Draws from `rng` in that
 // order; `height` (optional) receives the projected figure's height.
-Sketch2D draw_joints(const core::JointPositions& pose, float yaw, float pitch, double jitter, double extremity_jitter, double distort,
-                     std::mt19937_64& rng, float* height = nullptr);
+Sketch2D draw_joints(const core::JointPositions& pose, float yaw, float pitch, double jitter, double extremity_jitter,
+                     double distort, std::mt19937_64& rng, float* height = nullptr);
 
 // One drawn test query: the true snapshot and the 2D joints the user "drew".
 struct EvalQuery {
@@ -224,8 +224,8 @@ struct EvalQuery {
 };
 
 // The query `index` of a run: the same seed gives the same queries for every cost and backend.
-EvalQuery make_eval_query(const core::SnapshotDb& db, uint64_t seed, int index, double jitter,
-                          double extremity_jitter, double distort);
+EvalQuery make_eval_query(const core::SnapshotDb& db, uint64_t seed, int index, double jitter, double extremity_jitter,
+                          double distort);
 
 // Mean angle in degrees between the 3D bone directions (the kBones compared bones) of
 // two poses after the best rotation of `b` about the vertical axis and the best

@@ -11,13 +11,13 @@
 #include <glm/geometric.hpp>
 
 #include "core/error.h"
-#include "engine/rank/action_labels.h"
-#include "eval/eval.h"
-#include "eval/eval_protocol.h"
-#include "engine/rank/ground.h"
-#include "eval/pose_floor.h"
 #include "engine/match/pose_math.h"
 #include "engine/match/scored.h"
+#include "engine/rank/action_labels.h"
+#include "engine/rank/ground.h"
+#include "eval/eval.h"
+#include "eval/eval_protocol.h"
+#include "eval/pose_floor.h"
 
 namespace s2m::engine {
 
@@ -160,7 +160,7 @@ GroundLine draw_ground(const core::Database& db, const TestPose& t, const DrawnF
   const Camera cam = camera_axes(t.yaw, t.pitch);
   const glm::vec3 floor_point(t.pose[foot].x, -height, t.pose[foot].z);
   const float clearance = glm::dot(cam.ey, t.pose[foot]) - glm::dot(cam.ey, floor_point);  // screen metres
-  const glm::vec2 anchor(fig.drawn[foot].x, -fig.drawn[foot].y);                             // y up
+  const glm::vec2 anchor(fig.drawn[foot].x, -fig.drawn[foot].y);                           // y up
   const float y = anchor.y - clearance * fig.scale + static_cast<float>(2 * wobble * u(rng)) * fig.height;
   const float tilt = static_cast<float>(u(rng) * 5.0 * M_PI / 180.0), half = 0.25f * fig.height;
   const glm::vec2 along(std::cos(tilt), std::sin(tilt));

@@ -28,7 +28,7 @@ struct TestPose {
   int32_t clip = -1, frame = 0;
   int32_t snapshot = -1;  // in-database random poses: the snapshot drawn (make_eval_query)
   float yaw = 0, pitch = 0;
-  core::JointPositions pose{};                                   // pelvis at the origin
+  core::JointPositions pose{};                     // pelvis at the origin
   const std::vector<uint8_t>* excluded = nullptr;  // clips not searched; null: none
   int mask = 0;                                    // which mask: for EvalProtocol::chance
 };

@@ -112,7 +112,8 @@ FloorResult PoseFloor::floor(const core::JointPositions& truth, const std::vecto
   // Best first by S*, ties to the lower snapshot and labelling.
   const auto first = [](const Candidate& x, const Candidate& y) {
     return x.cos_sum > y.cos_sum ||
-           (x.cos_sum == y.cos_sum && (x.snapshot < y.snapshot || (x.snapshot == y.snapshot && x.labelling < y.labelling)));
+           (x.cos_sum == y.cos_sum &&
+            (x.snapshot < y.snapshot || (x.snapshot == y.snapshot && x.labelling < y.labelling)));
   };
   std::sort(c.begin(), c.end(), first);
   double best = INFINITY;  // degrees, as pose_error gives it

@@ -29,8 +29,8 @@
 #include <vector>
 
 #include "core/database.h"
-#include "eval/eval.h"
 #include "engine/match/pose_math.h"
+#include "eval/eval.h"
 
 namespace s2m::engine {
 

@@ -587,8 +587,7 @@ RawClip parse_amc(std::string_view text, const std::string& file, const RawSkele
 
   // One pass over the bytes: lines, comments and tokens are found by the same scan
   // (AmcScanner), where splitting lines first read every byte twice; a line-by-line
-  // memchr was 8% of `index`'s samples on the CMU sample (README, "Scale: indexing at
-  // 320,000-340,000 frames/s").
+  // memchr was 8% of `index`'s samples on the CMU sample (docs/speed-and-scale.md).
   AmcScanner cur(strip_bom(text), file);
   enum class Unit { kUnstated, kDegrees, kRadians } unit = Unit::kUnstated;
   int unit_line = 0;

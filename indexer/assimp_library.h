@@ -2,9 +2,8 @@
 // The FBX, glTF and Collada reader (assimp_reader.cc, on assimp) lives in its own shared
 // library, libs2m_assimp.so, which the program loads the first time it reads a file of
 // those formats: linked in, assimp and what it pulls in (draco, minizip) were about 300
-// of the 720 page faults of every command's start, `--version` included (README "Scale:
-// indexing at 320,000-340,000 frames/s"). readers.h read_assimp goes through it. Tests
-// link the library directly.
+// of the 720 page faults of every command's start, `--version` included (docs/speed-and-scale.md). readers.h
+// read_assimp goes through it. Tests link the library directly.
 
 #include <filesystem>
 #include <vector>

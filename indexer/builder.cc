@@ -362,7 +362,8 @@ StandardClip build_standard_clip(const RawClip& raw, const BuildOptions& options
         if (u.units == BvhUnits::kCmu && !chosen.map.cmu_units) continue;  // CMU's unit only for CMU's files
         const double h = numbers * u.metres;
         if (h >= kShortest && h <= kTallest &&
-            (best == nullptr || std::abs(std::log(h / kAdultHeight)) < std::abs(std::log(numbers * best->metres / kAdultHeight))))
+            (best == nullptr ||
+             std::abs(std::log(h / kAdultHeight)) < std::abs(std::log(numbers * best->metres / kAdultHeight))))
           best = &u;
       }
       if (best != nullptr) {

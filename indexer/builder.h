@@ -23,10 +23,10 @@ struct BuildOptions {
 struct StandardClip {
   core::ClipInfo info;  // name, source, fps, frame_count (ranges are set when added to a database)
   std::string map_name;
-  std::string map_how;                                  // ChosenMap::how: which map was chosen or built, and from what
-  core::JointPositions rest_offsets{};  // metres, bone vectors in the rest pose
-  std::vector<glm::quat> rotations;                     // [frame * kJoints + joint], as in core::MotionDb
-  std::vector<glm::vec3> root_positions;                // [frame], metres
+  std::string map_how;                    // ChosenMap::how: which map was chosen or built, and from what
+  core::JointPositions rest_offsets{};    // metres, bone vectors in the rest pose
+  std::vector<glm::quat> rotations;       // [frame * kJoints + joint], as in core::MotionDb
+  std::vector<glm::vec3> root_positions;  // [frame], metres
   std::array<glm::quat, core::kJoints> mean_pose{};
   // What a user should know about how the file was read: a unit assumed, points added, a
   // rest pose taken from the first frame, bones repaired ("index" prints them).

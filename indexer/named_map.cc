@@ -377,8 +377,7 @@ std::optional<ChosenMap> map_by_names(const RawSkeleton& sk, std::string* why_no
         if (!s.same_place(g, a[2])) beyond.push_back(g);
     }
     for (int c : beyond)
-      if (lower(s.name(c)).find("middle") != std::string::npos ||
-          lower(s.name(c)).find("mid") != std::string::npos)
+      if (lower(s.name(c)).find("middle") != std::string::npos || lower(s.name(c)).find("mid") != std::string::npos)
         end = c, end_by = "the middle finger's base";
     if (end < 0) {
       static const char* const kThumb[] = {"thumb"};

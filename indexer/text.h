@@ -25,7 +25,7 @@ std::shared_ptr<const core::MappedFile> map_text(const std::filesystem::path& pa
 
 // parse(text) on the file's bytes, mapped rather than copied: the indexer reads over
 // 100 MB of AMC text, and the kernel's copy of it into strings was 7.5% of `index`'s
-// samples (README, "Scale: indexing, mapped input and huge pages"). An empty file parses
+// samples (docs/speed-and-scale.md). An empty file parses
 // as "", and a file that cannot be mapped is read as before. A file truncated while it is
 // parsed reads as zeros past its new end instead of crashing (core/mapped_file.h);
 // whatever the parser made of that, the result is an InputError that says the file

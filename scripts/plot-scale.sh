@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Draws docs/scale.png, query time against snapshots (log-log), from docs/scale.dat
-# (measured with build/bench/s2m_bench_scale; README "Scale: corpus, cost and ANN").
+# (measured with build/bench/s2m_bench_scale; docs/speed-and-scale.md).
 # Needs gnuplot (apt-get install gnuplot-nox); nothing else runs this script.
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -14,7 +14,7 @@ set grid
 set key outside below font ",9" maxrows 4
 set xlabel "snapshots"
 set ylabel "ms per query (top 10 clips)"
-set title "Query time against database size (2 AMD EPYC cores, no GPU; see README)"
+set title "Query time against database size (2 AMD EPYC cores, no GPU; docs/speed-and-scale.md)"
 plot "$here/docs/scale.dat" using 1:2 with linespoints lw 2 title "cpu, warm, exact (bounds, AVX2, 2 threads)", \\
      "" using 1:3 with linespoints lw 1 dt 2 title "cpu, warm, exact, before the bound's pass was rebuilt", \\
      "" using 1:4 with linespoints lw 2 title "cpu, one-shot process (map, check, lay out, search)", \\

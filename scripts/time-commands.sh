@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Times whole processes of sketch2mocap (start-up, mapping, checks, the work, exit): the
 # median, fastest and slowest of N runs of each command, in milliseconds, the way a user
-# meets them (README "Scale: opening and start-up").
+# meets them (docs/speed-and-scale.md).
 #
 #   scripts/time-commands.sh [-n RUNS] [--app BIN] [--db DB] [--mocap DIR] [--no-index]
 #

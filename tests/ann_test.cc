@@ -12,8 +12,8 @@
 
 #include "engine/match/ann.h"
 #include "engine/match/cpu/cpu_matcher.h"
-#include "eval/eval.h"
 #include "engine/search/search.h"
+#include "eval/eval.h"
 #include "indexer/augment.h"
 #include "tests/test_util.h"
 
@@ -143,7 +143,7 @@ TEST(AnnTest, CandidatesHoldTheExhaustiveTopTenAndKeepTheirExactScores) {
   const double share = static_cast<double>(candidates) / queries / db.snapshots.size();
   std::printf("recall of the exhaustive top 10 clips %.3f, candidates %.1f%% of the snapshots\n", recall, 100 * share);
   EXPECT_LT(share, 0.3);
-  EXPECT_GE(recall, 0.8);  // measured 0.867 at seed 7 (README, "Scale")
+  EXPECT_GE(recall, 0.8);  // measured 0.867 at seed 7 (docs/speed-and-scale.md)
 }
 
 TEST(AnnTest, PartialSketchFallsBackToTheExhaustiveSearch) {

@@ -9,9 +9,9 @@
 #include <set>
 
 #include "core/database.h"
+#include "engine/rank/consensus.h"
 #include "engine/search/collection.h"
 #include "eval/eval.h"
-#include "engine/rank/consensus.h"
 #include "tests/server_process.h"
 #include "tests/test_util.h"
 
@@ -33,9 +33,9 @@ struct Split {
       for (const char* n : names) out += " " + q(s / n);
       return out;
     };
-    for (const auto& [path, list] : {std::pair{a, files({"walk.amc", "run.amc", "jump.amc", "kick.amc"})},
-                                     std::pair{b, files({"punch.amc", "sit.amc", "squat.amc", "wave.amc"})},
-                                     std::pair{all, " " + q(s)}}) {
+    for (const auto& [path, list] :
+         {std::pair{a, files({"walk.amc", "run.amc", "jump.amc", "kick.amc"})},
+          std::pair{b, files({"punch.amc", "sit.amc", "squat.amc", "wave.amc"})}, std::pair{all, " " + q(s)}}) {
       const CommandResult r = run_app("index" + list + " -o " + q(path) + " -q");
       EXPECT_EQ(r.exit_code, 0) << r.output;
     }
@@ -48,8 +48,8 @@ const Split& split() {
 }
 
 json query_json(const std::string& databases, const std::string& sketch, const std::string& flags) {
-  const CommandResult r =
-      run_app("query " + databases + " " + q(source_dir() / "data" / "sketches" / sketch) + " --json " + flags + " 2>/dev/null");
+  const CommandResult r = run_app("query " + databases + " " + q(source_dir() / "data" / "sketches" / sketch) +
+                                  " --json " + flags + " 2>/dev/null");
   EXPECT_EQ(r.exit_code, 0) << r.output;
   return json::parse(r.output, nullptr, false);
 }
@@ -69,7 +69,8 @@ void expect_same_result(const json& merged, const json& whole, const std::string
       EXPECT_EQ(merged[key], std::to_string(k) + ":" + clip);
     } else if (key == "poses") {
       ASSERT_EQ(merged[key].size(), value.size());
-      for (size_t j = 0; j < value.size(); ++j) expect_same_result(merged[key][j], value[j], what + " pose " + std::to_string(j));
+      for (size_t j = 0; j < value.size(); ++j)
+        expect_same_result(merged[key][j], value[j], what + " pose " + std::to_string(j));
     } else {
       EXPECT_EQ(merged[key], value);
     }
@@ -84,7 +85,8 @@ void expect_same_results(const json& merged, const json& whole, const std::strin
   ASSERT_TRUE(merged.is_array() && whole.is_array()) << what;
   ASSERT_EQ(merged.size(), whole.size()) << what;
   ASSERT_FALSE(whole.empty()) << what;
-  for (size_t i = 0; i < whole.size(); ++i) expect_same_result(merged[i], whole[i], what + " rank " + std::to_string(i + 1));
+  for (size_t i = 0; i < whole.size(); ++i)
+    expect_same_result(merged[i], whole[i], what + " rank " + std::to_string(i + 1));
 }
 
 TEST(SeveralDatabasesTest, OnePoseMergedEqualsOneDatabase) {
@@ -126,8 +128,8 @@ TEST(SeveralDatabasesTest, TableNumbersTheFilesAndTheSameFileTwiceIsTwoCollectio
 
 TEST(SeveralDatabasesTest, AMissingOrDamagedFileAmongSeveralIsNamed) {
   TempDir dir;
-  const CommandResult missing = run_app("query " + q(split().a) + " " + q(dir / "none.s2m") + " " +
-                                        q(source_dir() / "data/sketches/walk.json"));
+  const CommandResult missing =
+      run_app("query " + q(split().a) + " " + q(dir / "none.s2m") + " " + q(source_dir() / "data/sketches/walk.json"));
   EXPECT_EQ(missing.exit_code, 1) << missing.output;
   EXPECT_NE(missing.output.find("none.s2m"), std::string::npos) << missing.output;
   write_text(dir / "bad.s2m", "S2MOCAP");
@@ -289,7 +291,8 @@ TEST(SeveralDatabasesTest, TheMergedListIsRankedOnceWithEachDatabasesErrorModel)
   std::vector<float> scores;
   std::vector<core::JointPositions> poses;
   for (const Item& it : items)
-    scores.push_back(it.score), poses.push_back((it.database ? b : a).snapshots.joints(static_cast<size_t>(it.snapshot)));
+    scores.push_back(it.score),
+        poses.push_back((it.database ? b : a).snapshots.joints(static_cast<size_t>(it.snapshot)));
   const ConsensusOrder order = consensus_order(poses, scores, oa.consensus, 0.016);
   const ConsensusOrder sharp = consensus_order(poses, scores, oa.consensus, 0.004);
   EXPECT_NE(order.order, (std::vector<size_t>{0, 1, 2, 3, 4, 5, 6, 7})) << "nothing was re-ranked";

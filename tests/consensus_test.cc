@@ -11,8 +11,8 @@
 #include "core/error.h"
 #include "engine/rank/action_labels.h"
 #include "engine/rank/consensus.h"
-#include "eval/eval.h"
 #include "engine/search/collection.h"
+#include "eval/eval.h"
 #include "tests/test_util.h"
 
 namespace s2m::engine {
@@ -225,7 +225,8 @@ TEST(ConsensusTest, TheSearcherReRanksOnePoseAndEstimatesItsError) {
   const SearchResult r = s.search(q, req);
   ASSERT_EQ(r.poses[0].hits.size(), 5u);
   // The same as the matcher's first 16, re-ranked, cut to 5.
-  MatchResults want = s.searcher(0).matcher().match(q.poses[0].skeleton, 16, s.searcher(0).match_options(SearchRequest{}));
+  MatchResults want =
+      s.searcher(0).matcher().match(q.poses[0].skeleton, 16, s.searcher(0).match_options(SearchRequest{}));
   std::vector<double> risk, spread;
   apply_consensus(sample().snapshots, want, o.consensus, &risk, m.temperature, &spread);
   ASSERT_EQ(spread.size(), want.size());

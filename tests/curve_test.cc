@@ -17,14 +17,14 @@
 #include <stdexcept>
 
 #include "core/error.h"
-#include "engine/rank/combine.h"
 #include "engine/match/cpu/cpu_matcher.h"
 #include "engine/match/curve.h"
 #include "engine/match/curve_matcher.h"
-#include "eval/eval.h"
-#include "engine/sketch/query.h"
 #include "engine/match/vulkan/vulkan_curve_matcher.h"
 #include "engine/match/vulkan/vulkan_matcher.h"
+#include "engine/rank/combine.h"
+#include "engine/sketch/query.h"
+#include "eval/eval.h"
 #include "tests/synthetic.h"
 #include "tests/test_util.h"
 #include "tests/vulkan_fixture.h"

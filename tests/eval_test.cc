@@ -9,12 +9,12 @@
 #include <map>
 #include <set>
 
-#include "engine/rank/action_labels.h"
 #include "engine/match/cpu/cpu_matcher.h"
+#include "engine/match/pose_math.h"
+#include "engine/rank/action_labels.h"
 #include "eval/draw_model.h"
 #include "eval/eval.h"
 #include "eval/pose_floor.h"
-#include "engine/match/pose_math.h"
 #include "indexer/collection.h"
 #include "tests/synthetic.h"
 #include "tests/test_util.h"
@@ -86,7 +86,8 @@ TEST(ActionLabelTest, CharacteristicFramesAreTheActionsExtremes) {
   const std::vector<Case> cases = {
       {"kick", [](const core::JointPositions& p) { return std::abs(p[kLeftFoot].y - p[kRightFoot].y); }},
       {"jump", [](const core::JointPositions& p) { return p[kPelvis].y; }},
-      {"sit", [](const core::JointPositions& p) { return -(p[kPelvis].y - std::min(p[kLeftFoot].y, p[kRightFoot].y)); }},
+      {"sit",
+       [](const core::JointPositions& p) { return -(p[kPelvis].y - std::min(p[kLeftFoot].y, p[kRightFoot].y)); }},
       {"walk",
        [](const core::JointPositions& p) {
          return glm::length(glm::vec2(p[kLeftFoot].x - p[kRightFoot].x, p[kLeftFoot].z - p[kRightFoot].z));
@@ -142,8 +143,7 @@ TEST(PoseErrorTest, ArraysAgreeWithSnapshotsAndIgnoreHeadingAndLabels) {
   const core::Database db = testing::make_synthetic_database(31, 4, 12);
   for (int32_t a : {0, 7, 20})
     for (int32_t b : {3, 30})
-      EXPECT_EQ(pose_error(db.snapshots, a, b),
-                pose_error(db.snapshots.joints(a), db.snapshots.joints(b)));
+      EXPECT_EQ(pose_error(db.snapshots, a, b), pose_error(db.snapshots.joints(a), db.snapshots.joints(b)));
   // The same pose turned about the vertical, and with left and right swapped.
   const core::JointPositions p = db.snapshots.joints(9);
   core::JointPositions turned, mirrored;
@@ -158,7 +158,8 @@ TEST(PoseErrorTest, ArraysAgreeWithSnapshotsAndIgnoreHeadingAndLabels) {
 }
 
 // Brute force: pose_error on every searched snapshot.
-double brute_floor(const core::SnapshotDb& db, const core::JointPositions& truth, const std::vector<uint8_t>& excluded) {
+double brute_floor(const core::SnapshotDb& db, const core::JointPositions& truth,
+                   const std::vector<uint8_t>& excluded) {
   double best = 180;
   for (size_t s = 0; s < db.size(); ++s)
     if (excluded.empty() || !excluded[static_cast<size_t>(db.clip[s])])
@@ -215,7 +216,9 @@ TEST(PoseFloorTest, AngleBoundConstantIsBelowTheTrueMinimum) {
 // ---- the stroke model -----------------------------------------------------------------
 
 // The sample walk's frame 40 seen from (yaw, pitch).
-core::JointPositions walk_pose(int frame = 40) { return (sample().motion).frame_joints(clip_named(sample(), "walk"), frame); }
+core::JointPositions walk_pose(int frame = 40) {
+  return (sample().motion).frame_joints(clip_named(sample(), "walk"), frame);
+}
 
 DrawOptions exact_drawing() {
   DrawOptions o;
@@ -529,7 +532,8 @@ TEST(EvalProtocolTest, SameSeedSameRows) {
   const core::Database& db = sample();
   EvalOptions o = small_run(EvalInput::kStrokes);
   o.leave_out.each = true;
-  const std::vector<EvalRow> a = evaluate(*eval_search(db, kSmallRunIterations), o), b = evaluate(*eval_search(db, kSmallRunIterations), o);
+  const std::vector<EvalRow> a = evaluate(*eval_search(db, kSmallRunIterations), o),
+                             b = evaluate(*eval_search(db, kSmallRunIterations), o);
   o.seed = 4;
   const std::vector<EvalRow> c = evaluate(*eval_search(db, kSmallRunIterations), o);
   EXPECT_EQ(a[0].top1.median, b[0].top1.median);

@@ -1,4 +1,4 @@
-// The exit-code rule of every command (app/main.cc, README "Exit codes"): 0 success,
+// The exit-code rule of every command (app/main.cc, README.md): 0 success,
 // 1 bad input or a failure (a file missing or malformed), 2 a usage error (the command
 // line is wrong whatever the files hold: CLI11's own errors and our flag checks).
 

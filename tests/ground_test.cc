@@ -110,8 +110,8 @@ TEST(GroundTest, OnlyPosesWhoseClearanceDisagreesLoseScore) {
   for (size_t s = 0; s < plain.size(); ++s) {
     ASSERT_LE(with.score[s], plain.score[s]) << s;  // the line never raises a score
     const double miss = std::abs(drawn_ground_height(d.sketch, d.ground) -
-                                 predicted_ground_height(db.snapshots, h, d.sketch, static_cast<int32_t>(s), plain.yaw[s],
-                                                         plain.pitch[s], plain.labelling[s]));
+                                 predicted_ground_height(db.snapshots, h, d.sketch, static_cast<int32_t>(s),
+                                                         plain.yaw[s], plain.pitch[s], plain.labelling[s]));
     if (miss > kGroundTolerance) {
       EXPECT_NEAR(plain.score[s] - with.score[s], kGroundWeight * std::pow(miss - kGroundTolerance, 2), 1e-5) << s;
       ++lowered;

@@ -23,8 +23,8 @@
 #include "app/sketch_pad.h"
 #include "core/error.h"
 #include "core/skeleton.h"
-#include "engine/sketch/image_strokes.h"
 #include "engine/search/collection.h"
+#include "engine/sketch/image_strokes.h"
 #include "tests/pencil.h"
 #include "tests/test_util.h"
 
@@ -130,7 +130,7 @@ TEST(ImageQueryTest, SketchesDrawnInPencilFindTheJsonQuerysTopClip) {
   std::printf("the JSON query's top clip found by %d of %d pencil drawings\n", same, drawings);
   // 4 of 6 (walks only) when this test was first written, 12 of 12 when forks were moved
   // back and side views read; bench/image_bench.cc measures the agreement over hundreds
-  // of drawings on a real library (README).
+  // of drawings on a real library (docs/drawing-on-paper.md).
   EXPECT_GE(same, 10);
 }
 

@@ -11,11 +11,11 @@
 
 #include "engine/match/cpu/cpu_matcher.h"
 #include "engine/match/cpu/kernel.h"
-#include "eval/eval.h"
 #include "engine/match/pose_math.h"
-#include "engine/sketch/query.h"
 #include "engine/match/reference_matcher.h"
 #include "engine/match/scored.h"
+#include "engine/sketch/query.h"
+#include "eval/eval.h"
 #include "indexer/collection.h"
 #include "tests/synthetic.h"
 #include "tests/test_util.h"

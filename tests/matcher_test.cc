@@ -5,9 +5,9 @@
 
 #include "engine/match/cpu/cpu_matcher.h"
 #include "engine/match/cpu/kernel.h"
-#include "eval/eval.h"
 #include "engine/match/pose_math.h"
 #include "engine/match/reference_matcher.h"
+#include "eval/eval.h"
 #include "tests/synthetic.h"
 
 namespace s2m::engine {

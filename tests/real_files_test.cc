@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include <cstdint>
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -33,7 +33,7 @@ namespace fs = std::filesystem;
 using core::kJoints;
 
 // Files of ../shared/rigs that are rightly refused, with words of the reason. Each is
-// named, with why, in the README's table of inputs.
+// named, with why, in docs/inputs.md's table of inputs.
 const std::map<std::string, std::string> kRefused = {
     {"assimp-fbx/animation_with_skeleton.fbx", "no name map fits"},  // a bone chain, no humanoid
     {"khronos-glb/Fox.glb", "no name map fits"},                     // a quadruped
@@ -268,9 +268,10 @@ TEST(RealFilesTest, EveryRigOfOtherToolsIsReadAsAPersonOrRefusedWithItsReason) {
   check_folder(rigs, false, indexed, refused, table);
   print_table(table);
   const int right = static_cast<int>(std::count_if(table.begin(), table.end(), [](const Seen& s) { return s.right; }));
-  std::printf("rigs: %d files indexed, %d refused; %d right (upright at an adult's height, a person's proportions, "
-              "left on the left)\n",
-              indexed, refused, right);
+  std::printf(
+      "rigs: %d files indexed, %d refused; %d right (upright at an adult's height, a person's proportions, "
+      "left on the left)\n",
+      indexed, refused, right);
   // 26 humanoid files and 2 negatives: 25 index; right all but the robot (kStylised) and
   // BrainStem (refused): 24 of 26.
   EXPECT_GE(indexed, 25);

@@ -5,11 +5,11 @@
 #include <glm/geometric.hpp>
 #include <set>
 
-#include "eval/eval.h"
 #include "engine/match/pose_math.h"
+#include "engine/match/vulkan/vulkan_matcher.h"
 #include "engine/rank/action_labels.h"
 #include "engine/search/collection.h"
-#include "engine/match/vulkan/vulkan_matcher.h"
+#include "eval/eval.h"
 #include "indexer/collection.h"
 #include "tests/test_util.h"
 
@@ -42,7 +42,8 @@ TEST(SearchTest, OnePoseIsTheMatchersOwnRankingWithProjections) {
   const SearchResult r = s.search(q, req);
   ASSERT_FALSE(r.combined);
   ASSERT_EQ(r.poses.size(), 1u);
-  const MatchResults want = s.searcher(0).matcher().match(q.poses[0].skeleton, 5, s.searcher(0).match_options(SearchRequest{}));
+  const MatchResults want =
+      s.searcher(0).matcher().match(q.poses[0].skeleton, 5, s.searcher(0).match_options(SearchRequest{}));
   ASSERT_EQ(r.poses[0].hits.size(), 5u);
   for (size_t i = 0; i < 5; ++i) {
     const SnapshotHit& h = r.poses[0].hits[i];
@@ -75,7 +76,8 @@ TEST(SearchTest, SeveralPosesAreScoredOnceAndEachListedAsOnItsOwn) {
   ASSERT_TRUE(r.combined);
   ASSERT_EQ(r.poses.size(), 2u);
   for (size_t p = 0; p < 2; ++p) {
-    const MatchResults want = s.searcher(0).matcher().match(q.poses[p].skeleton, 4, s.searcher(0).match_options(SearchRequest{}));
+    const MatchResults want =
+        s.searcher(0).matcher().match(q.poses[p].skeleton, 4, s.searcher(0).match_options(SearchRequest{}));
     ASSERT_EQ(r.poses[p].hits.size(), 4u);
     for (size_t i = 0; i < 4; ++i) EXPECT_EQ(r.poses[p].hits[i].snapshot, want.snapshot[i]) << "pose " << p;
   }
@@ -125,7 +127,8 @@ TEST(SearchTest, TextAlsoFindsClipsByTheirActionLabel) {
   for (const char* w : {"runway", "situation", "walkthrough", "dancehall"}) {
     int label = -1;
     for (size_t l = 0; l < action_labels().size(); ++l)
-      if (std::string(w).rfind(action_labels()[l], 0) == 0 || std::string(w).rfind(action_labels()[l].substr(0, 4), 0) == 0)
+      if (std::string(w).rfind(action_labels()[l], 0) == 0 ||
+          std::string(w).rfind(action_labels()[l].substr(0, 4), 0) == 0)
         label = static_cast<int>(l);
     EXPECT_FALSE(word_names_label(w, label)) << w;
   }

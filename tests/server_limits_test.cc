@@ -333,23 +333,25 @@ TEST(ServerLimitsTest, APostOfAnotherTypeIs415AndTooManyHeadersAre431) {
   }
   // A refused body is not read, and its connection closes: a request hidden in it (a form's
   // text/plain body that is itself a JSON POST) is never answered.
-  const std::string hidden = "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
-                             "Content-Length: " + std::to_string(walk.size()) + "\r\n\r\n" + walk;
-  const std::string smuggled = send_while_reading(
-      server.port(),
-      "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: text/plain\r\nContent-Length: " +
-          std::to_string(hidden.size()) + "\r\n\r\n",
-      hidden);
+  const std::string hidden =
+      "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+      "Content-Length: " +
+      std::to_string(walk.size()) + "\r\n\r\n" + walk;
+  const std::string smuggled =
+      send_while_reading(server.port(),
+                         "POST /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: text/plain\r\nContent-Length: " +
+                             std::to_string(hidden.size()) + "\r\n\r\n",
+                         hidden);
   EXPECT_EQ(status_of(smuggled), 415) << smuggled.substr(0, 300);
   EXPECT_EQ(smuggled.find("HTTP/1.1 200"), std::string::npos) << smuggled.substr(0, 600);
   // Bodies only where a route reads one (httplib would read any other whole).
-  EXPECT_EQ(status_of(send_while_reading(server.port(),
-                                         "PUT /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nTransfer-Encoding: chunked\r\n\r\n",
-                                         "10\r\n0123456789abcdef\r\n0\r\n\r\n")),
+  EXPECT_EQ(status_of(send_while_reading(
+                server.port(), "PUT /api/query HTTP/1.1\r\nHost: 127.0.0.1\r\nTransfer-Encoding: chunked\r\n\r\n",
+                "10\r\n0123456789abcdef\r\n0\r\n\r\n")),
             405);
-  EXPECT_EQ(status_of(send_while_reading(server.port(),
-                                         "GET /api/database HTTP/1.1\r\nHost: 127.0.0.1\r\nTransfer-Encoding: chunked\r\n\r\n",
-                                         "10\r\n0123456789abcdef\r\n0\r\n\r\n")),
+  EXPECT_EQ(status_of(send_while_reading(
+                server.port(), "GET /api/database HTTP/1.1\r\nHost: 127.0.0.1\r\nTransfer-Encoding: chunked\r\n\r\n",
+                "10\r\n0123456789abcdef\r\n0\r\n\r\n")),
             400);
   auto charset = c.Post("/api/query", walk, "application/json; charset=utf-8");
   ASSERT_TRUE(charset);
@@ -553,7 +555,7 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
               100.0 * (static_cast<double>(rss_10000) / rss_100 - 1));
   // Latency depends on what else the machine runs (ctest runs tests two at a time, CI
   // machines are shared): the ratio is printed always and asserted when measuring it on a
-  // quiet machine (S2M_CHECK_LATENCY=1), as the README's figures were.
+  // quiet machine (S2M_CHECK_LATENCY=1), as docs/reliability.md's figures were.
   if (const char* check = std::getenv("S2M_CHECK_LATENCY"); check && std::string(check) == "1") {
     EXPECT_LE(worst, 10 * median);
   }

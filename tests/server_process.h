@@ -163,8 +163,7 @@ inline int connect_loopback(int port, int receive_timeout_s) {
 inline std::string raw_request(int port, const std::string& request) {
   const int fd = connect_loopback(port, 10);
   std::string out;
-  if (fd >= 0 &&
-      send(fd, request.data(), request.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(request.size())) {
+  if (fd >= 0 && send(fd, request.data(), request.size(), MSG_NOSIGNAL) == static_cast<ssize_t>(request.size())) {
     // Until the server closes or one whole answer (headers and Content-Length bytes) is in.
     char buf[4096];
     ssize_t n;

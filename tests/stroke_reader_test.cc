@@ -19,8 +19,8 @@
 
 #include "core/database.h"
 #include "core/error.h"
-#include "eval/draw_model.h"
 #include "engine/sketch/query.h"
+#include "eval/draw_model.h"
 #include "tests/hand_drawn.h"
 #include "tests/test_util.h"
 

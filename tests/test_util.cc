@@ -127,7 +127,8 @@ nlohmann::json run_blender(const TempDir& dir, const std::string& script, const 
 
 bool blender_on_path() {
   if (std::system("command -v blender >/dev/null 2>&1") == 0) return true;
-  if (std::getenv("S2M_REQUIRE_BLENDER")) ADD_FAILURE() << "blender is not on PATH (scripts/install-deps.sh installs it)";
+  if (std::getenv("S2M_REQUIRE_BLENDER"))
+    ADD_FAILURE() << "blender is not on PATH (scripts/install-deps.sh installs it)";
   return false;
 }
 

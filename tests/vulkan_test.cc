@@ -20,9 +20,9 @@
 #include <thread>
 
 #include "engine/match/cpu/cpu_matcher.h"
-#include "eval/eval.h"
 #include "engine/match/pose_math.h"
 #include "engine/match/vulkan/vulkan_matcher.h"
+#include "eval/eval.h"
 #include "tests/synthetic.h"
 #include "tests/vulkan_fixture.h"
 

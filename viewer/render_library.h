@@ -2,8 +2,8 @@
 // The renderers (viewer/render.h) live in their own shared library, libs2m_render.so,
 // which the program loads the first time a command renders: linked in, OpenCV's image
 // codecs and video I/O would load about 240 shared libraries (GDAL, GStreamer, FFmpeg)
-// at every start of every command, 200 ms before `--version` could print (README
-// "Scale: opening and start-up"). Tests and benchmarks link the library directly.
+// at every start of every command, 200 ms before `--version` could print (docs/speed-and-scale.md). Tests and
+// benchmarks link the library directly.
 
 #include <filesystem>
 

@@ -1,7 +1,7 @@
 // sketch2mocap sketch pad: draw a stick figure stroke by stroke (spine, head, arms, legs),
 // see the matching clips after every stroke, play one from its matched camera, mark
 // ranges, put them on a timeline, blend them and download the BVH. Talks to the JSON
-// API of `sketch2mocap serve` (README: "The sketch pad").
+// API of `sketch2mocap serve` (docs/api.md).
 'use strict';
 
 const $ = (id) => document.getElementById(id);

@@ -1,7 +1,7 @@
 """sketch2mocap for Blender: draw a stick figure in the 3D view, find motion-capture clips
 that match it, and put the chosen ranges on an armature as an action.
 
-It talks to `sketch2mocap serve DATABASE.s2m` on the loopback (the README's API table)."""
+It talks to `sketch2mocap serve DATABASE.s2m` on the loopback (docs/api.md)."""
 
 bl_info = {
     "name": "sketch2mocap",
@@ -25,7 +25,7 @@ _cache = {}  # per server address: /api/skeleton's parents, /api/name_maps
 
 
 # Results 2 to 4 of a search go to actions not yet shown when "Vary actions" is on
-# (the server's "vary_actions"; README, query --vary-actions).
+# (the server's "vary_actions"; docs/matching.md).
 VARY_ACTIONS = 4
 
 
@@ -56,7 +56,7 @@ class S2M_Result(bpy.types.PropertyGroup):
     description: StringProperty()
     score: FloatProperty()
     # The server's estimate of the result's 3D pose error, degrees (error_estimate_deg);
-    # -1 when the database has no error model (README: Consensus and the estimated error).
+    # -1 when the database has no error model (docs/matching.md).
     error: FloatProperty(default=-1.0)
     time: FloatProperty(description="The matched pose's time in the clip, seconds")
     duration: FloatProperty()

@@ -65,8 +65,8 @@ std::vector<core::CameraAxes> view_cameras(const AnnParams& p) {
   for (int i = 0; i < p.yaws; ++i)
     for (int j = 0; j < p.pitches; ++j) {
       const float yaw = static_cast<float>(2 * M_PI * i / p.yaws);
-      const float pitch =
-          p.pitches == 1 ? 0.5f * (p.pitch_min + p.pitch_max) : p.pitch_min + (p.pitch_max - p.pitch_min) * j / (p.pitches - 1);
+      const float pitch = p.pitches == 1 ? 0.5f * (p.pitch_min + p.pitch_max)
+                                         : p.pitch_min + (p.pitch_max - p.pitch_min) * j / (p.pitches - 1);
       cams.push_back(core::camera_axes(yaw, pitch));
     }
   return cams;
@@ -115,8 +115,7 @@ flann::IndexParams flann_params(const AnnParams& p) {
 }
 
 std::unique_ptr<FlannIndex> make_flann(const flann::Matrix<float>& data, const AnnParams& p) {
-  if (p.algorithm == AnnAlgorithm::kKMeans)
-    return std::make_unique<flann::KMeansIndex<Dist>>(data, flann_params(p));
+  if (p.algorithm == AnnAlgorithm::kKMeans) return std::make_unique<flann::KMeansIndex<Dist>>(data, flann_params(p));
   return std::make_unique<flann::KDTreeIndex<Dist>>(data, flann_params(p));
 }
 
@@ -224,8 +223,8 @@ AnnIndex AnnIndex::load(const std::filesystem::path& path, const core::SnapshotD
   if (in.gcount() != static_cast<std::streamsize>(sizeof h)) throw core::InputError(file, "truncated ANN index header");
   if (std::memcmp(h.tag, kTag, 8) != 0) throw core::InputError(file, "not an ANN index (wrong magic tag)");
   if (h.version != kAnnVersion)
-    throw core::InputError(file, "ANN index format version " + std::to_string(h.version) + " is not supported (this build reads " +
-                                     std::to_string(kAnnVersion) + ")");
+    throw core::InputError(file, "ANN index format version " + std::to_string(h.version) +
+                                     " is not supported (this build reads " + std::to_string(kAnnVersion) + ")");
   if (h.snapshots != db.size())
     throw core::InputError(file, "the ANN index was built for a database of " + std::to_string(h.snapshots) +
                                      " snapshots, this one has " + std::to_string(db.size()) +
@@ -240,11 +239,12 @@ AnnIndex AnnIndex::load(const std::filesystem::path& path, const core::SnapshotD
     throw core::InputError(file, msg);
   }
   AnnParams p;
-  if (h.algorithm != 1 && h.algorithm != 2) throw core::InputError(file, "unknown ANN algorithm " + std::to_string(h.algorithm));
+  if (h.algorithm != 1 && h.algorithm != 2)
+    throw core::InputError(file, "unknown ANN algorithm " + std::to_string(h.algorithm));
   p.algorithm = static_cast<AnnAlgorithm>(h.algorithm);
   if (h.yaws < 1 || h.yaws > 360 || h.pitches < 1 || h.pitches > 90 || !std::isfinite(h.pitch_min) ||
-      !std::isfinite(h.pitch_max) || !(h.run_metres >= 0 && h.run_metres < 10) || h.max_run < 1 ||
-      h.max_run > 4096 || h.trees < 1 || h.trees > 64 || h.branching < 2 || h.branching > 4096)
+      !std::isfinite(h.pitch_max) || !(h.run_metres >= 0 && h.run_metres < 10) || h.max_run < 1 || h.max_run > 4096 ||
+      h.trees < 1 || h.trees > 64 || h.branching < 2 || h.branching > 4096)
     throw core::InputError(file, "ANN index parameters out of range");
   p.yaws = static_cast<int>(h.yaws), p.pitches = static_cast<int>(h.pitches);
   p.pitch_min = h.pitch_min, p.pitch_max = h.pitch_max;
@@ -258,7 +258,8 @@ AnnIndex AnnIndex::load(const std::filesystem::path& path, const core::SnapshotD
                                      std::to_string(sizeof h + h.payload_bytes));
   std::vector<char> payload(h.payload_bytes);
   in.read(payload.data(), static_cast<std::streamsize>(payload.size()));
-  if (crc_of(payload.data(), payload.size()) != h.payload_crc) throw core::InputError(file, "the ANN index is corrupted (checksum mismatch)");
+  if (crc_of(payload.data(), payload.size()) != h.payload_crc)
+    throw core::InputError(file, "the ANN index is corrupted (checksum mismatch)");
 
   auto impl = std::make_unique<Impl>();
   impl->params = p;
@@ -277,7 +278,8 @@ AnnIndex AnnIndex::load(const std::filesystem::path& path, const core::SnapshotD
     throw core::InputError(file, std::string("the ANN index cannot be read: ") + e.what());
   }
   std::fclose(mem);
-  if (impl->flann->size() != (impl->runs.size() - 1) * static_cast<size_t>(p.views()) || impl->flann->veclen() != kAnnDims)
+  if (impl->flann->size() != (impl->runs.size() - 1) * static_cast<size_t>(p.views()) ||
+      impl->flann->veclen() != kAnnDims)
     throw core::InputError(file, "the ANN index does not match its header");
   return AnnIndex(std::move(impl));
 }
@@ -285,7 +287,9 @@ AnnIndex AnnIndex::load(const std::filesystem::path& path, const core::SnapshotD
 std::vector<int32_t> AnnIndex::candidates(const Sketch2D& sketch, const AnnSearch& search, std::string* why) const {
   for (int i = 0; i < kAnnPoints; ++i)
     if (!sketch.present[i == 0 ? core::kPelvis : kBoneJoint[i - 1]]) {
-      if (why) *why = std::string("the ANN index needs every compared joint; ") + std::string(core::kJointName[i == 0 ? core::kPelvis : kBoneJoint[i - 1]]) + " was not drawn";
+      if (why)
+        *why = std::string("the ANN index needs every compared joint; ") +
+               std::string(core::kJointName[i == 0 ? core::kPelvis : kBoneJoint[i - 1]]) + " was not drawn";
       return {};
     }
   const PreparedSketch prepared = prepare_sketch(sketch, Cost::kPoints);
@@ -301,7 +305,8 @@ std::vector<int32_t> AnnIndex::candidates(const Sketch2D& sketch, const AnnSearc
     }
     q[0] = pelvis.x, q[1] = pelvis.y;
   }
-  const size_t knn = static_cast<size_t>(std::max(1, std::min<int>(search.neighbours, static_cast<int>(impl_->flann->size()))));
+  const size_t knn =
+      static_cast<size_t>(std::max(1, std::min<int>(search.neighbours, static_cast<int>(impl_->flann->size()))));
   std::vector<size_t> ids(4 * knn);
   std::vector<float> dists(4 * knn);
   flann::SearchParams sp(search.checks);
@@ -336,7 +341,11 @@ class AnnMatcher final : public Matcher {
  public:
   AnnMatcher(const core::SnapshotDb& db, size_t clip_count, std::shared_ptr<const AnnIndex> index,
              const AnnSearch& search, std::unique_ptr<Matcher> exhaustive)
-      : db_(db), clip_count_(clip_count), index_(std::move(index)), search_(search), exhaustive_(std::move(exhaustive)) {}
+      : db_(db),
+        clip_count_(clip_count),
+        index_(std::move(index)),
+        search_(search),
+        exhaustive_(std::move(exhaustive)) {}
 
   MatchResults match(const Sketch2D& sketch, int k, const MatchOptions& options) const override {
     std::vector<int32_t> ids;

@@ -3,13 +3,12 @@
 // stay within `run_metres` of the first (every joint, pelvis-relative) form a run of at
 // most `max_run`: densely sampled clips (every frame at 120 fps) repeat a pose many
 // times, and indexing each copy would fill the nearest neighbours with one clip. The
-// middle snapshot of each run is projected under a few sampled cameras and each projection described as the default cost sees it (the
-// pelvis and the 18 joints ending a compared bone, centred and scaled to unit size), so
-// that the squared distance between a drawn figure's descriptor and a projection's is
-// 2 - 2 x their points-cost cosine. A query fetches the nearest descriptors for each of
-// its four left/right labellings; every snapshot of their runs is rescored by the exact adaptive
-// camera search of the CPU backend (make_ann_matcher), so every score returned is the
-// exhaustive search's own score of that snapshot and only what is missed differs.
+// middle snapshot of each run is projected under a few sampled cameras and each projection described as the default
+// cost sees it (the pelvis and the 18 joints ending a compared bone, centred and scaled to unit size), so that the
+// squared distance between a drawn figure's descriptor and a projection's is 2 - 2 x their points-cost cosine. A query
+// fetches the nearest descriptors for each of its four left/right labellings; every snapshot of their runs is rescored
+// by the exact adaptive camera search of the CPU backend (make_ann_matcher), so every score returned is the exhaustive
+// search's own score of that snapshot and only what is missed differs.
 //
 // File "<database>.ann" beside the database (little endian):
 //   "S2MANN\0\0"  8-byte tag, u32 kAnnVersion,
@@ -39,12 +38,12 @@ const char* to_string(AnnAlgorithm a);
 
 struct AnnParams {
   AnnAlgorithm algorithm = AnnAlgorithm::kKdForest;
-  int yaws = 8;      // cameras around the vertical axis, 360 / yaws apart, from 0
-  int pitches = 2;   // pitches evenly over [pitch_min, pitch_max], ends included (one: the middle)
-  float pitch_min = 0.0f;                                         // radians above the horizon
+  int yaws = 8;            // cameras around the vertical axis, 360 / yaws apart, from 0
+  int pitches = 2;         // pitches evenly over [pitch_min, pitch_max], ends included (one: the middle)
+  float pitch_min = 0.0f;  // radians above the horizon
   float pitch_max = 40.0f * static_cast<float>(M_PI / 180.0);
-  int trees = 4;        // kd-tree forest
-  int branching = 32;   // hierarchical k-means
+  int trees = 4;       // kd-tree forest
+  int branching = 32;  // hierarchical k-means
   int kmeans_iterations = 7;
   float run_metres = 0.03f;  // a run's snapshots stay this close to its first (every joint)
   int max_run = 16;          // 1: every snapshot its own run
@@ -96,7 +95,7 @@ std::filesystem::path ann_path(const std::filesystem::path& database);
 // score_all() (several key poses, text filters) gives every non-candidate score 0.
 // `db` and the fallback's database must outlive it.
 std::unique_ptr<Matcher> make_ann_matcher(const core::SnapshotDb& db, size_t clip_count,
-                                          std::shared_ptr<const AnnIndex> index,
-                                          const AnnSearch& search, std::unique_ptr<Matcher> exhaustive);
+                                          std::shared_ptr<const AnnIndex> index, const AnnSearch& search,
+                                          std::unique_ptr<Matcher> exhaustive);
 
 }  // namespace s2m::engine

@@ -8,8 +8,8 @@
 #include "engine/match/curve_matcher.h"
 #include "engine/match/matcher.h"
 #include "engine/match/reference_matcher.h"
-#include "engine/match/vulkan/vulkan_curve_matcher.h"
 #include "engine/match/vulkan/gpu_layout.h"
+#include "engine/match/vulkan/vulkan_curve_matcher.h"
 #include "engine/match/vulkan/vulkan_matcher.h"
 
 namespace s2m::engine {
@@ -17,8 +17,7 @@ namespace s2m::engine {
 static_assert(kVulkanMaxResults == vulkan::kMaxResults, "matcher.h states the Vulkan backend's result limit");
 
 // `auto` uses Vulkan on a GPU only: on the processor (lavapipe) the same shaders ran 50
-// times slower than the CPU backend for poses and 1.3 times for curves (README
-// "Backends").
+// times slower than the CPU backend for poses and 1.3 times for curves (docs/matching.md).
 static std::string on_the_processor(const VulkanDevice& device) {
   return "the Vulkan device " + device.name +
          " runs on the processor, where the CPU backend is faster: using the CPU backend (--backend vulkan to use it)";

@@ -42,7 +42,7 @@
 // any shape once scale is ignored) scores 0.
 //
 // The constants were chosen on the `eval --with-curve` test of ../shared/mocap (seed 1,
-// 100 queries); the README has the measured effect.
+// 100 queries); docs/accuracy.md has the measured effect.
 //
 // shaders/curve_match.comp mirrors encode_curve_points() and compare_curves() line for
 // line; change both together.

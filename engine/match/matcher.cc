@@ -12,18 +12,26 @@ namespace s2m::engine {
 const char* to_string(Cost c) { return c == Cost::kAngle ? "angle" : "points"; }
 
 bool parse_cost(const std::string& name, Cost& out) {
-  if (name == "angle") out = Cost::kAngle;
-  else if (name == "points") out = Cost::kPoints;
-  else return false;
+  if (name == "angle")
+    out = Cost::kAngle;
+  else if (name == "points")
+    out = Cost::kPoints;
+  else
+    return false;
   return true;
 }
 
 bool parse_backend(const std::string& name, Backend& out) {
-  if (name == "reference") out = Backend::kReference;
-  else if (name == "cpu") out = Backend::kCpu;
-  else if (name == "vulkan") out = Backend::kVulkan;
-  else if (name == "auto") out = Backend::kAuto;
-  else return false;
+  if (name == "reference")
+    out = Backend::kReference;
+  else if (name == "cpu")
+    out = Backend::kCpu;
+  else if (name == "vulkan")
+    out = Backend::kVulkan;
+  else if (name == "auto")
+    out = Backend::kAuto;
+  else
+    return false;
   return true;
 }
 

@@ -64,11 +64,11 @@ struct MatchOptions {
 
 // The top k, best first, padded with snapshot = -1 when there are fewer than k.
 struct MatchResults {
-  std::vector<int32_t> snapshot;  // index into the snapshot database
-  std::vector<float> score;       // similarity in [0, 1], 1 = identical
-  std::vector<float> yaw;         // camera yaw, radians in [0, 2 pi)
-  std::vector<float> pitch;       // camera pitch, radians above the horizon
-  std::vector<uint8_t> labelling;   // bit 0: arms swapped, bit 1: legs swapped
+  std::vector<int32_t> snapshot;   // index into the snapshot database
+  std::vector<float> score;        // similarity in [0, 1], 1 = identical
+  std::vector<float> yaw;          // camera yaw, radians in [0, 2 pi)
+  std::vector<float> pitch;        // camera pitch, radians above the horizon
+  std::vector<uint8_t> labelling;  // bit 0: arms swapped, bit 1: legs swapped
 
   size_t size() const { return snapshot.size(); }
   void resize(size_t k);
@@ -77,9 +77,9 @@ struct MatchResults {
 // Every snapshot's best camera and its score, as a scoring pass finds them before any
 // selection: what combining several key poses (Equation 3.5) needs.
 struct ScoredSnapshots {
-  std::vector<float> score;    // [snapshot], similarity in [0, 1]
-  std::vector<float> yaw;      // [snapshot], radians (not yet wrapped to [0, 2 pi))
-  std::vector<float> pitch;    // [snapshot], radians
+  std::vector<float> score;        // [snapshot], similarity in [0, 1]
+  std::vector<float> yaw;          // [snapshot], radians (not yet wrapped to [0, 2 pi))
+  std::vector<float> pitch;        // [snapshot], radians
   std::vector<uint8_t> labelling;  // [snapshot], left/right labelling as MatchResults::labelling
 
   size_t size() const { return score.size(); }

@@ -18,19 +18,19 @@ namespace s2m::engine {
 // a hand is compared from its elbow (the hand dummy is never drawn).
 inline constexpr int kBones = 18;
 inline constexpr std::array<int, kBones> kBoneJoint = {
-    core::kLeftHip,      core::kRightHip,      core::kLowerSpine, core::kUpperSpine, core::kCollar,
-    core::kLeftKnee,     core::kRightKnee,     core::kLeftFoot,   core::kRightFoot,  core::kLowerNeck,
-    core::kUpperNeck,    core::kHead,          core::kLeftShoulder, core::kRightShoulder, core::kLeftElbow,
-    core::kRightElbow,   core::kLeftHand,      core::kRightHand};
+    core::kLeftHip,    core::kRightHip,  core::kLowerSpine,   core::kUpperSpine,    core::kCollar,
+    core::kLeftKnee,   core::kRightKnee, core::kLeftFoot,     core::kRightFoot,     core::kLowerNeck,
+    core::kUpperNeck,  core::kHead,      core::kLeftShoulder, core::kRightShoulder, core::kLeftElbow,
+    core::kRightElbow, core::kLeftHand,  core::kRightHand};
 inline constexpr std::array<int, kBones> kBoneParent = {
-    core::kPelvis,       core::kPelvis,        core::kPelvis,     core::kLowerSpine, core::kUpperSpine,
-    core::kLeftHip,      core::kRightHip,      core::kLeftKnee,   core::kRightKnee,  core::kCollar,
-    core::kLowerNeck,    core::kUpperNeck,     core::kCollar,     core::kCollar,     core::kLeftShoulder,
-    core::kRightShoulder, core::kLeftElbow,    core::kRightElbow};
+    core::kPelvis,   core::kPelvis,   core::kPelvis,       core::kLowerSpine,    core::kUpperSpine, core::kLeftHip,
+    core::kRightHip, core::kLeftKnee, core::kRightKnee,    core::kCollar,        core::kLowerNeck,  core::kUpperNeck,
+    core::kCollar,   core::kCollar,   core::kLeftShoulder, core::kRightShoulder, core::kLeftElbow,  core::kRightElbow};
 
 // For each bone, the bone that ends at its parent joint, or -1 when its parent is the
 // pelvis: chaining bone vectors in index order gives every joint relative to the pelvis.
-inline constexpr std::array<int, kBones> kBoneParentBone = {-1, -1, -1, 2, 3, 0, 1, 5, 6, 4, 9, 10, 4, 4, 12, 13, 14, 15};
+inline constexpr std::array<int, kBones> kBoneParentBone = {-1, -1, -1, 2, 3, 0,  1,  5,  6,
+                                                            4,  9,  10, 4, 4, 12, 13, 14, 15};
 
 // The labelling bit that swaps a joint with its mirror: 1 for the arms' joints, 2 for
 // the legs', 0 for the others.
@@ -123,6 +123,5 @@ inline TurnCosine turn_cosine(const glm::vec3& u, const glm::vec3& v) {
   return {static_cast<double>(u.y) * v.y, static_cast<double>(u.x) * v.x + static_cast<double>(u.z) * v.z,
           static_cast<double>(u.x) * v.z - static_cast<double>(u.z) * v.x};
 }
-
 
 }  // namespace s2m::engine

@@ -15,8 +15,8 @@ void check_clip_mask(const std::vector<uint8_t>* excluded_clips, size_t clip_cou
 
 // The best k (per clip or per snapshot), best first, ties to the lower snapshot index,
 // among the snapshots whose clip is not excluded (excluded_clip[clip] != 0; null: none is).
-MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k,
-                          bool per_clip, const std::vector<uint8_t>* excluded_clip = nullptr);
+MatchResults select_top_k(const ScoredSnapshots& s, const core::SnapshotDb& db, size_t clip_count, int k, bool per_clip,
+                          const std::vector<uint8_t>* excluded_clip = nullptr);
 
 // The results of some snapshots only, in ascending snapshot order.
 struct SparseScores {

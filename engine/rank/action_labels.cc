@@ -5,7 +5,6 @@
 #include <cmath>
 #include <glm/geometric.hpp>
 
-
 namespace s2m::engine {
 
 namespace {
@@ -85,7 +84,8 @@ std::vector<int32_t> characteristic_frames(const core::MotionDb& motion, int32_t
   if (name == "dance") return {};
   const core::ClipInfo& info = motion.clips[static_cast<size_t>(clip)];
   std::vector<float> m(static_cast<size_t>(info.frame_count));
-  for (int32_t f = 0; f < info.frame_count; ++f) m[static_cast<size_t>(f)] = measure(name, motion.frame_joints(clip, f));
+  for (int32_t f = 0; f < info.frame_count; ++f)
+    m[static_cast<size_t>(f)] = measure(name, motion.frame_joints(clip, f));
   const auto [lo_it, hi_it] = std::minmax_element(m.begin(), m.end());
   const float lo = *lo_it, hi = *hi_it, floor = lo + static_cast<float>(kPeakShare) * (hi - lo);
   const int32_t w = std::max(1, static_cast<int32_t>(std::lround(kPeakWindow * info.fps)));

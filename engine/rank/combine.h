@@ -41,7 +41,7 @@ struct CombineOptions {
   MatchOptions match;       // pose matching; per_clip is ignored
   double time_sigma = 0.5;  // seconds, Equation 3.5's Gaussian
   // w of Equation 3.6, in [0, 1]. 0.01 lifted top-1 most on `eval --with-curve` of
-  // ../shared/mocap (the README has the numbers); larger weights let a curve override
+  // ../shared/mocap (docs/accuracy.md has the numbers); larger weights let a curve override
   // clearly better poses.
   double curve_weight = 0.01;
   double curve_window = 1.0;       // seconds either side of the matched time that curves search
@@ -54,7 +54,7 @@ struct PoseHit {
   float score = 0;           // M_j(s_j)
   float weight = 1;          // G(...) of Equation 3.5
   float yaw = 0, pitch = 0;  // camera, radians
-  uint8_t labelling = 0;       // left/right labelling, as MatchResults::labelling
+  uint8_t labelling = 0;     // left/right labelling, as MatchResults::labelling
 };
 
 // Where one curve matched in a clip.

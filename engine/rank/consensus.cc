@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 #include <nlohmann/json.hpp>
-#include <cstring>
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
@@ -310,7 +310,8 @@ std::optional<ErrorModel> read_error_model(const std::string& path, uint64_t dat
   text << in.rdbuf();
   const nlohmann::json j = core::parse_json(text.str(), path);
   auto field = [&](const char* name) -> const nlohmann::json& {
-    if (!j.is_object() || !j.contains(name)) throw core::InputError(path, std::string("missing field \"") + name + "\"");
+    if (!j.is_object() || !j.contains(name))
+      throw core::InputError(path, std::string("missing field \"") + name + "\"");
     return j.at(name);
   };
   auto number = [&](const char* name) {
@@ -323,11 +324,13 @@ std::optional<ErrorModel> read_error_model(const std::string& path, uint64_t dat
   const nlohmann::json& format = field("format");
   const bool first = format == "sketch2mocap error model 1";
   if (!first && format != "sketch2mocap error model 2")
-    throw core::InputError(path, "field \"format\": not a sketch2mocap error model (expected \"sketch2mocap error model 2\")");
+    throw core::InputError(
+        path, "field \"format\": not a sketch2mocap error model (expected \"sketch2mocap error model 2\")");
   const nlohmann::json& id = field("database_id");
   if (!id.is_string() || id.get<std::string>() != std::to_string(database_id))
-    throw core::InputError(path, "the error model was fitted on another database (field \"database_id\"); run "
-                                 "`sketch2mocap eval DATABASE --calibrate` again");
+    throw core::InputError(path,
+                           "the error model was fitted on another database (field \"database_id\"); run "
+                           "`sketch2mocap eval DATABASE --calibrate` again");
   ErrorModel m;
   m.database_id = database_id;
   m.c0 = number("c0");

@@ -11,13 +11,13 @@
 // d being pose_distance (the pose error of eval/eval.h between two snapshots, with
 // its best turn in closed form). The pose most of the plausible readings agree with
 // is the safest answer: measured leave-one-subject-out on strokes, it lowers the first
-// result's median pose error by about 1.5 degrees (README, ablation table).
+// result's median pose error by about 1.5 degrees (docs/accuracy.md, what was tried).
 //
 // The risk of the chosen result, and how well the best result fits, predict its true
 // pose error; ErrorModel maps them to degrees. The risk it reads is weighted with a
 // flatter temperature than the ranking's (kSpreadTemperature): how much all the
 // plausible readings disagree predicts the error better than how much the closest do
-// (README: within 5 degrees for 62% of leave-out queries at the ranking's 0.002, 69%
+// (docs/accuracy.md: within 5 degrees for 62% of leave-out queries at the ranking's 0.002, 69%
 // at 0.016). It is fitted per database on that
 // database's own leave-out queries (`eval --calibrate`) and stored beside it.
 
@@ -37,7 +37,7 @@ inline constexpr double kSpreadTemperature = 0.016;  // the risk ErrorModel read
 
 struct ConsensusOptions {
   int candidates = 16;         // results compared; 0 or 1: off (results keep the matcher's order)
-  double temperature = 0.002;  // T, in score units (scores of close matches differ by 1e-3 to 1e-2; README, ablation)
+  double temperature = 0.002;  // T, in score units (scores of close matches differ by 1e-3 to 1e-2; docs/accuracy.md)
   // Only results within this of the best score are re-ranked (the rest keep their
   // places after them): a match clearly better than the others stays first. The margin
   // is at most relative_margin * (1 - best score), so that a near-exact fit (a drawing
@@ -49,8 +49,7 @@ struct ConsensusOptions {
   // is best, d its pose distance to the nearest result placed above it: near-copies of
   // a pose already shown give way to the drawing's other readings (other depths, other
   // actions). The first result stays. 0: off. Chosen on `eval --dump` of seeds 1 and 7:
-  // across subjects the same action among the first 4 rises by 1-3 points (README,
-  // ablation).
+  // across subjects the same action among the first 4 rises by 1-3 points (docs/accuracy.md).
   // The penalty is at most relative_diversity * (1 - the first's score), so that a
   // near-exact fit (a traced pose of a clip in the database) keeps its near copies,
   // among them usually its own clip, close behind it.
@@ -102,12 +101,10 @@ void apply_consensus(const core::SnapshotDb& db, MatchResults& results, const Co
 // the ranking's order and among its first `pool`, whose action (engine/rank/action_labels.h,
 // read from its clip's description) none of the entries above it has; when every
 // action among them is shown, the next in order. Unlabelled entries are never sought
-// and lose places to those sought. The first entry stays. Measured (README,
-// "Cross-subject ranking", action variety): across subjects, at characteristic poses,
-// the same action among the first 4 rises from 59.0-61.8% to 70.2-70.8% (74.0-76.0%
-// with a ground line), while the best of the first 8 keeps its pose error; in the
-// method's in-database test the own clip among the first 4 falls from 85% to 78%, as
-// it gives way to other actions.
+// and lose places to those sought. The first entry stays. Measured (docs/accuracy.md): across subjects, at
+// characteristic poses, the same action among the first 4 rises from 59.0-61.8% to 70.2-70.8% (74.0-76.0% with a ground
+// line), while the best of the first 8 keeps its pose error; in the method's in-database test the own clip among the
+// first 4 falls from 85% to 78%, as it gives way to other actions.
 inline constexpr int kVaryPool = 32;
 // The permutation (order[i] = old index of new entry i) for entries with these labels
 // (best first; -1: unlabelled).

@@ -68,7 +68,8 @@ std::vector<float> pelvis_heights(const core::Database& db) {
     const core::ClipInfo& clip = db.motion.clips[c];
     const float floor = clip_floor(db, static_cast<int32_t>(c));
     for (int32_t s = clip.first_snapshot; s < clip.first_snapshot + clip.snapshot_count; ++s)
-      h[static_cast<size_t>(s)] = root_height(db, static_cast<int32_t>(c), db.snapshots.frame[static_cast<size_t>(s)]) - floor;
+      h[static_cast<size_t>(s)] =
+          root_height(db, static_cast<int32_t>(c), db.snapshots.frame[static_cast<size_t>(s)]) - floor;
   }
   return h;
 }
@@ -115,7 +116,8 @@ double predicted(const core::SnapshotDb& db, const std::vector<int>& joints, boo
 
 double predicted_ground_height(const core::SnapshotDb& db, const std::vector<float>& heights, const Sketch2D& sketch,
                                int32_t s, float yaw, float pitch, int labelling) {
-  return predicted(db, drawn_points(sketch), has_feet(sketch), heights[static_cast<size_t>(s)], s, yaw, pitch, labelling);
+  return predicted(db, drawn_points(sketch), has_feet(sketch), heights[static_cast<size_t>(s)], s, yaw, pitch,
+                   labelling);
 }
 
 void apply_ground(ScoredSnapshots& scored, const core::SnapshotDb& db, const std::vector<float>& heights,

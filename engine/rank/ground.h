@@ -24,7 +24,7 @@
 // it by more than a drawing's error: airborne poses for a figure standing on the line,
 // grounded ones for a figure drawn above it.
 //
-// Measured (README, ablation): leave-one-subject-out, strokes, at characteristic poses
+// Measured (docs/accuracy.md): leave-one-subject-out, strokes, at characteristic poses
 // a jump's peak brings a jump among the first 4 results for 43% of queries against 6%
 // without the line; the pose error of those first results rises, because other
 // subjects' airborne poses differ more from the drawn one than the standing poses that
@@ -42,7 +42,7 @@
 
 namespace s2m::engine {
 
-inline constexpr float kAnkleHeight = 0.08f;     // metres from the sole to the ankle joint
+inline constexpr float kAnkleHeight = 0.08f;      // metres from the sole to the ankle joint
 inline constexpr double kGroundWeight = 0.5;      // the default weight of the ground term
 inline constexpr double kGroundTolerance = 0.15;  // figure sizes of clearance error that cost nothing
 

@@ -32,8 +32,8 @@ std::vector<float> typical_similarity(const core::Database& db, const Matcher& m
     const int32_t ref = pool[static_cast<size_t>(rng() % pool.size())];
     // A reference drawing of snapshot `ref`: every joint but the hand dummies, seen from
     // a random camera (yaw 0-360, pitch 0-45 degrees, as eval draws its queries).
-    const core::CameraAxes cam = core::camera_axes(static_cast<float>(u(rng) * 2 * M_PI),
-                                                   static_cast<float>(u(rng) * M_PI / 4));
+    const core::CameraAxes cam =
+        core::camera_axes(static_cast<float>(u(rng) * 2 * M_PI), static_cast<float>(u(rng) * M_PI / 4));
     Sketch2D sketch;
     for (int j = 0; j < core::kJoints; ++j) {
       const glm::vec3 p = snaps.joint(static_cast<size_t>(ref), j);

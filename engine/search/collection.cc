@@ -64,8 +64,7 @@ Collection::Collection(std::vector<Member> members, NoteSink note) : members_(st
   }
 }
 
-Collection::Collection(const core::Database& db, const std::string& name, const SearcherOptions& options,
-                       NoteSink note)
+Collection::Collection(const core::Database& db, const std::string& name, const SearcherOptions& options, NoteSink note)
     : Collection(std::vector<Member>{Member{&db, name, options}}, std::move(note)) {}
 
 Collection::~Collection() = default;
@@ -175,8 +174,8 @@ SearchResult Collection::search_pose(const Query& query, const SearchRequest& re
   if (vary && entries.size() > 1) {
     std::vector<int> labels;
     for (const Entry& e : entries)
-      labels.push_back(searchers_[e.database]->clip_labels().at(static_cast<size_t>(
-          members_[e.database].db->snapshots.clip[static_cast<size_t>(snapshot_of(e))])));
+      labels.push_back(searchers_[e.database]->clip_labels().at(
+          static_cast<size_t>(members_[e.database].db->snapshots.clip[static_cast<size_t>(snapshot_of(e))])));
     const std::vector<size_t> order = vary_actions_order(labels, request.vary_actions);
     permute(entries, order);
     permute(risk, order);

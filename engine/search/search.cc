@@ -4,17 +4,17 @@
 #include <cctype>
 #include <chrono>
 #include <cstdio>
-#include <sstream>
 #include <glm/geometric.hpp>
+#include <sstream>
 #include <stdexcept>
 
 #include "core/camera.h"
 #include "core/error.h"
-#include "engine/rank/action_labels.h"
-#include "engine/rank/hubness.h"
-#include "engine/rank/ground.h"
 #include "engine/match/pose_math.h"
 #include "engine/match/scored.h"
+#include "engine/rank/action_labels.h"
+#include "engine/rank/ground.h"
+#include "engine/rank/hubness.h"
 
 namespace s2m::engine {
 
@@ -100,7 +100,8 @@ bool word_names_label(const std::string& word, int label) {
   for (const char* e : kEndings)
     if (word == name + e) return true;
   if (inflects(name + name.back(), {"ing", "ed", "er", "ers"})) return true;
-  return name.size() > 2 && name.back() == 'e' && inflects(name.substr(0, name.size() - 1), {"ing", "ed", "er", "ers", "es"});
+  return name.size() > 2 && name.back() == 'e' &&
+         inflects(name.substr(0, name.size() - 1), {"ing", "ed", "er", "ers", "es"});
 }
 
 Coverage coverage(const Sketch2D& sketch) {
@@ -173,7 +174,8 @@ Searcher::Searcher(const core::Database& db, const SearcherOptions& options, Not
   if (!message.empty() && note_) note_(message);
   // The candidate hook: ANN candidates rescored by the exact search, the backend behind them.
   if (options.ann)
-    matcher_ = make_ann_matcher(db.snapshots, db.motion.clips.size(), options.ann, options.ann_search, std::move(matcher_));
+    matcher_ =
+        make_ann_matcher(db.snapshots, db.motion.clips.size(), options.ann, options.ann_search, std::move(matcher_));
 }
 
 Searcher::~Searcher() = default;
@@ -210,7 +212,8 @@ std::vector<uint8_t> Searcher::searched_clips(const SearchRequest& request, std:
                                               int& searched, std::vector<TextWord>& words) const {
   const bool text = request.text.find_first_not_of(' ') != std::string::npos;
   static const std::vector<int> kNoLabels;
-  std::vector<uint8_t> out = text_exclusions(db_.motion, text ? clip_labels() : kNoLabels, request.text, searched, words);
+  std::vector<uint8_t> out =
+      text_exclusions(db_.motion, text ? clip_labels() : kNoLabels, request.text, searched, words);
   if (excluded.empty()) return out;
   if (excluded.size() != db_.motion.clips.size())
     throw std::invalid_argument("a search's excluded clips are " + std::to_string(excluded.size()) +
@@ -226,7 +229,9 @@ const std::vector<float>& Searcher::typical(const MatchOptions& mo, const Search
                              request.hub.seed, mask);
   auto it = typical_.find(key);
   if (it == typical_.end())
-    it = typical_.emplace(std::move(key), typical_similarity(db_, *matcher_, mo, request.hub, mask.empty() ? nullptr : &mask))
+    it = typical_
+             .emplace(std::move(key),
+                      typical_similarity(db_, *matcher_, mo, request.hub, mask.empty() ? nullptr : &mask))
              .first;
   return it->second;
 }
@@ -272,7 +277,8 @@ SearchResult Searcher::combined(const Query& query, const SearchRequest& request
     if (request.hub_weight != 0)
       suppress_hubs(scored.back(), typical(mo, request, mask), static_cast<float>(request.hub_weight));
     if (p.ground) apply_ground(scored.back(), db_.snapshots, heights(), p.skeleton, *p.ground, request.ground_weight);
-    const MatchResults r = select_top_k(scored.back(), db_.snapshots, db_.motion.clips.size(), request.top, true, masked);
+    const MatchResults r =
+        select_top_k(scored.back(), db_.snapshots, db_.motion.clips.size(), request.top, true, masked);
     PoseRanking ranking;
     for (size_t i = 0; i < r.size() && r.snapshot[i] >= 0; ++i) {
       SnapshotHit h;

@@ -61,8 +61,8 @@ struct SearchRequest {
   static constexpr int kDefaultTop = 10;
   static constexpr int kMaxTop = 1000;  // within the Vulkan backend's kVulkanMaxResults
   static constexpr size_t kMaxTextBytes = 200;
-  static constexpr double kMinTimeSigma = 0.01, kMaxTimeSigma = 60;       // seconds
-  static constexpr double kMinCurveWindow = 0.1, kMaxCurveWindow = 5;     // seconds
+  static constexpr double kMinTimeSigma = 0.01, kMaxTimeSigma = 60;    // seconds
+  static constexpr double kMinCurveWindow = 0.1, kMaxCurveWindow = 5;  // seconds
 
   int top = kDefaultTop;       // results per key pose, and combined clips
   bool all_snapshots = false;  // a one-pose query: every snapshot, not the best of each clip
@@ -121,7 +121,7 @@ struct Projection {
 struct SnapshotHit {
   int32_t database = 0;  // its database's place in the collection
   int32_t snapshot = -1;
-  int32_t clip = -1;     // of its database
+  int32_t clip = -1;  // of its database
   float score = 0;
   float yaw = 0, pitch = 0;  // radians, yaw in [0, 2 pi)
   uint8_t labelling = 0;     // bit 0: arms swapped, bit 1: legs swapped (engine/match/pose_math.h)
@@ -145,12 +145,12 @@ struct RankedClip {
 };
 
 struct SearchResult {
-  std::vector<PoseRanking> poses;  // [key pose]
-  bool combined = false;           // several key poses or any curve: `clips` holds the ranking
-  std::vector<RankedClip> clips;   // the best `top` clips
-  double milliseconds = 0;         // the combined ranking, scoring included
-  std::string curve_backend;       // empty when no trajectory curve was matched
-  int clips_searched = 0;          // clips the text filter let through (all without one)
+  std::vector<PoseRanking> poses;    // [key pose]
+  bool combined = false;             // several key poses or any curve: `clips` holds the ranking
+  std::vector<RankedClip> clips;     // the best `top` clips
+  double milliseconds = 0;           // the combined ranking, scoring included
+  std::string curve_backend;         // empty when no trajectory curve was matched
+  int clips_searched = 0;            // clips the text filter let through (all without one)
   std::vector<TextWord> text_words;  // per word of the filter, what each left; empty without one
 };
 
@@ -218,9 +218,9 @@ class Searcher {
 // and the 18 joints ending a compared bone, pose_math.h) it drew, and the parts those
 // belong to. After the spine alone every snapshot fits; results say so.
 struct Coverage {
-  int drawn = 0;                           // compared points drawn
-  int compared = 0;                        // compared points in all (19)
-  std::vector<std::string> parts;          // "spine", "head", "left_arm", ... with a drawn point
+  int drawn = 0;                   // compared points drawn
+  int compared = 0;                // compared points in all (19)
+  std::vector<std::string> parts;  // "spine", "head", "left_arm", ... with a drawn point
   double share() const { return compared ? static_cast<double>(drawn) / compared : 0.0; }
 };
 Coverage coverage(const Sketch2D& sketch);

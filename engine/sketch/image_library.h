@@ -3,7 +3,7 @@
 // library, libs2m_image.so, which the program loads the first time a command reads a
 // drawing on paper: linked in, OpenCV's image codecs and contrib load about 140 shared
 // libraries (GDAL and its formats) at every start of every command, and resolving their
-// symbols was a third of a one-shot query's time (README "Scale: opening and start-up").
+// symbols was a third of a one-shot query's time (docs/speed-and-scale.md).
 // Tests and benchmarks link the library directly.
 
 #include <cstdint>

@@ -42,8 +42,8 @@ float length(const std::vector<glm::vec2>& p) {
 // ---- The skeleton as a graph ----
 
 struct Edge {
-  int a = -1, b = -1;           // nodes at the first and last point; -1, -1: a ring without nodes
-  std::vector<glm::vec2> pts;   // working pixels, from a to b
+  int a = -1, b = -1;          // nodes at the first and last point; -1, -1: a ring without nodes
+  std::vector<glm::vec2> pts;  // working pixels, from a to b
   bool alive = true;
 };
 
@@ -221,8 +221,7 @@ bool clean_once(Graph& g, const Cleaning& c) {
   std::vector<int> order;
   for (size_t i = 0; i < g.edges.size(); ++i)
     if (g.edges[i].alive && g.edges[i].a >= 0 && g.edges[i].a != g.edges[i].b) order.push_back(static_cast<int>(i));
-  std::sort(order.begin(), order.end(),
-            [&](int x, int y) { return length(g.edges[x].pts) < length(g.edges[y].pts); });
+  std::sort(order.begin(), order.end(), [&](int x, int y) { return length(g.edges[x].pts) < length(g.edges[y].pts); });
   // A loop shorter than two spurs is a hole between lines drawn over each other, no head.
   for (Edge& e : g.edges)
     if (e.alive && e.a >= 0 && e.a == e.b && length(e.pts) < 2 * c.spur) {
@@ -358,8 +357,10 @@ bool remove_stub(Graph& g, float max_length, float reach) {
     const float s = -glm::dot(d, leaving(g.edges[i], start, reach));
     if (s > straight) straight = s, other = i, other_start = start;
   }
-  if (other < 0) g.edges[best].alive = false;
-  else join(g, best, e_start, other, other_start);
+  if (other < 0)
+    g.edges[best].alive = false;
+  else
+    join(g, best, e_start, other, other_start);
   return true;
 }
 
@@ -380,8 +381,8 @@ bool merge_straightest(Graph& g, float reach, float short_edge) {
                                          leaving(g.edges[ends[y].first], ends[y].second, reach));
         // A pair with a short edge (a neck between the arms and a head touching the
         // spine) goes first: the spine carried on through it.
-        const bool has_short = std::min(length(g.edges[ends[x].first].pts), length(g.edges[ends[y].first].pts)) <
-                               short_edge;
+        const bool has_short =
+            std::min(length(g.edges[ends[x].first].pts), length(g.edges[ends[y].first].pts)) < short_edge;
         if (straight < std::cos(30.0f * 3.14159265f / 180.0f) || (with_short && !has_short)) continue;
         if (straight > best || (has_short && !with_short))
           best = straight, bi = ends[x].first, bj = ends[y].first, bis = ends[x].second, bjs = ends[y].second,
@@ -740,13 +741,17 @@ cv::Mat read_image(const std::string& path) {
 ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
   assert(image.depth() == CV_8U && (image.channels() == 1 || image.channels() == 3));
   cv::Mat grey;
-  if (image.channels() == 3) cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
-  else grey = image;
+  if (image.channels() == 3)
+    cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+  else
+    grey = image;
   const int long_side = std::max(grey.cols, grey.rows);
   const double scale = long_side > kWorkSize ? static_cast<double>(kWorkSize) / long_side : 1.0;
   cv::Mat work;
-  if (scale < 1) cv::resize(grey, work, cv::Size(), scale, scale, cv::INTER_AREA);
-  else work = grey.clone();
+  if (scale < 1)
+    cv::resize(grey, work, cv::Size(), scale, scale, cv::INTER_AREA);
+  else
+    work = grey.clone();
   const int side = std::max(work.cols, work.rows);
 
   // 1. Ink: darker than its neighbourhood by more than the paper's noise.
@@ -773,8 +778,10 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
 
   const int ink_pixels = cv::countNonZero(ink);
   if (ink_pixels == 0)
-    throw InputError(where, "no ink found: the page is empty, or its lines are too faint (no line darker than the "
-                            "paper around it by " + fmt(offset) + " grey levels)");
+    throw InputError(where,
+                     "no ink found: the page is empty, or its lines are too faint (no line darker than the "
+                     "paper around it by " +
+                         fmt(offset) + " grey levels)");
   const double share = static_cast<double>(ink_pixels) / (static_cast<double>(ink.cols) * ink.rows);
   if (share > kMaxInkShare)
     throw InputError(where, "ink covers " + fmt(100 * share) + "% of the image (at most " + fmt(100 * kMaxInkShare) +
@@ -799,9 +806,10 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
   cv::ximgproc::thinning(ink, skel, cv::ximgproc::THINNING_ZHANGSUEN);
   double line_width = static_cast<double>(ink_pixels) / std::max(1, cv::countNonZero(skel));
   if (line_width > kMaxLineWidth * figure)
-    throw InputError(where, "the ink is one blob, not lines: " + fmt(line_width / scale) + " pixels thick on a figure " +
-                                fmt(figure / scale) + " pixels across (lines must be under " +
-                                fmt(100 * kMaxLineWidth) + "% of the figure's size)");
+    throw InputError(where, "the ink is one blob, not lines: " + fmt(line_width / scale) +
+                                " pixels thick on a figure " + fmt(figure / scale) +
+                                " pixels across (lines must be under " + fmt(100 * kMaxLineWidth) +
+                                "% of the figure's size)");
   // Gaps narrower than the line: closed, then thinned again.
   const int close = std::max(3, static_cast<int>(std::lround(line_width)) | 1);
   cv::morphologyEx(ink, ink, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(close, close)));
@@ -839,12 +847,10 @@ ImageStrokes trace_strokes(const cv::Mat& image, const std::string& where) {
   c.reach = static_cast<float>(std::max(4.0 * line_width, 0.05 * figure));
   while (clean_once(g, c)) {
   }
-  auto alive = [&] {
-    return std::count_if(g.edges.begin(), g.edges.end(), [](const Edge& e) { return e.alive; });
-  };
+  auto alive = [&] { return std::count_if(g.edges.begin(), g.edges.end(), [](const Edge& e) { return e.alive; }); };
   // 5. Too many for a figure: continue the straightest through their junctions.
-  while (alive() > kMaxImageStrokes &&
-         (remove_stub(g, static_cast<float>(kStub * figure), c.reach) || merge_straightest(g, c.reach, static_cast<float>(kStub * figure)))) {
+  while (alive() > kMaxImageStrokes && (remove_stub(g, static_cast<float>(kStub * figure), c.reach) ||
+                                        merge_straightest(g, c.reach, static_cast<float>(kStub * figure)))) {
     while (clean_once(g, c)) {
     }
   }
@@ -1132,19 +1138,22 @@ std::optional<Sketch2D> read_pencil_drawing(const std::vector<std::vector<glm::v
 
 cv::Mat draw_reading(const cv::Mat& image, const Query& query) {
   cv::Mat out;
-  if (image.channels() == 1) cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
-  else out = image.clone();
+  if (image.channels() == 1)
+    cv::cvtColor(image, out, cv::COLOR_GRAY2BGR);
+  else
+    out = image.clone();
   out = out * 0.45 + cv::Scalar(140, 140, 140);  // faded, so the strokes stand out
   const double s = std::max(out.cols, out.rows) / 800.0;
   const int thick = std::max(2, static_cast<int>(std::lround(3 * s)));
   // BGR per part: spine, head, left arm, right arm, left leg, right leg.
-  const cv::Scalar colours[] = {{200, 90, 20}, {160, 40, 160}, {30, 30, 220}, {20, 140, 250}, {40, 160, 40},
-                                {150, 150, 0}};
+  const cv::Scalar colours[] = {{200, 90, 20},  {160, 40, 160}, {30, 30, 220},
+                                {20, 140, 250}, {40, 160, 40},  {150, 150, 0}};
   if (query.poses.empty()) return out;
   const KeyPose& pose = query.poses[0];
   for (const Stroke& st : pose.strokes) {
     std::vector<cv::Point> pts;
-    for (const glm::vec2& p : st.points) pts.push_back({static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))});
+    for (const glm::vec2& p : st.points)
+      pts.push_back({static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))});
     const cv::Scalar col = colours[static_cast<int>(st.part)];
     cv::polylines(out, pts, false, col, thick, cv::LINE_AA);
     const cv::Point at = pts[pts.size() / 2] + cv::Point(thick * 2, -thick * 2);

@@ -61,17 +61,17 @@
 
 namespace s2m::engine {
 
-inline constexpr int kWorkSize = 1000;          // long side, pixels, the image is read at
-inline constexpr int kMaxImageStrokes = 6;      // spine, head, two arms, two legs
-inline constexpr double kSpur = 0.06;           // of the figure's size (its ink's larger extent)
-inline constexpr double kGap = 0.06;            // of the figure's size
-inline constexpr double kStub = 0.15;           // of the figure's size
-inline constexpr double kMaxForkShift = 0.3;    // of the figure's size
-inline constexpr double kMaxInkShare = 0.25;    // of the image's area
+inline constexpr int kWorkSize = 1000;        // long side, pixels, the image is read at
+inline constexpr int kMaxImageStrokes = 6;    // spine, head, two arms, two legs
+inline constexpr double kSpur = 0.06;         // of the figure's size (its ink's larger extent)
+inline constexpr double kGap = 0.06;          // of the figure's size
+inline constexpr double kStub = 0.15;         // of the figure's size
+inline constexpr double kMaxForkShift = 0.3;  // of the figure's size
+inline constexpr double kMaxInkShare = 0.25;  // of the image's area
 // A hole in the ink this round or rounder (4 pi area / perimeter^2: a circle 1, a sliver
 // between two close lines far less) is kept open: a head.
 inline constexpr double kRoundHole = 0.65;
-inline constexpr double kMaxLineWidth = 0.08;   // of the figure's size: wider is a blob
+inline constexpr double kMaxLineWidth = 0.08;  // of the figure's size: wider is a blob
 
 // What was read from an image: its size and the strokes traced, in the image's pixels
 // (y down, as a canvas), each as a polyline; closed strokes end where they began.

@@ -729,8 +729,8 @@ GroundLine parse_ground(const nlohmann::json& v, const std::string& where) {
   const glm::vec2 a = parse_point(v[0], where + "[0]"), b = parse_point(v[1], where + "[1]");
   const glm::vec2 d = b - a;
   if (!(std::abs(d.x) > std::abs(d.y)))
-    throw InputError(where, "must run closer to horizontal than to vertical (it is drawn where the feet stand), found " +
-                                v.dump());
+    throw InputError(
+        where, "must run closer to horizontal than to vertical (it is drawn where the feet stand), found " + v.dump());
   return {glm::vec2(a.x, -a.y), glm::vec2(b.x, -b.y)};
 }
 
@@ -744,15 +744,18 @@ std::vector<Curve> parse_curves(const nlohmann::json& cj, const Query& q, const 
     Curve curve;
     if (c.contains("kind")) {
       const std::string kind = c["kind"].is_string() ? c["kind"].get<std::string>() : c["kind"].dump();
-      if (kind == "trajectory") curve.kind = CurveKind::kTrajectory;
-      else if (kind == "rotation") curve.kind = CurveKind::kRotation;
-      else throw InputError(where, "unknown \"kind\" " + kind + " (expected trajectory or rotation)");
+      if (kind == "trajectory")
+        curve.kind = CurveKind::kTrajectory;
+      else if (kind == "rotation")
+        curve.kind = CurveKind::kRotation;
+      else
+        throw InputError(where, "unknown \"kind\" " + kind + " (expected trajectory or rotation)");
     }
     if (c.contains("pose")) {
       const auto& p = c["pose"];
       if (!p.is_number_integer() || p.get<int64_t>() < 0 || p.get<int64_t>() >= static_cast<int64_t>(q.poses.size()))
-        throw InputError(where, "\"pose\" must be the index of a key pose, 0 to " +
-                                    std::to_string(q.poses.size() - 1) + ", found " + p.dump());
+        throw InputError(where, "\"pose\" must be the index of a key pose, 0 to " + std::to_string(q.poses.size() - 1) +
+                                    ", found " + p.dump());
       curve.pose = p.get<int>();
     }
     const auto& pts = c["points"];
@@ -810,7 +813,8 @@ Query parse_query(const nlohmann::json& j, const std::string& file, float attach
       pose.time = pj["time"].get<double>();
     }
     const bool has_strokes = pj.contains("strokes"), has_joints = pj.contains("joints");
-    if (has_strokes == has_joints) throw InputError(where, "needs either \"strokes\" or \"joints\", not both or neither");
+    if (has_strokes == has_joints)
+      throw InputError(where, "needs either \"strokes\" or \"joints\", not both or neither");
     if (has_strokes) {
       const auto& sj = pj["strokes"];
       if (!sj.is_array() || sj.empty()) throw InputError(where, "\"strokes\" must be a non-empty array");
@@ -846,8 +850,9 @@ Query parse_query(const nlohmann::json& j, const std::string& file, float attach
     if (pose.time) {
       for (size_t e = 0; e < q.poses.size(); ++e)
         if (q.poses[e].time && *q.poses[e].time > *pose.time)
-          throw InputError(where, "\"time\" " + nlohmann::json(*pose.time).dump() + " is before poses[" + std::to_string(e) +
-                                      "]'s " + nlohmann::json(*q.poses[e].time).dump() + ": key poses come in time order");
+          throw InputError(where, "\"time\" " + nlohmann::json(*pose.time).dump() + " is before poses[" +
+                                      std::to_string(e) + "]'s " + nlohmann::json(*q.poses[e].time).dump() +
+                                      ": key poses come in time order");
     }
     q.poses.push_back(std::move(pose));
   }

@@ -76,8 +76,8 @@ struct Curve {
   // line ends at it (SMACC, section 4.1).
   int joint = -1;
   bool joint_inferred = false;
-  int pose = 0;                    // index into Query::poses
-  std::vector<glm::vec2> points;   // as Sketch2D: canvas units, y up (the canvas's y flipped)
+  int pose = 0;                   // index into Query::poses
+  std::vector<glm::vec2> points;  // as Sketch2D: canvas units, y up (the canvas's y flipped)
 };
 
 struct Query {

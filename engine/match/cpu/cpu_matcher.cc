@@ -18,8 +18,8 @@ namespace s2m::engine {
 namespace {
 
 using cpu::Block;
-using cpu::BlockResult;
 using cpu::BlockBound;
+using cpu::BlockResult;
 using cpu::kLanes;
 
 // How far below the threshold a block's bound must fall before it is skipped: the
@@ -111,7 +111,9 @@ class CpuMatcher final : public Matcher {
     return out;
   }
 
-  std::string name() const override { return std::string("cpu (") + kernel_name_ + ", " + std::to_string(threads_) + " threads)"; }
+  std::string name() const override {
+    return std::string("cpu (") + kernel_name_ + ", " + std::to_string(threads_) + " threads)";
+  }
 
   // Snapshots the last match() searched in full, and all of them.
   size_t last_searched() const { return last_searched_; }
@@ -331,7 +333,7 @@ namespace cpu {
 Blocks make_blocks(const core::SnapshotDb& db, int threads) {
   const size_t n = db.size();
   Blocks blocks((n + kLanes - 1) / kLanes);
-  // The re-layout was a quarter of a one-shot query's CPU time (README "Scale"): most of
+  // The re-layout was a quarter of a one-shot query's CPU time (docs/speed-and-scale.md): most of
   // it the first touch of the mapped positions and of the new blocks, which both cores
   // now share.
   parallel(static_cast<size_t>(std::max(threads, 1)), blocks.size(), [&](size_t, size_t begin, size_t end) {

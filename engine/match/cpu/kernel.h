@@ -43,11 +43,11 @@ Blocks make_blocks(const core::SnapshotDb& db, int threads = 1);
 
 // One iteration of the camera search, with the trigonometry of its grid precomputed.
 struct GridTrig {
-  float dyaw[5], cdy[5], sdy[5];        // iterations >= 1: offsets from the centre and their cos/sin
+  float dyaw[5], cdy[5], sdy[5];  // iterations >= 1: offsets from the centre and their cos/sin
   float dpitch[5], cdp[5], sdp[5];
-  float yaw0[5], cy0[5], sy0[5];         // iteration 0: absolute cameras
+  float yaw0[5], cy0[5], sy0[5];  // iteration 0: absolute cameras
   float pitch0[5], cp0[5], sp0[5];
-  float lo, hi, clo, slo, chi, shi;      // pitch range and the trigonometry of its ends
+  float lo, hi, clo, slo, chi, shi;  // pitch range and the trigonometry of its ends
 };
 GridTrig grid_trig(const CameraSearch& s, int iteration);
 

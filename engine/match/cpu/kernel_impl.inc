@@ -198,8 +198,8 @@ inline float atan2_nonneg_k(float y, float x) {
 }
 
 // Equation 3.2: per camera, every bone is projected and its angle to the drawn bone taken.
-void angle_cost(const Bones& blk, const PreparedSketch& p, int labelling, const std::vector<GridTrig>& grids, Lanes& best,
-                Lanes& yaw, Lanes& pitch) {
+void angle_cost(const Bones& blk, const PreparedSketch& p, int labelling, const std::vector<GridTrig>& grids,
+                Lanes& best, Lanes& yaw, Lanes& pitch) {
   const float inv = 1.0f / (p.weight_sum[labelling] * static_cast<float>(M_PI));
   // Screen x and the horizontal part of screen y of every bone, refreshed per yaw.
   float rx[kBones][kLanes], h[kBones][kLanes];
@@ -242,8 +242,10 @@ void S2M_KERNEL_NAME(const Block* blocks, size_t count, const PreparedSketch& sk
     for (int l = 0; l < kLanes; ++l) r.score[l] = -INFINITY, r.labelling[l] = 0;
     if (sketch.cost != Cost::kPoints) bones_of(blocks[k], bones);
     for (int labelling = 0; labelling < 4; ++labelling) {
-      if (sketch.cost == Cost::kPoints) points_cost(blocks[k], sketch, labelling, grids, best, yaw, pitch);
-      else angle_cost(bones, sketch, labelling, grids, best, yaw, pitch);
+      if (sketch.cost == Cost::kPoints)
+        points_cost(blocks[k], sketch, labelling, grids, best, yaw, pitch);
+      else
+        angle_cost(bones, sketch, labelling, grids, best, yaw, pitch);
       for (int l = 0; l < kLanes; ++l) {
         if (best[l] > r.score[l]) {
           r.score[l] = best[l], r.yaw[l] = yaw[l], r.pitch[l] = pitch[l];

@@ -14,9 +14,9 @@ struct Code {
   size_t bytes;
 };
 
-extern const Code kPoseMatchSpirv;  // pose_match.comp: scoring, one invocation per snapshot
-extern const Code kClipBestSpirv;   // clip_best.comp: the best snapshot of each clip
-extern const Code kTopkSpirv;       // topk.comp: one pass of the top-k reduction
-extern const Code kCurveMatchSpirv; // curve_match.comp: trajectory matching, one workgroup per window
+extern const Code kPoseMatchSpirv;   // pose_match.comp: scoring, one invocation per snapshot
+extern const Code kClipBestSpirv;    // clip_best.comp: the best snapshot of each clip
+extern const Code kTopkSpirv;        // topk.comp: one pass of the top-k reduction
+extern const Code kCurveMatchSpirv;  // curve_match.comp: trajectory matching, one workgroup per window
 
 }  // namespace s2m::engine::vulkan::spirv

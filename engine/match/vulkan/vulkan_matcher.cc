@@ -138,10 +138,10 @@ class VulkanMatcher final : public Matcher {
     const auto lock = ctx_->lock();
     if (!readback_.buffer) {
       // Made on first use: only multi-pose queries read every snapshot back.
-      readback_ = ctx_->make_buffer(uint64_t{snapshots_} * (sizeof(GpuKey) + sizeof(GpuCamera)),
-                                    vk::BufferUsageFlagBits::eTransferDst,
-                                    vk::MemoryPropertyFlagBits::eHostVisible | vk::MemoryPropertyFlagBits::eHostCoherent,
-                                    vk::MemoryPropertyFlagBits::eHostCached);
+      readback_ = ctx_->make_buffer(
+          uint64_t{snapshots_} * (sizeof(GpuKey) + sizeof(GpuCamera)), vk::BufferUsageFlagBits::eTransferDst,
+          vk::MemoryPropertyFlagBits::eHostVisible | vk::MemoryPropertyFlagBits::eHostCoherent,
+          vk::MemoryPropertyFlagBits::eHostCached);
     }
     record_score_all(query);
     ctx_->submit_and_wait();
@@ -193,7 +193,8 @@ class VulkanMatcher final : public Matcher {
     if (limits_.maxComputeSharedMemorySize < kTopKChunk * sizeof(GpuKey) ||
         limits_.maxComputeWorkGroupInvocations < kTopKGroup || limits_.maxComputeWorkGroupSize[0] < kTopKGroup ||
         limits_.maxPushConstantsSize < sizeof(GpuPass) || limits_.maxUniformBufferRange < sizeof(GpuQuery))
-      throw std::runtime_error("the Vulkan device " + ctx_->device_name() + " reports limits below the Vulkan minimums");
+      throw std::runtime_error("the Vulkan device " + ctx_->device_name() +
+                               " reports limits below the Vulkan minimums");
     const uint64_t bone_bytes = uint64_t{snapshots_} * kBones * 3 * sizeof(float);
     if (bone_bytes > limits_.maxStorageBufferRange) {
       const uint64_t most = limits_.maxStorageBufferRange / (kBones * 3 * sizeof(float));
@@ -255,8 +256,7 @@ class VulkanMatcher final : public Matcher {
       bindings.emplace_back(b, vk::DescriptorType::eStorageBuffer, 1, vk::ShaderStageFlagBits::eCompute);
     set_layout_ = S2M_VK(device.createDescriptorSetLayoutUnique(vk::DescriptorSetLayoutCreateInfo({}, bindings)));
     const vk::PushConstantRange push(vk::ShaderStageFlagBits::eCompute, 0, sizeof(GpuPass));
-    pipeline_layout_ =
-        S2M_VK(device.createPipelineLayoutUnique(vk::PipelineLayoutCreateInfo({}, *set_layout_, push)));
+    pipeline_layout_ = S2M_VK(device.createPipelineLayoutUnique(vk::PipelineLayoutCreateInfo({}, *set_layout_, push)));
 
     const std::vector<vk::DescriptorPoolSize> sizes = {{vk::DescriptorType::eUniformBuffer, 1},
                                                        {vk::DescriptorType::eStorageBuffer, 5}};
@@ -283,10 +283,11 @@ class VulkanMatcher final : public Matcher {
   // One memory barrier from compute-shader writes to the next pass's shader reads and
   // writes (writes: the top-k ping-pong reuses a region the pass before last read).
   void compute_barrier() const {
-    ctx_->cmd().pipelineBarrier(vk::PipelineStageFlagBits::eComputeShader, vk::PipelineStageFlagBits::eComputeShader, {},
-                          vk::MemoryBarrier(vk::AccessFlagBits::eShaderWrite,
-                                            vk::AccessFlagBits::eShaderRead | vk::AccessFlagBits::eShaderWrite),
-                          {}, {});
+    ctx_->cmd().pipelineBarrier(vk::PipelineStageFlagBits::eComputeShader, vk::PipelineStageFlagBits::eComputeShader,
+                                {},
+                                vk::MemoryBarrier(vk::AccessFlagBits::eShaderWrite,
+                                                  vk::AccessFlagBits::eShaderRead | vk::AccessFlagBits::eShaderWrite),
+                                {}, {});
   }
 
   // Begins the command buffer and records the scoring pass: keys[0, N) and cams[0, N)
@@ -323,8 +324,7 @@ class VulkanMatcher final : public Matcher {
     record_scoring(query);
     // The copies read what the scoring pass wrote.
     cmd.pipelineBarrier(vk::PipelineStageFlagBits::eComputeShader, vk::PipelineStageFlagBits::eTransfer, {},
-                        vk::MemoryBarrier(vk::AccessFlagBits::eShaderWrite, vk::AccessFlagBits::eTransferRead), {},
-                        {});
+                        vk::MemoryBarrier(vk::AccessFlagBits::eShaderWrite, vk::AccessFlagBits::eTransferRead), {}, {});
     const vk::DeviceSize key_bytes = uint64_t{snapshots_} * sizeof(GpuKey);
     cmd.copyBuffer(*keys_.buffer, *readback_.buffer, vk::BufferCopy(0, 0, key_bytes));
     cmd.copyBuffer(*cams_.buffer, *readback_.buffer,
