@@ -36,3 +36,10 @@ target_compile_definitions(s2m_bench_image PRIVATE S2M_SHARED_MOCAP="${S2M_SHARE
                                                    S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_executable(s2m_bench_scale scale_bench.cc)
 target_link_libraries(s2m_bench_scale PRIVATE s2m_eval benchmark::benchmark)
+
+# The sketch pad's server under load, through its HTTP stack on the loopback.
+add_executable(s2m_bench_server_load server_load_bench.cc)
+target_link_libraries(s2m_bench_server_load PRIVATE s2m_serve s2m_app benchmark::benchmark)
+set_target_properties(s2m_bench_server_load PROPERTIES ENABLE_EXPORTS ON)
+target_compile_definitions(s2m_bench_server_load PRIVATE S2M_SHARED_MOCAP="${S2M_SHARED_MOCAP}"
+                                                         S2M_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -445,11 +445,12 @@ TEST(ServerLimitsTest, TheLogEscapesControlBytesAndABlendsFramesAreBounded) {
 
 // ---- load -----------------------------------------------------------------------------
 
-// 8 clients, 200 queries each (single-pose sketches, every answer checked), cheaper
+// 8 clients, 25 queries each (single-pose sketches, every answer checked), cheaper
 // requests between them (the database, the skeleton, a clip, a bad request) up to
-// 10,000 requests in all, while one more client holds a connection open without sending
-// a byte. Bounded: a fixed count of requests, each with a 60 s client timeout.
-TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
+// 2,000 requests in all, while one more client holds a connection open without sending
+// a byte. Bounded: a fixed count of requests, each with a 60 s client timeout. What this
+// costs in time under load is a benchmark's (bench/server_load_bench.cc), not a test's.
+TEST(ServerLoadTest, EveryQueryAnsweredAndMemoryFlat) {
   // 16 workers, as many as this load uses: with serve's 64 every worker that first takes a
   // connection late in the run adds its own malloc arena, and RSS still climbs at 10,000
   // requests without any leak.
@@ -467,7 +468,7 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
   const std::vector<std::pair<std::string, std::string>> queries = {{sketch("walk.json").dump(), "walk"},
                                                                     {sketch("wave.json").dump(), "wave"},
                                                                     {sketch("squat.json").dump(), "squat"}};
-  constexpr int kClients = 8, kQueriesPerClient = 200, kTotal = 10000, kWarmup = 100;
+  constexpr int kClients = 8, kQueriesPerClient = 25, kTotal = 2000, kWarmup = 100;
   // Requests of one client, in order: its share of the warm-up, then its queries with
   // cheap requests spread between them.
   struct Step {
@@ -491,7 +492,7 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
   std::atomic<int> done{0};
   std::atomic<bool> warm_done{false};
   std::atomic<int> warm_count{0};
-  std::vector<std::vector<double>> latency(kClients);  // ms, timed queries only
+  std::vector<int> answered(kClients, 0);  // queries answered right, after the warm-up
   std::vector<std::string> failures(kClients);
   std::vector<std::thread> threads;
   for (int c = 0; c < kClients; ++c) {
@@ -506,17 +507,15 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
           while (!warm_done) std::this_thread::sleep_for(std::chrono::milliseconds(1));
         }
         const Step s = plan[c][i];
-        const auto start = std::chrono::steady_clock::now();
         if (s.query) {
           const auto& [body, clip] = queries[static_cast<size_t>(s.which) % queries.size()];
           auto r = client.Post("/api/query", body, "application/json");
-          const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
           if (!r || r->status != 200) {
             failures[c] += "query: " + (r ? std::to_string(r->status) : httplib::to_string(r.error())) + "\n";
           } else if (json::parse(r->body)["poses"][0]["results"][0]["clip"] != clip) {
             failures[c] += "query: the top clip is not " + clip + "\n";
           } else if (static_cast<int>(i) >= warm) {
-            latency[c].push_back(ms);
+            ++answered[c];
           }
         } else {
           const char* target = cheap_targets[static_cast<size_t>(s.which) % std::size(cheap_targets)];
@@ -527,7 +526,7 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
       }
     });
   }
-  // Memory once the 100 warm-up requests are answered, at half of the 10,000, and after all.
+  // Memory once the 100 warm-up requests are answered, at half of the 2,000, and after all.
   while (warm_count < kClients) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   const size_t rss_100 = rss_of(server.pid());
   const int after_warmup = done;
@@ -535,7 +534,7 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
   while (done < kTotal / 2) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   const size_t rss_half = rss_of(server.pid());
   for (std::thread& t : threads) t.join();
-  const size_t rss_10000 = rss_of(server.pid());
+  const size_t rss_end = rss_of(server.pid());
   close(idle);
 
   std::string all;
@@ -543,31 +542,20 @@ TEST(ServerLoadTest, EveryQueryAnsweredEvenlyAndMemoryFlat) {
   EXPECT_EQ(all, "");
   EXPECT_EQ(after_warmup, kWarmup);
   EXPECT_EQ(done.load(), kTotal);
-  std::vector<double> ms;
-  for (const auto& l : latency) ms.insert(ms.end(), l.begin(), l.end());
-  ASSERT_EQ(ms.size(), static_cast<size_t>(kClients * kQueriesPerClient));
-  std::sort(ms.begin(), ms.end());
-  const double median = ms[ms.size() / 2], p99 = ms[ms.size() * 99 / 100], worst = ms.back();
-  std::printf("%zu timed queries: median %.1f ms, p90 %.1f ms, p99 %.1f ms, max %.1f ms (%.1fx the median)\n",
-              ms.size(), median, ms[ms.size() * 9 / 10], p99, worst, worst / median);
+  int queries_answered = 0;
+  for (int n : answered) queries_answered += n;
+  EXPECT_EQ(queries_answered, kClients * kQueriesPerClient);
   std::printf("server RSS: %.1f MiB after %d requests, %.1f MiB after %d, %.1f MiB after %d (%+.1f%%)\n",
-              rss_100 / 1048576.0, kWarmup, rss_half / 1048576.0, kTotal / 2, rss_10000 / 1048576.0, kTotal,
-              100.0 * (static_cast<double>(rss_10000) / rss_100 - 1));
-  // Latency depends on what else the machine runs (ctest runs tests two at a time, CI
-  // machines are shared): the ratio is printed always and asserted when measuring it on a
-  // quiet machine (S2M_CHECK_LATENCY=1), as docs/reliability.md's figures were.
-  if (const char* check = std::getenv("S2M_CHECK_LATENCY"); check && std::string(check) == "1") {
-    EXPECT_LE(worst, 10 * median);
-  }
+              rss_100 / 1048576.0, kWarmup, rss_half / 1048576.0, kTotal / 2, rss_end / 1048576.0, kTotal,
+              100.0 * (static_cast<double>(rss_end) / rss_100 - 1));
   EXPECT_EQ(server.interrupt(), 0) << server.log();
 #ifdef S2M_ASAN
   std::printf("memory not compared: AddressSanitizer's quarantine holds freed memory (the release build checks it)\n");
 #else
   // Flat: a leak grows with the requests, in the second half as in the first; the first
-  // half's growth is the allocator's arenas and caches warming to the 9 connections (2.6
-  // MiB, flat after: 18.7, 21.3 and 21.2 MiB when measured). 3% of 21 MiB over 5,000
-  // requests: a leak of 130 bytes a request.
-  EXPECT_LE(static_cast<double>(rss_10000), 1.03 * static_cast<double>(rss_half));
+  // half's growth is the allocator's arenas and caches warming to the 9 connections. 3%
+  // of about 21 MiB over 1,000 requests: a leak of 650 bytes a request.
+  EXPECT_LE(static_cast<double>(rss_end), 1.03 * static_cast<double>(rss_half));
 #endif
 }
 

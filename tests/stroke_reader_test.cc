@@ -30,9 +30,10 @@ namespace {
 using testing::TrueFigure;
 using testing::TrueLimb;
 
-// ---- The elbow the extraction used before fit_limb, the baseline measured against ----
+// ---- Elbows and knees ----
 
-glm::vec2 old_at_fraction(const std::vector<glm::vec2>& p, float t) {
+// The point `t` of the way along polyline `p` by length.
+glm::vec2 along(const std::vector<glm::vec2>& p, float t) {
   float total = 0;
   for (size_t i = 1; i < p.size(); ++i) total += glm::distance(p[i - 1], p[i]);
   float want = std::clamp(t, 0.0f, 1.0f) * total;
@@ -44,25 +45,7 @@ glm::vec2 old_at_fraction(const std::vector<glm::vec2>& p, float t) {
   return p.back();
 }
 
-// The sharpest turn over a window of 4 of 33 samples, when over 20 degrees, else halfway
-// (engine/sketch/query.cc before the two-segment fit).
-glm::vec2 sharpest_turn_elbow(const std::vector<glm::vec2>& p) {
-  constexpr int kSamples = 33, kWindow = 4;
-  std::vector<glm::vec2> r;
-  for (int i = 0; i < kSamples; ++i) r.push_back(old_at_fraction(p, static_cast<float>(i) / (kSamples - 1)));
-  float best = 0.35f;
-  int best_i = -1;
-  for (int i = kWindow; i + kWindow < kSamples; ++i) {
-    const glm::vec2 a = r[i] - r[i - kWindow], b = r[i + kWindow] - r[i];
-    if (glm::length(a) <= 0 || glm::length(b) <= 0) continue;
-    const float turn = std::atan2(std::abs(a.x * b.y - a.y * b.x), glm::dot(a, b));
-    if (turn > best) best = turn, best_i = i;
-  }
-  return old_at_fraction(p, best_i < 0 ? 0.5f : static_cast<float>(best_i) / (kSamples - 1));
-}
-
 struct ElbowErrors {
-  double old_mean = 0;       // the sharpest turn
   double midpoint_mean = 0;  // always halfway along (the bone-length ratio alone)
   double new_mean = 0, new_max = 0;
   int straight = 0;  // strokes fit_limb called straight
@@ -80,15 +63,13 @@ ElbowErrors measure_elbows(uint32_t seed, int figures, float min_bend_deg, float
       const std::vector<glm::vec2> stroke = testing::draw_through({l.root, l.mid, l.end}, testing::kWobble, rng);
       const LimbFit fit = fit_limb(stroke);
       const double err = glm::distance(fit.joint, l.mid) / fig.height;
-      e.old_mean += glm::distance(sharpest_turn_elbow(stroke), l.mid) / fig.height;
-      e.midpoint_mean += glm::distance(old_at_fraction(stroke, 0.5f), l.mid) / fig.height;
+      e.midpoint_mean += glm::distance(along(stroke, 0.5f), l.mid) / fig.height;
       e.new_mean += err;
       e.new_max = std::max(e.new_max, err);
       e.straight += !fit.bent;
       ++n;
     }
   }
-  e.old_mean /= n;
   e.midpoint_mean /= n;
   e.new_mean /= n;
   return e;
@@ -123,35 +104,22 @@ TEST(StrokeReaderTest, AStrokeBendsWhenTwoSegmentsFitItClearlyBetter) {
   EXPECT_GE(straight, 190) << "straight wobbly strokes read as bent";
 }
 
-// Old against new on limbs drawn through known joints with 1%-of-canvas wobble
-// (tests/hand_drawn.h), 100 figures (400 limbs) per range of bends, seed 7. Measured,
-// mean elbow/knee error as a fraction of the figure's height (350 units):
-//   bends    sharpest turn (old)   fit_limb (new)   halfway always
-//   0-30     0.067                 0.025            0.023   (mild, as in data/sketches)
-//   30-90    0.039                 0.024            0.025
-//   90-150   0.019                 0.018            0.026
-// The wobble alone keeps the drawn line 1.1-1.3% of the height from the true elbow (its
-// nearest point, on average), and no reading of the line can undo a wobble as long as
-// the limb's own bend. The bound, 3% (10 units), sits above that floor and well under the
-// 4-7% the sharpest turn gives where limbs bend little. Where they bend little the
-// bone-length ratio (halfway) is about as good as any fit; where they fold, the fit finds
-// the elbow the ratio misses.
+// Limbs drawn through known joints with 1%-of-canvas wobble (tests/hand_drawn.h), 100
+// figures (400 limbs) per range of bends, seed 7. The wobble alone keeps the drawn line
+// 1.1-1.3% of the figure's height from the true elbow, and no reading of the line can
+// undo a wobble as long as the limb's own bend: the bound, 3%, sits above that floor.
+// Where limbs fold, the fit finds the elbow the bone-length ratio (halfway) misses. The
+// elbow at the sharpest turn, which the fit replaced, was 4-7% off on mildly bent limbs
+// (docs/accuracy.md, what was tried).
 TEST(StrokeReaderTest, ElbowsAndKneesLandNearTheDrawnJointsDespiteWobble) {
   for (auto [lo, hi] : {std::pair{0.0f, 30.0f}, {30.0f, 90.0f}, {90.0f, 150.0f}}) {
     const ElbowErrors e = measure_elbows(7, 100, lo, hi);
-    std::printf(
-        "bends %3.0f-%3.0f deg: mean elbow/knee error / figure height: sharpest turn %.4f, fit_limb %.4f "
-        "(max %.4f, %d of 400 straight), halfway %.4f\n",
-        lo, hi, e.old_mean, e.new_mean, e.new_max, e.straight, e.midpoint_mean);
     EXPECT_LT(e.new_mean, 0.03) << lo << "-" << hi << " degrees";
-    if (hi <= 90) {  // where the sharpest turn fails
-      EXPECT_LT(e.new_mean, 0.75 * e.old_mean) << lo << "-" << hi << " degrees";
-    } else {  // where the bone-length ratio fails
+    EXPECT_LT(e.new_max, 0.15) << lo << "-" << hi << " degrees";
+    if (hi > 90) {  // where the bone-length ratio fails
       EXPECT_LT(e.new_mean, 0.85 * e.midpoint_mean) << lo << "-" << hi << " degrees";
     }
   }
-  // The wobble is strong enough to fool the sharpest turn, or the comparison says little.
-  EXPECT_GT(measure_elbows(7, 100, 0, 30).old_mean, 0.05);
 }
 
 // ---- Reading parts ----

@@ -24,7 +24,8 @@ struct Block {
 };
 
 // Blocks whose memory is left unwritten until make_blocks fills it (a Block is plain
-// floats), so the threads that fill the blocks are the ones that first touch its pages.
+// int16 steps, trivially constructible: new Block[n] writes nothing), so the threads
+// that fill the blocks are the ones that first touch its pages.
 class Blocks {
  public:
   explicit Blocks(size_t n) : data_(new Block[n]), size_(n) {}
