@@ -4,6 +4,7 @@ add_library(s2m_app STATIC
   eval_command.cc
   eval_report.cc
   index_commands.cc
+  info_command.cc
   matching.cc
   query_command.cc
   result_json.cc
@@ -19,7 +20,7 @@ target_compile_definitions(s2m_app PRIVATE S2M_SERVE_LIBRARY="$<TARGET_FILE:s2m_
 # in, cpp-httplib with OpenSSL and brotli would load at every start of every command.
 # Its references to core, indexer, engine, viewer and app resolve against the program
 # that loads it (ENABLE_EXPORTS on the programs that load or link it).
-add_library(s2m_serve SHARED serve_run.cc sketch_pad.cc server_api.cc)
+add_library(s2m_serve SHARED serve_run.cc sketch_pad.cc server_api.cc rig_map_json.cc)
 target_include_directories(s2m_serve PUBLIC $<TARGET_PROPERTY:s2m_core,INTERFACE_INCLUDE_DIRECTORIES>
                                             $<TARGET_PROPERTY:s2m_engine,INTERFACE_INCLUDE_DIRECTORIES>)
 target_include_directories(s2m_serve PUBLIC ${CMAKE_CURRENT_BINARY_DIR})

@@ -14,7 +14,8 @@ struct Command {
   std::function<int()> run;
 };
 
-void add_index_commands(CLI::App& app, std::vector<Command>& out);   // index, info, augment
+void add_index_commands(CLI::App& app, std::vector<Command>& out);   // index, augment
+void add_info_command(CLI::App& app, std::vector<Command>& out);     // info
 void add_query_command(CLI::App& app, std::vector<Command>& out);    // query
 void add_eval_command(CLI::App& app, std::vector<Command>& out);     // eval
 void add_serve_command(CLI::App& app, std::vector<Command>& out);    // serve

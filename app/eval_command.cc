@@ -149,45 +149,9 @@ int run_eval(const EvalArgs& a) {
     tracks = std::make_unique<engine::JointTracks>(engine::build_joint_tracks(db.motion));
     curves = open_curve_matcher(*tracks, a.engine, a.json);
   }
-  std::ofstream trace_out;
-  if (!a.trace.empty()) {
-    trace_out.open(a.trace);
-    if (!trace_out) throw core::InputError(a.trace, "cannot write the trace");
-    trace_out << "row,query,clip,frame,readable,top1_deg,best8_deg,floor_deg,score,risk_deg,spread_deg\n";
-    opt.trace = [&](const engine::EvalTrace& t) {
-      trace_out << t.row << ',' << t.query << ',' << db.motion.clips[static_cast<size_t>(t.clip)].name << ','
-                << t.frame << ',' << t.readable << ',' << t.top1 << ',' << t.best8 << ',' << t.floor << ','
-                << t.score << ',' << t.risk << ',' << t.spread << '\n';
-    };
-  }
-  std::ofstream dump_out;
-  if (!a.dump.empty()) {
-    // For ranking research: every query's results in eval's order (the matcher's with
-    // --consensus 0), each with its true pose error and the pose distances between them,
-    // so that a re-ranking can be tried offline. The first line lists the clips' labels.
-    dump_out.open(a.dump);
-    if (!dump_out) throw core::InputError(a.dump, "cannot write the dump");
-    const nlohmann::json labels = engine::clip_action_labels(db.motion);
-    dump_out << nlohmann::json{{"labels", labels}, {"names", engine::action_labels()}}.dump() << '\n';
-    auto previous = opt.trace;
-    opt.trace = [&, previous](const engine::EvalTrace& t) {
-      if (previous) previous(t);
-      nlohmann::json j = {{"row", t.row}, {"query", t.query}, {"clip", t.clip}, {"frame", t.frame},
-                          {"floor", t.floor}, {"readable", t.readable}};
-      std::vector<int32_t> snaps;
-      for (int32_t s : t.results)
-        if (s >= 0) snaps.push_back(s);
-      nlohmann::json res = nlohmann::json::array(), dist = nlohmann::json::array();
-      for (size_t k = 0; k < snaps.size(); ++k) {
-        const double err = engine::pose_error(*t.truth, db.snapshots.joints(snaps[k]));
-        res.push_back({snaps[k], db.snapshots.clip[static_cast<size_t>(snaps[k])], t.scores[k], err});
-        for (size_t m = k + 1; m < snaps.size(); ++m) dist.push_back(engine::pose_distance(db.snapshots, snaps[k], snaps[m]));
-      }
-      j["results"] = res;
-      j["dist"] = dist;
-      dump_out << j.dump() << '\n';
-    };
-  }
+  std::ofstream trace_out, dump_out;
+  if (!a.trace.empty()) add_trace_writer(opt, a.trace, db, trace_out);
+  if (!a.dump.empty()) add_dump_writer(opt, a.dump, db, dump_out);
   std::vector<engine::CalibrationSample> calibration;
   if (a.calibrate) {
     if (!opt.leave_out.active() || options.consensus.candidates <= 1 || opt.costs.size() != 1)

@@ -2,9 +2,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 
+#include "core/error.h"
 #include "core/skeleton.h"
 #include "engine/rank/action_labels.h"
+#include "engine/rank/consensus.h"
 
 namespace s2m::app {
 
@@ -270,6 +273,45 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
           r.jitter, engine::to_string(r.cost), 100 * r.curve_share, run.with_curve.c_str(),
           100 * engine::kCurveMinPath);
   std::printf("%.1f s\n", run.seconds);
+}
+
+void add_trace_writer(engine::EvalOptions& opt, const std::string& path, const core::Database& db, std::ofstream& out) {
+  out.open(path);
+  if (!out) throw core::InputError(path, "cannot write the trace");
+  out << "row,query,clip,frame,readable,top1_deg,best8_deg,floor_deg,score,risk_deg,spread_deg\n";
+  auto previous = opt.trace;
+  opt.trace = [&out, &db, previous](const engine::EvalTrace& t) {
+    if (previous) previous(t);
+    out << t.row << ',' << t.query << ',' << db.motion.clips[static_cast<size_t>(t.clip)].name << ',' << t.frame << ','
+        << t.readable << ',' << t.top1 << ',' << t.best8 << ',' << t.floor << ',' << t.score << ',' << t.risk << ','
+        << t.spread << '\n';
+  };
+}
+
+void add_dump_writer(engine::EvalOptions& opt, const std::string& path, const core::Database& db, std::ofstream& out) {
+  out.open(path);
+  if (!out) throw core::InputError(path, "cannot write the dump");
+  const nlohmann::json labels = engine::clip_action_labels(db.motion);
+  out << nlohmann::json{{"labels", labels}, {"names", engine::action_labels()}}.dump() << '\n';
+  auto previous = opt.trace;
+  opt.trace = [&out, &db, previous](const engine::EvalTrace& t) {
+    if (previous) previous(t);
+    nlohmann::json j = {{"row", t.row},     {"query", t.query}, {"clip", t.clip},
+                        {"frame", t.frame}, {"floor", t.floor}, {"readable", t.readable}};
+    std::vector<int32_t> snaps;
+    for (int32_t s : t.results)
+      if (s >= 0) snaps.push_back(s);
+    nlohmann::json res = nlohmann::json::array(), dist = nlohmann::json::array();
+    for (size_t k = 0; k < snaps.size(); ++k) {
+      const double err = engine::pose_error(*t.truth, db.snapshots.joints(static_cast<size_t>(snaps[k])));
+      res.push_back({snaps[k], db.snapshots.clip[static_cast<size_t>(snaps[k])], t.scores[k], err});
+      for (size_t m = k + 1; m < snaps.size(); ++m)
+        dist.push_back(engine::pose_distance(db.snapshots, snaps[k], snaps[m]));
+    }
+    j["results"] = res;
+    j["dist"] = dist;
+    out << j.dump() << '\n';
+  };
 }
 
 }  // namespace s2m::app

@@ -1,6 +1,7 @@
 #pragma once
 // What `eval` prints: the rows of engine::evaluate as tables or as JSON.
 
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -26,5 +27,14 @@ nlohmann::json eval_json(const EvalRun& run, const std::vector<engine::EvalRow>&
 // The tables: pose errors against the floor, own clip among the first n (when
 // searched), action retrieval with a line per label.
 void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& rows);
+
+// --trace: every query of every row as a CSV line to `path` (`out` kept open by the
+// caller for the run), chained after opt.trace. Throws core::InputError naming `path`
+// when it cannot be written.
+void add_trace_writer(engine::EvalOptions& opt, const std::string& path, const core::Database& db, std::ofstream& out);
+// --dump: for ranking research, every query's results in eval's order, each with its
+// true pose error, and the pose distances between them, as JSON lines; the first line
+// lists the clips' labels.
+void add_dump_writer(engine::EvalOptions& opt, const std::string& path, const core::Database& db, std::ofstream& out);
 
 }  // namespace s2m::app

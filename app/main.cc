@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "sketch2mocap 0.1.0");
   std::vector<s2m::app::Command> commands;
   s2m::app::add_index_commands(app, commands);
+  s2m::app::add_info_command(app, commands);
   s2m::app::add_query_command(app, commands);
   s2m::app::add_eval_command(app, commands);
   s2m::app::add_serve_command(app, commands);

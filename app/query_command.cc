@@ -137,7 +137,7 @@ engine::Query read_image_query(const QueryArgs& a) {
     std::printf("%s: %d x %d pixels, lines %.1f pixels wide, %zu strokes:", a.image.c_str(), traced.width,
                 traced.height, traced.line_width, query.poses[0].strokes.size());
     for (const engine::Stroke& s : query.poses[0].strokes)
-      std::printf(" %s (%zu points)", engine::to_string(s.part), s.points.size());
+      std::printf(" %s (%zu points)", engine::to_string(s.part), s.canvas_points.size());
     std::printf("\n");
   }
   return query;

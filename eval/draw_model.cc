@@ -145,7 +145,7 @@ DrawnFigure draw_figure(const std::array<glm::vec3, kJoints>& pose, float yaw, f
     wobble(points, amplitude, kWobbleKnot * height, r);
     Stroke stroke;
     stroke.part = static_cast<Part>(part);
-    for (const glm::vec2& x : points) stroke.points.push_back(to_canvas(x));
+    for (const glm::vec2& x : points) stroke.canvas_points.push_back(to_canvas(x));
     out.strokes.push_back(std::move(stroke));
   }
   return out;

@@ -188,7 +188,7 @@ std::optional<DrawnQuery> draw_query(const core::Database& db, const EvalOptions
     if (o.input == EvalInput::kImage) {
       if (!o.read_drawing) throw std::logic_error("eval --input image without EvalOptions::read_drawing");
       std::vector<std::vector<glm::vec2>> lines;
-      for (const Stroke& st : fig.strokes) lines.push_back(st.points);
+      for (const Stroke& st : fig.strokes) lines.push_back(st.canvas_points);
       const std::optional<Sketch2D> read = o.read_drawing(lines, static_cast<uint32_t>(eval_seed(o.seed, i, 400 + k)));
       if (!read) return std::nullopt;
       q.sketch = *read;

@@ -240,8 +240,8 @@ TEST(DrawModelTest, SameSeedSameStrokesWithTheirParts) {
   bool differ = false;
   for (size_t s = 0; s < 6; ++s) {
     EXPECT_EQ(a.strokes[s].part, order[s]);
-    ASSERT_EQ(a.strokes[s].points, b.strokes[s].points) << "stroke " << s;
-    differ |= a.strokes[s].points != c.strokes[s].points;
+    ASSERT_EQ(a.strokes[s].canvas_points, b.strokes[s].canvas_points) << "stroke " << s;
+    differ |= a.strokes[s].canvas_points != c.strokes[s].canvas_points;
   }
   EXPECT_TRUE(differ) << "another seed draws the same strokes";
   EXPECT_FLOAT_EQ(a.height, kCanvasHeight);
@@ -289,8 +289,8 @@ TEST(DrawModelTest, WobbleIsSmoothAndOfTheGivenSize) {
   const float amplitude = 0.02f * kCanvasHeight;
   float largest = 0, steepest = 0;
   for (size_t s = 0; s < still.strokes.size(); ++s) {
-    const auto& a = still.strokes[s].points;
-    const auto& b = shaky.strokes[s].points;
+    const auto& a = still.strokes[s].canvas_points;
+    const auto& b = shaky.strokes[s].canvas_points;
     ASSERT_EQ(a.size(), b.size());
     for (size_t i = 0; i < a.size(); ++i) {
       largest = std::max(largest, glm::distance(a[i], b[i]));
@@ -314,7 +314,7 @@ TEST(DrawModelTest, DroppedPartsAreMissingAndTheOthersUnchanged) {
     parts.insert(s.part);
     for (const Stroke& t : all.strokes)
       if (t.part == s.part) {
-        EXPECT_EQ(s.points, t.points);
+        EXPECT_EQ(s.canvas_points, t.canvas_points);
       }
   }
   EXPECT_EQ(parts.count(Part::kHead) + parts.count(Part::kLeftArm), 0u);
@@ -340,7 +340,7 @@ TEST(DrawModelTest, ForeshortenedBonesAreDrawnLongerAsPeopleDo) {
       scale = fig.scale;
       // The arm stroke runs through the drawn joints, from the shoulder.
       EXPECT_EQ(fig.strokes[3].part, Part::kRightArm);
-      EXPECT_LT(glm::distance(fig.strokes[3].points.front(), fig.drawn[kRightShoulder]), 1e-3f);
+      EXPECT_LT(glm::distance(fig.strokes[3].canvas_points.front(), fig.drawn[kRightShoulder]), 1e-3f);
     }
     const glm::vec3 bone = p[kRightElbow] - p[kRightShoulder];
     const float full = glm::length(bone),

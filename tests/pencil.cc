@@ -23,7 +23,7 @@ std::vector<SketchFigure> sketch_figures(const std::string& dir) {
       fig.query.width = q.width, fig.query.height = q.height;
       fig.query.poses = {q.poses[p]};
       fig.query.poses[0].time.reset();
-      for (const engine::Stroke& s : q.poses[p].strokes) fig.strokes.push_back(s.points);
+      for (const engine::Stroke& s : q.poses[p].strokes) fig.strokes.push_back(s.canvas_points);
       out.push_back(std::move(fig));
     }
   }

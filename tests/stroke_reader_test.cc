@@ -272,7 +272,7 @@ std::string misread(const DrawnFigure& d, const std::vector<int>& order, unsigne
     if (pose.strokes[k].part_given) out += " strokes[" + std::to_string(k) + "] says its part was given";
     std::vector<glm::vec2> drawn = d.strokes[order[k]];
     if (flips >> k & 1) std::reverse(drawn.begin(), drawn.end());
-    if (pose.strokes[k].points != drawn) out += " strokes[" + std::to_string(k) + "] is not kept as drawn";
+    if (pose.strokes[k].canvas_points != drawn) out += " strokes[" + std::to_string(k) + "] is not kept as drawn";
   }
   return out + wrong_joints(pose.skeleton, d, order, want);
 }
@@ -606,13 +606,15 @@ TEST(StrokeReaderTest, ArmsAreReadFromTheirShouldersMoreOftenThanByTheNearerEnd)
       if (st.part != Part::kLeftArm && st.part != Part::kRightArm) continue;
       const int shoulder = st.part == Part::kLeftArm ? core::kLeftShoulder : core::kRightShoulder;
       const glm::vec2 truth = fig.drawn[static_cast<size_t>(shoulder)];
-      const glm::vec2 start_true = glm::distance(st.points.front(), truth) < glm::distance(st.points.back(), truth)
-                                       ? st.points.front()
-                                       : st.points.back();
+      const glm::vec2 start_true =
+          glm::distance(st.canvas_points.front(), truth) < glm::distance(st.canvas_points.back(), truth)
+              ? st.canvas_points.front()
+              : st.canvas_points.back();
       const glm::vec2 read(sk.joints[shoulder].x, -sk.joints[shoulder].y);
-      const glm::vec2 nearer = glm::distance(st.points.front(), collar) <= glm::distance(st.points.back(), collar)
-                                   ? st.points.front()
-                                   : st.points.back();
+      const glm::vec2 nearer =
+          glm::distance(st.canvas_points.front(), collar) <= glm::distance(st.canvas_points.back(), collar)
+              ? st.canvas_points.front()
+              : st.canvas_points.back();
       ++arms;
       right += glm::distance(read, start_true) < 1e-3f;
       nearer_right += glm::distance(nearer, start_true) < 1e-3f;

@@ -87,12 +87,12 @@ std::vector<int32_t> characteristic_frames(const core::MotionDb& motion, int32_t
   for (int32_t f = 0; f < info.frame_count; ++f)
     m[static_cast<size_t>(f)] = measure(name, motion.frame_joints(clip, f));
   const auto [lo_it, hi_it] = std::minmax_element(m.begin(), m.end());
-  const float lo = *lo_it, hi = *hi_it, floor = lo + static_cast<float>(kPeakShare) * (hi - lo);
+  const float lo = *lo_it, hi = *hi_it, threshold = lo + static_cast<float>(kPeakShare) * (hi - lo);
   const int32_t w = std::max(1, static_cast<int32_t>(std::lround(kPeakWindow * info.fps)));
   std::vector<int32_t> out;
   for (int32_t f = 0; f < info.frame_count; ++f) {
     const float v = m[static_cast<size_t>(f)];
-    if (v < floor) continue;
+    if (v < threshold) continue;
     bool peak = true;
     // The first of equal neighbours is the peak, so a plateau counts once.
     for (int32_t g = std::max(0, f - w); g <= std::min(info.frame_count - 1, f + w) && peak; ++g)

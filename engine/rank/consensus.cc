@@ -106,7 +106,7 @@ double pose_distance(const core::JointPositions& a, const core::JointPositions& 
   double best = INFINITY;
   for (int labelling = 0; labelling < 4; ++labelling) {
     const std::array<glm::vec3, kBones> v = bone_directions(b, labelling);
-    // cos t_k(yaw) = a_k + b_k cos(yaw) + c_k sin(yaw) (eval/pose_floor.h); the sum is
+    // cos t_k(yaw) = a_k + b_k cos(yaw) + c_k sin(yaw) (engine/match/pose_math.h); the sum is
     // largest at yaw = atan2(sum c, sum b).
     std::array<TurnCosine, kBones> t;
     double sb = 0, sc = 0;

@@ -44,7 +44,7 @@ float root_height(const core::Database& db, int32_t clip, int32_t frame) {
 
 }  // namespace
 
-float clip_floor(const core::Database& db, int32_t clip) {
+float clip_ground_level(const core::Database& db, int32_t clip) {
   const core::ClipInfo& c = db.motion.clips[static_cast<size_t>(clip)];
   std::vector<float> ankle;
   for (int32_t s = c.first_snapshot; s < c.first_snapshot + c.snapshot_count; ++s) {
@@ -59,17 +59,17 @@ float clip_floor(const core::Database& db, int32_t clip) {
 }
 
 float frame_pelvis_height(const core::Database& db, int32_t clip, int32_t frame) {
-  return root_height(db, clip, frame) - clip_floor(db, clip);
+  return root_height(db, clip, frame) - clip_ground_level(db, clip);
 }
 
 std::vector<float> pelvis_heights(const core::Database& db) {
   std::vector<float> h(db.snapshots.size(), std::numeric_limits<float>::quiet_NaN());
   for (size_t c = 0; c < db.motion.clips.size(); ++c) {
     const core::ClipInfo& clip = db.motion.clips[c];
-    const float floor = clip_floor(db, static_cast<int32_t>(c));
+    const float ground = clip_ground_level(db, static_cast<int32_t>(c));
     for (int32_t s = clip.first_snapshot; s < clip.first_snapshot + clip.snapshot_count; ++s)
       h[static_cast<size_t>(s)] =
-          root_height(db, static_cast<int32_t>(c), db.snapshots.frame[static_cast<size_t>(s)]) - floor;
+          root_height(db, static_cast<int32_t>(c), db.snapshots.frame[static_cast<size_t>(s)]) - ground;
   }
   return h;
 }
@@ -103,7 +103,7 @@ double predicted(const core::SnapshotDb& db, const std::vector<int>& joints, boo
     const glm::vec3 x = db.joint(i, relabel(j, labelling));
     return glm::vec2(glm::dot(cam.ex, x), glm::dot(cam.ey, x));
   });
-  // The floor under the support foot (pelvis at the origin) projects onto the line.
+  // The ground under the support foot (pelvis at the origin) projects onto the line.
   const glm::vec3 lf = db.joint(i, core::kLeftFoot), rf = db.joint(i, core::kRightFoot);
   const glm::vec3 foot = lf.y <= rf.y ? lf : rf;
   const double line = glm::dot(cam.ey, glm::vec3(foot.x, -height, foot.z));

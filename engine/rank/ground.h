@@ -7,12 +7,12 @@
 // a crouch from a stand or a jump. The database has what the line is compared with,
 // each frame's pelvis height in the world.
 //
-// Model. Each clip's floor is the level its lower ankle reaches at its 5th percentile
-// over the clip's snapshots (robust to a capture's own floor offset and to a few
-// frames with a foot through the floor), less kAnkleHeight, the ankle's height over the
-// sole. The drawn line is the floor under the snapshot's support foot (the lower one in
+// Model. Each clip's ground level is the level its lower ankle reaches at its 5th percentile
+// over the clip's snapshots (robust to a capture's own ground offset and to a few
+// frames with a foot through the ground), less kAnkleHeight, the ankle's height over the
+// sole. The drawn line is the ground under the snapshot's support foot (the lower one in
 // the world) seen through the matched camera: an orthographic camera has no roll, so
-// the floor point under a foot projects onto a horizontal screen line. What the line
+// the ground point under a foot projects onto a horizontal screen line. What the line
 // says is the clearance of the lower drawn foot over it (the pelvis's height when no
 // leg is drawn), in units of the figure's size (the root mean square distance of its
 // compared points from their centroid, as the points cost normalises them); the
@@ -46,14 +46,14 @@ inline constexpr float kAnkleHeight = 0.08f;      // metres from the sole to the
 inline constexpr double kGroundWeight = 0.5;      // the default weight of the ground term
 inline constexpr double kGroundTolerance = 0.15;  // figure sizes of clearance error that cost nothing
 
-// Per snapshot: the pelvis's height over its clip's floor, metres (NaN for a snapshot
+// Per snapshot: the pelvis's height over its clip's ground level, metres (NaN for a snapshot
 // whose clip has none: the ground term then leaves it alone). Reads the root positions.
 std::vector<float> pelvis_heights(const core::Database& db);
 
-// The floor of one clip, metres, world y (see the model above).
-float clip_floor(const core::Database& db, int32_t clip);
+// The ground level of one clip, metres, world y (see the model above).
+float clip_ground_level(const core::Database& db, int32_t clip);
 
-// The pelvis's height over its clip's floor at `frame` of `clip`, metres.
+// The pelvis's height over its clip's ground level at `frame` of `clip`, metres.
 float frame_pelvis_height(const core::Database& db, int32_t clip, int32_t frame);
 
 // The drawn pelvis's height over `ground` (the line through its two points, sketch

@@ -186,7 +186,7 @@ class Searcher {
 
  private:
   void open_curves(bool trajectory) const;
-  // Each snapshot's pelvis height over its clip's floor, made on the first query with a
+  // Each snapshot's pelvis height over its clip's ground level, made on the first query with a
   // ground line (engine/rank/ground.h).
   const std::vector<float>& heights() const;
   // The clips searched: the text filter's and `excluded` together; empty when every clip is.

@@ -1072,7 +1072,7 @@ std::optional<Query> read_traced(const ImageStrokes& traced, const std::string& 
   for (const auto& [a, b] : {std::pair{Part::kLeftArm, Part::kRightArm}, std::pair{Part::kLeftLeg, Part::kRightLeg}}) {
     if (count(*read, a, b) != 1) continue;
     for (const Stroke& st : read->poses[0].strokes)
-      if (st.part == a || st.part == b) lines.push_back(st.points);
+      if (st.part == a || st.part == b) lines.push_back(st.canvas_points);
     try {
       read = parse(lines);
     } catch (const InputError&) {
@@ -1152,7 +1152,7 @@ cv::Mat draw_reading(const cv::Mat& image, const Query& query) {
   const KeyPose& pose = query.poses[0];
   for (const Stroke& st : pose.strokes) {
     std::vector<cv::Point> pts;
-    for (const glm::vec2& p : st.points)
+    for (const glm::vec2& p : st.canvas_points)
       pts.push_back({static_cast<int>(std::lround(p.x)), static_cast<int>(std::lround(p.y))});
     const cv::Scalar col = colours[static_cast<int>(st.part)];
     cv::polylines(out, pts, false, col, thick, cv::LINE_AA);

@@ -160,7 +160,7 @@ std::array<std::vector<glm::vec2>, 2> orient_arms(const Stroke* left, const Stro
       glm::vec2 sum(0.0f);
       for (int a = 0; a < 2; ++a) {
         if (!arms[a]) continue;
-        const glm::vec2 shoulder = flip[a] ? arms[a]->points.back() : arms[a]->points.front();
+        const glm::vec2 shoulder = flip[a] ? arms[a]->canvas_points.back() : arms[a]->canvas_points.front();
         cost += glm::distance(shoulder, collar) + kDrawnOutward * spine_len * static_cast<float>(flip[a]);
         sum += shoulder - collar;
       }
@@ -174,7 +174,7 @@ std::array<std::vector<glm::vec2>, 2> orient_arms(const Stroke* left, const Stro
   std::array<std::vector<glm::vec2>, 2> out;
   for (int a = 0; a < 2; ++a) {
     if (!arms[a]) continue;
-    out[a] = arms[a]->points;
+    out[a] = arms[a]->canvas_points;
     if (best_flip[a]) std::reverse(out[a].begin(), out[a].end());
   }
   return out;
@@ -242,13 +242,14 @@ LimbFit fit_limb(const std::vector<glm::vec2>& limb) {
 
 bool collar_is_front(const std::vector<glm::vec2>& spine, const Stroke* head, const std::vector<const Stroke*>& arms,
                      const std::vector<const Stroke*>& legs) {
-  if (head) return attach_distance(head->points, spine.front()) < attach_distance(head->points, spine.back());
+  if (head)
+    return attach_distance(head->canvas_points, spine.front()) < attach_distance(head->canvas_points, spine.back());
   // Sums of attachment distances with the collar at the first point, and at the last.
   float front = 0, back = 0;
   for (const Stroke* a : arms)
-    front += attach_distance(a->points, spine.front()), back += attach_distance(a->points, spine.back());
+    front += attach_distance(a->canvas_points, spine.front()), back += attach_distance(a->canvas_points, spine.back());
   for (const Stroke* l : legs)
-    front += attach_distance(l->points, spine.back()), back += attach_distance(l->points, spine.front());
+    front += attach_distance(l->canvas_points, spine.back()), back += attach_distance(l->canvas_points, spine.front());
   if (front != back) return front < back;
   return spine.front().y < spine.back().y;  // canvas y grows down
 }
@@ -262,7 +263,7 @@ Sketch2D extract_skeleton(const std::vector<Stroke>& strokes, const std::string&
   }
   if (!part[0])
     throw InputError(where, "needs a spine stroke (the stroke the others attach to, or \"part\": \"spine\")");
-  std::vector<glm::vec2> spine = part[0]->points;
+  std::vector<glm::vec2> spine = part[0]->canvas_points;
   const float spine_len = length(spine);
   if (spine_len <= 0) throw InputError(where, "the spine stroke has zero length");
   std::vector<const Stroke*> arms, legs;
@@ -280,7 +281,7 @@ Sketch2D extract_skeleton(const std::vector<Stroke>& strokes, const std::string&
   const float near = 0.25f * spine_len;
 
   if (part[1]) {
-    const std::vector<glm::vec2>& h = part[1]->points;
+    const std::vector<glm::vec2>& h = part[1]->canvas_points;
     if (is_closed(h)) {
       // A closed stroke is the head's outline: its centre is the head.
       glm::vec2 c(0.0f);
@@ -322,7 +323,7 @@ Sketch2D extract_skeleton(const std::vector<Stroke>& strokes, const std::string&
   for (const Limb& l : limbs) {
     if (!part[l.index]) continue;
     const std::vector<glm::vec2> p = l.index < 4 ? arm_points[static_cast<size_t>(l.index - 2)]
-                                                 : from_attachment(part[l.index]->points, pelvis, near);
+                                                 : from_attachment(part[l.index]->canvas_points, pelvis, near);
     if (length(p) <= 0) throw InputError(where, "the " + part_name(part[l.index]->part) + " stroke has zero length");
     const LimbFit fit = fit_limb(p);
     put(s, l.root, p.front());
@@ -474,7 +475,7 @@ class PartReader {
   // Step 1: the one loop is the head.
   void find_head_loop() {
     for (size_t i = 0; i < strokes_.size(); ++i) {
-      loop_.push_back(is_loop(strokes_[i].points));
+      loop_.push_back(is_loop(strokes_[i].canvas_points));
       if (known(i) || !loop_[i]) continue;
       if (auto h = first_of(Kind::kHead)) {
         const bool named = names_[*h].named != Named::kNothing;
@@ -491,7 +492,7 @@ class PartReader {
   // at that end, which alone counts (an arm drawn from high on the spine whose hand hangs
   // near the pelvis; not hands that meet at the pelvis).
   glm::vec2 root(size_t x, const std::vector<glm::vec2>& sp, bool back) const {
-    const std::vector<glm::vec2>& p = strokes_[x].points;
+    const std::vector<glm::vec2>& p = strokes_[x].canvas_points;
     const glm::vec2& end = back ? sp.back() : sp.front();
     if (loop_[x])
       return *std::min_element(p.begin(), p.end(), [&](const glm::vec2& a, const glm::vec2& b) {
@@ -513,7 +514,7 @@ class PartReader {
   // point when `front`): its length in spine lengths plus twice one less the cosine of
   // its turn away from the spine's direction (a head is short and carries the spine on).
   float unlike_a_head(size_t i, const std::vector<glm::vec2>& sp, bool front) const {
-    const std::vector<glm::vec2>& p = strokes_[i].points;
+    const std::vector<glm::vec2>& p = strokes_[i].canvas_points;
     const glm::vec2 collar = front ? sp.front() : sp.back();
     const glm::vec2 along = collar - at_fraction(sp, front ? 1.0f / 3 : 2.0f / 3);  // upper spine to collar
     const bool starts_here = glm::distance(p.front(), collar) <= glm::distance(p.back(), collar);
@@ -539,7 +540,7 @@ class PartReader {
     const bool head_free = !head;
     Reading best;
     for (size_t c : candidates) {
-      const std::vector<glm::vec2>& sp = strokes_[c].points;
+      const std::vector<glm::vec2>& sp = strokes_[c].canvas_points;
       if (!(length(sp) > 0)) {
         if (named_spine || candidates.size() == 1) fail(c, "the spine stroke has zero length: every point is the same");
         continue;
@@ -607,10 +608,10 @@ class PartReader {
   // length, or half the longest open stroke when more) from where it attaches cannot be
   // placed; when it starts at the other end (kAtEnd), that end had no room for it.
   void refuse_far_parts(const Reading& r) const {
-    const std::vector<glm::vec2>& sp = strokes_[r.spine].points;
+    const std::vector<glm::vec2>& sp = strokes_[r.spine].canvas_points;
     float longest = 0;
     for (size_t x = 0; x < strokes_.size(); ++x)
-      if (!loop_[x]) longest = std::max(longest, length(strokes_[x].points));
+      if (!loop_[x]) longest = std::max(longest, length(strokes_[x].canvas_points));
     const float tol = attach_ * std::max(length(sp), 0.5f * longest);
     for (size_t x = 0; x < strokes_.size(); ++x) {
       const bool open = r.at[x] >= 0,
@@ -828,9 +829,9 @@ Query parse_query(const nlohmann::json& j, const std::string& file, float attach
         const auto& pts = st["points"];
         if (!pts.is_array()) throw InputError(sw, "\"points\" must be an array of [x, y]");
         for (size_t m = 0; m < pts.size(); ++m)
-          stroke.points.push_back(parse_point(pts[m], sw + ".points[" + std::to_string(m) + "]"));
-        if (stroke.points.size() < 2)
-          throw InputError(sw, "needs at least two points, has " + std::to_string(stroke.points.size()));
+          stroke.canvas_points.push_back(parse_point(pts[m], sw + ".points[" + std::to_string(m) + "]"));
+        if (stroke.canvas_points.size() < 2)
+          throw InputError(sw, "needs at least two points, has " + std::to_string(stroke.canvas_points.size()));
         pose.strokes.push_back(std::move(stroke));
       }
       read_parts(pose.strokes, names, where, attach);

@@ -44,7 +44,7 @@ struct Stroke {
   // True when the query gave "part" for this stroke; a bare "arm" or "leg" counts as
   // given (the kind was named), its side then follows the rule of read_parts.
   bool part_given = false;
-  std::vector<glm::vec2> points;  // canvas units, y down, as drawn
+  std::vector<glm::vec2> canvas_points;  // canvas units, y down, as drawn (a Curve's points are y up)
 };
 
 // A line drawn where the figure's feet stand (engine/rank/ground.h): two points, sketch units,
@@ -77,7 +77,7 @@ struct Curve {
   int joint = -1;
   bool joint_inferred = false;
   int pose = 0;                   // index into Query::poses
-  std::vector<glm::vec2> points;  // as Sketch2D: canvas units, y up (the canvas's y flipped)
+  std::vector<glm::vec2> points;  // as Sketch2D: canvas units, y up (a Stroke's canvas_points flipped)
 };
 
 struct Query {
