@@ -43,7 +43,7 @@ struct SearcherOptions {
   Backend backend = Backend::kAuto;
   Cost cost = Cost::kPoints;
   CameraSearch search;
-  int max_results = 10;  // the most results a request will ask for (the Vulkan backend has a limit)
+  int max_results = 10;  // the most results a request will ask for (SearchRequest::top; the Vulkan backend has a limit)
   // When set, pose matching takes its candidates from this ANN index (engine/match/ann.h)
   // and rescores them exactly; `backend` still serves sketches the index cannot describe.
   std::shared_ptr<const AnnIndex> ann;
