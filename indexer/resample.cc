@@ -30,10 +30,10 @@ std::vector<int> candidate_frames(const StandardClip& clip, double rate) {
 }
 
 // Unit directions of the weighted bones with the heading removed, [candidate][bone].
-std::vector<std::array<glm::vec3, kJoints>> bone_directions(const StandardClip& clip, const std::vector<int>& frames) {
-  std::vector<std::array<glm::vec3, kJoints>> dirs(frames.size());
+std::vector<core::JointPositions> bone_directions(const StandardClip& clip, const std::vector<int>& frames) {
+  std::vector<core::JointPositions> dirs(frames.size());
   for (size_t k = 0; k < frames.size(); ++k) {
-    const std::array<glm::vec3, kJoints> p = clip.pose(frames[k]);
+    const core::JointPositions p = clip.pose(frames[k]);
     const glm::vec3 hip = p[core::kRightHip] - p[core::kLeftHip];
     const float yaw = std::atan2(hip.z, hip.x);  // turn the hip line onto +x
     const float c = std::cos(yaw), s = std::sin(yaw);
@@ -97,7 +97,7 @@ std::vector<int> resample(const StandardClip& clip, const core::ResampleParams& 
 std::vector<int16_t> stored_positions(const StandardClip& clip, const std::vector<int>& kept) {
   std::vector<int16_t> out(kept.size() * core::kStoredPerSnapshot);
   for (size_t k = 0; k < kept.size(); ++k) {
-    const std::array<glm::vec3, kJoints> p = clip.pose(kept[k]);
+    const core::JointPositions p = clip.pose(kept[k]);
     const int far = core::quantise_pose(p, out.data() + k * core::kStoredPerSnapshot);
     if (far >= 0) {
       const glm::vec3 d = p[far] - p[core::kPelvis];

@@ -182,8 +182,8 @@ float rotation_angle(const glm::quat& a, const glm::quat& b) {
   return static_cast<float>(2.0 * std::atan2(std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z), std::abs(d.w)));
 }
 
-std::array<glm::vec3, kJoints> Animation::positions(int frame) const {
-  std::array<glm::vec3, kJoints> p;
+core::JointPositions Animation::positions(int frame) const {
+  core::JointPositions p;
   core::forward_kinematics(rest_offsets, pose(frame), root_positions[static_cast<size_t>(frame)], p);
   return p;
 }

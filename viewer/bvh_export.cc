@@ -112,7 +112,7 @@ std::string format_bvh(const Animation& anim) {
 
   // The bind pose: world rotations of each bone and its bone vectors.
   std::array<glm::quat, kJoints> bind_world;
-  std::array<glm::vec3, kJoints> bind_bone;
+  core::JointPositions bind_bone;
   for (int j = 0; j < kJoints; ++j) {
     const int p = core::kParent[j];
     bind_world[j] = glm::normalize(p < 0 ? anim.bind_pose[j] : bind_world[p] * anim.bind_pose[j]);
@@ -185,7 +185,7 @@ std::string format_bvh(const Animation& anim) {
   std::array<glm::quat, kJoints> world;
   std::vector<glm::quat> bvh_world(n);
   std::vector<glm::dvec3> prev(n, glm::dvec3(0.0));
-  std::array<glm::vec3, kJoints> positions;
+  core::JointPositions positions;
   for (int f = 0; f < frames; ++f) {
     core::forward_kinematics(anim.rest_offsets, anim.pose(f), anim.root_positions[static_cast<size_t>(f)], positions,
                              world.data());

@@ -135,7 +135,7 @@ FigureRenderer::FigureRenderer(const Animation& animation, const RenderOptions& 
   // Standing height from the rest pose: top of the head to the ankles, plus the ankle.
   std::array<glm::quat, kJoints> rest;
   rest.fill(glm::quat(1, 0, 0, 0));
-  std::array<glm::vec3, kJoints> p;
+  core::JointPositions p;
   core::forward_kinematics(animation.rest_offsets, rest, glm::vec3(0.0f), p);
   float lo = 0, hi = 0;
   for (const glm::vec3& x : p) lo = std::min(lo, x.y), hi = std::max(hi, x.y);

@@ -78,12 +78,12 @@ JointTracks build_joint_tracks(const core::MotionDb& motion) {
   }
   t.positions.resize(static_cast<size_t>(t.total) * kJoints * 3);
   t.rotations.resize(static_cast<size_t>(t.total) * kJoints);
-  std::array<glm::vec3, kJoints> p0, p1;
+  core::JointPositions p0, p1;
   std::array<glm::quat, kJoints> w0, w1;
   for (size_t ci = 0; ci < motion.clips.size(); ++ci) {
     const core::ClipInfo& c = motion.clips[ci];
     const std::span<const glm::vec3, kJoints> rest(motion.rest_offsets.data() + ci * kJoints, kJoints);
-    const auto fk = [&](int64_t f, std::array<glm::vec3, kJoints>& p, std::array<glm::quat, kJoints>& w) {
+    const auto fk = [&](int64_t f, core::JointPositions& p, std::array<glm::quat, kJoints>& w) {
       const size_t at = static_cast<size_t>(c.first_frame + f);
       core::forward_kinematics(rest,
                                std::span<const glm::quat, kJoints>(motion.rotations.data() + at * kJoints, kJoints),
