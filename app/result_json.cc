@@ -74,6 +74,7 @@ json pose_json(const engine::Collection& collection, const engine::Query& query,
     // pose error when the database has an error model (engine/rank/consensus.h).
     if (h.risk_deg >= 0) r["consensus_deg"] = h.risk_deg;
     r["error_estimate_deg"] = h.error_estimate_deg >= 0 ? json(h.error_estimate_deg) : json(nullptr);
+    r["promoted"] = h.promoted;  // moved up by action variety to show another action
     add_camera(r, h.yaw, h.pitch, h.labelling);
     add_database(r, collection, h.database);
     if (with_projections) add_projection(r, h.projection);

@@ -12,7 +12,9 @@
 //                  "strokes": [ { "part", "given" }, ... ]               (with projections: the part
 //                             each stroke became, in drawing order; given: named by the query)
 //                  "results": [ { "rank", "clip", "description", "snapshot", "frame", "time",
-//                                 "score", "yaw", "pitch", "arms_swapped", "legs_swapped",
+//                                 "score", "consensus_deg", "error_estimate_deg" (null without
+//                                 an error model), "promoted" (by action variety),
+//                                 "yaw", "pitch", "arms_swapped", "legs_swapped",
 //                                 "joints2d", "overlay" (with projections) }, ... ] }, ... ],
 //     several key poses or curves, also:
 //     "milliseconds", "curve_backend", "time_sigma", "curve_weight", "curve_window",

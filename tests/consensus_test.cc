@@ -371,3 +371,67 @@ TEST(ConsensusCliTest, EvalCalibratesAndQueryShowsTheEstimateOrSaysWhatIsWrong) 
 
 }  // namespace
 }  // namespace s2m::engine
+
+namespace s2m::engine {
+namespace {
+
+// Every result shown carries an estimate (issue 26: those past the consensus candidates
+// and those action variety moved up too), and variety's promotions say so.
+TEST(ConsensusTest, EveryResultShownHasAnEstimateAndPromotionsAreMarked) {
+  const core::Database& db = testing::sample_database();
+  SearcherOptions o;
+  o.backend = Backend::kCpu;
+  o.max_results = 32;
+  o.consensus.candidates = 4;  // the sample's 8 clips: half of them past the candidates
+  ErrorModel m;
+  m.c0 = 2.0, m.c_risk = 0.02, m.c_fit = 0.1;
+  o.error_model = m;
+  const Collection s(db, "test", o);
+  int past_candidates = 0, promoted = 0;
+  for (int i = 0; i < 8; ++i) {
+    Query q;
+    q.poses.push_back({});
+    q.poses[0].skeleton = make_eval_query(db.snapshots, 9, i, 0.03, -1, 0.1).sketch;
+    SearchRequest plain;
+    plain.top = 32;
+    SearchRequest vary = plain;
+    vary.vary_actions = 4;
+    const std::vector<SnapshotHit> a = s.search(q, plain).poses[0].hits, b = s.search(q, vary).poses[0].hits;
+    // The candidates by score, as the search ranked them, and their weights at the model's temperature.
+    int searched = 0;
+    std::vector<TextWord> words;
+    const MatchResults r = s.searcher(0).best_of_pose(q, plain, 32, {}, searched, words);
+    std::vector<core::JointPositions> candidates;
+    std::vector<double> w;
+    for (size_t k = 0; k < 4 && k < r.size() && r.snapshot[k] >= 0; ++k) {
+      candidates.push_back(db.snapshots.joints(static_cast<size_t>(r.snapshot[k])));
+      w.push_back(std::exp((static_cast<double>(r.score[k]) - r.score[0]) / m.temperature));
+    }
+    for (const std::vector<SnapshotHit>* hits : {&a, &b})
+      for (size_t k = 0; k < hits->size(); ++k) {
+        const SnapshotHit& h = (*hits)[k];
+        ASSERT_GE(h.spread_deg, 0) << "query " << i << " rank " << k + 1;
+        EXPECT_DOUBLE_EQ(h.error_estimate_deg, m.estimate(h.spread_deg, h.score));
+        if (h.risk_deg >= 0) continue;  // a candidate: consensus_test's other tests
+        ++past_candidates;
+        double sum = 0, wsum = 0;
+        const core::JointPositions p = db.snapshots.joints(static_cast<size_t>(h.snapshot));
+        for (size_t c = 0; c < candidates.size(); ++c) sum += w[c] * pose_distance(p, candidates[c]), wsum += w[c];
+        EXPECT_NEAR(h.spread_deg, sum / wsum, 1e-9) << "query " << i << " rank " << k + 1;
+      }
+    for (const SnapshotHit& h : a) EXPECT_FALSE(h.promoted);
+    // Promoted: further down without variety than with it.
+    for (size_t k = 0; k < b.size(); ++k) {
+      size_t before = a.size();
+      for (size_t j = 0; j < a.size(); ++j)
+        if (a[j].snapshot == b[k].snapshot) before = j;
+      EXPECT_EQ(b[k].promoted, before > k) << "query " << i << " rank " << k + 1;
+      promoted += b[k].promoted;
+    }
+  }
+  EXPECT_GT(past_candidates, 0) << "no result past the candidates: the test shows nothing";
+  EXPECT_GT(promoted, 0) << "variety promoted nothing: the test shows nothing";
+}
+
+}  // namespace
+}  // namespace s2m::engine

@@ -623,10 +623,15 @@ function resultCard(p, r) {
   const at = r.extra ? `this pose ${r.poseScore.toFixed(3)} at ${r.time.toFixed(2)} s` : `at ${r.time.toFixed(2)} s`;
   // The clip's action, read from its description (engine/rank/action_labels.h); none: nothing.
   const action = r.action ? ` <span class="action">${escapeHtml(r.action)}</span>` : '';
+  // Action variety moved it up to show another reading of the drawing.
+  const promoted = r.promoted ? ' <span class="promoted" title="moved up by vary actions: another action the drawing may show">varied</span>' : '';
+  // The estimated 3D pose error (the database's error model: eval --calibrate), on every card.
+  const estimate = typeof r.error_estimate_deg === 'number'
+    ? `<span class="estimate" title="estimated 3D pose error">~${Math.round(r.error_estimate_deg)}°</span> · ` : '';
   info.innerHTML = `
-    <div class="name"><span>${escapeHtml(r.clip)}${action}</span><span class="rank">#${r.rank}</span></div>
+    <div class="name"><span>${escapeHtml(r.clip)}${action}${promoted}</span><span class="rank">#${r.rank}</span></div>
     <div class="desc">${escapeHtml(r.description || '')}</div>
-    <div class="meta">score ${r.score.toFixed(3)} · ${at}</div>
+    <div class="meta">${estimate}score ${r.score.toFixed(3)} · ${at}</div>
     ${r.extra ? `<div class="meta">${escapeHtml(r.extra)}</div>` : ''}
     <div class="meta">camera yaw ${deg(r.yaw)}, pitch ${deg(r.pitch)}${swapped ? ` · ${swapped} swapped` : ''}</div>
     <div class="score-bar"><i style="width:${Math.max(0, Math.min(1, r.score)) * 100}%"></i></div>`;

@@ -58,6 +58,8 @@ class S2M_Result(bpy.types.PropertyGroup):
     # The server's estimate of the result's 3D pose error, degrees (error_estimate_deg);
     # -1 when the database has no error model (docs/matching.md).
     error: FloatProperty(default=-1.0)
+    # Moved up by action variety to show another action the drawing may be ("promoted").
+    promoted: BoolProperty(default=False)
     time: FloatProperty(description="The matched pose's time in the clip, seconds")
     duration: FloatProperty()
     yaw: FloatProperty()
@@ -134,6 +136,7 @@ class S2M_OT_search(bpy.types.Operator):
             item.time, item.yaw, item.pitch = r["time"], r["yaw"], r["pitch"]
             estimate = r.get("error_estimate_deg")
             item.error = estimate if isinstance(estimate, (int, float)) else -1.0
+            item.promoted = bool(r.get("promoted", False))
             item.duration = durations.get(r["clip"], r["time"])
         n = len(body["poses"][0]["strokes"])
         state.status = "%d strokes through %s: %d results from %s" % (n, seen, len(state.results), db["database"])
@@ -237,7 +240,7 @@ class S2M_UL_results(bpy.types.UIList):
     def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
         row = layout.row(align=True)
         row.prop(item, "use", text="")
-        row.label(text=item.clip)
+        row.label(text=item.clip + (" (varied)" if item.promoted else ""))
         row.label(text="%.3f" % item.score if item.error < 0 else "%.3f ~%.0f\u00b0" % (item.score, item.error))
 
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <map>
 #include <stdexcept>
 
@@ -137,24 +138,27 @@ SearchResult Collection::search_pose(const Query& query, const SearchRequest& re
     scores.push_back(std::move(s));
   }
   std::vector<Entry> entries = merge_by_score(scores);
+  std::vector<uint8_t> promoted;
   if (entries.size() > static_cast<size_t>(fetch)) entries.resize(static_cast<size_t>(fetch));
   auto snapshot_of = [&](const Entry& e) { return lists[e.database].snapshot[e.rank]; };
 
   // Consensus over the merged list; each entry's spread under its own database's error
   // model's temperature (kSpreadTemperature without one), what its estimate reads.
   std::vector<double> risk, spread;
+  std::vector<core::JointPositions> poses;  // of the consensus candidates, in the merged order
+  std::vector<float> merged_scores;
+  auto temperature = [&](size_t k) {
+    const std::optional<ErrorModel>& model = members_[k].options.error_model;
+    return model ? model->temperature : kSpreadTemperature;
+  };
+  auto pose_of = [&](const Entry& e) {
+    return members_[e.database].db->snapshots.joints(static_cast<size_t>(snapshot_of(e)));
+  };
   if (rerank && entries.size() > 1) {
-    std::vector<float> merged_scores;
-    std::vector<core::JointPositions> poses;
     for (const Entry& e : entries) {
       merged_scores.push_back(lists[e.database].score[e.rank]);
-      if (poses.size() < static_cast<size_t>(consensus.candidates))
-        poses.push_back(members_[e.database].db->snapshots.joints(static_cast<size_t>(snapshot_of(e))));
+      if (poses.size() < static_cast<size_t>(consensus.candidates)) poses.push_back(pose_of(e));
     }
-    auto temperature = [&](size_t k) {
-      const std::optional<ErrorModel>& model = members_[k].options.error_model;
-      return model ? model->temperature : kSpreadTemperature;
-    };
     const ConsensusOrder order = consensus_order(poses, merged_scores, consensus, temperature(entries[0].database));
     std::vector<Entry> reordered;
     for (size_t i = 0; i < entries.size(); ++i) reordered.push_back(entries[order.order[i]]);
@@ -180,8 +184,27 @@ SearchResult Collection::search_pose(const Query& query, const SearchRequest& re
     permute(entries, order);
     permute(risk, order);
     permute(spread, order);
+    promoted.assign(entries.size(), 0);
+    for (size_t i = 0; i < order.size(); ++i) promoted[i] = order[i] > i;
   }
   if (entries.size() > static_cast<size_t>(request.top)) entries.resize(static_cast<size_t>(request.top));
+  // A spread for every result shown: one past the candidates (or moved in from past them
+  // by variety) disagrees with the candidates by the same weights, w_k = exp((score_k -
+  // score_1) / T) over the first n of the merged list by score.
+  if (!poses.empty())
+    for (size_t i = 0; i < entries.size(); ++i) {
+      if (i < spread.size() && spread[i] >= 0) continue;
+      const double t = temperature(entries[i].database);
+      const core::JointPositions p = pose_of(entries[i]);
+      double sum = 0, wsum = 0;
+      for (size_t k = 0; k < poses.size(); ++k) {
+        const double w = std::exp((static_cast<double>(merged_scores[k]) - merged_scores[0]) / t);
+        sum += w * pose_distance(p, poses[k]);
+        wsum += w;
+      }
+      if (spread.size() <= i) spread.resize(i + 1, -1);
+      spread[i] = sum / wsum;
+    }
 
   PoseRanking ranking;
   const Sketch2D& sketch = query.poses[0].skeleton;
@@ -202,6 +225,7 @@ SearchResult Collection::search_pose(const Query& query, const SearchRequest& re
     if (i < spread.size()) h.spread_deg = spread[i];
     const std::optional<ErrorModel>& model = members_[e.database].options.error_model;
     if (model && h.spread_deg >= 0) h.error_estimate_deg = model->estimate(h.spread_deg, h.score);
+    h.promoted = i < promoted.size() && promoted[i];
     ranking.hits.push_back(std::move(h));
   }
   ranking.milliseconds = ms_since(start);

@@ -126,9 +126,14 @@ struct SnapshotHit {
   float yaw = 0, pitch = 0;  // radians, yaw in [0, 2 pi)
   uint8_t labelling = 0;     // bit 0: arms swapped, bit 1: legs swapped (engine/match/pose_math.h)
   Projection projection;
-  double risk_deg = -1;            // consensus risk (engine/rank/consensus.h); -1: not re-ranked
-  double spread_deg = -1;          // the risk under the error model's temperature, what it reads; -1: none
+  double risk_deg = -1;  // consensus risk (engine/rank/consensus.h); -1: not among the candidates re-ranked
+  // Its expected disagreement with the consensus candidates under the error model's
+  // temperature (kSpreadTemperature without one): what the estimate reads. Every result
+  // of a re-ranked one-pose search has it, those past the candidates and those variety
+  // promoted included; -1: not re-ranked.
+  double spread_deg = -1;
   double error_estimate_deg = -1;  // estimated pose error (SearcherOptions::error_model); -1: none
+  bool promoted = false;           // action variety moved it up to show another action
 };
 
 // A key pose matched on its own: its best `top` results, best first.

@@ -103,6 +103,9 @@ function check(condition, message) {
 async function main() {
   const db = join(work, 'sample.s2m');
   await run(['index', join(root, 'data', 'sample'), '-o', db, '-q']);
+  // An error model beside it, as scripts/main-job.sh fits one: every card shows its estimate.
+  await run(['eval', db, '--leave-out', 'each', '--input', 'strokes', '--queries', '40', '--cost', 'points',
+    '--calibrate', '--json']);
   const server = await startServer(db);
   log('server at', server.url);
 
@@ -120,6 +123,10 @@ async function main() {
     downloadsPath: downloads,
   });
   const page = context.pages()[0] || (await context.newPage());
+  let lastQuery = null;  // the page's last /api/query answer
+  page.on('response', async (r) => {
+    if (r.url().endsWith('/api/query') && r.ok()) lastQuery = await r.json().catch(() => null);
+  });
   const pageErrors = [];
   page.on('pageerror', (e) => pageErrors.push(e.message));
   page.on('console', (m) => { if (m.type() === 'error') pageErrors.push(m.text()); });
@@ -158,6 +165,14 @@ async function main() {
   const clips = await page.$$eval('#results .result', (els) => els.map((e) => e.dataset.clip));
   check(clips.includes('walk'), 'the walk clip is listed');
   check(clips[0] === 'walk', 'the walk clip is the best match');
+  // The estimated error on every card, and variety's promotions marked as the answer says.
+  const cards = await page.$$eval('#results .result', (els) => els.map((e) => ({
+    clip: e.dataset.clip, estimate: !!e.querySelector('.estimate'), promoted: !!e.querySelector('.promoted') })));
+  check(cards.every((c) => c.estimate), `every card shows the estimated error (${cards.length} cards)`);
+  const answered = lastQuery && lastQuery.poses ? lastQuery.poses[0].results : [];
+  check(answered.length === cards.length && answered.every((r, i) => r.clip === cards[i].clip &&
+    r.promoted === cards[i].promoted && typeof r.error_estimate_deg === 'number'),
+  `the cards mark the results variety promoted (${answered.filter((r) => r.promoted).map((r) => r.clip).join(', ') || 'none'})`);
   check(await page.isVisible('#parts li.done:nth-child(6)'), 'all six strokes are marked drawn');
 
   // Play the walk from its matched camera; mark 0.2-1.0 s; add it.
