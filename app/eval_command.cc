@@ -186,8 +186,9 @@ int run_eval(const EvalArgs& a) {
     engine::write_error_model(path, model);
     std::fprintf(stderr,
                  "error model written to %s: %d queries; the estimate came within 5 degrees of the true error for "
-                 "%.1f%% of them (median miss %.1f degrees, 5-fold cross-validation)\n",
-                 path.c_str(), model.queries, 100 * model.within_5, model.median_abs);
+                 "%.1f%% of them (median miss %.1f degrees), and ranks them by their true error with Spearman's "
+                 "correlation %.3f (5-fold cross-validation)\n",
+                 path.c_str(), model.queries, 100 * model.within_5, model.median_abs, model.rank_correlation);
   }
   if (a.json)
     std::cout << eval_json(run, rows).dump(2) << "\n";

@@ -435,3 +435,20 @@ TEST(ConsensusTest, EveryResultShownHasAnEstimateAndPromotionsAreMarked) {
 
 }  // namespace
 }  // namespace s2m::engine
+
+namespace s2m::engine {
+namespace {
+
+TEST(ConsensusTest, RankCorrelationIsSpearmans) {
+  EXPECT_DOUBLE_EQ(rank_correlation({1, 2, 3, 4}, {10, 20, 30, 40}), 1.0);
+  EXPECT_DOUBLE_EQ(rank_correlation({1, 2, 3, 4}, {4, 3, 2, 1}), -1.0);
+  EXPECT_DOUBLE_EQ(rank_correlation({1, 2, 3, 4}, {1, 4, 9, 16000}), 1.0);  // ranks, not values
+  // Ties share their mean rank: ranks (1.5, 1.5, 3, 4) against (1, 2, 3, 4).
+  const double tied = rank_correlation({5, 5, 6, 7}, {1, 2, 3, 4});
+  EXPECT_NEAR(tied, 4.5 / std::sqrt(4.5 * 5.0), 1e-12);
+  EXPECT_TRUE(std::isnan(rank_correlation({1}, {2})));
+  EXPECT_TRUE(std::isnan(rank_correlation({3, 3, 3}, {1, 2, 3})));
+}
+
+}  // namespace
+}  // namespace s2m::engine

@@ -178,19 +178,53 @@ ErrorModel least_squares(const std::vector<CalibrationSample>& samples, const st
 
 }  // namespace
 
+namespace {
+
+// Ranks (1-based, ties sharing their mean rank) of `v`.
+std::vector<double> ranks(const std::vector<double>& v) {
+  std::vector<size_t> order(v.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return v[a] < v[b]; });
+  std::vector<double> r(v.size());
+  for (size_t i = 0; i < order.size();) {
+    size_t j = i;
+    while (j + 1 < order.size() && v[order[j + 1]] == v[order[i]]) ++j;
+    for (size_t k = i; k <= j; ++k) r[order[k]] = 0.5 * static_cast<double>(i + j) + 1;
+    i = j + 1;
+  }
+  return r;
+}
+
+}  // namespace
+
+double rank_correlation(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size() || a.size() < 2) return NAN;
+  const std::vector<double> ra = ranks(a), rb = ranks(b);
+  const double n = static_cast<double>(a.size()), mean = (n + 1) / 2;
+  double sab = 0, saa = 0, sbb = 0;
+  for (size_t i = 0; i < ra.size(); ++i) {
+    sab += (ra[i] - mean) * (rb[i] - mean);
+    saa += (ra[i] - mean) * (ra[i] - mean);
+    sbb += (rb[i] - mean) * (rb[i] - mean);
+  }
+  return saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : NAN;
+}
+
 ErrorModel fit_error_model(const std::vector<CalibrationSample>& samples) {
   constexpr size_t kFolds = 5;
   if (samples.size() < 20)
     throw std::invalid_argument("an error model needs at least 20 calibration queries, got " +
                                 std::to_string(samples.size()));
-  std::vector<double> miss;
+  std::vector<double> miss, estimate(samples.size()), truth(samples.size());
   int within = 0;
   for (size_t f = 0; f < kFolds; ++f) {
     std::vector<size_t> train, test;
     for (size_t i = 0; i < samples.size(); ++i) (i % kFolds == f ? test : train).push_back(i);
     const ErrorModel m = least_squares(samples, train);
     for (size_t i : test) {
-      const double e = std::abs(m.estimate(samples[i].risk, samples[i].best_score) - samples[i].error);
+      estimate[i] = m.estimate(samples[i].risk, samples[i].best_score);
+      truth[i] = samples[i].error;
+      const double e = std::abs(estimate[i] - samples[i].error);
       miss.push_back(e);
       within += e <= 5.0;
     }
@@ -200,6 +234,7 @@ ErrorModel fit_error_model(const std::vector<CalibrationSample>& samples) {
   ErrorModel m = least_squares(samples, all);
   m.queries = static_cast<int>(samples.size());
   m.within_5 = static_cast<double>(within) / static_cast<double>(samples.size());
+  m.rank_correlation = rank_correlation(estimate, truth);
   std::nth_element(miss.begin(), miss.begin() + static_cast<std::ptrdiff_t>(miss.size() / 2), miss.end());
   m.median_abs = miss[miss.size() / 2];
   return m;
@@ -288,6 +323,8 @@ void write_error_model(const std::string& path, const ErrorModel& m) {
                       {"queries", m.queries},
                       {"within_5", m.within_5},
                       {"median_abs", m.median_abs},
+                      {"rank_correlation", std::isnan(m.rank_correlation) ? nlohmann::json(nullptr)
+                                                                          : nlohmann::json(m.rank_correlation)},
                       {"fitted_on", m.fitted_on}};
   const std::string tmp = path + ".tmp";
   {
@@ -341,6 +378,9 @@ std::optional<ErrorModel> read_error_model(const std::string& path, uint64_t dat
   m.queries = static_cast<int>(number("queries"));
   m.within_5 = number("within_5");
   m.median_abs = number("median_abs");
+  // Written since the estimate's ranking was measured; older files lack it.
+  if (j.contains("rank_correlation") && j["rank_correlation"].is_number())
+    m.rank_correlation = j["rank_correlation"].get<double>();
   if (j.contains("fitted_on") && j["fitted_on"].is_string()) m.fitted_on = j["fitted_on"].get<std::string>();
   return m;
 }

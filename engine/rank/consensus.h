@@ -22,6 +22,7 @@
 // database's own leave-out queries (`eval --calibrate`) and stored beside it.
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <glm/vec3.hpp>
 #include <optional>
@@ -125,6 +126,9 @@ struct ErrorModel {
   double temperature = kSpreadTemperature;  // of the risk it reads; 0.004 in files of format 1
   int queries = 0;
   double within_5 = 0, median_abs = 0;
+  // Spearman's correlation of the cross-validated estimates with the true errors: how
+  // well the estimate orders results by how wrong they are (NaN: not measured).
+  double rank_correlation = NAN;
   std::string fitted_on;     // what it was fitted on (the eval settings), for people
   uint64_t database_id = 0;  // the database it belongs to (database_fingerprint)
   double estimate(double risk, double best_score) const;
@@ -137,6 +141,10 @@ struct CalibrationSample {
 };
 // Throws std::invalid_argument with fewer than 20 samples.
 ErrorModel fit_error_model(const std::vector<CalibrationSample>& samples);
+
+// Spearman's rank correlation of a and b (ties share their mean rank); NaN for fewer than
+// two pairs or a constant side.
+double rank_correlation(const std::vector<double>& a, const std::vector<double>& b);
 
 // Identifies a database's snapshots (count, clips and a hash of the positions): a
 // calibration is refused on another database.
