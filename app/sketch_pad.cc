@@ -288,11 +288,13 @@ void SketchPad::blend(const httplib::Request& req, httplib::Response& res) const
     throw RequestTooLarge("timeline", "blend_seconds", static_cast<size_t>(kMaxBlendSeconds),
                           std::string("the blend would last ") + length + "; the sketch pad makes at most " +
                               std::to_string(static_cast<int>(kMaxBlendSeconds)) + " s");
-  if (!(end * *t.fps <= kMaxBlendFrames))
-    throw RequestTooLarge(
-        "timeline", "blend_frames", static_cast<size_t>(kMaxBlendFrames),
-        "the blend would have " + std::to_string(static_cast<long long>(std::min(end * *t.fps, 1e15))) + " frames (" +
-            length + "); the sketch pad makes at most " + std::to_string(static_cast<int>(kMaxBlendFrames)));
+  // As viewer::blend counts them: the frame nearest the end is the last.
+  const double frames = std::round(std::min(end * *t.fps, 1e15)) + 1;
+  if (!(frames <= kMaxBlendFrames))
+    throw RequestTooLarge("timeline", "blend_frames", static_cast<size_t>(kMaxBlendFrames),
+                          "the blend would have " + std::to_string(static_cast<long long>(frames)) + " frames (" +
+                              length + "); the sketch pad makes at most " +
+                              std::to_string(static_cast<int>(kMaxBlendFrames)));
   const viewer::Animation anim = viewer::blend_timeline(*motion, t);
   if (format == "json") return send_json(res, blend_positions_json(anim));
   res.set_header("Content-Disposition", "attachment; filename=\"blend.bvh\"");

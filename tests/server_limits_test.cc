@@ -436,7 +436,7 @@ TEST(ServerLimitsTest, TheLogEscapesControlBytesAndABlendsFramesAreBounded) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 413) << r->body;
   EXPECT_NE(r->body.find("blend_frames"), std::string::npos) << r->body;
-  EXPECT_NE(r->body.find("48240 frames (201 s at 240 fps)"), std::string::npos) << r->body;
+  EXPECT_NE(r->body.find("48241 frames (201 s at 240 fps)"), std::string::npos) << r->body;
   EXPECT_EQ(server.interrupt(), 0) << server.log();
   const std::string log = server.log();
   EXPECT_EQ(log.find("\nPOST /api/fake"), std::string::npos) << log;

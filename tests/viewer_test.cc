@@ -472,6 +472,42 @@ TEST(BlendTest, GapsInterpolateFromTheLastPoseToTheFirst) {
   for (int k = 30; k < 45; ++k) EXPECT_GT(a.root_positions[static_cast<size_t>(k) + 1].x, a.root_positions[k].x);
 }
 
+// The blend is as long as the timeline: its last frame is the output frame nearest the
+// timeline's end. Times written to the millisecond end a hair before or after a frame
+// (the sketch pad marks In and Out on output frames and keeps milliseconds); flooring
+// lost that frame (a 3.333 s timeline gave 100 frames, 3.30 s).
+TEST(BlendTest, LastFrameIsTheOneNearestTheTimelinesEnd) {
+  const core::Database syn = make_synthetic_database(13, 2, 150);  // 5 s each at 30 fps
+  const struct {
+    std::vector<std::string> ranges;
+    double end;
+    int frames;
+  } cases[] = {
+      {{"synthetic_0:0-3.333"}, 3.333, 101},                          // 99.99 frames: 3.333 s, not 3.30
+      {{"synthetic_0:2.567-3.7"}, 1.133, 35},                         // In at frame 77, Out at 111: 34 frames long
+      {{"synthetic_0:0-3.3334"}, 3.3334, 101},                        // just past a frame
+      {{"synthetic_0:0-3.3"}, 3.3, 100},                              // on a frame
+      {{"synthetic_0:0-3.349"}, 3.349, 101},                          // under half a frame on
+      {{"synthetic_0:0-3.351"}, 3.351, 102},                          // over half a frame on
+      {{"synthetic_0:0.2-1.0", "synthetic_1:0.5-1.533"}, 1.433, 44},  // 0.4 s overlap: 0.4 + 1.033
+      {{"synthetic_0"}, 149 / 30.0, 150},                             // a whole clip: its frames
+  };
+  for (const auto& c : cases) {
+    const std::vector<ResolvedRange> r = resolve(syn.motion, c.ranges);
+    ASSERT_NEAR(r.back().out_end(), c.end, 1e-9) << c.ranges.back();
+    const Animation a = blend(syn.motion, c.ranges, 30);
+    EXPECT_EQ(a.frame_count(), c.frames) << c.ranges.back();
+    EXPECT_LE(std::abs(a.duration() - c.end), 0.5 / 30 + 1e-9) << c.ranges.back() << ": " << a.duration() << " s";
+  }
+  // The frame past a range's end holds its last pose: 3.3333 s samples the clip at 3.333 s,
+  // 0.99 of the way from its frame 99 to its frame 100.
+  const Animation a = blend(syn.motion, {"synthetic_0:0-3.333"}, 30);
+  const size_t f99 = static_cast<size_t>(syn.motion.clips[0].first_frame + 99);
+  const glm::vec3 want =
+      syn.motion.root_positions[f99] + 0.99f * (syn.motion.root_positions[f99 + 1] - syn.motion.root_positions[f99]);
+  EXPECT_LT(glm::length(a.root_positions[100] - want), 1e-5);
+}
+
 TEST(BlendTest, RetargetsEveryClipToOneSkeleton) {
   core::Database syn = make_synthetic_database(21, 2, 30);
   // Clip 1: a taller subject (bones 1.2 times longer) whose arms hang down in its rest

@@ -245,8 +245,13 @@ Animation blend(const core::MotionDb& db, std::span<const ResolvedRange> ranges,
     out.seams.push_back(seam);
   }
 
+  // The output frame nearest the timeline's end is the last. Times are written to the
+  // millisecond (the sketch pad's timeline, a timeline file), so an end on a frame comes
+  // as a little less or more than it (a range marked at frames 77 and 111 of 30 fps,
+  // 2.567-3.7 s, is 33.99 frames long): flooring it lost that frame (a 3.333 s timeline
+  // gave 100 frames, 3.30 s). The frame sampled past a range's end holds its last pose.
   const double end = ranges.back().out_end();
-  const int frames = static_cast<int>(std::floor(end * options.fps + 1e-6)) + 1;
+  const int frames = static_cast<int>(std::llround(end * options.fps)) + 1;
   out.rotations.resize(static_cast<size_t>(frames) * kJoints);
   out.root_positions.resize(static_cast<size_t>(frames));
 

@@ -97,8 +97,10 @@ struct Animation {
 };
 
 // Merges the ranges (timeline order, as resolve_timeline returns them) into frames at
-// options.fps covering [0, end of the last range]; before the first range starts, its
-// first pose is held. Asserts that the ranges are valid for `db`.
+// options.fps from 0 to the end of the last range: round(end * fps) + 1 frames, the last
+// the output frame nearest the end (within half a frame of it; past it, the last range's
+// last pose held). Before the first range starts, its first pose is held. Asserts that
+// the ranges are valid for `db`.
 Animation blend(const core::MotionDb& db, std::span<const ResolvedRange> ranges, const BlendOptions& options);
 
 // A whole timeline blended: resolved (resolve_timeline), its skeleton clip looked up

@@ -28,10 +28,21 @@ const SLOTS = [
 ];
 const CURVE_COLOR = '#db2777';
 const MATCH_COLOR = '#f97316';
+// The slot of each part the engine reads a stroke as (its answer's "strokes"), and the
+// colour of a stroke drawn in any order that it has not read yet.
+const SLOT_OF_PART = { spine: 0, head: 1, left_arm: 2, right_arm: 3, left_leg: 4, right_leg: 5 };
+const UNREAD_COLOR = '#a8a29e';
+// The player's figure in the renderer's colours (viewer/render.cc side_colour): left limbs
+// blue, right limbs red, the middle grey.
+const SIDE_COLOR = { left: '#2d78cd', right: '#d74632', middle: '#645f5f' };
+// Requests the server takes (GET /api/database "limits", app/server_api.h); replaced by
+// the database's own.
+let LIMITS = { stroke_points: 5000, points: 20000 };
 
 // The standard skeleton's parents (core/skeleton.h); replaced by /api/skeleton.
 let PARENTS = [-1, 0, 0, 0, 3, 4, 1, 2, 6, 7, 5, 10, 11, 5, 5, 13, 14, 15, 16, 17, 18];
 let JOINT = {};  // name -> index
+let JOINT_NAMES = [];  // index -> name
 const HEAD = 12, UPPER_NECK = 11;
 
 const state = {
@@ -58,10 +69,15 @@ const curvesOf = (p) => p.items.filter((it) => it.kind === 'curve');
 const groundOf = (p) => p.items.find((it) => it.kind === 'ground');
 const GROUND_COLOR = '#78716c';
 const hasSpine = (p) => strokesOf(p).some((s) => s.slot === 0);
+// "Any order": the engine reads each stroke's part from the figure. Until it has read a
+// stroke (unread), the stroke's slot is only a place holder and it is drawn in UNREAD_COLOR;
+// once read, its slot, colour, label and the hint are those of the part read.
+const freeOrder = () => $('free-order').checked;
+const strokeColor = (s) => (s.unread && freeOrder() ? UNREAD_COLOR : SLOTS[s.slot].color);
 
 function freeSlot(p) {
   const used = new Set(strokesOf(p).map((s) => s.slot));
-  if (state.nextSlot !== null && !used.has(state.nextSlot)) return state.nextSlot;
+  if (state.nextSlot !== null && !used.has(state.nextSlot) && !freeOrder()) return state.nextSlot;
   for (let i = 0; i < SLOTS.length; ++i) if (!used.has(i)) return i;
   return -1;
 }
@@ -110,8 +126,15 @@ function polyline(ctx, pts) {
   ctx.stroke();
 }
 
-// A figure of 2D joints (canvas units): bones to parents, a head circle, joint dots.
-function drawFigure(ctx, joints, { color = MATCH_COLOR, width = 3, alpha = 1, dots = true } = {}) {
+// The side of a joint by its name, as the renderer tells them (viewer/render.cc side_of).
+const sideOf = (name) => (name && name.startsWith('left_') ? 'left' : name && name.startsWith('right_') ? 'right' : 'middle');
+
+// A figure of 2D joints (canvas units): bones to parents, a head circle, joint dots. With
+// `sides`, each bone and dot in the colour of its joint's side (SIDE_COLOR; `names` give
+// the sides, the standard joints' by default), else all in `color`.
+function drawFigure(ctx, joints, { color = MATCH_COLOR, width = 3, alpha = 1, dots = true, sides = false,
+  parents = PARENTS, names = JOINT_NAMES } = {}) {
+  const colorOf = (j) => (sides ? SIDE_COLOR[sideOf(names[j])] : color);
   ctx.save();
   ctx.globalAlpha = alpha;
   ctx.strokeStyle = color;
@@ -119,26 +142,30 @@ function drawFigure(ctx, joints, { color = MATCH_COLOR, width = 3, alpha = 1, do
   ctx.lineWidth = width;
   ctx.lineCap = 'round';
   ctx.lineJoin = 'round';
+  const standard = parents === PARENTS;
   for (let j = 1; j < joints.length; ++j) {
-    const p = PARENTS[j];
+    const p = parents[j];
     if (p < 0 || !joints[j] || !joints[p]) continue;
-    if (j === HEAD) continue;
+    if (standard && j === HEAD) continue;
+    ctx.strokeStyle = colorOf(j);
     polyline(ctx, [joints[p], joints[j]]);
   }
-  if (joints[HEAD] && joints[UPPER_NECK]) {
+  if (standard && joints[HEAD] && joints[UPPER_NECK]) {
     const [hx, hy] = joints[HEAD], [nx, ny] = joints[UPPER_NECK];
     const r = Math.hypot(hx - nx, hy - ny) / 2;
+    ctx.strokeStyle = colorOf(HEAD);
     ctx.beginPath();
     ctx.arc((hx + nx) / 2, (hy + ny) / 2, Math.max(r, 1), 0, 2 * Math.PI);
     ctx.stroke();
   }
   if (dots) {
-    for (const q of joints) {
-      if (!q) continue;
+    joints.forEach((q, j) => {
+      if (!q) return;
+      ctx.fillStyle = colorOf(j);
       ctx.beginPath();
       ctx.arc(q[0], q[1], width * 0.9, 0, 2 * Math.PI);
       ctx.fill();
-    }
+    });
   }
   ctx.restore();
 }
@@ -163,7 +190,7 @@ function drawStrokes(ctx, p, scale = 1, { grey = false } = {}) {
   ctx.lineCap = 'round';
   ctx.lineJoin = 'round';
   for (const it of p.items) {
-    const color = grey ? '#9ca3af' : it.kind === 'curve' ? CURVE_COLOR : it.kind === 'ground' ? GROUND_COLOR : SLOTS[it.slot].color;
+    const color = grey ? '#9ca3af' : it.kind === 'curve' ? CURVE_COLOR : it.kind === 'ground' ? GROUND_COLOR : strokeColor(it);
     ctx.strokeStyle = color;
     ctx.fillStyle = color;
     ctx.lineWidth = (it.kind === 'curve' ? 2.5 : it.kind === 'ground' ? 3 : 4) * scale;
@@ -238,17 +265,15 @@ function renderSketch() {
   drawStrokes(ctx, p);
   if (state.drawing) drawStrokes(ctx, { items: [state.drawing] });
   // Drawn in any order: the part the engine read each stroke as, at the stroke's middle.
-  if (p.answer && p.answer.strokes && $('free-order').checked) {
-    const drawn = strokesOf(p);
+  if (freeOrder()) {
     ctx.save();
     ctx.font = '12px system-ui, "DejaVu Sans", sans-serif';
     ctx.fillStyle = '#111827';
-    p.answer.strokes.forEach((s, i) => {
-      const pts = drawn[i] && drawn[i].points;
-      if (!pts || !pts.length) return;
-      const m = pts[Math.floor(pts.length / 2)];
+    for (const s of strokesOf(p)) {
+      if (s.unread || !s.points.length) continue;
+      const m = s.points[Math.floor(s.points.length / 2)];
       ctx.fillText(s.part.replace('_', ' '), m[0] + 8, m[1] - 6);
-    });
+    }
     ctx.restore();
   }
   // Where the engine put the joints of the strokes (elbows and knees at the bends).
@@ -269,18 +294,23 @@ function renderSketch() {
 }
 
 function renderParts() {
-  const p = pose(), used = new Set(strokesOf(p).map((s) => s.slot)), next = freeSlot(p);
+  // Any order: the parts the engine has read are drawn, the first part not read is next.
+  const p = pose(), free = freeOrder(), drawn = strokesOf(p);
+  const used = new Set(drawn.filter((s) => !(free && s.unread)).map((s) => s.slot));
+  const next = !free ? freeSlot(p) : drawn.length >= SLOTS.length ? -1 : SLOTS.findIndex((_, i) => !used.has(i));
+  const locked = (i) => !free && i > 0 && !used.has(0);
   const ol = $('parts');
   ol.replaceChildren(...SLOTS.map((s, i) => {
     const li = document.createElement('li');
     li.style.setProperty('--part', s.color);
     li.dataset.slot = i;
     li.className = used.has(i) ? 'done' : i === next && state.tool === 'pose' ? 'next' : '';
-    if (i > 0 && !used.has(0)) li.classList.add('locked');
+    if (locked(i)) li.classList.add('locked');
     li.innerHTML = `<span class="n">${used.has(i) ? '✓' : i + 1}</span>${s.label}`;
-    li.title = used.has(i) ? 'drawn (undo to redraw)' : i > 0 && !used.has(0) ? 'draw the spine first' : 'draw this next';
+    li.title = used.has(i) ? (free ? 'read from the drawing' : 'drawn (undo to redraw)')
+      : locked(i) ? 'draw the spine first' : free ? 'not read from the drawing yet' : 'draw this next';
     li.onclick = () => {
-      if (used.has(i) || (i > 0 && !used.has(0))) return;
+      if (free || used.has(i) || locked(i)) return;
       state.nextSlot = i;
       setTool('pose');
       renderParts();
@@ -297,7 +327,7 @@ function renderParts() {
   } else if (next < 0) {
     hint.innerHTML = 'The figure is complete. Undo a stroke to redraw it, or click a match to play it.';
   } else {
-    hint.innerHTML = SLOTS[next].hint;
+    hint.innerHTML = (free ? 'Any order: ' : '') + SLOTS[next].hint;
     hint.style.setProperty('--part', SLOTS[next].color);
   }
   const n = strokesOf(p).length, c = curvesOf(p).length;
@@ -361,7 +391,8 @@ sketchCanvas.addEventListener('pointerdown', (ev) => {
   } else {
     const slot = freeSlot(p);
     if (slot < 0) return flash('The figure has all six strokes: undo one to redraw it.');
-    state.drawing = { kind: 'stroke', slot, part: SLOTS[slot].part, points: [canvasPoint(sketchCanvas, ev)] };
+    state.drawing = { kind: 'stroke', slot, part: SLOTS[slot].part, points: [canvasPoint(sketchCanvas, ev)],
+      unread: freeOrder() };
   }
   sketchCanvas.setPointerCapture(ev.pointerId);
   renderSketch();
@@ -371,8 +402,13 @@ sketchCanvas.addEventListener('pointermove', (ev) => {
   const q = canvasPoint(sketchCanvas, ev), pts = state.drawing.points, last = pts[pts.length - 1];
   if (Math.hypot(q[0] - last[0], q[1] - last[1]) < 2) return;  // thin the stroke: 2 canvas units apart
   pts.push(q);
-  renderSketch();
+  renderSketchSoon();
 });
+// At most once a frame while drawing: a long scribble is thousands of pointer events.
+let sketchFrame = 0;
+function renderSketchSoon() {
+  if (!sketchFrame) sketchFrame = requestAnimationFrame(() => { sketchFrame = 0; renderSketch(); });
+}
 const endStroke = () => {
   const d = state.drawing;
   if (!d) return;
@@ -412,7 +448,13 @@ function undo() {
   const p = pose();
   if (!p.items.length) return;
   p.items.pop();
-  if (!hasSpine(p)) p.items = [];  // the limbs hang on the spine
+  if (!hasSpine(p)) {
+    // Guided: the limbs hang on the spine. Any order: the engine finds the spine among
+    // the strokes left; the first holds its place until it is read again.
+    const left = strokesOf(p);
+    if (freeOrder() && left.length) Object.assign(left[0], { slot: 0, unread: true });
+    else p.items = [];
+  }
   renderAll();
   runQuery();
 }
@@ -422,7 +464,13 @@ let filterTimer = null;
 $('text-filter').oninput = () => { clearTimeout(filterTimer); filterTimer = setTimeout(runQuery, 250); };
 $('result-count').onchange = () => runQuery();
 $('vary-actions').onchange = () => runQuery();
-$('free-order').onchange = () => runQuery();
+// Into any order, every stroke is read anew; back to the guided order, each keeps the part
+// it was read as (its slot), unless it was not read.
+$('free-order').onchange = () => {
+  for (const p of state.poses) for (const s of strokesOf(p)) s.unread = freeOrder();
+  renderAll();
+  runQuery();
+};
 $('clear').onclick = () => { pose().items = []; pose().backdrop = null; state.nextSlot = null; renderAll(); runQuery(); };
 
 // ---- a drawing on paper (POST /api/query-image) --------------------------------------
@@ -430,7 +478,6 @@ $('clear').onclick = () => { pose().items = []; pose().backdrop = null; state.ne
 // The image is sent at most 1000 pixels on its long side (what the server reads it at),
 // as PNG, under the request limit; the strokes read come back in its pixels and are put
 // on the canvas, fitted and centred, as if drawn in any order.
-const SLOT_OF_PART = { spine: 0, head: 1, left_arm: 2, right_arm: 3, left_leg: 4, right_leg: 5 };
 async function readDrawing(file) {
   const bitmap = await createImageBitmap(file);
   const k = Math.min(1, 1000 / Math.max(bitmap.width, bitmap.height));
@@ -493,15 +540,16 @@ function flash(message) {
 // The query JSON of `sketch2mocap query` (engine/sketch/query.h): strokes with their parts in
 // the drawing order, one entry per key pose that has its spine, and the joint curves
 // drawn beside each pose ("pose": its index among the poses sent).
+// `order[k]`: the stroke items of sent pose k in the order sent (what the answer's
+// "strokes" and the server's "strokes[i]" refer to).
 function buildQuery() {
-  const sent = [], poses = [], curves = [];
+  const sent = [], poses = [], curves = [], order = [];
   state.poses.forEach((p, i) => {
     if (!hasSpine(p)) return;
     // Guided: the part of each slot, in slot order. Any order: the strokes as drawn, and the
     // engine reads their parts from the figure (its answer's "strokes" name them).
-    const strokes = $('free-order').checked
-      ? strokesOf(p).map((s) => ({ points: s.points }))
-      : strokesOf(p).slice().sort((a, b) => a.slot - b.slot).map((s) => ({ part: s.part, points: s.points }));
+    const items = freeOrder() ? strokesOf(p) : strokesOf(p).slice().sort((a, b) => a.slot - b.slot);
+    const strokes = items.map((s) => (freeOrder() ? { points: s.points } : { part: s.part, points: s.points }));
     const entry = { strokes };
     if (p.time !== null) entry.time = p.time;
     const ground = groundOf(p);
@@ -514,18 +562,204 @@ function buildQuery() {
       }
     poses.push(entry);
     sent.push(i);
+    order.push(items);
   });
+  // Every stroke and curve within the server's limits on points (simplifyToLimits).
+  const lines = [...poses.flatMap((e) => e.strokes), ...curves];
+  simplifyToLimits(lines.map((l) => l.points)).forEach((pts, k) => { lines[k].points = pts; });
   const body = { width: W, height: H, top: resultCount(), poses };
   const text = $('text-filter').value.trim();
   if (text) body.text = text;
   if ($('vary-actions').checked) body.vary_actions = VARY_ACTIONS;
   if (curves.length) body.curves = curves;
-  return { sent, body };
+  return { sent, body, order };
+}
+
+// ---- strokes of too many points ------------------------------------------------------
+
+// The server refuses a stroke or curve of more than LIMITS.stroke_points points, and a
+// query of more than LIMITS.points in all (a 413: the limits bound what one request may
+// cost, for every client alike). A hand that scribbles long makes that many pointer
+// events, most of them on a straight or gently curved line; only the page knows they are
+// samples of one drawn line that fewer points can carry, so it is the page that
+// simplifies them, before sending, and the server stays strict. Ramer-Douglas-Peucker (as
+// OpenCV's approxPolyDP) to SIMPLIFY_TOLERANCE canvas units, a quarter of a pixel of the
+// 800 x 600 canvas, so the line sent is the line drawn; and if that still leaves too many
+// (a scribble with a turn every pointer event), evenly spaced points of it.
+const SIMPLIFY_TOLERANCE = 0.25;
+
+function segmentDistance(q, a, b) {
+  const ex = b[0] - a[0], ey = b[1] - a[1], l2 = ex * ex + ey * ey;
+  const t = l2 > 0 ? Math.max(0, Math.min(1, ((q[0] - a[0]) * ex + (q[1] - a[1]) * ey) / l2)) : 0;
+  return Math.hypot(q[0] - a[0] - t * ex, q[1] - a[1] - t * ey);
+}
+
+// The points of `pts` that keep every point within `tolerance` of the polyline through them
+// (distances to segments, so a stroke that goes back over itself keeps its turning points).
+function simplifyPolyline(pts, tolerance = SIMPLIFY_TOLERANCE) {
+  const n = pts.length;
+  if (n < 3) return pts.slice();
+  const keep = new Uint8Array(n);
+  keep[0] = keep[n - 1] = 1;
+  const stack = [[0, n - 1]];
+  while (stack.length) {
+    const [a, b] = stack.pop();
+    let worst = -1, far = tolerance;
+    for (let i = a + 1; i < b; ++i) {
+      const d = segmentDistance(pts[i], pts[a], pts[b]);
+      if (d > far) { far = d; worst = i; }
+    }
+    if (worst >= 0) {
+      keep[worst] = 1;
+      stack.push([a, worst], [worst, b]);
+    }
+  }
+  return pts.filter((_, i) => keep[i]);
+}
+
+// `count` points of `pts`, evenly spaced along the list, its two ends among them.
+function decimate(pts, count) {
+  if (pts.length <= count) return pts.slice();
+  count = Math.max(2, count);
+  return Array.from({ length: count }, (_, k) => pts[Math.round((k * (pts.length - 1)) / (count - 1))]);
+}
+
+// Each line of points within LIMITS.stroke_points, and all of them within LIMITS.points;
+// lines within the limits are sent as drawn.
+function simplifyToLimits(lines) {
+  const each = LIMITS.stroke_points, all = LIMITS.points;
+  const total = (ls) => ls.reduce((a, l) => a + l.length, 0);
+  let out = lines.map((l) => (l.length > each ? decimate(simplifyPolyline(l), each) : l));
+  if (total(out) > all) {
+    out = out.map((l) => simplifyPolyline(l));
+    const n = total(out);
+    if (n > all) out = out.map((l) => decimate(l, Math.floor((l.length * all) / n)));
+  }
+  return out;
+}
+
+// ---- messages in the user's words ------------------------------------------------------
+
+const ordinal = (n) => {
+  const t = n % 100, u = n % 10;
+  return `${n}${t >= 11 && t <= 13 ? 'th' : u === 1 ? 'st' : u === 2 ? 'nd' : u === 3 ? 'rd' : 'th'}`;
+};
+
+// A stroke as the user knows it: its place in the drawing order of its key pose, and in
+// the guided order its part ("the 4th stroke (arm)").
+function strokeWords(p, s, withPart = true) {
+  const n = strokesOf(p).indexOf(s) + 1;
+  const part = !withPart || freeOrder() || s.unread ? '' : ` (${SLOTS[s.slot].label})`;
+  return n > 0 ? `the ${ordinal(n)} stroke${part}` : 'a stroke';
+}
+const poseWords = (i) => (state.poses.length > 1 ? `key pose ${i + 1}` : 'the key pose');
+const capitalise = (t) => t.charAt(0).toUpperCase() + t.slice(1);
+
+// A stroke, its message, and the message it makes: "the 4th stroke is a second closed
+// loop; only the head is drawn closed (the 2nd stroke is the head)".
+function strokeSentence(who, why) {
+  let m = /^a (second )?closed loop(?:, and|, but) (.+?) is the head: only the head is drawn closed$/.exec(why);
+  if (m) return `${who} is a ${m[1] || ''}closed loop; only the head is drawn closed (${m[2]} is the head)`;
+  if (/^an? /.test(why)) return `${who} is ${why}`;
+  if (/^(cannot|needs|has|must|comes) /.test(why)) return `${who} ${why}`;
+  return `${who}: ${why}`;
+}
+
+// The server names what it refused as its JSON does, for the command line and every client
+// ("query: poses[0].strokes[3]: a second closed loop, and strokes[1] is the head: ...",
+// zero-based); the page says it with the strokes the user drew. `sent`, `order`: the
+// query's poses (buildQuery).
+function userMessage(message, sent, order) {
+  const poseAt = (k) => (k < sent.length ? sent[k] : null);
+  const strokeAt = (k, i) => {
+    const pi = poseAt(k), s = order[k] && order[k][i];
+    return pi !== null && s ? strokeWords(state.poses[pi], s) : `the ${ordinal(i + 1)} stroke`;
+  };
+  const posePrefix = (k) => (state.poses.length > 1 && poseAt(k) !== null ? `${capitalise(poseWords(poseAt(k)))}: ` : '');
+  let text = message.replace(/^(query|image): /, '');
+  // References inside the message: strokes of the pose at fault, other key poses, curves.
+  const inner = (t, k) => t
+    .replace(/poses\[(\d+)\]\.strokes\[(\d+)\](?:\.points)?/g, (_, a, i) => strokeAt(Number(a), Number(i)))
+    .replace(/poses\[(\d+)\]/g, (_, a) => (poseAt(Number(a)) !== null ? poseWords(poseAt(Number(a))) : `key pose ${Number(a) + 1}`))
+    .replace(/curves\[(\d+)\]/g, (_, c) => `the ${ordinal(Number(c) + 1)} curve`)
+    .replace(/strokes\[(\d+)\]/g, (_, i) => strokeAt(k, Number(i)))
+    .replace(/, or "part": "spine"\)/, ')');
+  const m = /^poses\[(\d+)\](?:\.strokes\[(\d+)\])?((?:\.\w+|\[\d+\])*): (.*)$/s.exec(text);
+  if (m) {
+    const k = Number(m[1]), why = inner(m[4], k);
+    if (m[2] !== undefined) {
+      const point = /^\.points\[(\d+)\]/.exec(m[3]);  // "points[3][0]": its 4th point
+      const who = strokeAt(k, Number(m[2])) + (point ? `, point ${Number(point[1]) + 1}` : '');
+      text = posePrefix(k) + strokeSentence(who, why);
+    } else {
+      text = posePrefix(k) + (m[3] ? `${m[3].replace(/^\./, '')}: ` : '') + why;
+    }
+  } else {
+    text = inner(text, 0);
+  }
+  return capitalise(text);
+}
+
+// ---- strokes the guided order names but that cannot be placed --------------------------
+
+// In the guided order every stroke names its part, and the engine keeps a part as named:
+// it refuses only strokes whose part it reads itself (engine/sketch/query.h read_parts,
+// steps 1 and 5). So before a guided figure is sent, the page holds it to the same two
+// rules and, as in any order, says what is wrong rather than searching with it:
+//   - only the head is drawn closed: a loop (ends within a quarter of its length of each
+//     other, its points' principal axes within 2:1: engine/sketch/query.cc is_loop) drawn
+//     as another part is a second head;
+//   - every part attaches within the figure's reach (the spine's length, or half the
+//     longest open stroke when that is more) of an end of the spine: its nearer end, any
+//     point of a loop.
+function resampled(pts, n) {
+  const total = pathLength(pts), out = [];
+  for (let k = 0, i = 1, walked = 0; k < n; ++k) {
+    const want = (total * k) / (n - 1);
+    while (i < pts.length - 1 && walked + Math.hypot(pts[i][0] - pts[i - 1][0], pts[i][1] - pts[i - 1][1]) < want) {
+      walked += Math.hypot(pts[i][0] - pts[i - 1][0], pts[i][1] - pts[i - 1][1]);
+      ++i;
+    }
+    const a = pts[i - 1], b = pts[i], seg = Math.hypot(b[0] - a[0], b[1] - a[1]);
+    const t = seg > 0 ? Math.max(0, Math.min(1, (want - walked) / seg)) : 0;
+    out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+  }
+  return out;
+}
+function isLoop(pts) {
+  const len = pathLength(pts), [a, b] = [pts[0], pts[pts.length - 1]];
+  if (!(len > 0 && pts.length >= 4 && Math.hypot(b[0] - a[0], b[1] - a[1]) < 0.25 * len)) return false;
+  const r = resampled(pts, 32), cx = r.reduce((t, q) => t + q[0], 0) / r.length, cy = r.reduce((t, q) => t + q[1], 0) / r.length;
+  let xx = 0, xy = 0, yy = 0;
+  for (const [x, y] of r) { xx += (x - cx) ** 2; xy += (x - cx) * (y - cy); yy += (y - cy) ** 2; }
+  const mean = (xx + yy) / 2, spread = Math.sqrt(Math.max(0, mean * mean - (xx * yy - xy * xy)));
+  return mean + spread <= 4 * (mean - spread);
+}
+function guidedProblem(p) {
+  const drawn = strokesOf(p), spine = drawn.find((s) => s.slot === 0), head = drawn.find((s) => s.slot === 1);
+  if (!spine || !(pathLength(spine.points) > 0)) return null;
+  const loop = new Map(drawn.map((s) => [s, isLoop(s.points)]));
+  const longest = Math.max(0, ...drawn.filter((s) => !loop.get(s)).map((s) => pathLength(s.points)));
+  const reach = Math.max(pathLength(spine.points), 0.5 * longest);
+  const ends = [spine.points[0], spine.points[spine.points.length - 1]];
+  for (const s of drawn) {
+    if (s === spine) continue;
+    if (loop.get(s) && s.slot !== 1)
+      return head && loop.get(head)
+        ? `${strokeWords(p, s)} is a second closed loop; only the head is drawn closed (${strokeWords(p, head, false)} is the head)`
+        : `${strokeWords(p, s)} is a closed loop; only the head is drawn closed`;
+    const from = loop.get(s) ? s.points : [s.points[0], s.points[s.points.length - 1]];
+    const near = Math.min(...from.flatMap((q) => ends.map((e) => Math.hypot(q[0] - e[0], q[1] - e[1]))));
+    if (near > reach)
+      return `${strokeWords(p, s)} cannot be placed: it comes no nearer than ${Math.round(near)} canvas units to the ` +
+        `ends of the spine, and a part attaches within ${Math.round(reach)} of the collar or the pelvis`;
+  }
+  return null;
 }
 
 let queryAbort = null;
 async function runQuery() {
-  const { sent, body } = buildQuery();
+  const { sent, body, order } = buildQuery();
   const seq = ++state.querySeq;
   if (queryAbort) queryAbort.abort();
   state.poses.forEach((p, i) => { if (!sent.includes(i)) { p.answer = null; p.error = null; } });
@@ -533,6 +767,24 @@ async function runQuery() {
   if (!sent.length) {
     document.body.dataset.busy = '0';
     $('query-status').textContent = '';
+    renderResults();
+    renderSketch();
+    return;
+  }
+  // A guided stroke that cannot be placed: said, as the server says it in any order, and
+  // not searched with (guidedProblem).
+  const problem = freeOrder() ? null
+    : sent.map((i) => [i, guidedProblem(state.poses[i])]).find(([, why]) => why);
+  if (problem) {
+    const [i, why] = problem;
+    const message = capitalise((state.poses.length > 1 ? `${capitalise(poseWords(i))}: ` : '') + why);
+    sent.forEach((k) => { state.poses[k].answer = null; state.poses[k].error = message; });
+    state.combined = null;
+    queryAbort = null;
+    $('query-status').textContent = '';
+    state.answered++;
+    document.body.dataset.answered = String(state.answered);
+    document.body.dataset.busy = '0';
     renderResults();
     renderSketch();
     return;
@@ -546,6 +798,13 @@ async function runQuery() {
     sent.forEach((poseIndex, k) => {
       state.poses[poseIndex].answer = answer.poses[k];
       state.poses[poseIndex].error = null;
+      // Any order: each stroke takes the part the engine read it as, its slot and colour.
+      const read = answer.poses[k].strokes;
+      if (freeOrder() && read)
+        read.forEach((r, j) => {
+          const s = order[k][j];
+          if (s && r.part in SLOT_OF_PART) Object.assign(s, { slot: SLOT_OF_PART[r.part], part: r.part, unread: false });
+        });
     });
     // Several key poses or curves: one ranking of clips (Equations 3.5 and 3.6).
     state.combined = answer.results ? { results: answer.results, sent, curves: answer.curves || [] } : null;
@@ -564,13 +823,16 @@ async function runQuery() {
     $('query-status').textContent = `${what}${ms.toFixed(0)} ms · ${answer.backend}${partial}${filtered}`;
   } catch (e) {
     if (e.name === 'AbortError' || seq !== state.querySeq) return;
-    sent.forEach((i) => { state.poses[i].answer = null; state.poses[i].error = e.message; });
+    const message = userMessage(e.message, sent, order);
+    // Any order: the strokes read before keep their parts; those not read stay unread.
+    sent.forEach((i) => { state.poses[i].answer = null; state.poses[i].error = message; });
     state.combined = null;
     $('query-status').textContent = '';
   }
   state.answered++;
   document.body.dataset.answered = String(state.answered);
   document.body.dataset.busy = '0';
+  if (freeOrder()) renderParts();
   renderResults();
   renderSketch();
 }
@@ -676,6 +938,7 @@ const player = {
   range: null,        // [start, end] seconds, for the timeline
   fit: null,
   last: 0,
+  figure: null,       // the standard joints as last drawn (player pixels): where each bone is
 };
 
 function motionFit(m) {
@@ -723,21 +986,26 @@ function renderPlayer() {
   ctx.restore();
   const joints = [];
   for (let j = 0; j < m.parents.length; ++j) joints.push(project(f[3 * j], f[3 * j + 1], f[3 * j + 2]));
+  // Left limbs blue, right limbs red, the middle grey, as the renderer draws them.
   if (m.standard) {
     // A BVH of the standard skeleton (viewer/bvh_export.h): the same figure as a clip.
-    drawFigure(ctx, m.standard.map((b) => (b >= 0 ? joints[b] : null)), { color: '#111827', width: 3.5 });
+    player.figure = m.standard.map((b) => (b >= 0 ? joints[b] : null));
+    drawFigure(ctx, player.figure, { width: 3.5, sides: true });
   } else if (m.clip) {
-    drawFigure(ctx, joints, { color: '#111827', width: 3.5 });
+    player.figure = joints;
+    drawFigure(ctx, joints, { width: 3.5, sides: true });
   } else {
-    ctx.save();
-    ctx.strokeStyle = '#111827';
-    ctx.lineWidth = 3.5;
-    ctx.lineCap = 'round';
-    for (let j = 1; j < joints.length; ++j) if (m.parents[j] >= 0) polyline(ctx, [joints[m.parents[j]], joints[j]]);
-    ctx.restore();
+    // Another skeleton's BVH: its joints' own names tell the sides.
+    player.figure = null;
+    drawFigure(ctx, joints, { width: 3.5, sides: true, dots: false, parents: m.parents, names: m.names || [] });
   }
-  ctx.fillStyle = '#6b7280';
   ctx.font = '12px system-ui, "DejaVu Sans", sans-serif';
+  ctx.textAlign = 'right';
+  ctx.fillStyle = SIDE_COLOR.right;
+  ctx.fillText('right', PW - 10, 18);
+  ctx.fillStyle = SIDE_COLOR.left;
+  ctx.fillText('left', PW - 10 - ctx.measureText('right').width - 10, 18);
+  ctx.fillStyle = '#6b7280';
   ctx.textAlign = 'left';
   const matched = player.yaw === player.matchedYaw && player.pitch === player.matchedPitch;
   ctx.fillText(`camera yaw ${deg(player.yaw)}, pitch ${deg(player.pitch)}${matched ? ' (matched)' : ''} · drag to turn, double-click to reset`, 10, 18);
@@ -858,10 +1126,15 @@ function setRange(start, end) {
   player.range = start <= end ? [start, end] : [end, start];
   renderRange();
 }
-$('mark-in').onclick = () => setRange(player.frame / player.motion.fps, player.range ? player.range[1] : Infinity);
-$('mark-out').onclick = () => setRange(player.range ? player.range[0] : 0, player.frame / player.motion.fps);
-$('range-start').onchange = (ev) => setRange(Number(ev.target.value), player.range ? player.range[1] : Infinity);
-$('range-end').onchange = (ev) => setRange(player.range ? player.range[0] : 0, Number(ev.target.value));
+// In sets the start and keeps the end, Out the end and keeps the start; an In past the
+// end starts a range that runs to the clip's end until Out is marked, an Out before the
+// start one from the clip's start (so In then Out gives In-Out, whatever range was there).
+function markIn(t) { setRange(t, player.range && player.range[1] > t ? player.range[1] : Infinity); }
+function markOut(t) { setRange(player.range && player.range[0] < t ? player.range[0] : 0, t); }
+$('mark-in').onclick = () => markIn(player.frame / player.motion.fps);
+$('mark-out').onclick = () => markOut(player.frame / player.motion.fps);
+$('range-start').onchange = (ev) => markIn(Number(ev.target.value));
+$('range-end').onchange = (ev) => markOut(Number(ev.target.value));
 $('add-range').onclick = () => {
   const m = player.motion;
   if (!m || !m.clip || !player.range) return;
@@ -1139,7 +1412,8 @@ function parseBvh(text) {
   const names = Object.keys(JOINT);
   const standard = names.length && names.every((n) => n.endsWith('_dummy') || byName.has(n))
     ? names.map((n) => (byName.has(n) ? byName.get(n) : -1)) : null;
-  return { fps: 1 / frameTime, count, parents: joints.map((j) => j.parent), frames, standard };
+  return { fps: 1 / frameTime, count, parents: joints.map((j) => j.parent), names: joints.map((j) => j.name), frames,
+    standard };
 }
 
 // ---- the database window -----------------------------------------------------------
@@ -1189,6 +1463,8 @@ async function start() {
     const [skeleton, db] = await Promise.all([api('/api/skeleton'), api('/api/database')]);
     PARENTS = skeleton.joints.map((j) => j.parent);
     JOINT = Object.fromEntries(skeleton.joints.map((j, i) => [j.name, i]));
+    JOINT_NAMES = skeleton.joints.map((j) => j.name);
+    LIMITS = { ...LIMITS, ...(db.limits || {}) };
     state.features = db.features || state.features;
     $('db-summary').textContent =
       `${db.database} · ${db.clips.length} clips · ${db.snapshots} snapshots · ${db.backend}`;
