@@ -43,6 +43,8 @@ struct EvalArgs {
   double hub_weight = 0;
   int hub_references = 128;
   int vary_actions = 0;
+  int key_poses = 1;
+  double key_pose_gap = 0.5;
   std::string input = "joints";
   std::string trace;  // CSV file of every query, empty: none
   std::string dump;   // JSON lines of every query's results for ranking research, empty: none
@@ -121,6 +123,8 @@ engine::EvalOptions eval_options(const EvalArgs& a) {
   opt.hub_weight = a.hub_weight;
   opt.hub.references = a.hub_references;
   opt.vary_actions = a.vary_actions;
+  opt.key_poses = a.key_poses;
+  opt.key_pose_gap = a.key_pose_gap;
   return opt;
 }
 
@@ -131,6 +135,9 @@ int run_eval(const EvalArgs& a) {
     if (opt.curve_joint < 0 || opt.curve_joint == core::kLeftHandDummy || opt.curve_joint == core::kRightHandDummy)
       throw std::invalid_argument("--with-curve " + a.with_curve +
                                   ": not a standard joint (right_hand, left_foot, head, pelvis, ...)");
+    if (opt.key_poses > 1)
+      throw core::UsageError("eval", "--with-curve runs one key pose with its curve; it cannot be combined with "
+                                     "--key-poses 2");
     if (opt.leave_out.active() || opt.input != engine::EvalInput::kJoints ||
         opt.poses != std::vector<engine::EvalPoses>{engine::EvalPoses::kRandom})
       throw std::invalid_argument(
@@ -154,10 +161,10 @@ int run_eval(const EvalArgs& a) {
   if (!a.dump.empty()) add_dump_writer(opt, a.dump, db, dump_out);
   std::vector<engine::CalibrationSample> calibration;
   if (a.calibrate) {
-    if (!opt.leave_out.active() || options.consensus.candidates <= 1 || opt.costs.size() != 1)
+    if (!opt.leave_out.active() || options.consensus.candidates <= 1 || opt.costs.size() != 1 || opt.key_poses > 1)
       throw std::invalid_argument(
           "--calibrate fits the error estimate on leave-out queries of one cost with consensus re-ranking: give "
-          "--leave-out (e.g. each), --cost points or angle, and no --consensus 0");
+          "--leave-out (e.g. each), --cost points or angle, one key pose, and no --consensus 0");
     auto previous = opt.trace;
     opt.trace = [&calibration, previous](const engine::EvalTrace& t) {
       if (previous) previous(t);
@@ -305,6 +312,15 @@ void add_eval_command(CLI::App& app, std::vector<Command>& out) {
           "(read from its description: engine/rank/action_labels.h) none above it has, so the first results show "
           "the drawing's different actions (engine/rank/consensus.h, action variety); 0: off")
       ->check(CLI::Range(0, engine::kVaryPool))
+      ->capture_default_str();
+  eval->add_option("--key-poses", ea.key_poses,
+                   "Key poses drawn per query: 2 also draws the pose --key-pose-gap seconds later in the same clip, "
+                   "from the same camera, and ranks clips by both (Equation 3.5), as an animator who draws a kick's "
+                   "chamber and its extension")
+      ->check(CLI::Range(1, 2))
+      ->capture_default_str();
+  eval->add_option("--key-pose-gap", ea.key_pose_gap, "Seconds from the first key pose to the second")
+      ->check(CLI::Range(0.05, 5.0))
       ->capture_default_str();
   eval->add_flag("--calibrate", ea.calibrate,
                  "Fit the estimate of a result's pose error on these (leave-out) queries and write it beside the "

@@ -70,6 +70,8 @@ json eval_json(const EvalRun& run, const std::vector<engine::EvalRow>& rows) {
   out["leave_out"] = run.leave_out.empty() ? json(nullptr) : json(run.leave_out);
   out["subject_of"] = o.subject_regex.empty() ? json(nullptr) : json(o.subject_regex);
   out["input"] = engine::to_string(o.input);
+  out["key_poses"] = o.key_poses;
+  out["key_pose_gap"] = o.key_poses > 1 ? json(o.key_pose_gap) : json(nullptr);
   out["poses"] = json::array();
   for (engine::EvalPoses p : o.poses) out["poses"].push_back(engine::to_string(p));
   if (engine::drawn_input(o.input)) {
@@ -105,6 +107,7 @@ json eval_json(const EvalRun& run, const std::vector<engine::EvalRow>& rows) {
          {"jitter", strokes ? json(nullptr) : json(r.jitter)},
          {"wobble", strokes ? json(r.jitter) : json(nullptr)},
          {"input", engine::to_string(r.input)},
+         {"key_poses", r.key_poses},
          {"poses", engine::to_string(r.poses)},
          {"queries", r.queries},
          {"curve",
@@ -166,6 +169,10 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
   std::printf("eval of %s: %zu snapshots of %zu clips, %d queries per row, seed %llu, %s backend\n",
               run.database.c_str(), run.snapshots, run.clips, o.queries, static_cast<unsigned long long>(o.seed),
               run.backend.c_str());
+  if (o.key_poses > 1)
+    std::printf("two key poses a query, %.2f s apart in the same clip, clips ranked by both (Equation 3.5); the "
+                "measures read each clip's match of the first\n",
+                o.key_pose_gap);
   if (o.leave_out.active())
     std::printf(
         "protocol: leave-out (%s): the searched database leaves out %s clips; queries are frames of "

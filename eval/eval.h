@@ -115,6 +115,13 @@ struct EvalOptions {
   // (engine/rank/ground.h; the model in eval_measure.cc draw_ground), and the search uses it.
   bool ground = false;
   double ground_weight = kGroundWeight;
+  // Two key poses (issue 26): each query also draws the pose key_pose_gap seconds later
+  // in the same clip (the clip's last frame when it ends sooner), from the same camera
+  // with the same stroke model (its own random numbers), and the search ranks clips by
+  // both (Equation 3.5, the second pose's desired time key_pose_gap after the first).
+  // The measures read each ranked clip's match of the first pose. 1: one pose.
+  int key_poses = 1;
+  double key_pose_gap = 0.5;
   std::function<void(const EvalTrace&)> trace;  // when set, called for every query of every row
   // --with-curve: each query also carries the trajectory of this standard joint from the
   // query's own clip (make_eval_curve), and every row is run again with it; -1: none.
@@ -162,6 +169,7 @@ struct EvalRow {
   EvalInput input = EvalInput::kJoints;
   EvalPoses poses = EvalPoses::kRandom;
   int queries = 0;
+  int key_poses = 1;       // key poses drawn per query (EvalOptions::key_poses)
   int curve_joint = -1;    // the joint whose trajectory the queries carried; -1: pose only
   double curve_share = 0;  // share of the queries that carried one (make_eval_curve)
   // Share of queries whose clip is in the first n; only when the query's own clip is

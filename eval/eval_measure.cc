@@ -170,9 +170,10 @@ GroundLine draw_ground(const core::Database& db, const TestPose& t, const DrawnF
 
 // The 2D skeleton query `index` draws of pose `t` at noise `level`; nullopt when the
 // stroke extractor rejects the strokes. The same random numbers at every level.
+// `stream` shifts every random stream (0: the first key pose; kSecondPoseStream: the second).
 std::optional<DrawnQuery> draw_query(const core::Database& db, const EvalOptions& o, EvalPoses kind, const TestPose& t,
-                                     int index, double level) {
-  const uint64_t i = static_cast<uint64_t>(index), k = static_cast<uint64_t>(kind);
+                                     int index, double level, uint64_t stream = 0) {
+  const uint64_t i = static_cast<uint64_t>(index), k = static_cast<uint64_t>(kind) + stream;
   if (o.input == EvalInput::kJoints && t.snapshot >= 0)
     return DrawnQuery{make_eval_query(db.snapshots, o.seed, index, level, o.extremity_jitter, o.distort).sketch, {}};
   if (o.input == EvalInput::kJoints) {
@@ -201,6 +202,48 @@ std::optional<DrawnQuery> draw_query(const core::Database& db, const EvalOptions
     }
     if (o.ground) q.ground = draw_ground(db, t, fig, level, eval_seed(o.seed, i, 300 + k));
     return q;
+  } catch (const core::InputError&) {
+    return std::nullopt;
+  }
+}
+
+constexpr uint64_t kSecondPoseStream = 50;  // past every stream of the first pose (100 + kind, ...)
+
+// The second key pose of query `t`: the frame key_pose_gap seconds later in its clip.
+TestPose second_pose(const core::Database& db, const TestPose& t, const EvalOptions& o) {
+  const core::ClipInfo& clip = db.motion.clips[static_cast<size_t>(t.clip)];
+  TestPose u = t;
+  u.snapshot = -1;  // a frame, drawn as frames are
+  u.frame = std::min(clip.frame_count - 1, t.frame + static_cast<int32_t>(std::lround(o.key_pose_gap * clip.fps)));
+  const core::JointPositions world = db.motion.frame_joints(u.clip, u.frame);
+  for (int j = 0; j < core::kJoints; ++j) u.pose[j] = world[j] - world[core::kPelvis];
+  return u;
+}
+
+// Two key poses: the combined ranking's clips as hits, each its first pose's match.
+std::optional<std::vector<SnapshotHit>> search_two_poses(const Collection& collection, const DrawnQuery& a,
+                                                         const DrawnQuery& b, Cost cost, const TestPose& t,
+                                                         const EvalOptions& o) {
+  Query query;
+  query.poses.push_back(KeyPose{.time = 0.0, .strokes = {}, .skeleton = a.sketch, .ground = a.ground});
+  query.poses.push_back(KeyPose{.time = o.key_pose_gap, .strokes = {}, .skeleton = b.sketch, .ground = b.ground});
+  SearchRequest request;
+  request.top = kSuccessRanks.back();
+  request.cost = cost;
+  if (t.excluded) request.excluded_clips = *t.excluded;
+  request.hub_weight = o.hub_weight;
+  request.hub = o.hub;
+  request.ground_weight = o.ground_weight;
+  try {
+    std::vector<SnapshotHit> hits;
+    for (const RankedClip& c : collection.search(query, request).clips) {
+      SnapshotHit h;
+      h.snapshot = c.match.poses.at(0).snapshot;
+      h.clip = c.match.clip;
+      h.score = c.match.score;
+      hits.push_back(h);
+    }
+    return hits;
   } catch (const core::InputError&) {
     return std::nullopt;
   }
@@ -302,15 +345,21 @@ std::vector<EvalRow> evaluate(const Collection& collection, const EvalOptions& o
       r.input = o.input;
       r.poses = kind;
       r.own_clip_searched = !protocol.leave_out();
+      r.key_poses = o.key_poses;
     }
     for (int i = 0; i < o.queries; ++i) {
       const TestPose t = protocol.pose(kind, i);
       const double floor_error = floor.floor(t.pose, t.excluded ? *t.excluded : std::vector<uint8_t>{}).error;
+      const std::optional<TestPose> t2 =
+          o.key_poses == 2 ? std::optional<TestPose>(second_pose(db, t, o)) : std::nullopt;
       for (size_t l = 0; l < levels.size(); ++l) {
         const std::optional<DrawnQuery> sketch = draw_query(db, o, kind, t, i, levels[l]);
+        const std::optional<DrawnQuery> sketch2 =
+            t2 ? draw_query(db, o, kind, *t2, i, levels[l], kSecondPoseStream) : std::nullopt;
         for (size_t c = 0; c < o.costs.size(); ++c) {
           std::optional<std::vector<SnapshotHit>> r;
-          if (sketch) r = search_query(collection, *sketch, o.costs[c], t, o);
+          if (sketch && !t2) r = search_query(collection, *sketch, o.costs[c], t, o);
+          if (sketch && sketch2) r = search_two_poses(collection, *sketch, *sketch2, o.costs[c], t, o);
           EvalTrace trace;
           if (r && !r->empty()) {
             trace.risk = r->front().risk_deg;

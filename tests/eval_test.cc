@@ -689,3 +689,48 @@ TEST(CmuEvalTest, LeaveOneSubjectOutWithStrokes) {
 
 }  // namespace
 }  // namespace s2m::engine
+
+namespace s2m::engine {
+namespace {
+
+// Two key poses: each query also draws the pose key_pose_gap seconds later, and the
+// search ranks clips by both (the combined ranking, no consensus), so two exact poses of
+// a clip find that clip.
+TEST(EvalProtocolTest, TwoKeyPosesRankClipsByBoth) {
+  const core::Database& db = testing::sample_database();
+  EvalOptions o;
+  o.queries = 12;
+  o.seed = 5;
+  o.costs = {Cost::kPoints};
+  o.jitter = {0.0};
+  o.key_poses = 2;
+  o.key_pose_gap = 0.4;
+  std::vector<EvalTrace> traces;
+  o.trace = [&](const EvalTrace& t) { traces.push_back(t); };
+  SearcherOptions so;
+  so.backend = Backend::kCpu;
+  so.max_results = kSuccessRanks.back();
+  const Collection collection(db, "test", so);
+  const std::vector<EvalRow> rows = evaluate(collection, o);
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].key_poses, 2);
+  EXPECT_GE(rows[0].success[0], 11.0 / 12) << "two exact poses of a clip do not find it first";
+  ASSERT_EQ(traces.size(), 12u);
+  for (const EvalTrace& t : traces) {
+    EXPECT_TRUE(t.readable);
+    EXPECT_EQ(t.risk, -1) << "query " << t.query << ": a one-pose search (consensus ran)";
+    std::set<int32_t> clips;
+    for (int32_t s : t.results)
+      if (s >= 0) clips.insert(db.snapshots.clip[static_cast<size_t>(s)]);
+    EXPECT_EQ(clips.size(), std::count_if(t.results.begin(), t.results.end(), [](int32_t s) { return s >= 0; }))
+        << "a clip ranked twice";
+  }
+  // One key pose, the same queries: consensus ran.
+  o.key_poses = 1;
+  traces.clear();
+  evaluate(collection, o);
+  EXPECT_GE(traces.at(0).risk, 0);
+}
+
+}  // namespace
+}  // namespace s2m::engine

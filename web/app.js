@@ -869,6 +869,29 @@ function renderResults() {
       : 'Draw the spine to start: the matches follow every stroke.')
     : p.answer ? 'No matches.' : 'matching…';
   list.replaceChildren(...results.map((r) => resultCard(p, r)));
+  renderKeyPoseHint(results);
+}
+
+// Mixed first results: among the first four that variety did not promote, two or more
+// actions. One drawing is often several actions' pose (a raised leg: a kick or a dance
+// step); a second key pose a moment later tells them apart (issue 26), so the page says
+// so while there is one key pose.
+function mixedActions(results) {
+  const actions = new Set(results.filter((r) => !r.promoted).slice(0, 4).map((r) => r.action).filter(Boolean));
+  return actions.size >= 2;
+}
+
+function renderKeyPoseHint(results) {
+  const hint = $('key-pose-hint');
+  const show = state.poses.length === 1 && !state.combined && results.length > 0 && mixedActions(results);
+  hint.hidden = !show;
+  const add = $('add-pose');
+  if (add) add.classList.toggle('suggest', show);
+  if (!show) return;
+  const actions = [...new Set(results.filter((r) => !r.promoted).slice(0, 4).map((r) => r.action).filter(Boolean))];
+  hint.innerHTML = `The first matches are different actions (${actions.map(escapeHtml).join(', ')}). ` +
+    'Draw the pose a moment later on a second canvas (a kick\'s extension, a jump\'s flight) to tell them ' +
+    'apart: <b>+ key pose</b>.';
 }
 
 function resultCard(p, r) {

@@ -197,6 +197,15 @@ async function main() {
   check(results.length === cards.length && results.every((r, i) => r.clip === cards[i].clip &&
     r.promoted === cards[i].promoted && typeof r.error_estimate_deg === 'number'),
   `the cards mark the results variety promoted (${results.filter((r) => r.promoted).map((r) => r.clip).join(', ') || 'none'})`);
+  // Mixed first matches (two or more actions among the first four variety did not
+  // promote): the page suggests a second key pose, and only then.
+  const unpromoted = [...new Set(results.filter((r) => !r.promoted).slice(0, 4).map((r) => r.action).filter(Boolean))];
+  const hintShown = await page.isVisible('#key-pose-hint');
+  const hintText = hintShown ? await page.textContent('#key-pose-hint') : '';
+  check(hintShown === (unpromoted.length >= 2) &&
+    (!hintShown || (hintText.includes('+ key pose') && unpromoted.every((a) => hintText.includes(a)))) &&
+    (await page.$eval('#add-pose', (b) => b.classList.contains('suggest'))) === hintShown,
+  `the "+ key pose" hint is shown exactly when the first matches are mixed (${unpromoted.join(', ') || 'one action'}: ${hintShown ? 'shown' : 'not shown'})`);
   check(await page.isVisible('#parts li.done:nth-child(6)'), 'all six strokes are marked drawn');
 
   // Play the walk from its matched camera; mark 0.2-1.0 s; add it.
