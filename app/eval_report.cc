@@ -41,7 +41,7 @@ json intervals_json(const engine::RowIntervals& c) {
 }
 
 json label_json(const engine::LabelScore& l) {
-  return {{"queries", l.queries}, {"first", l.top1}, {"first_4", l.top4}, {"chance", l.chance}};
+  return {{"queries", l.queries}, {"first", l.top1}, {"first_4", l.top4}, {"chance", l.chance}, {"subjects", l.subjects}};
 }
 
 const char* part_names[] = {"spine", "head", "left_arm", "right_arm", "left_leg", "right_leg"};
@@ -254,7 +254,8 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
         "of the first %d has their label; chance: share of the searched clips with it\n",
         engine::kActionRanks);
     key_header(curves);
-    std::printf("  %8s  %6s %7s %7s  %13s\n", "labelled", "first", "first-4", "chance", "first-4 95%");
+    std::printf("  %8s  %6s %7s %7s  %13s  %s\n", "labelled", "first", "first-4", "chance", "first-4 95%",
+                "subjects with the label");
     for (const engine::EvalRow& r : rows) {
       if (r.action.queries == 0) continue;
       row_key(r, curves);
@@ -263,8 +264,9 @@ void print_eval_tables(const EvalRun& run, const std::vector<engine::EvalRow>& r
       for (size_t l = 0; l < r.per_label.size(); ++l) {
         const engine::LabelScore& s = r.per_label[l];
         if (s.queries == 0) continue;
-        std::printf("      %-*s  %8d  %5.1f%%  %5.1f%%  %5.1f%%\n", kKeyWidth - 4 + (curves ? kCurveWidth : 0),
-                    engine::action_labels()[l].c_str(), s.queries, 100 * s.top1, 100 * s.top4, 100 * s.chance);
+        std::printf("      %-*s  %8d  %5.1f%%  %5.1f%%  %5.1f%%  %13s  %d\n", kKeyWidth - 4 + (curves ? kCurveWidth : 0),
+                    engine::action_labels()[l].c_str(), s.queries, 100 * s.top1, 100 * s.top4, 100 * s.chance, "",
+                    s.subjects);
       }
     }
   }

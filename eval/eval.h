@@ -161,6 +161,7 @@ struct LabelScore {
   double top1 = 0;    // share whose first result has the label
   double top4 = 0;    // share with the label among the first kActionRanks results
   double chance = 0;  // mean share of the searched clips that have the label
+  int subjects = 0;   // subjects of the database with a clip of the label (ClipSubjects)
 };
 
 struct EvalRow {

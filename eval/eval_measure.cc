@@ -377,6 +377,7 @@ std::vector<EvalRow> evaluate(const Collection& collection, const EvalOptions& o
       }
     }
     for (Tally& t : tally) {
+      for (size_t l = 0; l < t.labels.size(); ++l) t.labels[l].subjects = protocol.label_subjects(static_cast<int>(l));
       finish(t, eval_seed(o.seed, rows.size(), 500));
       rows.push_back(std::move(t.row));
     }

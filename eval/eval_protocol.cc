@@ -1,5 +1,7 @@
 #include "eval/eval_protocol.h"
 
+#include <set>
+
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -69,6 +71,13 @@ std::string join(const std::vector<std::string>& v) {
 EvalProtocol::EvalProtocol(const core::Database& db, const EvalOptions& o) : db_(db), o_(o) {
   const core::MotionDb& m = db.motion;
   label_ = clip_action_labels(m);
+  {
+    const ClipSubjects who = clip_subjects(m, o.leave_out.active() ? o.subject_regex : std::string());
+    std::vector<std::set<int32_t>> by_label(action_labels().size());
+    for (size_t c = 0; c < m.clips.size(); ++c)
+      if (label_[c] >= 0) by_label[static_cast<size_t>(label_[c])].insert(who.of_clip[c]);
+    for (const auto& s : by_label) label_subjects_.push_back(static_cast<int>(s.size()));
+  }
   std::vector<uint8_t> queried(m.clips.size(), 1);
   if (o.leave_out.active()) {
     subjects_ = clip_subjects(m, o.subject_regex);

@@ -47,6 +47,9 @@ class EvalProtocol {
   // The clip's action label (index into action_labels()), -1: unlabelled.
   int label(int32_t clip) const { return label_[static_cast<size_t>(clip)]; }
   const std::vector<int>& labels() const { return label_; }  // [clip], as label()
+  // How many subjects have a clip with `label` (by the run's subject naming, CMU's by
+  // default): under leave-one-subject-out, an action one subject holds cannot be found.
+  int label_subjects(int label) const { return label_subjects_[static_cast<size_t>(label)]; }
   // The share of the clips searched under mask `mask` (TestPose::mask) that have `label`.
   double chance(int mask, int label) const { return chance_[static_cast<size_t>(mask)][static_cast<size_t>(label)]; }
 
@@ -58,6 +61,7 @@ class EvalProtocol {
   const EvalOptions& o_;
   ClipSubjects subjects_;
   std::vector<int> label_;                   // [clip]: index into action_labels(), -1: unlabelled
+  std::vector<int> label_subjects_;          // [label]: subjects with a clip of it
   std::vector<std::vector<uint8_t>> masks_;  // excluded clips: one per subject (each), or the one list
   std::vector<int32_t> clips_, labelled_;    // queried clips, and those of them with a label
   std::vector<int64_t> frame_end_;           // [queried clip]: frames of clips_[0..k]

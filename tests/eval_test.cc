@@ -734,3 +734,30 @@ TEST(EvalProtocolTest, TwoKeyPosesRankClipsByBoth) {
 
 }  // namespace
 }  // namespace s2m::engine
+
+namespace s2m::engine {
+namespace {
+
+// Each label says how many subjects hold it: leaving one out leaves the others to find.
+TEST(EvalProtocolTest, EachLabelCountsTheSubjectsThatHoldIt) {
+  const core::Database& db = testing::sample_database();  // every clip its own subject
+  EvalOptions o;
+  o.queries = 8;
+  o.costs = {Cost::kPoints};
+  o.jitter = {0.02};
+  o.poses = {EvalPoses::kCharacteristic};
+  o.leave_out.each = true;
+  SearcherOptions so;
+  so.backend = Backend::kCpu;
+  so.max_results = kSuccessRanks.back();
+  const EvalRow row = evaluate(Collection(db, "test", so), o).at(0);
+  std::map<std::string, int> want;  // label -> clips with it (each clip is a subject here)
+  for (int l : clip_action_labels(db.motion))
+    if (l >= 0) ++want[action_labels()[static_cast<size_t>(l)]];
+  ASSERT_GE(want["sit"], 2) << "the sample's sit and squat";
+  for (size_t l = 0; l < row.per_label.size(); ++l)
+    EXPECT_EQ(row.per_label[l].subjects, want[action_labels()[l]]) << action_labels()[l];
+}
+
+}  // namespace
+}  // namespace s2m::engine
