@@ -44,6 +44,38 @@ find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
+# The Python module `sketch2mocap` (python/, docs/python.md): pybind11 and pybind11_json with
+# the interpreter's headers (Debian: pybind11-dev, pybind11-json-dev, python3-dev). ON by
+# default when they are found, OFF otherwise; never under sanitizers or fuzzing, whose
+# runtimes an extension module cannot bring into python3.
+if(NOT S2M_SANITIZE AND NOT S2M_FUZZ)
+  # Debian's interpreter, the one scripts/install-deps.sh installs numpy, pytest and
+  # matplotlib for, unless another is given (-DPython3_EXECUTABLE=$(which python3) for a venv).
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "The Python the module is built for")
+  endif()
+  find_package(Python3 3.9 COMPONENTS Interpreter Development.Module)
+  if(Python3_FOUND)
+    find_package(pybind11 2.10 CONFIG QUIET)
+    find_package(pybind11_json CONFIG QUIET)
+  endif()
+endif()
+if(Python3_FOUND AND pybind11_FOUND AND pybind11_json_FOUND)
+  option(S2M_PYTHON "Build the Python module sketch2mocap (python/)" ON)
+elseif(S2M_PYTHON)
+  message(FATAL_ERROR "S2M_PYTHON needs Python 3 with its headers, pybind11 and pybind11_json (scripts/install-deps.sh), "
+                      "and no S2M_SANITIZE or S2M_FUZZ")
+else()
+  set(S2M_PYTHON OFF)  # not cached: found on a later configure once installed
+  message(STATUS "Python module: off (needs python3-dev, pybind11-dev, pybind11-json-dev; not under S2M_SANITIZE "
+                 "or S2M_FUZZ)")
+endif()
+if(S2M_PYTHON)
+  # The module links the static libraries into a shared object (docs/python.md measures
+  # that this costs the program no speed).
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
+
 # Where the shared CMU corpus lives for tests and benchmarks (skipped when absent).
 set(S2M_SHARED_MOCAP "${CMAKE_SOURCE_DIR}/../shared/mocap" CACHE PATH "CMU motion-capture corpus")
 
@@ -55,6 +87,9 @@ add_subdirectory(viewer)
 add_subdirectory(data)
 add_subdirectory(app)
 add_subdirectory(fuzz)
+if(S2M_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(S2M_BUILD_TESTS)
   enable_testing()

@@ -18,6 +18,8 @@ packages=(
   libassimp-dev  # FBX, glTF and Collada input (indexer/assimp_reader.cc)
   liblz4-dev # FLANN serialises its index with LZ4 (engine/match/ann.cc links it)
   libxxhash-dev  # the database's section checksums (XXH3, header-only use)
+  python3-dev pybind11-dev pybind11-json-dev  # the Python module (python/, docs/python.md)
+  python3-pytest python3-matplotlib  # its tests (tests/python) and the worked example's plot
 )
 # Extra packages a script needs on top (scripts/fuzz.sh: clang and its runtimes).
 packages+=("$@")

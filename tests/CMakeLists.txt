@@ -31,3 +31,12 @@ else()
   add_test(NAME s2m_e2e COMMAND sh -c "echo 'SKIP: node is not installed (scripts/install-e2e.sh)'; exit 77")
 endif()
 set_tests_properties(s2m_e2e PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+
+# The Python module's tests (tests/python, pytest) against the module and the program of
+# this build (docs/python.md). Not with sanitizers: the module is not built there.
+if(S2M_PYTHON AND NOT S2M_SANITIZE)
+  add_test(NAME s2m_python
+           COMMAND "${Python3_EXECUTABLE}" -m pytest -q -p no:cacheprovider "${CMAKE_CURRENT_SOURCE_DIR}/python")
+  set_tests_properties(s2m_python PROPERTIES TIMEOUT 900 ENVIRONMENT
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;S2M_APP=$<TARGET_FILE:sketch2mocap>;S2M_SHARED_MOCAP=${S2M_SHARED_MOCAP}")
+endif()
