@@ -159,43 +159,21 @@ int run_eval(const EvalArgs& a) {
   std::ofstream trace_out, dump_out;
   if (!a.trace.empty()) add_trace_writer(opt, a.trace, db, trace_out);
   if (!a.dump.empty()) add_dump_writer(opt, a.dump, db, dump_out);
-  std::vector<engine::CalibrationSample> calibration;
-  if (a.calibrate) {
-    if (!opt.leave_out.active() || options.consensus.candidates <= 1 || opt.costs.size() != 1 || opt.key_poses > 1)
-      throw std::invalid_argument(
-          "--calibrate fits the error estimate on leave-out queries of one cost with consensus re-ranking: give "
-          "--leave-out (e.g. each), --cost points or angle, one key pose, and no --consensus 0");
-    auto previous = opt.trace;
-    opt.trace = [&calibration, previous](const engine::EvalTrace& t) {
-      if (previous) previous(t);
-      if (t.readable && t.spread >= 0) calibration.push_back({t.spread, t.score, t.top1});
-    };
-  }
-  const auto start = std::chrono::steady_clock::now();
-  const std::vector<engine::EvalRow> rows =
-      curves ? engine::evaluate(collection, *tracks, *curves, opt) : engine::evaluate(collection, opt);
-  EvalRun run;
-  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  run.database = a.database;
-  run.backend = collection.searcher(0).matcher().name();
-  run.curve_backend = curves ? curves->name() : "";
-  run.snapshots = db.snapshots.size();
-  run.clips = db.motion.clips.size();
-  run.options = &opt;
-  run.with_curve = opt.curve_joint >= 0 ? a.with_curve : "";
-  run.leave_out = joined(a.leave_out);
-  if (a.calibrate) {
-    engine::ErrorModel model = engine::fit_error_model(calibration);
-    model.database_id = engine::database_fingerprint(db.snapshots);
-    model.fitted_on = "eval --leave-out " + run.leave_out + " --input " + a.input + " --seed " + std::to_string(a.seed) +
-                      ": " + std::to_string(calibration.size()) + " queries";
-    const std::string path = engine::calibration_path(a.database);
-    engine::write_error_model(path, model);
+  if (a.calibrate && !can_calibrate(opt, options))
+    throw std::invalid_argument(
+        "--calibrate fits the error estimate on leave-out queries of one cost with consensus re-ranking: give "
+        "--leave-out (e.g. each), --cost points or angle, one key pose, and no --consensus 0");
+  const EvalOutcome done = run_evaluation(db, collection, tracks.get(), curves.get(), opt,
+                                          {a.database, a.with_curve, joined(a.leave_out), a.input, a.calibrate});
+  const EvalRun& run = done.run;
+  const std::vector<engine::EvalRow>& rows = done.rows;
+  if (done.model) {
+    const engine::ErrorModel& model = *done.model;
     std::fprintf(stderr,
                  "error model written to %s: %d queries; the estimate came within 5 degrees of the true error for "
                  "%.1f%% of them (median miss %.1f degrees), and ranks them by their true error with Spearman's "
                  "correlation %.3f (5-fold cross-validation)\n",
-                 path.c_str(), model.queries, 100 * model.within_5, model.median_abs, model.rank_correlation);
+                 done.model_path.c_str(), model.queries, 100 * model.within_5, model.median_abs, model.rank_correlation);
   }
   if (a.json)
     std::cout << eval_json(run, rows).dump(2) << "\n";

@@ -1,5 +1,6 @@
 #include "app/eval_report.h"
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -321,6 +322,42 @@ void add_dump_writer(engine::EvalOptions& opt, const std::string& path, const co
     j["dist"] = dist;
     out << j.dump() << '\n';
   };
+}
+
+EvalOutcome run_evaluation(const core::Database& db, const engine::Collection& collection,
+                           const engine::JointTracks* tracks, const engine::CurveMatcher* curves,
+                           engine::EvalOptions& opt, const EvalRunSpec& spec) {
+  std::vector<engine::CalibrationSample> calibration;
+  if (spec.calibrate) {
+    auto previous = opt.trace;
+    opt.trace = [&calibration, previous](const engine::EvalTrace& t) {
+      if (previous) previous(t);
+      if (t.readable && t.spread >= 0) calibration.push_back({t.spread, t.score, t.top1});
+    };
+  }
+  EvalOutcome out;
+  const auto start = std::chrono::steady_clock::now();
+  out.rows = tracks && curves ? engine::evaluate(collection, *tracks, *curves, opt) : engine::evaluate(collection, opt);
+  EvalRun& run = out.run;
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  run.database = spec.database;
+  run.backend = collection.searcher(0).matcher().name();
+  run.curve_backend = curves ? curves->name() : "";
+  run.snapshots = db.snapshots.size();
+  run.clips = db.motion.clips.size();
+  run.options = &opt;
+  run.with_curve = opt.curve_joint >= 0 ? spec.with_curve : "";
+  run.leave_out = spec.leave_out;
+  if (spec.calibrate) {
+    engine::ErrorModel model = engine::fit_error_model(calibration);
+    model.database_id = engine::database_fingerprint(db.snapshots);
+    model.fitted_on = "eval --leave-out " + run.leave_out + " --input " + spec.input + " --seed " +
+                      std::to_string(opt.seed) + ": " + std::to_string(calibration.size()) + " queries";
+    out.model_path = engine::calibration_path(spec.database);
+    engine::write_error_model(out.model_path, model);
+    out.model = model;
+  }
+  return out;
 }
 
 }  // namespace s2m::app

@@ -208,40 +208,17 @@ py::object evaluate(const DatabasePtr& d, const py::dict& s) {
     std::ofstream trace_out, dump_out;
     if (!st.trace.empty()) app::add_trace_writer(opt, st.trace, db, trace_out);
     if (!st.dump.empty()) app::add_dump_writer(opt, st.dump, db, dump_out);
-    std::vector<engine::CalibrationSample> calibration;
-    if (st.calibrate) {
-      if (!opt.leave_out.active() || options.consensus.candidates <= 1 || opt.costs.size() != 1 || opt.key_poses > 1)
-        throw core::UsageError("calibrate",
-                               "fits the error estimate on leave-out queries of one cost with consensus re-ranking: "
-                               "give leave_out (e.g. \"each\"), cost \"points\" or \"angle\", one key pose, and "
-                               "consensus above 1");
-      auto previous = opt.trace;
-      opt.trace = [&calibration, previous](const engine::EvalTrace& t) {
-        if (previous) previous(t);
-        if (t.readable && t.spread >= 0) calibration.push_back({t.spread, t.score, t.top1});
-      };
-    }
-    const auto start = std::chrono::steady_clock::now();
-    const std::vector<engine::EvalRow> rows =
-        curves ? engine::evaluate(collection, *tracks, *curves, opt) : engine::evaluate(collection, opt);
-    app::EvalRun run;
-    run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    run.database = d->path;
-    run.backend = collection.searcher(0).matcher().name();
-    run.curve_backend = curves ? curves->name() : "";
-    run.snapshots = db.snapshots.size();
-    run.clips = db.motion.clips.size();
-    run.options = &opt;
-    run.with_curve = opt.curve_joint >= 0 ? st.with_curve : "";
-    run.leave_out = joined(st.leave_out);
-    if (st.calibrate) {
-      engine::ErrorModel model = engine::fit_error_model(calibration);
-      model.database_id = engine::database_fingerprint(db.snapshots);
-      model.fitted_on = "eval --leave-out " + run.leave_out + " --input " + st.input + " --seed " +
-                        std::to_string(opt.seed) + ": " + std::to_string(calibration.size()) + " queries";
-      engine::write_error_model(engine::calibration_path(d->path), model);
-      d->forget_searches();  // the next search reads the new error model
-    }
+    if (st.calibrate && !app::can_calibrate(opt, options))
+      throw core::UsageError("calibrate",
+                             "fits the error estimate on leave-out queries of one cost with consensus re-ranking: "
+                             "give leave_out (e.g. \"each\"), cost \"points\" or \"angle\", one key pose, and "
+                             "consensus above 1");
+    const app::EvalOutcome done = app::run_evaluation(db, collection, tracks.get(), curves.get(), opt,
+                                                      {d->path, st.with_curve, joined(st.leave_out), st.input,
+                                                       st.calibrate});
+    if (done.model) d->forget_searches();  // the next search reads the new error model
+    const app::EvalRun& run = done.run;
+    const std::vector<engine::EvalRow>& rows = done.rows;
     out = app::eval_json(run, rows);
     d->db.check_file();
   }
