@@ -445,9 +445,9 @@ TEST(ServerLimitsTest, TheLogEscapesControlBytesAndABlendsFramesAreBounded) {
 
 // ---- load -----------------------------------------------------------------------------
 
-// 8 clients, 25 queries each (single-pose sketches, every answer checked), cheaper
+// 8 clients, 50 queries each (single-pose sketches, every answer checked), cheaper
 // requests between them (the database, the skeleton, a clip, a bad request) up to
-// 2,000 requests in all, while one more client holds a connection open without sending
+// 4,000 requests in all, while one more client holds a connection open without sending
 // a byte. Bounded: a fixed count of requests, each with a 60 s client timeout. What this
 // costs in time under load is a benchmark's (bench/server_load_bench.cc), not a test's.
 TEST(ServerLoadTest, EveryQueryAnsweredAndMemoryFlat) {
@@ -468,7 +468,7 @@ TEST(ServerLoadTest, EveryQueryAnsweredAndMemoryFlat) {
   const std::vector<std::pair<std::string, std::string>> queries = {{sketch("walk.json").dump(), "walk"},
                                                                     {sketch("wave.json").dump(), "wave"},
                                                                     {sketch("squat.json").dump(), "squat"}};
-  constexpr int kClients = 8, kQueriesPerClient = 25, kTotal = 2000, kWarmup = 100;
+  constexpr int kClients = 8, kQueriesPerClient = 50, kTotal = 4000, kWarmup = 100;
   // Requests of one client, in order: its share of the warm-up, then its queries with
   // cheap requests spread between them.
   struct Step {
@@ -526,7 +526,7 @@ TEST(ServerLoadTest, EveryQueryAnsweredAndMemoryFlat) {
       }
     });
   }
-  // Memory once the 100 warm-up requests are answered, at half of the 2,000, and after all.
+  // Memory once the 100 warm-up requests are answered, at half of the 4,000, and after all.
   while (warm_count < kClients) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   const size_t rss_100 = rss_of(server.pid());
   const int after_warmup = done;
@@ -553,8 +553,9 @@ TEST(ServerLoadTest, EveryQueryAnsweredAndMemoryFlat) {
   std::printf("memory not compared: AddressSanitizer's quarantine holds freed memory (the release build checks it)\n");
 #else
   // Flat: a leak grows with the requests, in the second half as in the first; the first
-  // half's growth is the allocator's arenas and caches warming to the 9 connections. 3%
-  // of about 21 MiB over 1,000 requests: a leak of 650 bytes a request.
+  // half's growth is the allocator's arenas and caches warming to the 9 connections (at
+  // 2,000 requests in all, once in a loaded ctest run, the warm-up reached past the half).
+  // 3% of about 18 MiB over 2,000 requests: a leak of 280 bytes a request.
   EXPECT_LE(static_cast<double>(rss_end), 1.03 * static_cast<double>(rss_half));
 #endif
 }
