@@ -32,19 +32,6 @@ using testing::TrueLimb;
 
 // ---- Elbows and knees ----
 
-// The point `t` of the way along polyline `p` by length.
-glm::vec2 along(const std::vector<glm::vec2>& p, float t) {
-  float total = 0;
-  for (size_t i = 1; i < p.size(); ++i) total += glm::distance(p[i - 1], p[i]);
-  float want = std::clamp(t, 0.0f, 1.0f) * total;
-  for (size_t i = 1; i < p.size(); ++i) {
-    const float seg = glm::distance(p[i - 1], p[i]);
-    if (want <= seg && seg > 0) return p[i - 1] + (p[i] - p[i - 1]) * (want / seg);
-    want -= seg;
-  }
-  return p.back();
-}
-
 struct ElbowErrors {
   double midpoint_mean = 0;  // always halfway along (the bone-length ratio alone)
   double new_mean = 0, new_max = 0;
@@ -63,7 +50,7 @@ ElbowErrors measure_elbows(uint32_t seed, int figures, float min_bend_deg, float
       const std::vector<glm::vec2> stroke = testing::draw_through({l.root, l.mid, l.end}, testing::kWobble, rng);
       const LimbFit fit = fit_limb(stroke);
       const double err = glm::distance(fit.joint, l.mid) / fig.height;
-      e.midpoint_mean += glm::distance(along(stroke, 0.5f), l.mid) / fig.height;
+      e.midpoint_mean += glm::distance(point_along(stroke, 0.5f), l.mid) / fig.height;
       e.new_mean += err;
       e.new_max = std::max(e.new_max, err);
       e.straight += !fit.bent;

@@ -189,6 +189,8 @@ std::string part_name(Part p) { return to_string(p); }
 
 }  // namespace
 
+glm::vec2 point_along(const std::vector<glm::vec2>& p, float t) { return at_fraction(p, t); }
+
 const char* to_string(Part p) {
   switch (p) {
     case Part::kSpine: return "spine";

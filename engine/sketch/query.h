@@ -182,6 +182,9 @@ struct LimbFit {
 };
 inline constexpr float kMinBendGain = 0.05f;
 LimbFit fit_limb(const std::vector<glm::vec2>& limb);
+// The point `t` (0..1) of the way along polyline `p` by arc length (its first point when
+// it has no length): how the reader places points along strokes.
+glm::vec2 point_along(const std::vector<glm::vec2>& p, float t);
 
 // Stroke-based skeleton extraction (section 3.3 of the method), from strokes with their
 // parts: four points evenly along the spine (pelvis, lower spine, upper spine, collar,
